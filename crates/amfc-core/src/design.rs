@@ -1,0 +1,565 @@
+//! The AMFC design of eqns 26-43 and the ultimate bound of eqn 29: [`AmfcDesign::compute`].
+//!
+//! Everything in the report is computed from the parameters, never typed in (RECONSTRUCTION §3, §8).
+//! A design whose Qtilde is not positive definite is reported as such, with its eigenvalues; it is
+//! not an error (the paper's own design is in that state), but it is never hidden: see
+//! [`AmfcDesign::warnings`].
+//!
+//! ```text
+//! K_q,min = K_i sqrt(Ps (1 - C_p)),  K_q,max = K_i sqrt(Ps (1 + C_p))                    (32, 33)
+//! xi_b = max_Kq |w_m^2 (1 - Z1^2 K_q / A)|                                                (26, 31)
+//! z_p,min = (C_t/A) sqrt(beta M/V_t) + (B/(4A)) sqrt(V_t/(beta M)),  Z2min = z_p,min / z_m (42, 43)
+//! q22 > (q11/K_a)(1 - Z1 Z2min)/(Z1 Z2min)                                                (41)
+//! A_m^T P + P A_m = -Q,  Qtilde = Q - (P dA + dA^T P),  dA = A_p(Z1, Z2) - A_m            (18, 21)
+//! k = theta (w_m^2 - xi_b),  G = b k p22 dt,  b = w_p^2 K_i sqrt(Ps) / A                  (4.2)
+//! ```
+
+use nalgebra::{DMatrix, Matrix2, Vector2};
+
+use crate::error::{check_finite, check_non_negative, check_positive, Error, Result};
+use crate::lyap::lyap;
+use crate::model::ReferenceModel;
+use crate::plant::Servo;
+use crate::reference::Reference;
+use crate::rk4::rk4_step;
+
+/// The paper's q22 (RECONSTRUCTION §8): gives p22 = 2.4e-5 to 12 digits with q11 = 274.
+pub const PAPER_Q22: f64 = 0.001_424_395_856_54;
+
+/// How the Lyapunov matrix P is chosen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LyapunovWeight {
+    /// Solve `A_m^T P + P A_m = -Q` for a symmetric positive definite Q (the paper: diag(274, q22)).
+    Q(Matrix2<f64>),
+    /// Use P as given (symmetric positive definite); Q is then -(A_m^T P + P A_m).
+    P(Matrix2<f64>),
+}
+
+/// The AMFC design settings of RECONSTRUCTION §8.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AmfcSettings {
+    /// Slope theta of the law's linear portion (mA per unit of s); `> 0`, infinity gives the relay.
+    pub theta: f64,
+    /// xi_b in use (1/s^2): `Some(value)` (the paper's printed 1946.1), or `None` for eqn 26.
+    pub xi_b: Option<f64>,
+    /// Q or P.
+    pub weight: LyapunovWeight,
+    /// Z1 used by the design: `Some(value)` (the paper's printed 1.1) or `None` for w_p / w_m.
+    pub z1: Option<f64>,
+    /// Upper end Z2max of the Z2 range of the design check (default 5).
+    pub z2_max: f64,
+    /// Pressure ratio bound C_p of eqn 32: |P_l| / Ps <= C_p, in (0, 1); the paper's 0.66666.
+    pub pressure_ratio_bound: f64,
+}
+
+impl AmfcSettings {
+    /// The paper's design (RECONSTRUCTION §2, §8).
+    pub fn paper() -> Self {
+        AmfcSettings {
+            theta: 100.0,
+            xi_b: Some(1946.1),
+            weight: LyapunovWeight::Q(Matrix2::new(274.0, 0.0, 0.0, PAPER_Q22)),
+            z1: Some(1.1),
+            z2_max: 5.0,
+            pressure_ratio_bound: 0.66666,
+        }
+    }
+
+    /// Validates the settings on their own (the checks that need the plant are in [`AmfcDesign::compute`]).
+    pub fn validate(&self) -> Result<()> {
+        if !(self.theta > 0.0) {
+            return Err(Error::out_of_range("amfc.theta", "> 0 (inf for the relay)", self.theta));
+        }
+        if let Some(xi_b) = self.xi_b {
+            check_non_negative("amfc.xi_b", xi_b)?;
+        }
+        if let Some(z1) = self.z1 {
+            check_positive("amfc.z1", z1)?;
+        }
+        check_positive("amfc.z2_max", self.z2_max)?;
+        let c_p = self.pressure_ratio_bound;
+        if !(c_p > 0.0 && c_p < 1.0) {
+            return Err(Error::out_of_range("amfc.pressure_ratio_bound", "in (0, 1)", c_p));
+        }
+        let (name, m) = match &self.weight {
+            LyapunovWeight::Q(q) => ("amfc.q", q),
+            LyapunovWeight::P(p) => ("amfc.p", p),
+        };
+        check_symmetric_positive_definite(name, m)?;
+        Ok(())
+    }
+}
+
+fn check_symmetric_positive_definite(name: &str, m: &Matrix2<f64>) -> Result<()> {
+    for x in m.iter() {
+        check_finite(name, *x)?;
+    }
+    let asym = (m[(0, 1)] - m[(1, 0)]).abs();
+    if asym > 1e-12 * m.norm() {
+        return Err(Error::Inconsistent {
+            field: name.into(),
+            message: format!(
+                "must be symmetric (got off-diagonal entries {} and {})",
+                m[(0, 1)],
+                m[(1, 0)]
+            ),
+        });
+    }
+    let min_eig = m.symmetric_eigenvalues().min();
+    if !(min_eig > 0.0) {
+        return Err(Error::out_of_range(
+            format!("{name} (smallest eigenvalue)"),
+            "> 0 (positive definite)",
+            min_eig,
+        ));
+    }
+    Ok(())
+}
+
+/// Qtilde at one value of Z2, with its eigenvalues.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QtildeAt {
+    /// Z2 = z_p / z_m.
+    pub z2: f64,
+    /// Qtilde = Q - (P dA + dA^T P).
+    pub qtilde: Matrix2<f64>,
+    /// Its eigenvalues, ascending.
+    pub eigenvalues: [f64; 2],
+}
+
+impl QtildeAt {
+    /// True when both eigenvalues are > 0.
+    pub fn is_positive_definite(&self) -> bool {
+        self.eigenvalues[0] > 0.0
+    }
+}
+
+/// The ultimate bound of eqn 29 (RECONSTRUCTION §1), when it exists.
+#[derive(Debug, Clone, PartialEq)]
+pub enum UltimateBound {
+    /// Qtilde is not positive definite over the Z2 range, so the Lyapunov argument gives no bound.
+    None {
+        /// Why, with the eigenvalue that fails.
+        reason: String,
+    },
+    /// The bound, from the constants below.
+    Exists {
+        /// max |r| (m/s).
+        xi_r: f64,
+        /// max ||x_m|| along the model's response (mixes m/s and m/s^2, as the paper does).
+        xi_x: f64,
+        /// max over the uncertainty box of the norm of dA's second row.
+        xi_a: f64,
+        /// c = w_m^2 xi_r + xi_a xi_x.
+        c: f64,
+        /// b_min = w_p^2 K_q,min / A.
+        b_min: f64,
+        /// Smallest eigenvalue of Qtilde over the Z2 range.
+        lambda_min_qtilde: f64,
+        /// Radius of the error ball, rho = c / sqrt(2 b_min k lambda_min(Qtilde)).
+        rho: f64,
+        /// The level set e^T P e <= lambda_max(P) rho^2 that the error ultimately enters.
+        v_level: f64,
+        /// True when the ball reaches outside the law's unsaturated region |f_e| < u_max / k,
+        /// where the derivation does not hold.
+        vacuous: bool,
+    },
+}
+
+/// The whole AMFC design report, and the gains the controller uses.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AmfcDesign {
+    /// Plant natural frequency w_p = sqrt(4 beta A^2 / (V_t M)) (rad/s).
+    pub w_p_rad_per_s: f64,
+    /// Model natural frequency w_m (rad/s).
+    pub w_m_rad_per_s: f64,
+    /// Model damping ratio z_m.
+    pub z_m: f64,
+    /// w_p / w_m computed from the plant.
+    pub z1_computed: f64,
+    /// Z1 used by the design (printed or computed).
+    pub z1: f64,
+    /// K_q range of eqn 33 (m^3/(s mA)).
+    pub k_q_min: f64,
+    /// Upper end of the K_q range (m^3/(s mA)).
+    pub k_q_max: f64,
+    /// Eqn 31's condition Z1 < sqrt(A / K_q,max): its right-hand side.
+    pub z1_limit: f64,
+    /// xi_b from eqn 26 over the K_q range (1/s^2).
+    pub xi_b_eqn26: f64,
+    /// xi_b in use (1/s^2).
+    pub xi_b: f64,
+    /// z_p,min of eqn 43 (K_e = C_t, D = 0).
+    pub z_p_min: f64,
+    /// Z2min = z_p,min / z_m.
+    pub z2_min: f64,
+    /// Z2max of the design check.
+    pub z2_max: f64,
+    /// Eqn 41's lower bound on q22 (with the Q's q11).
+    pub q22_bound: f64,
+    /// Q (given, or implied by a given P).
+    pub q: Matrix2<f64>,
+    /// P, the solution of A_m^T P + P A_m = -Q (or as given).
+    pub p: Matrix2<f64>,
+    /// Qtilde at Z2min, at Z2 = 1 and at Z2max.
+    pub qtilde: [QtildeAt; 3],
+    /// theta.
+    pub theta: f64,
+    /// Effective gain k = theta (w_m^2 - xi_b) (mA per unit f_e); infinity for the relay.
+    pub effective_gain: f64,
+    /// b = w_p^2 K_i sqrt(Ps) / A, the plant's input gain at P_l = 0 (m/(s^3 mA)).
+    pub b_nominal: f64,
+    /// Controller period used for G (s).
+    pub controller_period_s: f64,
+    /// Sampled fast-loop gain G = b k p22 dt (stable held for G < 2).
+    pub fast_loop_gain: f64,
+    /// The ultimate bound of eqn 29.
+    pub ultimate_bound: UltimateBound,
+    /// Current limit u_max (mA).
+    pub u_max_ma: f64,
+}
+
+impl AmfcDesign {
+    /// Computes the design report for the servo, model and settings.
+    ///
+    /// `reference`, `dt_s` and `duration_s` give xi_r and xi_x of the ultimate bound (the model's
+    /// response over the horizon, sampled at dt); `controller_period_s` gives G.
+    pub fn compute(
+        servo: &Servo,
+        model: &ReferenceModel,
+        settings: &AmfcSettings,
+        reference: &Reference,
+        dt_s: f64,
+        duration_s: f64,
+        controller_period_s: f64,
+    ) -> Result<Self> {
+        settings.validate()?;
+        let sp = &servo.params;
+        let area = sp.piston_area_m2;
+        let k_a = model.k_a();
+        let k_b = model.k_b();
+        let w_m = model.natural_frequency_rad_per_s();
+        let z_m = model.damping_ratio();
+        let w_p = sp.hydraulic_natural_frequency_rad_per_s();
+        let z1_computed = w_p / w_m;
+        let z1 = settings.z1.unwrap_or(z1_computed);
+        let c_p = settings.pressure_ratio_bound;
+        let k_q_min = sp.flow_gain * (sp.supply_pressure_pa * (1.0 - c_p)).sqrt();
+        let k_q_max = sp.flow_gain * (sp.supply_pressure_pa * (1.0 + c_p)).sqrt();
+        let x_min = z1 * z1 * k_q_min / area;
+        let x_max = z1 * z1 * k_q_max / area;
+        let xi_b_eqn26 = k_a * (1.0 - x_min).abs().max((1.0 - x_max).abs());
+        let xi_b = settings.xi_b.unwrap_or(xi_b_eqn26);
+        let beta = sp.bulk_modulus_pa;
+        let (m, v_t) = (sp.mass_kg, sp.total_volume_m3);
+        let z_p_min = (sp.leakage_m5_per_n_s / area) * (beta * m / v_t).sqrt()
+            + (sp.viscous_damping_n_s_per_m / (4.0 * area)) * (v_t / (beta * m)).sqrt();
+        let z2_min = z_p_min / z_m;
+        if settings.z2_max < z2_min {
+            return Err(Error::out_of_range(
+                "amfc.z2_max",
+                format!(">= Z2min = {z2_min}"),
+                settings.z2_max,
+            ));
+        }
+        let a_m = model.a_m();
+        let (q, p) = match settings.weight {
+            LyapunovWeight::Q(q) => {
+                let a = DMatrix::from_column_slice(2, 2, a_m.transpose().as_slice());
+                let qd = DMatrix::from_column_slice(2, 2, q.as_slice());
+                let p = lyap(&a, &qd)?;
+                let p = Matrix2::from_column_slice(p.as_slice());
+                // Symmetrise away rounding so f_e uses one p12.
+                (q, (p + p.transpose()) * 0.5)
+            }
+            LyapunovWeight::P(p) => (-(a_m.transpose() * p + p * a_m), p),
+        };
+        let q22_bound = (q[(0, 0)] / k_a) * (1.0 - z1 * z2_min) / (z1 * z2_min);
+        let qtilde_at = |z2: f64| {
+            let a_p = Matrix2::new(0.0, 1.0, -z1 * z1 * k_a, -z1 * z2 * k_b);
+            let da = a_p - a_m;
+            let qt = q - (p * da + da.transpose() * p);
+            let qt = (qt + qt.transpose()) * 0.5;
+            let e = qt.symmetric_eigenvalues();
+            let (lo, hi) = if e[0] <= e[1] { (e[0], e[1]) } else { (e[1], e[0]) };
+            QtildeAt {
+                z2,
+                qtilde: qt,
+                eigenvalues: [lo, hi],
+            }
+        };
+        let qtilde = [qtilde_at(z2_min), qtilde_at(1.0), qtilde_at(settings.z2_max)];
+        let theta = settings.theta;
+        let margin = k_a - xi_b;
+        let effective_gain = if margin <= 0.0 {
+            0.0
+        } else if theta.is_infinite() {
+            f64::INFINITY
+        } else {
+            theta * margin
+        };
+        let b_nominal = w_p * w_p * sp.flow_gain * sp.supply_pressure_pa.sqrt() / area;
+        let fast_loop_gain = b_nominal * effective_gain * p[(1, 1)] * controller_period_s;
+        let u_max = sp.current_limit_ma;
+
+        // Ultimate bound (eqns 29-30 as re-derived in RECONSTRUCTION §1). Qtilde is affine in Z2,
+        // so its ends decide definiteness over the range.
+        let ends = [qtilde[0], qtilde[2]];
+        let worst = if ends[0].eigenvalues[0] <= ends[1].eigenvalues[0] {
+            ends[0]
+        } else {
+            ends[1]
+        };
+        let ultimate_bound = if !worst.is_positive_definite() {
+            UltimateBound::None {
+                reason: format!(
+                    "Qtilde is not positive definite over Z2 in [{z2_min:.6}, {}]: eigenvalues {:.6e}, {:.6e} at Z2 = {:.6}",
+                    settings.z2_max, worst.eigenvalues[0], worst.eigenvalues[1], worst.z2
+                ),
+            }
+        } else if !(effective_gain > 0.0) || effective_gain.is_infinite() {
+            UltimateBound::None {
+                reason: if effective_gain.is_infinite() {
+                    "the relay (theta = inf) has no unsaturated region, where the bound is derived".into()
+                } else {
+                    format!("xi_b = {xi_b} >= w_m^2 = {k_a}: the law gives u = 0")
+                },
+            }
+        } else {
+            let (xi_r, xi_x) = model_extent(model, reference, dt_s, duration_s);
+            let row = |z2: f64| {
+                Vector2::new((z1 * z1 - 1.0) * k_a, (z1 * z2 - 1.0) * k_b).norm()
+            };
+            let xi_a = row(z2_min).max(row(settings.z2_max));
+            let c = k_a * xi_r + xi_a * xi_x;
+            let b_min = w_p * w_p * k_q_min / area;
+            let lambda_min = worst.eigenvalues[0];
+            let rho = c / (2.0 * b_min * effective_gain * lambda_min).sqrt();
+            let lambda_max_p = p.symmetric_eigenvalues().max();
+            let f_e_reach = rho * Vector2::new(p[(0, 1)], p[(1, 1)]).norm();
+            UltimateBound::Exists {
+                xi_r,
+                xi_x,
+                xi_a,
+                c,
+                b_min,
+                lambda_min_qtilde: lambda_min,
+                rho,
+                v_level: lambda_max_p * rho * rho,
+                vacuous: f_e_reach >= u_max / effective_gain,
+            }
+        };
+
+        Ok(AmfcDesign {
+            w_p_rad_per_s: w_p,
+            w_m_rad_per_s: w_m,
+            z_m,
+            z1_computed,
+            z1,
+            k_q_min,
+            k_q_max,
+            z1_limit: (area / k_q_max).sqrt(),
+            xi_b_eqn26,
+            xi_b,
+            z_p_min,
+            z2_min,
+            z2_max: settings.z2_max,
+            q22_bound,
+            q,
+            p,
+            qtilde,
+            theta,
+            effective_gain,
+            b_nominal,
+            controller_period_s,
+            fast_loop_gain,
+            ultimate_bound,
+            u_max_ma: u_max,
+        })
+    }
+
+    /// Whether Qtilde is positive definite over the whole Z2 range (the Lyapunov sufficient condition).
+    pub fn qtilde_positive_definite(&self) -> bool {
+        self.qtilde[0].is_positive_definite() && self.qtilde[2].is_positive_definite()
+    }
+
+    /// Everything a user must not miss: a Qtilde that is not positive definite, G >= 2 (the
+    /// sampled fast loop chatters), xi_b >= w_m^2 (no control), Z1 beyond eqn 31's limit.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        for at in &self.qtilde {
+            if !at.is_positive_definite() {
+                w.push(format!(
+                    "Qtilde is not positive definite at Z2 = {:.6} (eigenvalues {:.6e}, {:.6e}): the Lyapunov sufficient condition is not met",
+                    at.z2, at.eigenvalues[0], at.eigenvalues[1]
+                ));
+            }
+        }
+        if self.fast_loop_gain >= 2.0 {
+            w.push(format!(
+                "fast-loop gain G = b k p22 dt = {:.4} >= 2: the sampled acceleration loop is unstable and the current will chatter; lower theta or p22, or shorten the controller period",
+                self.fast_loop_gain
+            ));
+        }
+        if self.xi_b >= self.w_m_rad_per_s.powi(2) {
+            w.push(format!(
+                "xi_b = {} >= w_m^2 = {}: the min-max law gives u = 0 (eqn 27)",
+                self.xi_b,
+                self.w_m_rad_per_s.powi(2)
+            ));
+        }
+        if self.z1 >= self.z1_limit {
+            w.push(format!(
+                "Z1 = {} violates eqn 31: Z1 < sqrt(A / K_q,max) = {}",
+                self.z1, self.z1_limit
+            ));
+        }
+        if let UltimateBound::Exists { vacuous: true, .. } = self.ultimate_bound {
+            w.push("the ultimate bound is vacuous: its ball reaches outside the law's unsaturated region".into());
+        }
+        w
+    }
+}
+
+/// (max |r|, max ||x_m||) over the model's RK4 response to `reference` for `duration_s`, sampled every `dt_s`.
+fn model_extent(model: &ReferenceModel, reference: &Reference, dt_s: f64, duration_s: f64) -> (f64, f64) {
+    let steps = (duration_s / dt_s).round() as usize;
+    let mut x = Vector2::zeros();
+    let mut f = |t: f64, x: &Vector2<f64>| model.derivative(*x, reference.at(t));
+    let mut xi_r = reference.at(0.0).abs();
+    let mut xi_x = 0.0f64;
+    for k in 0..steps {
+        let t = k as f64 * dt_s;
+        x = rk4_step(&mut f, t, &x, dt_s);
+        xi_r = xi_r.max(reference.at(t + dt_s).abs());
+        xi_x = xi_x.max(x.norm());
+    }
+    (xi_r, xi_x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::{LoadLaw, ServoParams};
+    use approx::assert_relative_eq;
+
+    fn paper_design(settings: &AmfcSettings) -> AmfcDesign {
+        let servo = Servo::new(ServoParams::paper(), LoadLaw::quadratic(4.9e6)).unwrap();
+        let model = ReferenceModel::second_order(165.44, 0.72).unwrap();
+        AmfcDesign::compute(&servo, &model, settings, &Reference::step(0.015), 50e-6, 0.2, 50e-6)
+            .unwrap()
+    }
+
+    #[test]
+    fn paper_design_reproduces_reconstruction_section_3() {
+        let d = paper_design(&AmfcSettings::paper());
+        assert_relative_eq!(d.w_p_rad_per_s, 182.11, max_relative = 5e-5);
+        assert_relative_eq!(d.z1_computed, 1.1007, max_relative = 5e-5);
+        assert_relative_eq!(d.z1, 1.1);
+        assert_relative_eq!(d.k_q_min, 2.450e-6, max_relative = 5e-4);
+        assert_relative_eq!(d.k_q_max, 5.478e-6, max_relative = 5e-4);
+        assert_relative_eq!(d.z1_limit, 16.7, max_relative = 5e-3);
+        assert_relative_eq!(d.xi_b_eqn26, 27317.0, max_relative = 1e-4);
+        assert_relative_eq!(d.xi_b, 1946.1);
+        assert_relative_eq!(d.z_p_min, 0.00501, max_relative = 2e-3);
+        assert_relative_eq!(d.z2_min, 0.00695, max_relative = 2e-3);
+        assert_relative_eq!(d.q22_bound, 1.2988, max_relative = 1e-4);
+        assert_relative_eq!(d.p[(1, 1)], 2.4e-5, max_relative = 1e-10);
+        assert_relative_eq!(d.p[(0, 1)], 0.005005, max_relative = 1e-3);
+        assert_relative_eq!(d.p[(0, 0)], 1.849, max_relative = 1e-3);
+        // Qtilde eigenvalues: (-0.0132, 331.54) at Z2min, (0.00237, 331.54) at 1, (-0.0385, 331.63) at 5.
+        let e = |i: usize| d.qtilde[i].eigenvalues;
+        assert_relative_eq!(e(0)[0], -0.0132, max_relative = 5e-3);
+        assert_relative_eq!(e(0)[1], 331.54, max_relative = 1e-4);
+        assert_relative_eq!(e(1)[0], 0.00237, max_relative = 5e-3);
+        assert_relative_eq!(e(2)[0], -0.0385, max_relative = 5e-3);
+        assert_relative_eq!(e(2)[1], 331.63, max_relative = 1e-4);
+        assert!(!d.qtilde_positive_definite());
+        assert_relative_eq!(d.effective_gain, 2.5424e6, max_relative = 1e-4);
+        assert_relative_eq!(d.fast_loop_gain, 0.282, max_relative = 2e-3);
+        assert!(matches!(d.ultimate_bound, UltimateBound::None { .. }));
+        let warnings = d.warnings();
+        assert_eq!(warnings.len(), 2, "{warnings:?}");
+        assert!(warnings.iter().all(|w| w.contains("not positive definite")));
+    }
+
+    #[test]
+    fn qtilde_matches_the_closed_form_of_eqns_38_and_39() {
+        let d = paper_design(&AmfcSettings::paper());
+        let (z1, z2) = (d.z1, d.z2_min);
+        let w_m2 = d.w_m_rad_per_s.powi(2);
+        let k_b = 2.0 * d.z_m * d.w_m_rad_per_s;
+        let (q11, q22) = (d.q[(0, 0)], d.q[(1, 1)]);
+        let (p12, p22) = (d.p[(0, 1)], d.p[(1, 1)]);
+        let qt = d.qtilde[0].qtilde;
+        assert_relative_eq!(qt[(0, 0)], q11 * z1 * z1, max_relative = 1e-10);
+        let q12 = p12 * k_b * (z1 * z2 - 1.0) + p22 * w_m2 * (z1 * z1 - 1.0);
+        assert_relative_eq!(qt[(0, 1)], q12, max_relative = 1e-9);
+        let q22t = q22 - (q11 + q22 * w_m2) * (1.0 - z1 * z2) / w_m2;
+        assert_relative_eq!(qt[(1, 1)], q22t, max_relative = 1e-9, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn eqn_41_p_and_printed_p_are_reported_not_rejected() {
+        // The q22 of eqn 41's bound: P = [[76.38, 0.00501], [0.00501, 0.00275]], still indefinite
+        // (eigenvalues about -0.64 and 332), and G ~ 0.28 * 0.00275 / 2.4e-5 >> 2.
+        let mut s = AmfcSettings::paper();
+        s.weight = LyapunovWeight::Q(Matrix2::new(274.0, 0.0, 0.0, 1.2988));
+        let d = paper_design(&s);
+        assert_relative_eq!(d.p[(0, 0)], 76.38, max_relative = 1e-3);
+        assert_relative_eq!(d.p[(1, 1)], 0.00275, max_relative = 2e-3);
+        assert_relative_eq!(d.qtilde[0].eigenvalues[0], -0.64, max_relative = 0.02);
+        assert!(d.fast_loop_gain > 2.0);
+        assert!(d.warnings().iter().any(|w| w.contains("G = b k p22 dt")));
+        let mut s = AmfcSettings::paper();
+        s.weight = LyapunovWeight::P(Matrix2::new(76.62, 0.005, 0.005, 0.0024));
+        let d = paper_design(&s);
+        assert_relative_eq!(d.fast_loop_gain, 0.282 * 100.0, max_relative = 3e-3);
+    }
+
+    #[test]
+    fn a_well_damped_servo_has_a_bound() {
+        // More damping opens the window of eqn 40 (RECONSTRUCTION §3: B ~ 950+ with C_t = 2.24e-13).
+        let params = ServoParams {
+            viscous_damping_n_s_per_m: 5000.0,
+            ..ServoParams::paper()
+        };
+        let servo = Servo::new(params, LoadLaw::quadratic(0.0)).unwrap();
+        let model = ReferenceModel::second_order(165.44, 0.72).unwrap();
+        let mut s = AmfcSettings::paper();
+        s.z1 = None;
+        s.z2_max = 1.0;
+        // Q with q22 at 1.5x eqn 41's bound.
+        let probe = AmfcDesign::compute(&servo, &model, &s, &Reference::step(0.015), 50e-6, 0.2, 50e-6).unwrap();
+        s.weight = LyapunovWeight::Q(Matrix2::new(274.0, 0.0, 0.0, 1.5 * probe.q22_bound));
+        let d = AmfcDesign::compute(&servo, &model, &s, &Reference::step(0.015), 50e-6, 0.2, 50e-6).unwrap();
+        assert!(d.qtilde_positive_definite(), "{:?}", d.qtilde);
+        match d.ultimate_bound {
+            UltimateBound::Exists { rho, xi_r, xi_x, .. } => {
+                assert!(rho > 0.0 && rho.is_finite());
+                assert_relative_eq!(xi_r, 0.015);
+                assert!(xi_x > 0.015);
+            }
+            other => panic!("expected a bound, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn settings_are_validated_with_their_field_names() {
+        let mut s = AmfcSettings::paper();
+        s.theta = 0.0;
+        assert_eq!(
+            s.validate().unwrap_err().to_string(),
+            "amfc.theta must be > 0 (inf for the relay) (got 0)"
+        );
+        let mut s = AmfcSettings::paper();
+        s.pressure_ratio_bound = 1.0;
+        assert_eq!(
+            s.validate().unwrap_err().to_string(),
+            "amfc.pressure_ratio_bound must be in (0, 1) (got 1)"
+        );
+        let mut s = AmfcSettings::paper();
+        s.weight = LyapunovWeight::Q(Matrix2::new(274.0, 0.0, 0.0, -1.0));
+        assert!(s.validate().unwrap_err().to_string().starts_with("amfc.q (smallest eigenvalue) must be > 0"));
+    }
+}

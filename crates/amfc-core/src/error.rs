@@ -1,0 +1,161 @@
+//! The crate's one error type, [`Error`].
+//!
+//! Variants carry numbers and dotted field names, not prose, so that the CLI and the Python module
+//! print the same message and Python can map each variant to its exception.
+
+/// Everything that can go wrong in amfc-core.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A value is outside the range the physics or the numerics allow.
+    #[error("{field} must be {bound} (got {value})")]
+    OutOfRange {
+        /// Dotted path of the offending value, as in a scenario file (`plant.mass_kg`).
+        field: String,
+        /// The bound it violates, written as a comparison (`> 0`, `finite`).
+        bound: String,
+        /// The value that was given.
+        value: f64,
+    },
+    /// Two values that must agree do not (e.g. duration / dt is not a whole number).
+    #[error("{field}: {message}")]
+    Inconsistent {
+        /// Dotted path of the value that was checked last.
+        field: String,
+        /// What is inconsistent, with the numbers.
+        message: String,
+    },
+    /// A scenario text could not be parsed (syntax, unknown key, wrong type, missing key).
+    #[error("{message}")]
+    Parse {
+        /// The parser's message, including line and column.
+        message: String,
+    },
+    /// A matrix that must be Hurwitz (every eigenvalue with negative real part) is not.
+    #[error("{what} is not Hurwitz: max real part of eigenvalues is {max_re} (must be < 0)")]
+    NotHurwitz {
+        /// Which matrix (`A_m`, `A`).
+        what: String,
+        /// Largest real part among its eigenvalues (1/s).
+        max_re: f64,
+    },
+    /// A matrix argument has the wrong shape.
+    #[error("{what} must be {expected} (got {found})")]
+    Shape {
+        /// Which argument.
+        what: String,
+        /// The expected shape, as `n x n`.
+        expected: String,
+        /// The shape found.
+        found: String,
+    },
+    /// The linear system of a Lyapunov equation is singular to working precision.
+    #[error("Lyapunov equation is singular: A has eigenvalues lambda_i + lambda_j = 0 (smallest pivot {pivot})")]
+    SingularLyapunov {
+        /// Smallest pivot found in the elimination, relative to the largest.
+        pivot: f64,
+    },
+    /// No steady state of the plant gives the requested velocity within its limits.
+    #[error(
+        "operating point v* = {velocity_m_per_s} m/s is unreachable: it needs i* = {current_ma} mA \
+         (limit {current_limit_ma} mA) and P_l* = {pressure_pa} Pa (supply {supply_pressure_pa} Pa)"
+    )]
+    UnreachableOperatingPoint {
+        /// The requested velocity (m/s).
+        velocity_m_per_s: f64,
+        /// The current it would need (mA); NaN when no current can hold it.
+        current_ma: f64,
+        /// The valve's current limit (mA).
+        current_limit_ma: f64,
+        /// The load pressure it would need (Pa).
+        pressure_pa: f64,
+        /// The supply pressure (Pa).
+        supply_pressure_pa: f64,
+    },
+    /// The simulated state became NaN or infinite.
+    #[error("simulation state became non-finite at t = {t_s} s ({what}); try a smaller simulation.dt_s")]
+    NonFinite {
+        /// Time of the step whose result is non-finite (s).
+        t_s: f64,
+        /// Which state variable.
+        what: String,
+    },
+    /// The simulated state left any physically meaningful range (a numerical blow-up).
+    #[error(
+        "simulation diverged at t = {t_s} s: {what} = {value} exceeds {limit}; \
+         RK4 at this dt may be unstable for the plant (try simulation.dt_s <= {suggested_dt_s})"
+    )]
+    Diverged {
+        /// Time of the step (s).
+        t_s: f64,
+        /// Which state variable.
+        what: String,
+        /// Its value.
+        value: f64,
+        /// The limit it crossed.
+        limit: f64,
+        /// A time step that keeps RK4 stable on the linearised plant (s).
+        suggested_dt_s: f64,
+    },
+    /// An observer (a writer at the edge) failed; the run stops.
+    #[error("{0}")]
+    Observer(String),
+    /// The run was interrupted by the user.
+    #[error("interrupted at t = {t_s} s")]
+    Interrupted {
+        /// Time reached (s).
+        t_s: f64,
+    },
+}
+
+impl Error {
+    /// Shorthand for [`Error::OutOfRange`].
+    pub fn out_of_range(field: impl Into<String>, bound: impl Into<String>, value: f64) -> Self {
+        Error::OutOfRange {
+            field: field.into(),
+            bound: bound.into(),
+            value,
+        }
+    }
+
+    /// True for errors caused by the input (a scenario or an argument), false for failed runs.
+    pub fn is_input_error(&self) -> bool {
+        !matches!(
+            self,
+            Error::NonFinite { .. }
+                | Error::Diverged { .. }
+                | Error::Observer(_)
+                | Error::Interrupted { .. }
+        )
+    }
+}
+
+/// `Result` with [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Checks that `value` is finite and `> 0`.
+pub(crate) fn check_positive(field: &str, value: f64) -> Result<f64> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(Error::out_of_range(field, "finite and > 0", value))
+    }
+}
+
+/// Checks that `value` is finite and `>= 0`.
+pub(crate) fn check_non_negative(field: &str, value: f64) -> Result<f64> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(Error::out_of_range(field, "finite and >= 0", value))
+    }
+}
+
+/// Checks that `value` is finite.
+pub(crate) fn check_finite(field: &str, value: f64) -> Result<f64> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(Error::out_of_range(field, "finite", value))
+    }
+}

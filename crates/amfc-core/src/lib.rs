@@ -1,0 +1,43 @@
+//! # amfc-core
+//!
+//! The engine of amfc: the electrohydraulic velocity servo of Yun & Cho (1988), its
+//! linearisation, the Lyapunov-based adaptive model-following controller (AMFC) and an ISE-tuned
+//! PID, a fixed-step RK4 simulation and the step-response metrics.
+//!
+//! The road from a scenario to numbers is straight:
+//! TOML -> [`scenario::Scenario`] (validated) -> [`plant::Servo`], [`model::ReferenceModel`],
+//! [`design::AmfcDesign`], [`control`] -> [`sim::Simulation`] -> [`observe::Observer`]s
+//! ([`metrics::MetricsObserver`], [`observe::MemoryRecorder`], writers at the edge).
+//!
+//! Units are SI throughout, except the valve current, which is in mA as in the paper.
+//!
+//! | module | what |
+//! |---|---|
+//! | [`plant`] | ServoParams, LoadLaw, the nonlinear right-hand side (eqns 1-4, 45) |
+//! | [`linearize`] | operating point, K_q, K_c, K_e, D, w_p, z_p, A_p, B_p (eqns 5-7) |
+//! | [`model`] | the reference model (eqn 12) |
+//! | [`lyap`] | `lyap(A, Q)`: A X + X Aᵀ + Q = 0 |
+//! | [`design`] | the AMFC design report (eqns 26-43, 29) |
+//! | [`control`] | AMFC, HGMFC, PID, open loop |
+//! | [`rk4`], [`sim`] | RK4 and the closed-loop simulation |
+//! | [`observe`], [`metrics`] | recording and scoring |
+//! | [`scenario`] | scenario files: parsing, overrides, validation, running |
+#![warn(missing_docs)]
+#![deny(clippy::float_cmp)]
+
+pub mod control;
+pub mod design;
+mod error;
+pub mod linearize;
+pub mod lyap;
+pub mod metrics;
+pub mod model;
+pub mod observe;
+pub mod plant;
+pub mod reference;
+pub mod rk4;
+pub mod scenario;
+pub mod sim;
+pub mod testing;
+
+pub use error::{Error, Result};

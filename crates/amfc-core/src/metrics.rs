@@ -1,0 +1,303 @@
+//! Step-response metrics exactly as RECONSTRUCTION §9 defines them, computed online by
+//! [`MetricsObserver`] (constant memory, so a run of any length can be scored while it streams).
+//!
+//! Samples are k = 0..=N at t_k = k dt, all metrics on y = v / r (r the nominal reference):
+//! - ss error % = (r - mean v over k >= N - round(0.020/dt)) / r * 100
+//! - rise (ms) = t(first y >= 0.9) - t(first y >= 0.1); None if y never reaches 0.9
+//! - overshoot % = max(max y - 1, 0) * 100
+//! - settling (ms, 2 %) = t_k of the smallest k with |y_j - 1| <= 0.02 for all j >= k; None if the last sample is outside
+//! - ISE = sum (r - v)^2 dt over all N + 1 samples (a rectangle sum); ISE model likewise with v_m - v; IAE = sum |r - v| dt
+//! - saturated fraction = share of samples with |u_k| >= u_max - 1e-9
+//! - ripple % = (max y - min y over k >= N - round(0.050/dt)) * 100
+//!
+//! Metrics that need y are None when r = 0.
+
+use crate::error::Result;
+use crate::observe::{Observer, RunMeta, Sample};
+
+/// The metrics of one run. `None` is a metric that does not exist (JSON null).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Metrics {
+    /// v at the last sample (m/s).
+    pub final_velocity_m_per_s: f64,
+    /// Steady-state error over the last 20 ms (% of r).
+    pub ss_error_pct: Option<f64>,
+    /// 10-90 % rise time (ms).
+    pub rise_time_ms: Option<f64>,
+    /// Overshoot (% of r).
+    pub overshoot_pct: Option<f64>,
+    /// 2 % settling time (ms).
+    pub settling_time_ms: Option<f64>,
+    /// ISE of r - v ((m/s)^2 s).
+    pub ise: f64,
+    /// ISE of v_m - v ((m/s)^2 s); None for the model's own run.
+    pub ise_model: Option<f64>,
+    /// IAE of r - v (m).
+    pub iae: f64,
+    /// Fraction of samples at the current limit; None for the model's own run.
+    pub saturated_fraction: Option<f64>,
+    /// Peak-to-peak y over the last 50 ms (% of r); None for the model's own run.
+    pub ripple_pct: Option<f64>,
+}
+
+impl Metrics {
+    /// The metric names, as JSON keys and CSV columns.
+    pub const NAMES: [&'static str; 10] = [
+        "final_velocity_m_per_s",
+        "ss_error_pct",
+        "rise_time_ms",
+        "overshoot_pct",
+        "settling_time_ms",
+        "ise",
+        "ise_model",
+        "iae",
+        "saturated_fraction",
+        "ripple_pct",
+    ];
+
+    /// The values in [`Metrics::NAMES`] order.
+    pub fn values(&self) -> [Option<f64>; 10] {
+        [
+            Some(self.final_velocity_m_per_s),
+            self.ss_error_pct,
+            self.rise_time_ms,
+            self.overshoot_pct,
+            self.settling_time_ms,
+            Some(self.ise),
+            self.ise_model,
+            Some(self.iae),
+            self.saturated_fraction,
+            self.ripple_pct,
+        ]
+    }
+
+    /// One metric by name.
+    pub fn get(&self, name: &str) -> Option<Option<f64>> {
+        let i = Self::NAMES.iter().position(|n| *n == name)?;
+        Some(self.values()[i])
+    }
+
+    /// Metrics of a recorded series (the same numbers as streaming it through [`MetricsObserver`]).
+    pub fn from_samples(samples: &[Sample], dt_s: f64, reference_m_per_s: f64, current_limit_ma: Option<f64>) -> Option<Self> {
+        let n = samples.len().checked_sub(1)?;
+        let mut m = MetricsObserver::new();
+        m.on_start(&RunMeta {
+            n_steps: n,
+            dt_s,
+            reference_m_per_s,
+            current_limit_ma,
+            samples_expected: n + 1,
+        })
+        .ok()?;
+        for (k, s) in samples.iter().enumerate() {
+            m.on_sample(k, s).ok()?;
+        }
+        m.metrics()
+    }
+}
+
+/// Scores a run as it streams by.
+#[derive(Debug, Clone, Default)]
+pub struct MetricsObserver {
+    meta: Option<RunMeta>,
+    window_20ms_start: usize,
+    window_50ms_start: usize,
+    count: usize,
+    last_v: f64,
+    sum_v_20ms: f64,
+    n_20ms: usize,
+    y_min_50ms: f64,
+    y_max_50ms: f64,
+    y_max: f64,
+    first_10_t: Option<f64>,
+    first_90_t: Option<f64>,
+    /// Time of the sample after the last one outside the 2 % band (None: never inside at the end).
+    settle_t: Option<f64>,
+    ise: f64,
+    ise_model: f64,
+    iae: f64,
+    saturated: usize,
+}
+
+impl MetricsObserver {
+    /// A fresh scorer.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The metrics, once the run has finished (None before any sample).
+    pub fn metrics(&self) -> Option<Metrics> {
+        let meta = self.meta?;
+        if self.count == 0 {
+            return None;
+        }
+        let r = meta.reference_m_per_s;
+        let has_y = r != 0.0 && r.is_finite();
+        let y = |x: f64| has_y.then_some(x);
+        let is_model = meta.current_limit_ma.is_none();
+        let mean_v = self.sum_v_20ms / self.n_20ms.max(1) as f64;
+        Some(Metrics {
+            final_velocity_m_per_s: self.last_v,
+            ss_error_pct: y((r - mean_v) / r * 100.0),
+            rise_time_ms: match (self.first_10_t, self.first_90_t) {
+                (Some(t10), Some(t90)) if has_y => Some((t90 - t10) * 1e3),
+                _ => None,
+            },
+            overshoot_pct: y(((self.y_max - 1.0) * 100.0).max(0.0)),
+            settling_time_ms: if has_y { self.settle_t.map(|t| t * 1e3) } else { None },
+            ise: self.ise,
+            ise_model: (!is_model).then_some(self.ise_model),
+            iae: self.iae,
+            saturated_fraction: meta
+                .current_limit_ma
+                .map(|_| self.saturated as f64 / self.count as f64),
+            ripple_pct: if is_model { None } else { y((self.y_max_50ms - self.y_min_50ms) * 100.0) },
+        })
+    }
+}
+
+impl Observer for MetricsObserver {
+    fn on_start(&mut self, meta: &RunMeta) -> Result<()> {
+        let n = meta.n_steps;
+        let window = |seconds: f64| n.saturating_sub((seconds / meta.dt_s).round() as usize);
+        *self = MetricsObserver {
+            meta: Some(*meta),
+            window_20ms_start: window(0.020),
+            window_50ms_start: window(0.050),
+            y_min_50ms: f64::INFINITY,
+            y_max_50ms: f64::NEG_INFINITY,
+            y_max: f64::NEG_INFINITY,
+            ..MetricsObserver::default()
+        };
+        Ok(())
+    }
+
+    #[inline]
+    fn on_sample(&mut self, k: usize, s: &Sample) -> Result<()> {
+        let Some(meta) = self.meta else {
+            return Ok(());
+        };
+        let dt = meta.dt_s;
+        let r = meta.reference_m_per_s;
+        let v = s.v_m_per_s;
+        let y = v / r;
+        self.count += 1;
+        self.last_v = v;
+        let e = s.r_m_per_s - v;
+        self.ise += e * e * dt;
+        self.iae += e.abs() * dt;
+        let em = s.v_model_m_per_s - v;
+        self.ise_model += em * em * dt;
+        if let Some(limit) = meta.current_limit_ma {
+            if s.i_ma.abs() >= limit - 1e-9 {
+                self.saturated += 1;
+            }
+        }
+        if k >= self.window_20ms_start {
+            self.sum_v_20ms += v;
+            self.n_20ms += 1;
+        }
+        if k >= self.window_50ms_start {
+            self.y_min_50ms = self.y_min_50ms.min(y);
+            self.y_max_50ms = self.y_max_50ms.max(y);
+        }
+        self.y_max = self.y_max.max(y);
+        if self.first_10_t.is_none() && y >= 0.1 {
+            self.first_10_t = Some(s.t_s);
+        }
+        if self.first_90_t.is_none() && y >= 0.9 {
+            self.first_90_t = Some(s.t_s);
+        }
+        if (y - 1.0).abs() <= 0.02 {
+            if self.settle_t.is_none() {
+                self.settle_t = Some(s.t_s);
+            }
+        } else {
+            self.settle_t = None;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn series(v: impl Fn(f64) -> f64, n: usize, dt: f64, r: f64) -> Vec<Sample> {
+        (0..=n)
+            .map(|k| {
+                let t = k as f64 * dt;
+                Sample {
+                    t_s: t,
+                    r_m_per_s: r,
+                    v_m_per_s: v(t),
+                    v_model_m_per_s: r,
+                    i_ma: if k % 4 == 0 { 15.0 } else { 3.0 },
+                    ..Sample::default()
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn first_order_response_has_the_textbook_metrics() {
+        // v = r (1 - exp(-t/tau)): rise 10-90 % = tau ln 9, settling 2 % = tau ln 50, no overshoot.
+        let (dt, n, r, tau) = (1e-5, 20000, 0.015, 0.01);
+        let s = series(|t| r * (1.0 - (-t / tau).exp()), n, dt, r);
+        let m = Metrics::from_samples(&s, dt, r, Some(15.0)).unwrap();
+        assert_relative_eq!(m.rise_time_ms.unwrap(), tau * 9f64.ln() * 1e3, epsilon = 0.011);
+        assert_relative_eq!(m.settling_time_ms.unwrap(), tau * 50f64.ln() * 1e3, epsilon = 0.011);
+        assert_eq!(m.overshoot_pct, Some(0.0));
+        // ISE of r e^{-t/tau}: r^2 tau / 2 (the rectangle sum adds r^2 dt / 2 at t = 0).
+        assert_relative_eq!(m.ise, r * r * tau / 2.0, max_relative = 2e-3);
+        assert_relative_eq!(m.iae, r * tau, max_relative = 2e-3);
+        assert_relative_eq!(m.saturated_fraction.unwrap(), 5001.0 / 20001.0, max_relative = 1e-12);
+        // At t = 0.2 s, the last 20 ms window's mean error is ~ e^{-19}, negligible.
+        assert!(m.ss_error_pct.unwrap().abs() < 1e-6);
+        // exp(-15) over the last 50 ms.
+        assert!(m.ripple_pct.unwrap() < 1e-3);
+    }
+
+    #[test]
+    fn oscillation_gives_ripple_and_overshoot_and_never_settles() {
+        let (dt, n, r) = (1e-4, 2000, 0.01);
+        let s = series(|t| r * (1.0 + 0.1 * (2.0 * std::f64::consts::PI * 50.0 * t).cos()), n, dt, r);
+        let m = Metrics::from_samples(&s, dt, r, Some(15.0)).unwrap();
+        assert_relative_eq!(m.ripple_pct.unwrap(), 20.0, max_relative = 1e-3);
+        assert_relative_eq!(m.overshoot_pct.unwrap(), 10.0, max_relative = 1e-3);
+        // The last sample is at y = 1.1, outside the band.
+        assert_eq!(m.settling_time_ms, None);
+        // y starts at 1.1: it is >= 0.1 and >= 0.9 on the first sample, so the rise time is 0.
+        assert_eq!(m.rise_time_ms, Some(0.0));
+    }
+
+    #[test]
+    fn a_response_that_never_reaches_90_percent_has_no_rise_time() {
+        let s = series(|_| 0.005, 100, 1e-3, 0.01);
+        let m = Metrics::from_samples(&s, 1e-3, 0.01, Some(15.0)).unwrap();
+        assert_eq!(m.rise_time_ms, None);
+        assert_relative_eq!(m.ss_error_pct.unwrap(), 50.0, max_relative = 1e-12);
+    }
+
+    #[test]
+    fn metrics_are_mirror_symmetric_in_the_reference() {
+        let up = series(|t| 0.015 * (1.0 - (-t / 0.01).exp()), 4000, 5e-5, 0.015);
+        let down: Vec<Sample> = up
+            .iter()
+            .map(|s| Sample {
+                r_m_per_s: -s.r_m_per_s,
+                v_m_per_s: -s.v_m_per_s,
+                v_model_m_per_s: -s.v_model_m_per_s,
+                i_ma: -s.i_ma,
+                ..*s
+            })
+            .collect();
+        let a = Metrics::from_samples(&up, 5e-5, 0.015, Some(15.0)).unwrap();
+        let b = Metrics::from_samples(&down, 5e-5, -0.015, Some(15.0)).unwrap();
+        assert_eq!(a.rise_time_ms, b.rise_time_ms);
+        assert_relative_eq!(a.ss_error_pct.unwrap(), b.ss_error_pct.unwrap(), epsilon = 1e-12);
+        assert_relative_eq!(a.ise, b.ise, max_relative = 1e-14);
+        assert_relative_eq!(a.final_velocity_m_per_s, -b.final_velocity_m_per_s);
+    }
+}

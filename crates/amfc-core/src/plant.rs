@@ -1,0 +1,324 @@
+//! The valve-controlled cylinder of Yun & Cho (1988), eqns 1-4 and 45: [`ServoParams`], [`LoadLaw`]
+//! and the nonlinear right-hand side [`Servo::derivatives`].
+//!
+//! State (v, P_l): piston velocity v (m/s, the paper's "x dot") and load pressure P_l (Pa).
+//!
+//! ```text
+//! Q_l = K_i i ssqrt(Ps - sgn(i) P_l),  |i| <= i_max                  (1)
+//! Q_l = A v + C_t P_l + V_t / (4 beta) dP_l/dt                       (2)
+//! A P_l = M dv/dt + B v + F_l                                        (3)
+//! F_l = C(t) sgn(v) |v|^n,  C(t) = C0 + C1 sin(2 pi f t)             (45)
+//! ```
+//! `ssqrt(x) = sgn(x) sqrt(|x|)`: when the valve's pressure drop reverses, so does the flow.
+
+use crate::error::{check_non_negative, check_positive, Result};
+
+/// Physical parameters of the servo (RECONSTRUCTION §2, Table 1 of the paper). SI units, current in mA.
+///
+/// Build with [`ServoParams::new`] (validates) or take [`ServoParams::paper`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ServoParams {
+    /// Piston area A (m^2); paper 1.52e-3. Typical 1e-4 .. 1e-1.
+    pub piston_area_m2: f64,
+    /// Viscous damping coefficient B (N s/m); paper 88.2. Typical 0 .. 1e5.
+    pub viscous_damping_n_s_per_m: f64,
+    /// Total leakage coefficient C_t (m^5/(N s)); paper 2.24e-13. Typical 0 .. 1e-10.
+    pub leakage_m5_per_n_s: f64,
+    /// Valve flow gain K_i (m^4/(s mA sqrt(N))), Q = K_i i sqrt(dP); paper 1.62e-9.
+    pub flow_gain: f64,
+    /// Valve current limit i_max = u_max (mA); paper 15.
+    pub current_limit_ma: f64,
+    /// Moving mass M (kg); paper 53.4.
+    pub mass_kg: f64,
+    /// Supply pressure Ps (Pa); paper 6.86e6 (70 kgf/cm^2).
+    pub supply_pressure_pa: f64,
+    /// Total trapped oil volume V_t of both chambers and lines (m^3); paper 1.79e-3.
+    pub total_volume_m3: f64,
+    /// Effective bulk modulus beta of the oil (Pa); paper 3.43e8.
+    pub bulk_modulus_pa: f64,
+}
+
+impl ServoParams {
+    /// The paper's servo (RECONSTRUCTION §2; B, C_t and K_i reconstructed).
+    pub const fn paper() -> Self {
+        ServoParams {
+            piston_area_m2: 1.52e-3,
+            viscous_damping_n_s_per_m: 88.2,
+            leakage_m5_per_n_s: 2.24e-13,
+            flow_gain: 1.62e-9,
+            current_limit_ma: 15.0,
+            mass_kg: 53.4,
+            supply_pressure_pa: 6.86e6,
+            total_volume_m3: 1.79e-3,
+            bulk_modulus_pa: 3.43e8,
+        }
+    }
+
+    /// Validates every field: finite everywhere, `> 0` where the physics needs it, `>= 0` for B and C_t.
+    /// The error names the field as in a scenario file (`plant.mass_kg`).
+    pub fn validate(&self) -> Result<()> {
+        check_positive("plant.piston_area_m2", self.piston_area_m2)?;
+        check_non_negative("plant.viscous_damping_n_s_per_m", self.viscous_damping_n_s_per_m)?;
+        check_non_negative("plant.leakage_m5_per_n_s", self.leakage_m5_per_n_s)?;
+        check_positive("plant.flow_gain", self.flow_gain)?;
+        check_positive("plant.current_limit_ma", self.current_limit_ma)?;
+        check_positive("plant.mass_kg", self.mass_kg)?;
+        check_positive("plant.supply_pressure_pa", self.supply_pressure_pa)?;
+        check_positive("plant.total_volume_m3", self.total_volume_m3)?;
+        check_positive("plant.bulk_modulus_pa", self.bulk_modulus_pa)?;
+        Ok(())
+    }
+
+    /// Hydraulic natural frequency in the paper's form, w_p = sqrt(4 beta A^2 / (V_t M)) (rad/s).
+    pub fn hydraulic_natural_frequency_rad_per_s(&self) -> f64 {
+        (4.0 * self.bulk_modulus_pa * self.piston_area_m2.powi(2)
+            / (self.total_volume_m3 * self.mass_kg))
+            .sqrt()
+    }
+
+    /// Valve load flow Q_l (m^3/s) of eqn 1 at current `i_ma` (clamped to +-i_max) and load pressure `p_l_pa`.
+    #[inline]
+    pub fn load_flow_m3_per_s(&self, i_ma: f64, p_l_pa: f64) -> f64 {
+        let i = i_ma.clamp(-self.current_limit_ma, self.current_limit_ma);
+        let drop = self.supply_pressure_pa - sign(i) * p_l_pa;
+        self.flow_gain * i * signed_sqrt(drop)
+    }
+}
+
+/// `sgn(x)` with `sgn(0) = 0` (unlike `f64::signum`, which gives 1 at +0).
+#[inline]
+pub fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+/// `sgn(x) sqrt(|x|)`: the orifice law's root that reverses the flow with the pressure drop.
+#[inline]
+pub fn signed_sqrt(x: f64) -> f64 {
+    if x >= 0.0 {
+        x.sqrt()
+    } else {
+        -(-x).sqrt()
+    }
+}
+
+/// The load force law of eqn 45: F_l = C(t) sgn(v) |v|^n, opposing the motion,
+/// with a coefficient C(t) = C0 + C1 sin(2 pi f t).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoadLaw {
+    /// Mean coefficient C0 (N/(m/s)^n); the paper's 4.9e6 at n = 2 is N s^2/m^2. `>= 0`.
+    pub coefficient: f64,
+    /// Exponent n of |v| (dimensionless); the paper's 2. `> 0`.
+    pub exponent: f64,
+    /// Amplitude C1 of the coefficient's sinusoidal part (N/(m/s)^n); `>= 0`, at most C0 keeps C(t) >= 0.
+    pub amplitude: f64,
+    /// Frequency f of the coefficient's sinusoidal part (Hz); `>= 0`. The paper's Fig. 5 uses 20 Hz.
+    pub frequency_hz: f64,
+}
+
+impl LoadLaw {
+    /// A constant coefficient `coefficient` with the paper's exponent n = 2.
+    pub const fn quadratic(coefficient: f64) -> Self {
+        LoadLaw {
+            coefficient,
+            exponent: 2.0,
+            amplitude: 0.0,
+            frequency_hz: 0.0,
+        }
+    }
+
+    /// Validates: finite, C0 >= 0, n > 0, C1 >= 0, f >= 0. The names are the scenario's `load.*` keys.
+    pub fn validate(&self) -> Result<()> {
+        check_non_negative("load.coefficient", self.coefficient)?;
+        check_positive("load.exponent", self.exponent)?;
+        check_non_negative("load.amplitude", self.amplitude)?;
+        check_non_negative("load.frequency_hz", self.frequency_hz)?;
+        Ok(())
+    }
+
+    /// C(t) (N/(m/s)^n).
+    #[inline]
+    pub fn coefficient_at(&self, t_s: f64) -> f64 {
+        if self.amplitude == 0.0 {
+            self.coefficient
+        } else {
+            self.coefficient
+                + self.amplitude * (2.0 * std::f64::consts::PI * self.frequency_hz * t_s).sin()
+        }
+    }
+
+    /// F_l (N) at velocity `v_m_per_s` for the coefficient `c` (from [`LoadLaw::coefficient_at`]).
+    #[inline]
+    pub fn force_with_coefficient_n(&self, c: f64, v_m_per_s: f64) -> f64 {
+        if v_m_per_s == 0.0 {
+            return 0.0;
+        }
+        let magnitude = if self.exponent == 2.0 {
+            v_m_per_s * v_m_per_s
+        } else {
+            v_m_per_s.abs().powf(self.exponent)
+        };
+        c * sign(v_m_per_s) * magnitude
+    }
+
+    /// F_l (N) at time `t_s` and velocity `v_m_per_s`.
+    #[inline]
+    pub fn force_n(&self, t_s: f64, v_m_per_s: f64) -> f64 {
+        self.force_with_coefficient_n(self.coefficient_at(t_s), v_m_per_s)
+    }
+}
+
+/// Plant state: piston velocity and load pressure.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlantState {
+    /// Piston velocity v (m/s).
+    pub v_m_per_s: f64,
+    /// Load pressure P_l (Pa).
+    pub p_l_pa: f64,
+}
+
+/// The servo: its parameters and the load that acts on it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Servo {
+    /// Physical parameters.
+    pub params: ServoParams,
+    /// Load law F_l(t, v).
+    pub load: LoadLaw,
+}
+
+impl Servo {
+    /// Validates both parts and wraps them.
+    pub fn new(params: ServoParams, load: LoadLaw) -> Result<Self> {
+        params.validate()?;
+        load.validate()?;
+        Ok(Servo { params, load })
+    }
+
+    /// Piston acceleration dv/dt (m/s^2) from eqn 3: (A P_l - B v - F_l) / M.
+    #[inline]
+    pub fn acceleration_m_per_s2(&self, t_s: f64, x: PlantState) -> f64 {
+        let p = &self.params;
+        let f_l = self.load.force_n(t_s, x.v_m_per_s);
+        (p.piston_area_m2 * x.p_l_pa - p.viscous_damping_n_s_per_m * x.v_m_per_s - f_l) / p.mass_kg
+    }
+
+    /// Right-hand side of eqns 1-3: (dv/dt in m/s^2, dP_l/dt in Pa/s) at time `t_s`, state `x`,
+    /// valve current `i_ma` (clamped to +-i_max).
+    #[inline]
+    pub fn derivatives(&self, t_s: f64, x: PlantState, i_ma: f64) -> (f64, f64) {
+        let p = &self.params;
+        let q_l = p.load_flow_m3_per_s(i_ma, x.p_l_pa);
+        let dp = 4.0 * p.bulk_modulus_pa / p.total_volume_m3
+            * (q_l - p.piston_area_m2 * x.v_m_per_s - p.leakage_m5_per_n_s * x.p_l_pa);
+        (self.acceleration_m_per_s2(t_s, x), dp)
+    }
+
+    /// Stored energy E = M v^2 / 2 + V_t P_l^2 / (8 beta) (J): kinetic plus compressed oil.
+    /// With zero current dE/dt = -B v^2 - C_t P_l^2 - F_l v <= 0.
+    pub fn stored_energy_j(&self, x: PlantState) -> f64 {
+        let p = &self.params;
+        0.5 * p.mass_kg * x.v_m_per_s.powi(2)
+            + p.total_volume_m3 * x.p_l_pa.powi(2) / (8.0 * p.bulk_modulus_pa)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn paper_params_validate_and_give_the_printed_hydraulic_frequency() {
+        let p = ServoParams::paper();
+        p.validate().unwrap();
+        // RECONSTRUCTION §3: w_p = 182.11 rad/s.
+        assert_relative_eq!(p.hydraulic_natural_frequency_rad_per_s(), 182.11, max_relative = 5e-5);
+    }
+
+    #[test]
+    fn validation_names_the_field_the_bound_and_the_value() {
+        let mut p = ServoParams::paper();
+        p.mass_kg = -2.0;
+        assert_eq!(
+            p.validate().unwrap_err().to_string(),
+            "plant.mass_kg must be finite and > 0 (got -2)"
+        );
+        let mut p = ServoParams::paper();
+        p.leakage_m5_per_n_s = f64::NAN;
+        assert_eq!(
+            p.validate().unwrap_err().to_string(),
+            "plant.leakage_m5_per_n_s must be finite and >= 0 (got NaN)"
+        );
+        let mut p = ServoParams::paper();
+        p.leakage_m5_per_n_s = 0.0;
+        p.viscous_damping_n_s_per_m = 0.0;
+        p.validate().unwrap();
+        let load = LoadLaw {
+            exponent: 0.0,
+            ..LoadLaw::quadratic(1.0)
+        };
+        assert_eq!(
+            load.validate().unwrap_err().to_string(),
+            "load.exponent must be finite and > 0 (got 0)"
+        );
+    }
+
+    #[test]
+    fn orifice_flow_follows_eqn_1_and_saturates_the_current() {
+        let p = ServoParams::paper();
+        let q = p.load_flow_m3_per_s(5.0, 1.0e6);
+        assert_relative_eq!(q, 1.62e-9 * 5.0 * (5.86e6f64).sqrt(), max_relative = 1e-14);
+        // Negative current: the drop is Ps + P_l.
+        let q = p.load_flow_m3_per_s(-5.0, 1.0e6);
+        assert_relative_eq!(q, -1.62e-9 * 5.0 * (7.86e6f64).sqrt(), max_relative = 1e-14);
+        // Clamped at i_max.
+        assert_relative_eq!(
+            p.load_flow_m3_per_s(40.0, 0.0),
+            p.load_flow_m3_per_s(15.0, 0.0),
+            max_relative = 1e-15
+        );
+        // Load pressure beyond supply reverses the flow (signed root).
+        let q = p.load_flow_m3_per_s(5.0, 8.86e6);
+        assert_relative_eq!(q, -1.62e-9 * 5.0 * (2.0e6f64).sqrt(), max_relative = 1e-14);
+        assert_eq!(p.load_flow_m3_per_s(0.0, 3.0e6), 0.0);
+    }
+
+    #[test]
+    fn load_opposes_motion_with_a_time_varying_coefficient() {
+        let load = LoadLaw {
+            coefficient: 4.9e6,
+            exponent: 2.0,
+            amplitude: 0.98e6,
+            frequency_hz: 20.0,
+        };
+        assert_relative_eq!(load.force_n(0.0, 0.01), 490.0, max_relative = 1e-14);
+        assert_relative_eq!(load.force_n(0.0, -0.01), -490.0, max_relative = 1e-14);
+        // Quarter period of 20 Hz: C = C0 + C1.
+        assert_relative_eq!(load.force_n(0.0125, 0.01), 588.0, max_relative = 1e-12);
+        let cubic = LoadLaw {
+            exponent: 3.0,
+            ..LoadLaw::quadratic(2.0)
+        };
+        assert_relative_eq!(cubic.force_n(0.0, -0.5), -0.25, max_relative = 1e-14);
+    }
+
+    #[test]
+    fn right_hand_side_matches_eqns_2_and_3_by_hand() {
+        let servo = Servo::new(ServoParams::paper(), LoadLaw::quadratic(4.9e6)).unwrap();
+        let x = PlantState {
+            v_m_per_s: 0.01,
+            p_l_pa: 2.0e5,
+        };
+        let (dv, dp) = servo.derivatives(0.0, x, 6.0);
+        let expect_dv = (1.52e-3 * 2.0e5 - 88.2 * 0.01 - 4.9e6 * 1e-4) / 53.4;
+        let q = 1.62e-9 * 6.0 * (6.86e6f64 - 2.0e5).sqrt();
+        let expect_dp = 4.0 * 3.43e8 / 1.79e-3 * (q - 1.52e-3 * 0.01 - 2.24e-13 * 2.0e5);
+        assert_relative_eq!(dv, expect_dv, max_relative = 1e-14);
+        assert_relative_eq!(dp, expect_dp, max_relative = 1e-14);
+    }
+}

@@ -1,0 +1,146 @@
+//! The velocity reference r(t) fed to the reference model and to the PID: [`Reference`].
+
+use crate::error::{check_finite, check_non_negative, check_positive, Result};
+
+/// A velocity command r(t) (m/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Reference {
+    /// r = `velocity_m_per_s` for t >= `start_s`, 0 before (the paper: 0.015 m/s from t = 0).
+    Step {
+        /// Step height (m/s).
+        velocity_m_per_s: f64,
+        /// Step time (s).
+        start_s: f64,
+    },
+    /// r = `rate_m_per_s2` t, until it reaches `velocity_m_per_s` (in magnitude), then constant.
+    Ramp {
+        /// Slope (m/s^2); its sign is taken from `velocity_m_per_s`.
+        rate_m_per_s2: f64,
+        /// Final velocity (m/s).
+        velocity_m_per_s: f64,
+    },
+    /// r = `offset_m_per_s` + `amplitude_m_per_s` sin(2 pi f t).
+    Sine {
+        /// Mean (m/s).
+        offset_m_per_s: f64,
+        /// Amplitude (m/s).
+        amplitude_m_per_s: f64,
+        /// Frequency f (Hz).
+        frequency_hz: f64,
+    },
+}
+
+impl Reference {
+    /// A step to `velocity_m_per_s` at t = 0.
+    pub const fn step(velocity_m_per_s: f64) -> Self {
+        Reference::Step {
+            velocity_m_per_s,
+            start_s: 0.0,
+        }
+    }
+
+    /// Validates the reference's numbers (finite, rates > 0, frequencies >= 0).
+    pub fn validate(&self) -> Result<()> {
+        match *self {
+            Reference::Step {
+                velocity_m_per_s,
+                start_s,
+            } => {
+                check_finite("reference.velocity_m_per_s", velocity_m_per_s)?;
+                check_non_negative("reference.start_s", start_s)?;
+            }
+            Reference::Ramp {
+                rate_m_per_s2,
+                velocity_m_per_s,
+            } => {
+                check_positive("reference.rate_m_per_s2", rate_m_per_s2)?;
+                check_finite("reference.velocity_m_per_s", velocity_m_per_s)?;
+            }
+            Reference::Sine {
+                offset_m_per_s,
+                amplitude_m_per_s,
+                frequency_hz,
+            } => {
+                check_finite("reference.offset_m_per_s", offset_m_per_s)?;
+                check_non_negative("reference.amplitude_m_per_s", amplitude_m_per_s)?;
+                check_non_negative("reference.frequency_hz", frequency_hz)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// r(t) (m/s).
+    #[inline]
+    pub fn at(&self, t_s: f64) -> f64 {
+        match *self {
+            Reference::Step {
+                velocity_m_per_s,
+                start_s,
+            } => {
+                if t_s >= start_s {
+                    velocity_m_per_s
+                } else {
+                    0.0
+                }
+            }
+            Reference::Ramp {
+                rate_m_per_s2,
+                velocity_m_per_s,
+            } => (rate_m_per_s2 * t_s).min(velocity_m_per_s.abs()) * velocity_m_per_s.signum(),
+            Reference::Sine {
+                offset_m_per_s,
+                amplitude_m_per_s,
+                frequency_hz,
+            } => {
+                offset_m_per_s
+                    + amplitude_m_per_s * (2.0 * std::f64::consts::PI * frequency_hz * t_s).sin()
+            }
+        }
+    }
+
+    /// The value the metrics normalise by (y = v / r): the final commanded velocity (m/s).
+    pub fn nominal_m_per_s(&self) -> f64 {
+        match *self {
+            Reference::Step {
+                velocity_m_per_s, ..
+            }
+            | Reference::Ramp {
+                velocity_m_per_s, ..
+            } => velocity_m_per_s,
+            Reference::Sine { offset_m_per_s, .. } => offset_m_per_s,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shapes_evaluate_as_documented() {
+        let s = Reference::Step {
+            velocity_m_per_s: 0.015,
+            start_s: 0.01,
+        };
+        assert_eq!(s.at(0.0), 0.0);
+        assert_eq!(s.at(0.01), 0.015);
+        let r = Reference::Ramp {
+            rate_m_per_s2: 1.0,
+            velocity_m_per_s: -0.015,
+        };
+        assert!((r.at(0.005) + 0.005).abs() < 1e-15);
+        assert!((r.at(1.0) + 0.015).abs() < 1e-15);
+        let w = Reference::Sine {
+            offset_m_per_s: 0.01,
+            amplitude_m_per_s: 0.002,
+            frequency_hz: 10.0,
+        };
+        assert!((w.at(0.025) - 0.012).abs() < 1e-12);
+        assert!(Reference::Ramp {
+            rate_m_per_s2: 0.0,
+            velocity_m_per_s: 0.01
+        }
+        .validate()
+        .is_err());
+    }
+}
