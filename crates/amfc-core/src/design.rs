@@ -68,7 +68,11 @@ impl AmfcSettings {
     /// Validates the settings on their own (the checks that need the plant are in [`AmfcDesign::compute`]).
     pub fn validate(&self) -> Result<()> {
         if !(self.theta > 0.0) {
-            return Err(Error::out_of_range("amfc.theta", "> 0 (inf for the relay)", self.theta));
+            return Err(Error::out_of_range(
+                "amfc.theta",
+                "> 0 (inf for the relay)",
+                self.theta,
+            ));
         }
         if let Some(xi_b) = self.xi_b {
             check_non_negative("amfc.xi_b", xi_b)?;
@@ -79,7 +83,11 @@ impl AmfcSettings {
         check_positive("amfc.z2_max", self.z2_max)?;
         let c_p = self.pressure_ratio_bound;
         if !(c_p > 0.0 && c_p < 1.0) {
-            return Err(Error::out_of_range("amfc.pressure_ratio_bound", "in (0, 1)", c_p));
+            return Err(Error::out_of_range(
+                "amfc.pressure_ratio_bound",
+                "in (0, 1)",
+                c_p,
+            ));
         }
         let (name, m) = match &self.weight {
             LyapunovWeight::Q(q) => ("amfc.q", q),
@@ -281,14 +289,22 @@ impl AmfcDesign {
             let qt = q - (p * da + da.transpose() * p);
             let qt = (qt + qt.transpose()) * 0.5;
             let e = qt.symmetric_eigenvalues();
-            let (lo, hi) = if e[0] <= e[1] { (e[0], e[1]) } else { (e[1], e[0]) };
+            let (lo, hi) = if e[0] <= e[1] {
+                (e[0], e[1])
+            } else {
+                (e[1], e[0])
+            };
             QtildeAt {
                 z2,
                 qtilde: qt,
                 eigenvalues: [lo, hi],
             }
         };
-        let qtilde = [qtilde_at(z2_min), qtilde_at(1.0), qtilde_at(settings.z2_max)];
+        let qtilde = [
+            qtilde_at(z2_min),
+            qtilde_at(1.0),
+            qtilde_at(settings.z2_max),
+        ];
         let theta = settings.theta;
         let margin = k_a - xi_b;
         let effective_gain = if margin <= 0.0 {
@@ -320,16 +336,15 @@ impl AmfcDesign {
         } else if !(effective_gain > 0.0) || effective_gain.is_infinite() {
             UltimateBound::None {
                 reason: if effective_gain.is_infinite() {
-                    "the relay (theta = inf) has no unsaturated region, where the bound is derived".into()
+                    "the relay (theta = inf) has no unsaturated region, where the bound is derived"
+                        .into()
                 } else {
                     format!("xi_b = {xi_b} >= w_m^2 = {k_a}: the law gives u = 0")
                 },
             }
         } else {
             let (xi_r, xi_x) = model_extent(model, reference, dt_s, duration_s);
-            let row = |z2: f64| {
-                Vector2::new((z1 * z1 - 1.0) * k_a, (z1 * z2 - 1.0) * k_b).norm()
-            };
+            let row = |z2: f64| Vector2::new((z1 * z1 - 1.0) * k_a, (z1 * z2 - 1.0) * k_b).norm();
             let xi_a = row(z2_min).max(row(settings.z2_max));
             let c = k_a * xi_r + xi_a * xi_x;
             let b_min = w_p * w_p * k_q_min / area;
@@ -422,7 +437,12 @@ impl AmfcDesign {
 }
 
 /// (max |r|, max ||x_m||) over the model's RK4 response to `reference` for `duration_s`, sampled every `dt_s`.
-fn model_extent(model: &ReferenceModel, reference: &Reference, dt_s: f64, duration_s: f64) -> (f64, f64) {
+fn model_extent(
+    model: &ReferenceModel,
+    reference: &Reference,
+    dt_s: f64,
+    duration_s: f64,
+) -> (f64, f64) {
     let steps = (duration_s / dt_s).round() as usize;
     let mut x = Vector2::zeros();
     let mut f = |t: f64, x: &Vector2<f64>| model.derivative(*x, reference.at(t));
@@ -446,8 +466,16 @@ mod tests {
     fn paper_design(settings: &AmfcSettings) -> AmfcDesign {
         let servo = Servo::new(ServoParams::paper(), LoadLaw::quadratic(4.9e6)).unwrap();
         let model = ReferenceModel::second_order(165.44, 0.72).unwrap();
-        AmfcDesign::compute(&servo, &model, settings, &Reference::step(0.015), 50e-6, 0.2, 50e-6)
-            .unwrap()
+        AmfcDesign::compute(
+            &servo,
+            &model,
+            settings,
+            &Reference::step(0.015),
+            50e-6,
+            0.2,
+            50e-6,
+        )
+        .unwrap()
     }
 
     #[test]
@@ -530,12 +558,32 @@ mod tests {
         s.z1 = None;
         s.z2_max = 1.0;
         // Q with q22 at 1.5x eqn 41's bound.
-        let probe = AmfcDesign::compute(&servo, &model, &s, &Reference::step(0.015), 50e-6, 0.2, 50e-6).unwrap();
+        let probe = AmfcDesign::compute(
+            &servo,
+            &model,
+            &s,
+            &Reference::step(0.015),
+            50e-6,
+            0.2,
+            50e-6,
+        )
+        .unwrap();
         s.weight = LyapunovWeight::Q(Matrix2::new(274.0, 0.0, 0.0, 1.5 * probe.q22_bound));
-        let d = AmfcDesign::compute(&servo, &model, &s, &Reference::step(0.015), 50e-6, 0.2, 50e-6).unwrap();
+        let d = AmfcDesign::compute(
+            &servo,
+            &model,
+            &s,
+            &Reference::step(0.015),
+            50e-6,
+            0.2,
+            50e-6,
+        )
+        .unwrap();
         assert!(d.qtilde_positive_definite(), "{:?}", d.qtilde);
         match d.ultimate_bound {
-            UltimateBound::Exists { rho, xi_r, xi_x, .. } => {
+            UltimateBound::Exists {
+                rho, xi_r, xi_x, ..
+            } => {
                 assert!(rho > 0.0 && rho.is_finite());
                 assert_relative_eq!(xi_r, 0.015);
                 assert!(xi_x > 0.015);
@@ -560,6 +608,10 @@ mod tests {
         );
         let mut s = AmfcSettings::paper();
         s.weight = LyapunovWeight::Q(Matrix2::new(274.0, 0.0, 0.0, -1.0));
-        assert!(s.validate().unwrap_err().to_string().starts_with("amfc.q (smallest eigenvalue) must be > 0"));
+        assert!(s
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .starts_with("amfc.q (smallest eigenvalue) must be > 0"));
     }
 }

@@ -6,9 +6,10 @@
 /// Everything that can go wrong in amfc-core.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
+#[allow(clippy::float_cmp)]
 pub enum Error {
     /// A value is outside the range the physics or the numerics allow.
-    #[error("{field} must be {bound} (got {value})")]
+    #[error("{field} must be {bound} (got {})", Num(*.value))]
     OutOfRange {
         /// Dotted path of the offending value, as in a scenario file (`plant.mass_kg`).
         field: String,
@@ -25,14 +26,19 @@ pub enum Error {
         /// What is inconsistent, with the numbers.
         message: String,
     },
-    /// A scenario text could not be parsed (syntax, unknown key, wrong type, missing key).
-    #[error("{message}")]
+    /// A scenario text could not be parsed: a TOML syntax error (with its line and column), or an
+    /// unknown, missing or mistyped key (with its dotted path).
+    #[error("{}{message}", location(*.line, *.column))]
     Parse {
-        /// The parser's message, including line and column.
+        /// 1-based line of a syntax error, when known.
+        line: Option<usize>,
+        /// 1-based column of a syntax error, when known.
+        column: Option<usize>,
+        /// What is wrong.
         message: String,
     },
     /// A matrix that must be Hurwitz (every eigenvalue with negative real part) is not.
-    #[error("{what} is not Hurwitz: max real part of eigenvalues is {max_re} (must be < 0)")]
+    #[error("{what} is not Hurwitz: max real part of eigenvalues is {} (must be < 0)", Num(*.max_re))]
     NotHurwitz {
         /// Which matrix (`A_m`, `A`).
         what: String,
@@ -57,8 +63,8 @@ pub enum Error {
     },
     /// No steady state of the plant gives the requested velocity within its limits.
     #[error(
-        "operating point v* = {velocity_m_per_s} m/s is unreachable: it needs i* = {current_ma} mA \
-         (limit {current_limit_ma} mA) and P_l* = {pressure_pa} Pa (supply {supply_pressure_pa} Pa)"
+        "operating point v* = {} m/s is unreachable: it needs i* = {} mA (limit {} mA) and P_l* = {} Pa (supply {} Pa)",
+        Num(*.velocity_m_per_s), Num(*.current_ma), Num(*.current_limit_ma), Num(*.pressure_pa), Num(*.supply_pressure_pa)
     )]
     UnreachableOperatingPoint {
         /// The requested velocity (m/s).
@@ -73,7 +79,7 @@ pub enum Error {
         supply_pressure_pa: f64,
     },
     /// The simulated state became NaN or infinite.
-    #[error("simulation state became non-finite at t = {t_s} s ({what}); try a smaller simulation.dt_s")]
+    #[error("simulation state became non-finite at t = {} s ({what}); try a smaller simulation.dt_s", Num(*.t_s))]
     NonFinite {
         /// Time of the step whose result is non-finite (s).
         t_s: f64,
@@ -82,8 +88,8 @@ pub enum Error {
     },
     /// The simulated state left any physically meaningful range (a numerical blow-up).
     #[error(
-        "simulation diverged at t = {t_s} s: {what} = {value} exceeds {limit}; \
-         RK4 at this dt may be unstable for the plant (try simulation.dt_s <= {suggested_dt_s})"
+        "simulation diverged at t = {} s: {what} = {} exceeds {}; RK4 at this dt may be unstable for the plant (try simulation.dt_s <= {})",
+        Num(*.t_s), Num(*.value), Num(*.limit), Num(*.suggested_dt_s)
     )]
     Diverged {
         /// Time of the step (s).
@@ -101,7 +107,7 @@ pub enum Error {
     #[error("{0}")]
     Observer(String),
     /// The run was interrupted by the user.
-    #[error("interrupted at t = {t_s} s")]
+    #[error("interrupted at t = {} s", Num(*.t_s))]
     Interrupted {
         /// Time reached (s).
         t_s: f64,
@@ -118,6 +124,15 @@ impl Error {
         }
     }
 
+    /// A parse error without a location.
+    pub fn parse(message: impl Into<String>) -> Self {
+        Error::Parse {
+            line: None,
+            column: None,
+            message: message.into(),
+        }
+    }
+
     /// True for errors caused by the input (a scenario or an argument), false for failed runs.
     pub fn is_input_error(&self) -> bool {
         !matches!(
@@ -127,6 +142,34 @@ impl Error {
                 | Error::Observer(_)
                 | Error::Interrupted { .. }
         )
+    }
+}
+
+fn location(line: Option<usize>, column: Option<usize>) -> String {
+    match (line, column) {
+        (Some(l), Some(c)) => format!("line {l}, column {c}: "),
+        (Some(l), None) => format!("line {l}: "),
+        _ => String::new(),
+    }
+}
+
+/// Displays an f64 the way a scenario file would write it: plain for 1e-4 <= |x| < 1e15, with an
+/// exponent otherwise (`2.24e-13`, not `0.000000000000224`), and the shortest digits that round-trip.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let x = self.0;
+        if x.is_nan() {
+            write!(f, "NaN")
+        } else if x.is_infinite() {
+            write!(f, "{}", if x > 0.0 { "inf" } else { "-inf" })
+        } else if x == 0.0 || (1e-4..1e15).contains(&x.abs()) {
+            write!(f, "{x}")
+        } else {
+            write!(f, "{x:e}")
+        }
     }
 }
 

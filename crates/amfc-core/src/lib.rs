@@ -40,4 +40,4 @@ pub mod scenario;
 pub mod sim;
 pub mod testing;
 
-pub use error::{Error, Result};
+pub use error::{Error, Num, Result};

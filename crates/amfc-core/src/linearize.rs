@@ -209,7 +209,13 @@ mod tests {
 
     #[test]
     fn linearisation_matches_finite_differences_of_the_nonlinear_plant() {
-        for &(c, v) in &[(4.9e6, 0.015), (0.0, 0.015), (9.8e6, 0.01), (4.9e6, -0.012), (0.0, 0.0)] {
+        for &(c, v) in &[
+            (4.9e6, 0.015),
+            (0.0, 0.015),
+            (9.8e6, 0.01),
+            (4.9e6, -0.012),
+            (0.0, 0.0),
+        ] {
             check_against_finite_differences(&servo(c), v);
         }
     }
@@ -240,7 +246,10 @@ mod tests {
     fn unreachable_operating_points_say_what_they_would_need() {
         // 0.1 m/s at C = 9.8e6 needs 98 kN, far beyond A Ps = 10.4 kN.
         let err = linearize(&servo(9.8e6), 0.1).unwrap_err();
-        assert!(matches!(err, Error::UnreachableOperatingPoint { .. }), "{err}");
+        assert!(
+            matches!(err, Error::UnreachableOperatingPoint { .. }),
+            "{err}"
+        );
         // At C = 0, 0.05 m/s needs a current above 15 mA.
         let err = operating_point(&servo(0.0), 0.05).unwrap_err();
         match err {
@@ -252,7 +261,15 @@ mod tests {
     #[test]
     fn reference_velocity_needs_the_currents_of_reconstruction_section_2() {
         // "v_ref = 0.015 needs 5.4 mA at C = 0 and 6.1 mA at C = 9.8e6".
-        assert_relative_eq!(operating_point(&servo(0.0), 0.015).unwrap().current_ma, 5.4, max_relative = 0.01);
-        assert_relative_eq!(operating_point(&servo(9.8e6), 0.015).unwrap().current_ma, 6.1, max_relative = 0.01);
+        assert_relative_eq!(
+            operating_point(&servo(0.0), 0.015).unwrap().current_ma,
+            5.4,
+            max_relative = 0.01
+        );
+        assert_relative_eq!(
+            operating_point(&servo(9.8e6), 0.015).unwrap().current_ma,
+            6.1,
+            max_relative = 0.01
+        );
     }
 }

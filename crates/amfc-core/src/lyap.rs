@@ -87,9 +87,7 @@ pub fn lyap(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     if !(pivot > 1e-14) {
         return Err(Error::SingularLyapunov { pivot });
     }
-    let mut x = lu
-        .solve(&rhs)
-        .ok_or(Error::SingularLyapunov { pivot })?;
+    let mut x = lu.solve(&rhs).ok_or(Error::SingularLyapunov { pivot })?;
     // One step of iterative refinement.
     let r = &rhs - &k * &x;
     if let Some(dx) = lu.solve(&r) {
@@ -141,7 +139,11 @@ mod tests {
 
     #[test]
     fn scalar_case_is_minus_q_over_two_a() {
-        let x = lyap(&DMatrix::from_element(1, 1, -4.0), &DMatrix::from_element(1, 1, 2.0)).unwrap();
+        let x = lyap(
+            &DMatrix::from_element(1, 1, -4.0),
+            &DMatrix::from_element(1, 1, 2.0),
+        )
+        .unwrap();
         assert_relative_eq!(x[(0, 0)], 0.25, max_relative = 1e-15);
     }
 
@@ -155,7 +157,10 @@ mod tests {
         let err = lyap(&marginal, &q).unwrap_err();
         assert!(matches!(err, Error::NotHurwitz { .. }), "{err}");
         let err = lyap(&DMatrix::zeros(2, 3), &q).unwrap_err();
-        assert_eq!(err.to_string(), "A must be square, n x n with 1 <= n <= 16 (got 2 x 3)");
+        assert_eq!(
+            err.to_string(),
+            "A must be square, n x n with 1 <= n <= 16 (got 2 x 3)"
+        );
         let err = lyap(&DMatrix::identity(3, 3).scale(-1.0), &q).unwrap_err();
         assert_eq!(err.to_string(), "Q must be 3 x 3 (got 2 x 2)");
         let mut nan = DMatrix::identity(2, 2).scale(-1.0);
@@ -184,7 +189,10 @@ mod tests {
                         d[(1, 1)] = d[(0, 0)];
                     }
                     let s = DMatrix::identity(n, n) + DMatrix::from_vec(n, n, perturb);
-                    let s_inv = s.clone().try_inverse().expect("near-identity S is invertible");
+                    let s_inv = s
+                        .clone()
+                        .try_inverse()
+                        .expect("near-identity S is invertible");
                     let a = &s * d * s_inv;
                     let g = DMatrix::from_vec(n, n, g);
                     let q = &g * g.transpose() + DMatrix::identity(n, n).scale(0.1);

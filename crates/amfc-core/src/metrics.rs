@@ -78,7 +78,12 @@ impl Metrics {
     }
 
     /// Metrics of a recorded series (the same numbers as streaming it through [`MetricsObserver`]).
-    pub fn from_samples(samples: &[Sample], dt_s: f64, reference_m_per_s: f64, current_limit_ma: Option<f64>) -> Option<Self> {
+    pub fn from_samples(
+        samples: &[Sample],
+        dt_s: f64,
+        reference_m_per_s: f64,
+        current_limit_ma: Option<f64>,
+    ) -> Option<Self> {
         let n = samples.len().checked_sub(1)?;
         let mut m = MetricsObserver::new();
         m.on_start(&RunMeta {
@@ -144,14 +149,22 @@ impl MetricsObserver {
                 _ => None,
             },
             overshoot_pct: y(((self.y_max - 1.0) * 100.0).max(0.0)),
-            settling_time_ms: if has_y { self.settle_t.map(|t| t * 1e3) } else { None },
+            settling_time_ms: if has_y {
+                self.settle_t.map(|t| t * 1e3)
+            } else {
+                None
+            },
             ise: self.ise,
             ise_model: (!is_model).then_some(self.ise_model),
             iae: self.iae,
             saturated_fraction: meta
                 .current_limit_ma
                 .map(|_| self.saturated as f64 / self.count as f64),
-            ripple_pct: if is_model { None } else { y((self.y_max_50ms - self.y_min_50ms) * 100.0) },
+            ripple_pct: if is_model {
+                None
+            } else {
+                y((self.y_max_50ms - self.y_min_50ms) * 100.0)
+            },
         })
     }
 }
@@ -246,13 +259,25 @@ mod tests {
         let (dt, n, r, tau) = (1e-5, 20000, 0.015, 0.01);
         let s = series(|t| r * (1.0 - (-t / tau).exp()), n, dt, r);
         let m = Metrics::from_samples(&s, dt, r, Some(15.0)).unwrap();
-        assert_relative_eq!(m.rise_time_ms.unwrap(), tau * 9f64.ln() * 1e3, epsilon = 0.011);
-        assert_relative_eq!(m.settling_time_ms.unwrap(), tau * 50f64.ln() * 1e3, epsilon = 0.011);
+        assert_relative_eq!(
+            m.rise_time_ms.unwrap(),
+            tau * 9f64.ln() * 1e3,
+            epsilon = 0.011
+        );
+        assert_relative_eq!(
+            m.settling_time_ms.unwrap(),
+            tau * 50f64.ln() * 1e3,
+            epsilon = 0.011
+        );
         assert_eq!(m.overshoot_pct, Some(0.0));
         // ISE of r e^{-t/tau}: r^2 tau / 2 (the rectangle sum adds r^2 dt / 2 at t = 0).
         assert_relative_eq!(m.ise, r * r * tau / 2.0, max_relative = 2e-3);
         assert_relative_eq!(m.iae, r * tau, max_relative = 2e-3);
-        assert_relative_eq!(m.saturated_fraction.unwrap(), 5001.0 / 20001.0, max_relative = 1e-12);
+        assert_relative_eq!(
+            m.saturated_fraction.unwrap(),
+            5001.0 / 20001.0,
+            max_relative = 1e-12
+        );
         // At t = 0.2 s, the last 20 ms window's mean error is ~ e^{-19}, negligible.
         assert!(m.ss_error_pct.unwrap().abs() < 1e-6);
         // exp(-15) over the last 50 ms.
@@ -262,7 +287,12 @@ mod tests {
     #[test]
     fn oscillation_gives_ripple_and_overshoot_and_never_settles() {
         let (dt, n, r) = (1e-4, 2000, 0.01);
-        let s = series(|t| r * (1.0 + 0.1 * (2.0 * std::f64::consts::PI * 50.0 * t).cos()), n, dt, r);
+        let s = series(
+            |t| r * (1.0 + 0.1 * (2.0 * std::f64::consts::PI * 50.0 * t).cos()),
+            n,
+            dt,
+            r,
+        );
         let m = Metrics::from_samples(&s, dt, r, Some(15.0)).unwrap();
         assert_relative_eq!(m.ripple_pct.unwrap(), 20.0, max_relative = 1e-3);
         assert_relative_eq!(m.overshoot_pct.unwrap(), 10.0, max_relative = 1e-3);
@@ -296,7 +326,11 @@ mod tests {
         let a = Metrics::from_samples(&up, 5e-5, 0.015, Some(15.0)).unwrap();
         let b = Metrics::from_samples(&down, 5e-5, -0.015, Some(15.0)).unwrap();
         assert_eq!(a.rise_time_ms, b.rise_time_ms);
-        assert_relative_eq!(a.ss_error_pct.unwrap(), b.ss_error_pct.unwrap(), epsilon = 1e-12);
+        assert_relative_eq!(
+            a.ss_error_pct.unwrap(),
+            b.ss_error_pct.unwrap(),
+            epsilon = 1e-12
+        );
         assert_relative_eq!(a.ise, b.ise, max_relative = 1e-14);
         assert_relative_eq!(a.final_velocity_m_per_s, -b.final_velocity_m_per_s);
     }

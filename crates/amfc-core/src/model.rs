@@ -101,7 +101,11 @@ mod tests {
     #[test]
     fn second_order_has_the_requested_frequency_and_damping() {
         let m = ReferenceModel::second_order(165.44, 0.72).unwrap();
-        assert_relative_eq!(m.natural_frequency_rad_per_s(), 165.44, max_relative = 1e-15);
+        assert_relative_eq!(
+            m.natural_frequency_rad_per_s(),
+            165.44,
+            max_relative = 1e-15
+        );
         assert_relative_eq!(m.damping_ratio(), 0.72, max_relative = 1e-15);
         // Unit DC gain: the steady state of dx/dt = 0 is x = [r, 0].
         let x = Vector2::new(0.015, 0.0);
@@ -111,16 +115,23 @@ mod tests {
     #[test]
     fn rejects_bad_parameters_and_non_hurwitz_matrices() {
         assert_eq!(
-            ReferenceModel::second_order(-1.0, 0.7).unwrap_err().to_string(),
+            ReferenceModel::second_order(-1.0, 0.7)
+                .unwrap_err()
+                .to_string(),
             "model.natural_frequency_rad_per_s must be finite and > 0 (got -1)"
         );
         assert_eq!(
-            ReferenceModel::second_order(100.0, 0.0).unwrap_err().to_string(),
+            ReferenceModel::second_order(100.0, 0.0)
+                .unwrap_err()
+                .to_string(),
             "model.damping_ratio must be finite and > 0 (got 0)"
         );
         let err = ReferenceModel::new(Matrix2::new(0.0, 1.0, -4.0, 1.0), Vector2::new(0.0, 4.0))
             .unwrap_err();
-        assert!(matches!(err, Error::NotHurwitz { max_re, .. } if (max_re - 0.5).abs() < 1e-12), "{err}");
+        assert!(
+            matches!(err, Error::NotHurwitz { max_re, .. } if (max_re - 0.5).abs() < 1e-12),
+            "{err}"
+        );
         assert!(err.to_string().starts_with("A_m is not Hurwitz"));
         let err = ReferenceModel::new(Matrix2::new(1.0, 1.0, -4.0, -1.0), Vector2::new(0.0, 4.0))
             .unwrap_err();

@@ -58,7 +58,10 @@ impl ServoParams {
     /// The error names the field as in a scenario file (`plant.mass_kg`).
     pub fn validate(&self) -> Result<()> {
         check_positive("plant.piston_area_m2", self.piston_area_m2)?;
-        check_non_negative("plant.viscous_damping_n_s_per_m", self.viscous_damping_n_s_per_m)?;
+        check_non_negative(
+            "plant.viscous_damping_n_s_per_m",
+            self.viscous_damping_n_s_per_m,
+        )?;
         check_non_negative("plant.leakage_m5_per_n_s", self.leakage_m5_per_n_s)?;
         check_positive("plant.flow_gain", self.flow_gain)?;
         check_positive("plant.current_limit_ma", self.current_limit_ma)?;
@@ -237,7 +240,11 @@ mod tests {
         let p = ServoParams::paper();
         p.validate().unwrap();
         // RECONSTRUCTION §3: w_p = 182.11 rad/s.
-        assert_relative_eq!(p.hydraulic_natural_frequency_rad_per_s(), 182.11, max_relative = 5e-5);
+        assert_relative_eq!(
+            p.hydraulic_natural_frequency_rad_per_s(),
+            182.11,
+            max_relative = 5e-5
+        );
     }
 
     #[test]

@@ -10,7 +10,12 @@ use nalgebra::SVector;
 
 /// One RK4 step of `dx/dt = f(t, x)` from `(t_s, x)` over `h_s` seconds.
 #[inline(always)]
-pub fn rk4_step<const N: usize, F>(f: &mut F, t_s: f64, x: &SVector<f64, N>, h_s: f64) -> SVector<f64, N>
+pub fn rk4_step<const N: usize, F>(
+    f: &mut F,
+    t_s: f64,
+    x: &SVector<f64, N>,
+    h_s: f64,
+) -> SVector<f64, N>
 where
     F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>,
 {

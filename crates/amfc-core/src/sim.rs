@@ -176,7 +176,13 @@ impl<'a, C: Controller> Simulation<'a, C> {
         let dp = 4.0 * p.bulk_modulus_pa / p.total_volume_m3
             * (q_l - p.piston_area_m2 * x[0] - p.leakage_m5_per_n_s * x[1]);
         let dxm = self.model.derivative(Vector2::new(x[2], x[3]), r);
-        SimState::new(a, dp, dxm[0], dxm[1], self.controller.integral_rate(r - x[0], u_ma))
+        SimState::new(
+            a,
+            dp,
+            dxm[0],
+            dxm[1],
+            self.controller.integral_rate(r - x[0], u_ma),
+        )
     }
 
     /// Runs from the zero state (v = P_l = 0, x_m = 0, ∫e = 0) over the grid, giving `observer`
@@ -352,8 +358,14 @@ impl RunawayLimits {
 pub fn stable_dt_s(servo: &Servo) -> f64 {
     let p = &servo.params;
     let stiff = 4.0 * p.bulk_modulus_pa / p.total_volume_m3;
-    let k_e = p.leakage_m5_per_n_s + p.flow_gain * p.current_limit_ma / (2.0 * p.supply_pressure_pa.sqrt());
-    let b = p.viscous_damping_n_s_per_m + if servo.load.exponent <= 1.0 { servo.load.coefficient + servo.load.amplitude } else { 0.0 };
+    let k_e = p.leakage_m5_per_n_s
+        + p.flow_gain * p.current_limit_ma / (2.0 * p.supply_pressure_pa.sqrt());
+    let b = p.viscous_damping_n_s_per_m
+        + if servo.load.exponent <= 1.0 {
+            servo.load.coefficient + servo.load.amplitude
+        } else {
+            0.0
+        };
     let a0 = stiff / p.mass_kg * (p.piston_area_m2.powi(2) + k_e * b);
     let a1 = b / p.mass_kg + stiff * k_e;
     // Roots of s^2 + a1 s + a0; the larger magnitude.
@@ -407,7 +419,11 @@ mod tests {
         };
         let err = sim.run(&mut MemoryRecorder::new()).unwrap_err();
         match &err {
-            Error::Diverged { t_s, suggested_dt_s, .. } => {
+            Error::Diverged {
+                t_s,
+                suggested_dt_s,
+                ..
+            } => {
                 assert!(*t_s > 0.0 && *t_s <= 0.2);
                 assert!(*suggested_dt_s < 1e-3);
             }

@@ -48,7 +48,15 @@ impl Amfc {
 
     /// Directly from the gains: f_e = `p12` e1 + `p22` e2, w_m^2 (1/s^2), xi_b (1/s^2), theta (> 0,
     /// inf for the relay) and u_max (mA).
-    pub fn new(p12: f64, p22: f64, w_m2: f64, xi_b: f64, theta: f64, u_max_ma: f64, law: AmfcLaw) -> Result<Self> {
+    pub fn new(
+        p12: f64,
+        p22: f64,
+        w_m2: f64,
+        xi_b: f64,
+        theta: f64,
+        u_max_ma: f64,
+        law: AmfcLaw,
+    ) -> Result<Self> {
         for (name, x) in [("amfc.p12", p12), ("amfc.p22", p22), ("model.w_m^2", w_m2)] {
             if !x.is_finite() {
                 return Err(Error::out_of_range(name, "finite", x));
@@ -56,7 +64,11 @@ impl Amfc {
         }
         check_non_negative("amfc.xi_b", xi_b)?;
         if !(theta > 0.0) {
-            return Err(Error::out_of_range("amfc.theta", "> 0 (inf for the relay)", theta));
+            return Err(Error::out_of_range(
+                "amfc.theta",
+                "> 0 (inf for the relay)",
+                theta,
+            ));
         }
         check_positive("plant.current_limit_ma", u_max_ma)?;
         Ok(Amfc {
@@ -129,33 +141,71 @@ mod tests {
             let u_neg = c.current_ma(&input(-e1, 0.0));
             assert!((u_pos + u_neg).abs() < 1e-12, "not odd at e1 = {e1}");
             let expect = (k * 0.005 * e1).clamp(-15.0, 15.0);
-            assert!((u_pos - expect).abs() < 1e-9 * expect.abs().max(1.0), "{u_pos} vs {expect}");
+            assert!(
+                (u_pos - expect).abs() < 1e-9 * expect.abs().max(1.0),
+                "{u_pos} vs {expect}"
+            );
         }
         assert_eq!(c.current_ma(&input(0.0, 0.0)), 0.0);
     }
 
     #[test]
     fn dead_zone_when_xi_b_exceeds_w_m_squared() {
-        let c = Amfc::new(0.005, 2.4e-5, 27370.0, 30000.0, 100.0, 15.0, AmfcLaw::Linear).unwrap();
+        let c = Amfc::new(
+            0.005,
+            2.4e-5,
+            27370.0,
+            30000.0,
+            100.0,
+            15.0,
+            AmfcLaw::Linear,
+        )
+        .unwrap();
         assert_eq!(c.current_ma(&input(1e-3, 0.0)), 0.0);
-        let relay = Amfc::new(0.005, 2.4e-5, 27370.0, 30000.0, 100.0, 15.0, AmfcLaw::Relay).unwrap();
+        let relay =
+            Amfc::new(0.005, 2.4e-5, 27370.0, 30000.0, 100.0, 15.0, AmfcLaw::Relay).unwrap();
         assert_eq!(relay.current_ma(&input(1e-3, 0.0)), 0.0);
     }
 
     #[test]
     fn infinite_theta_is_the_relay() {
-        let inf = Amfc::new(0.005, 2.4e-5, 27370.0, 1946.1, f64::INFINITY, 15.0, AmfcLaw::Linear).unwrap();
+        let inf = Amfc::new(
+            0.005,
+            2.4e-5,
+            27370.0,
+            1946.1,
+            f64::INFINITY,
+            15.0,
+            AmfcLaw::Linear,
+        )
+        .unwrap();
         let relay = Amfc::new(0.005, 2.4e-5, 27370.0, 1946.1, 100.0, 15.0, AmfcLaw::Relay).unwrap();
         for &e1 in &[1e-9, -1e-9, 1e-3, -2e-3] {
-            assert_eq!(inf.current_ma(&input(e1, 0.0)), relay.current_ma(&input(e1, 0.0)));
+            assert_eq!(
+                inf.current_ma(&input(e1, 0.0)),
+                relay.current_ma(&input(e1, 0.0))
+            );
         }
         assert_eq!(inf.current_ma(&input(0.0, 0.0)), 0.0);
     }
 
     #[test]
     fn rejects_bad_gains() {
-        let err = Amfc::new(0.005, 2.4e-5, 27370.0, 1946.1, -1.0, 15.0, AmfcLaw::Linear).unwrap_err();
-        assert_eq!(err.to_string(), "amfc.theta must be > 0 (inf for the relay) (got -1)");
-        assert!(Amfc::new(f64::NAN, 2.4e-5, 27370.0, 1946.1, 1.0, 15.0, AmfcLaw::Linear).is_err());
+        let err =
+            Amfc::new(0.005, 2.4e-5, 27370.0, 1946.1, -1.0, 15.0, AmfcLaw::Linear).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "amfc.theta must be > 0 (inf for the relay) (got -1)"
+        );
+        assert!(Amfc::new(
+            f64::NAN,
+            2.4e-5,
+            27370.0,
+            1946.1,
+            1.0,
+            15.0,
+            AmfcLaw::Linear
+        )
+        .is_err());
     }
 }

@@ -92,7 +92,15 @@ mod tests {
 
     #[test]
     fn pid_terms_and_saturation() {
-        let pid = Pid::new(PidGains { kp: 100.0, ki: 10.0, kd: 2.0 }, 15.0).unwrap();
+        let pid = Pid::new(
+            PidGains {
+                kp: 100.0,
+                ki: 10.0,
+                kd: 2.0,
+            },
+            15.0,
+        )
+        .unwrap();
         let input = ControlInput {
             r_m_per_s: 0.015,
             v_m_per_s: 0.01,
@@ -122,8 +130,24 @@ mod tests {
 
     #[test]
     fn rejects_negative_or_nan_gains() {
-        let err = Pid::new(PidGains { kp: -1.0, ki: 0.0, kd: 0.0 }, 15.0).unwrap_err();
+        let err = Pid::new(
+            PidGains {
+                kp: -1.0,
+                ki: 0.0,
+                kd: 0.0,
+            },
+            15.0,
+        )
+        .unwrap_err();
         assert_eq!(err.to_string(), "pid.kp must be finite and >= 0 (got -1)");
-        assert!(Pid::new(PidGains { kp: 1.0, ki: f64::NAN, kd: 0.0 }, 15.0).is_err());
+        assert!(Pid::new(
+            PidGains {
+                kp: 1.0,
+                ki: f64::NAN,
+                kd: 0.0
+            },
+            15.0
+        )
+        .is_err());
     }
 }

@@ -1,0 +1,3 @@
+//! Integration tests of amfc-core on the paper's scenarios (RECONSTRUCTION §6, §9).
+
+mod paper;
