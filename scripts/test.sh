@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Runs every test of amfc: the Rust workspace (unit, integration, CLI end-to-end, doc tests), then
+# the Python module built from this checkout in a fresh venv, and the pytest suites.
+# Usage: scripts/test.sh        (from anywhere; needs only Rust and Python 3.9+)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$(pwd)
+
+echo "== cargo test --workspace"
+cargo test --workspace
+
+echo "== building the amfc binary for the end-to-end tests"
+cargo build -p amfc-cli --release
+export AMFC_BIN="$root/target/release/amfc"
+
+echo "== Python: venv, module from the checkout, test packages"
+python3 -m venv .venv
+.venv/bin/python -m pip install --quiet --upgrade pip
+.venv/bin/python -m pip install --quiet ./crates/amfc-py
+.venv/bin/python -m pip install --quiet pytest scipy pandas mcap
+
+echo "== pytest"
+.venv/bin/python -m pytest crates/amfc-py/tests tests
