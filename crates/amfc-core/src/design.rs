@@ -458,6 +458,7 @@ fn model_extent(
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact results (0, limits, copies) are compared exactly
 mod tests {
     use super::*;
     use crate::plant::{LoadLaw, ServoParams};

@@ -24,6 +24,8 @@
 //! | [`scenario`] | scenario files: parsing, overrides, validation, running |
 #![warn(missing_docs)]
 #![deny(clippy::float_cmp)]
+// `!(x > 0.0)` is deliberate throughout: it rejects NaN as well as the out-of-range values.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod control;
 pub mod design;

@@ -143,6 +143,7 @@ pub fn linearize(servo: &Servo, v_m_per_s: f64) -> Result<Linearization> {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact results (0, limits, copies) are compared exactly
 mod tests {
     use super::*;
     use crate::plant::{LoadLaw, PlantState, ServoParams};

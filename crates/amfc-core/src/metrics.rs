@@ -233,6 +233,7 @@ impl Observer for MetricsObserver {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact results (0, limits, copies) are compared exactly
 mod tests {
     use super::*;
     use approx::assert_relative_eq;

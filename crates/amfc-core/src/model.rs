@@ -94,6 +94,7 @@ impl ReferenceModel {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact results (0, limits, copies) are compared exactly
 mod tests {
     use super::*;
     use approx::assert_relative_eq;

@@ -161,6 +161,8 @@ impl LoadLaw {
         if v_m_per_s == 0.0 {
             return 0.0;
         }
+        // Exact match on purpose: n = 2 (the paper's) takes a multiply instead of powf.
+        #[allow(clippy::float_cmp)]
         let magnitude = if self.exponent == 2.0 {
             v_m_per_s * v_m_per_s
         } else {
@@ -231,6 +233,7 @@ impl Servo {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact results (0, limits, copies) are compared exactly
 mod tests {
     use super::*;
     use approx::assert_relative_eq;

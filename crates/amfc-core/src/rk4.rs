@@ -28,6 +28,7 @@ where
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact results (0, limits, copies) are compared exactly
 mod tests {
     use super::*;
     use crate::testing::{first_order_lag, mass_spring_damper};

@@ -874,6 +874,7 @@ pub fn describe_error(origin: &str, err: &Error) -> String {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact results (0, limits, copies) are compared exactly
 mod tests {
     use super::*;
 

@@ -379,6 +379,7 @@ pub fn stable_dt_s(servo: &Servo) -> f64 {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact results (0, limits, copies) are compared exactly
 mod tests {
     use super::*;
     use crate::control::{Pid, PidGains};

@@ -119,6 +119,7 @@ impl Controller for Amfc {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact results (0, limits, copies) are compared exactly
 mod tests {
     use super::*;
     use nalgebra::Vector2;

@@ -42,6 +42,7 @@ struct Row {
     ripple: Option<f64>,
 }
 
+#[allow(clippy::too_many_arguments)] // one argument per column of the table
 const fn row(
     fig: &'static str,
     kind: ControllerKind,
