@@ -151,9 +151,9 @@ pub struct Simulation<'a, C> {
 }
 
 impl<'a, C: Controller> Simulation<'a, C> {
-    /// What the controller measures at (t, x).
+    /// What the controller measures at (t, x): r(t), v, dv/dt from eqn 3, x_m and ∫e.
     #[inline(always)]
-    fn input(&self, t_s: f64, x: &SimState) -> ControlInput {
+    pub fn input(&self, t_s: f64, x: &SimState) -> ControlInput {
         let plant = PlantState {
             v_m_per_s: x[0],
             p_l_pa: x[1],
@@ -212,27 +212,7 @@ impl<'a, C: Controller> Simulation<'a, C> {
             if k == n {
                 break;
             }
-            x = match self.timing.sampling {
-                Sampling::Held => {
-                    let mut f = |ts: f64, xs: &SimState| {
-                        let plant = PlantState {
-                            v_m_per_s: xs[0],
-                            p_l_pa: xs[1],
-                        };
-                        let a = self.servo.acceleration_m_per_s2(ts, plant);
-                        self.derivative(xs, self.reference.at(ts), a, u)
-                    };
-                    rk4_step(&mut f, t, &x, dt)
-                }
-                Sampling::PerStage => {
-                    let mut f = |ts: f64, xs: &SimState| {
-                        let inp = self.input(ts, xs);
-                        let us = self.controller.current_ma(&inp);
-                        self.derivative(xs, inp.r_m_per_s, inp.a_m_per_s2, us)
-                    };
-                    rk4_step(&mut f, t, &x, dt)
-                }
-            };
+            x = self.step(t, &x, u);
             limits.check(t + dt, &x, self.servo, dt)?;
         }
         observer.on_finish()?;
@@ -240,6 +220,35 @@ impl<'a, C: Controller> Simulation<'a, C> {
             t_s: n as f64 * dt,
             x,
         })
+    }
+
+    /// One RK4 step of dt from (t, x). With held sampling the current `u_ma` (computed by the
+    /// controller at the start of the controller period) is applied in all four stages; with
+    /// per-stage sampling the controller is evaluated in each stage and `u_ma` is ignored.
+    #[inline(always)]
+    pub fn step(&self, t_s: f64, x: &SimState, u_ma: f64) -> SimState {
+        let dt = self.timing.dt_s;
+        match self.timing.sampling {
+            Sampling::Held => {
+                let mut f = |ts: f64, xs: &SimState| {
+                    let plant = PlantState {
+                        v_m_per_s: xs[0],
+                        p_l_pa: xs[1],
+                    };
+                    let a = self.servo.acceleration_m_per_s2(ts, plant);
+                    self.derivative(xs, self.reference.at(ts), a, u_ma)
+                };
+                rk4_step(&mut f, t_s, x, dt)
+            }
+            Sampling::PerStage => {
+                let mut f = |ts: f64, xs: &SimState| {
+                    let inp = self.input(ts, xs);
+                    let us = self.controller.current_ma(&inp);
+                    self.derivative(xs, inp.r_m_per_s, inp.a_m_per_s2, us)
+                };
+                rk4_step(&mut f, t_s, x, dt)
+            }
+        }
     }
 
     #[inline(always)]

@@ -1,0 +1,108 @@
+//! Criterion benchmarks of amfc-core on the paper's 50 us step (fig4a parameters).
+//!
+//! `cargo bench -p amfc-core` (or `cargo bench`); the targets are in docs/performance.md.
+
+use std::hint::black_box;
+use std::path::PathBuf;
+
+use amfc_core::control::{AnyController, Controller};
+use amfc_core::lyap::lyap;
+use amfc_core::observe::NoObserver;
+use amfc_core::plant::PlantState;
+use amfc_core::scenario::{ControllerKind, Scenario};
+use amfc_core::sim::{SimState, Simulation};
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use nalgebra::DMatrix;
+
+fn fig4a() -> Scenario {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/fig4a.toml");
+    let text = std::fs::read_to_string(path).expect("scenarios/fig4a.toml");
+    Scenario::parse(&text, "fig4a", &[]).expect("fig4a is valid")
+}
+
+/// A state in the middle of fig4a's transient, so the square roots and the load are non-trivial.
+fn mid_state() -> SimState {
+    SimState::new(0.012, 1.2e6, 0.0148, 0.35, 1.1e-3)
+}
+
+fn plant(c: &mut Criterion) {
+    let s = fig4a();
+    let x = PlantState {
+        v_m_per_s: 0.012,
+        p_l_pa: 1.2e6,
+    };
+    c.bench_function("plant_rhs_servo2", |b| {
+        b.iter(|| {
+            s.servo
+                .derivatives(black_box(0.01), black_box(x), black_box(6.0))
+        })
+    });
+}
+
+fn step(c: &mut Criterion) {
+    let s = fig4a();
+    for kind in [ControllerKind::Amfc, ControllerKind::Pid] {
+        let controller: AnyController = s.controller(kind).unwrap().unwrap();
+        let sim = Simulation {
+            servo: &s.servo,
+            model: &s.model,
+            reference: &s.reference,
+            controller,
+            timing: s.timing,
+        };
+        // One closed-loop step as the run does it: measure, control, RK4 over dt.
+        c.bench_function(&format!("closed_loop_rk4_step_{kind}_state5"), |b| {
+            b.iter_batched(
+                mid_state,
+                |x| {
+                    let input = sim.input(black_box(0.01), &x);
+                    let u = sim.controller.current_ma(&input);
+                    sim.step(0.01, &x, u)
+                },
+                BatchSize::SmallInput,
+            )
+        });
+    }
+}
+
+fn full_run(c: &mut Criterion) {
+    let s = fig4a();
+    for kind in [
+        ControllerKind::Amfc,
+        ControllerKind::Pid,
+        ControllerKind::Model,
+    ] {
+        c.bench_function(&format!("fig4a_run_4000_steps_{kind}"), |b| {
+            b.iter(|| s.simulate(black_box(kind), &mut NoObserver).unwrap())
+        });
+    }
+}
+
+fn design(c: &mut Criterion) {
+    let s = fig4a();
+    c.bench_function("amfc_design_report_fig4a", |b| {
+        b.iter(|| black_box(&s).design().unwrap())
+    });
+}
+
+fn lyapunov(c: &mut Criterion) {
+    for n in [2usize, 6] {
+        // A stable, non-normal test matrix: -2 I plus a strictly upper part, and Q = I.
+        let a = DMatrix::from_fn(n, n, |i, j| match i.cmp(&j) {
+            std::cmp::Ordering::Equal => -2.0 - i as f64,
+            std::cmp::Ordering::Less => 0.5,
+            std::cmp::Ordering::Greater => 0.0,
+        });
+        let q = DMatrix::identity(n, n);
+        c.bench_function(&format!("lyap_{n}x{n}"), |b| {
+            b.iter_batched(
+                || (a.clone(), q.clone()),
+                |(a, q)| lyap(&a, &q).unwrap(),
+                BatchSize::SmallInput,
+            )
+        });
+    }
+}
+
+criterion_group!(benches, plant, step, full_run, design, lyapunov);
+criterion_main!(benches);
