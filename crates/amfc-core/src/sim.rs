@@ -362,19 +362,19 @@ impl RunawayLimits {
     }
 }
 
-/// A time step that keeps RK4 stable on the plant linearised at rest: |lambda| dt <= 1 for its
-/// fastest eigenvalue (RK4's stability region reaches about 2.8 along both axes).
+/// A time step that keeps RK4 stable on the plant linearised at rest and on the load's damping
+/// at the free velocity: |lambda| dt <= 1 for the fastest eigenvalue (RK4's stability region
+/// reaches about 2.8 along both axes), so it is a conservative suggestion.
 pub fn stable_dt_s(servo: &Servo) -> f64 {
     let p = &servo.params;
+    let l = &servo.load;
     let stiff = 4.0 * p.bulk_modulus_pa / p.total_volume_m3;
     let k_e = p.leakage_m5_per_n_s
         + p.flow_gain * p.current_limit_ma / (2.0 * p.supply_pressure_pa.sqrt());
-    let b = p.viscous_damping_n_s_per_m
-        + if servo.load.exponent <= 1.0 {
-            servo.load.coefficient + servo.load.amplitude
-        } else {
-            0.0
-        };
+    // The fastest the piston can go with the valve fully open and no load (m/s).
+    let v_free = p.flow_gain * p.current_limit_ma * p.supply_pressure_pa.sqrt() / p.piston_area_m2;
+    let load_damping = l.exponent * (l.coefficient + l.amplitude) * v_free.powf(l.exponent - 1.0);
+    let b = p.viscous_damping_n_s_per_m + load_damping;
     let a0 = stiff / p.mass_kg * (p.piston_area_m2.powi(2) + k_e * b);
     let a1 = b / p.mass_kg + stiff * k_e;
     // Roots of s^2 + a1 s + a0; the larger magnitude.
