@@ -35,11 +35,13 @@ pub mod lyap;
 pub mod metrics;
 pub mod model;
 pub mod observe;
+pub mod optimize;
 pub mod plant;
 pub mod reference;
 pub mod rk4;
 pub mod scenario;
 pub mod sim;
 pub mod testing;
+pub mod tune;
 
 pub use error::{Error, Num, Result};

@@ -1,0 +1,474 @@
+//! ISE tuning of the PID (RECONSTRUCTION §5): [`tune_pid`] minimises the ISE of r - v over the
+//! scenario's horizon (the rectangle sum of RECONSTRUCTION §9, [`Metrics::ise`]) with
+//! [`Rosenbrock`]'s rotating-coordinates search, as the paper did; [`tune_pid_nelder_mead`] does
+//! the same with [`NelderMead`] as a cross-check.
+//!
+//! Both search over log10(Kp, KI, Kd), which keeps the gains positive, from (1e3, 1e4, 1):
+//! Rosenbrock with first steps of 0.1 decade, Nelder-Mead with SciPy's default simplex
+//! ([`TuneSettings::paper`]). On `scenarios/fig4a.toml` these reproduce RECONSTRUCTION §5 to
+//! every printed digit, evaluation and stage counts included. Every evaluation runs the scenario's
+//! PID (its plant, load, reference, time grid, sampling and anti-windup setting) with the trial
+//! gains; a run that fails (diverges, or becomes non-finite) costs +inf. The result,
+//! [`PidTuning`], renders the `[pid]` block to paste into a scenario file
+//! ([`PidTuning::to_toml`]).
+//!
+//! [`Metrics::ise`]: crate::metrics::Metrics::ise
+
+use crate::control::PidGains;
+use crate::error::{Error, Result};
+use crate::observe::NoObserver;
+use crate::optimize::{CostFunction, Minimum, NelderMead, Rosenbrock, StopReason};
+use crate::scenario::{ControllerKind, Scenario};
+
+/// Which search produced a [`PidTuning`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum TuneMethod {
+    /// Rosenbrock's rotating coordinates ([`Rosenbrock`]).
+    Rosenbrock,
+    /// The Nelder-Mead simplex ([`NelderMead`]).
+    NelderMead,
+}
+
+impl TuneMethod {
+    /// A short snake_case name, as in JSON output.
+    pub fn name(&self) -> &'static str {
+        match self {
+            TuneMethod::Rosenbrock => "rosenbrock",
+            TuneMethod::NelderMead => "nelder_mead",
+        }
+    }
+}
+
+/// Where the tuning starts and how each search is set up.
+///
+/// ```
+/// # use amfc_core::control::PidGains;
+/// # use amfc_core::optimize::Rosenbrock;
+/// # use amfc_core::tune::TuneSettings;
+/// # fn main() -> amfc_core::Result<()> {
+/// let settings = TuneSettings::paper()
+///     .with_start(PidGains { kp: 1e4, ki: 1e4, kd: 0.1 })?
+///     .with_rosenbrock(Rosenbrock::new(vec![0.2; 3])?.with_max_evaluations(300)?)?;
+/// assert_eq!(settings.rosenbrock().max_evaluations(), 300);
+/// assert!(TuneSettings::paper().with_rosenbrock(Rosenbrock::new(vec![0.1; 2])?).is_err());
+/// # Ok(())
+/// # }
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct TuneSettings {
+    start: PidGains,
+    rosenbrock: Rosenbrock,
+    nelder_mead: NelderMead,
+}
+
+impl Default for TuneSettings {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+impl TuneSettings {
+    /// RECONSTRUCTION §5: start at Kp = 1e3 mA/(m/s), KI = 1e4 mA/m, Kd = 1 mA s^2/m, i.e.
+    /// log10 gains (3, 4, 0).
+    /// - Rosenbrock: first steps 0.1 decade, expansion 2, contraction -0.5, tolerances 1e-6
+    ///   (decade), at most 1500 evaluations ([`Rosenbrock::new`]).
+    /// - Nelder-Mead: SciPy's defaults at that start ([`NelderMead::scipy`]: a simplex of 5 %
+    ///   of the log10 gains, i.e. steps (0.15, 0.2, 0.00025) decade, `xatol = 1e-4` decade,
+    ///   at most 600 evaluations), as in the reconstruction's cross-check.
+    pub fn paper() -> Self {
+        let start = PidGains {
+            kp: 1e3,
+            ki: 1e4,
+            kd: 1.0,
+        };
+        let x0 = log10_gains(&start);
+        // The defaults below pass their own validation.
+        let rosenbrock = Rosenbrock::new(vec![0.1; 3]).expect("valid Rosenbrock defaults");
+        let nelder_mead = NelderMead::scipy(&x0).expect("valid Nelder-Mead defaults");
+        TuneSettings {
+            start,
+            rosenbrock,
+            nelder_mead,
+        }
+    }
+
+    /// The start gains: each finite and > 0, since the search is on their logarithms.
+    ///
+    /// The Nelder-Mead simplex keeps its steps; for SciPy's simplex at the new start, pass
+    /// [`NelderMead::scipy`] of its log10 gains to [`TuneSettings::with_nelder_mead`].
+    pub fn with_start(mut self, start: PidGains) -> Result<Self> {
+        for (field, value) in [
+            ("tune.start.kp", start.kp),
+            ("tune.start.ki", start.ki),
+            ("tune.start.kd", start.kd),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(Error::out_of_range(field, "finite and > 0", value));
+            }
+        }
+        self.start = start;
+        Ok(self)
+    }
+
+    /// The Rosenbrock search, over 3 dimensions (log10 Kp, KI, Kd; steps in decades).
+    pub fn with_rosenbrock(mut self, rosenbrock: Rosenbrock) -> Result<Self> {
+        check_dimension("rosenbrock.initial_steps", rosenbrock.dimension())?;
+        self.rosenbrock = rosenbrock;
+        Ok(self)
+    }
+
+    /// The Nelder-Mead search, over 3 dimensions (log10 Kp, KI, Kd; steps in decades).
+    pub fn with_nelder_mead(mut self, nelder_mead: NelderMead) -> Result<Self> {
+        check_dimension("nelder_mead.initial_steps", nelder_mead.dimension())?;
+        self.nelder_mead = nelder_mead;
+        Ok(self)
+    }
+
+    /// The start gains.
+    pub fn start(&self) -> PidGains {
+        self.start
+    }
+
+    /// The Rosenbrock search.
+    pub fn rosenbrock(&self) -> &Rosenbrock {
+        &self.rosenbrock
+    }
+
+    /// The Nelder-Mead search.
+    pub fn nelder_mead(&self) -> &NelderMead {
+        &self.nelder_mead
+    }
+}
+
+fn log10_gains(g: &PidGains) -> [f64; 3] {
+    [g.kp.log10(), g.ki.log10(), g.kd.log10()]
+}
+
+fn check_dimension(what: &str, n: usize) -> Result<()> {
+    if n == 3 {
+        Ok(())
+    } else {
+        Err(Error::Shape {
+            what: what.into(),
+            expected: "3 entries (log10 of kp, ki, kd)".into(),
+            found: format!("{n} entries"),
+        })
+    }
+}
+
+/// The outcome of a PID tuning.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PidTuning {
+    /// The best gains found.
+    pub gains: PidGains,
+    /// Their ISE of r - v over the scenario's horizon ((m/s)^2 s).
+    pub ise: f64,
+    /// Simulations run (cost evaluations), the start point's included.
+    pub evaluations: usize,
+    /// Rosenbrock stages, or Nelder-Mead iterations.
+    pub stages: usize,
+    /// Why the search stopped.
+    pub stop: StopReason,
+    /// Which search.
+    pub method: TuneMethod,
+    /// The scenario tuned on.
+    pub scenario: String,
+    /// Whether the PID ran with anti-windup (the scenario's `pid.anti_windup`).
+    pub anti_windup: bool,
+}
+
+impl PidTuning {
+    /// The `[pid]` table to paste into a scenario file, gains at full (round-trip) precision:
+    ///
+    /// ```toml
+    /// [pid]                               # ISE-tuned on fig4a by rosenbrock: ISE = 9.01111e-7 (m/s)^2 s, 259 evaluations, 7 stages
+    /// kp = 521749.0869456394              # mA/(m/s)
+    /// ki = 54550.11776206733              # mA/m
+    /// kd = 0.6673614289586908             # mA s^2/m, on dv/dt
+    /// ```
+    ///
+    /// `anti_windup = true` is added when the tuning ran with it.
+    pub fn to_toml(&self) -> String {
+        let line = |key: &str, value: String, comment: &str| {
+            format!("{:<36}# {comment}\n", format!("{key} = {value}"))
+        };
+        let mut s = format!(
+            "{:<36}# ISE-tuned on {} by {}: ISE = {:.5e} (m/s)^2 s, {} evaluations, {} stages\n",
+            "[pid]",
+            self.scenario,
+            self.method.name(),
+            self.ise,
+            self.evaluations,
+            self.stages
+        );
+        // `{:?}` prints the shortest digits that round-trip, always as a TOML float (1.0, 1e20).
+        s += &line("kp", format!("{:?}", self.gains.kp), "mA/(m/s)");
+        s += &line("ki", format!("{:?}", self.gains.ki), "mA/m");
+        s += &line("kd", format!("{:?}", self.gains.kd), "mA s^2/m, on dv/dt");
+        if self.anti_windup {
+            s += &line(
+                "anti_windup",
+                "true".into(),
+                "integrator clamping while saturated",
+            );
+        }
+        s
+    }
+}
+
+/// The ISE of the scenario's PID run with gains 10^`log_gains`; +inf for a failed run.
+///
+/// Keeps the first input error (a bad scenario, not a bad trial) for the caller to return.
+struct IseCost<'s> {
+    scenario: Scenario,
+    input_error: &'s mut Option<Error>,
+}
+
+impl CostFunction for IseCost<'_> {
+    fn cost(&mut self, log_gains: &[f64]) -> f64 {
+        let gains = gains_from_log10(log_gains);
+        if !(gains.kp.is_finite() && gains.ki.is_finite() && gains.kd.is_finite()) {
+            return f64::INFINITY;
+        }
+        self.scenario.pid = gains;
+        match self.scenario.simulate(ControllerKind::Pid, &mut NoObserver) {
+            Ok(run) => run.metrics.ise,
+            Err(e) => {
+                if e.is_input_error() && self.input_error.is_none() {
+                    *self.input_error = Some(e);
+                }
+                f64::INFINITY
+            }
+        }
+    }
+}
+
+fn gains_from_log10(x: &[f64]) -> PidGains {
+    PidGains {
+        kp: 10f64.powf(x[0]),
+        ki: 10f64.powf(x[1]),
+        kd: 10f64.powf(x[2]),
+    }
+}
+
+fn tune_with(
+    scenario: &Scenario,
+    method: TuneMethod,
+    search: impl FnOnce(IseCost<'_>) -> Result<Minimum>,
+) -> Result<PidTuning> {
+    // An unusable scenario (e.g. a bad current limit or time grid) fails here, once, rather
+    // than as 1500 failed trials.
+    scenario.timing.validate()?;
+    scenario.controller(ControllerKind::Pid)?;
+    let mut input_error = None;
+    let cost = IseCost {
+        scenario: scenario.clone(),
+        input_error: &mut input_error,
+    };
+    let min = search(cost)?;
+    if let Some(e) = input_error {
+        return Err(e);
+    }
+    Ok(PidTuning {
+        gains: gains_from_log10(&min.x),
+        ise: min.f,
+        evaluations: min.evaluations,
+        stages: min.stages,
+        stop: min.stop,
+        method,
+        scenario: scenario.name.clone(),
+        anti_windup: scenario.pid_anti_windup,
+    })
+}
+
+/// Tunes the scenario's PID for least ISE of r - v with Rosenbrock's method (RECONSTRUCTION §5).
+///
+/// On `scenarios/fig4a.toml` with [`TuneSettings::paper`] it reaches Kp = 5.2175e5 mA/(m/s),
+/// KI = 5.4550e4 mA/m, Kd = 0.66736 mA s^2/m, ISE = 9.0111e-7 (m/s)^2 s in 259 evaluations and
+/// 7 stages. Errors when the scenario itself is unusable for a PID run (e.g. a bad current
+/// limit); a trial that diverges is only a failed trial. Deterministic: the same scenario and
+/// settings give the same gains, bit for bit.
+pub fn tune_pid(scenario: &Scenario, settings: &TuneSettings) -> Result<PidTuning> {
+    let x0 = log10_gains(&settings.start);
+    tune_with(scenario, TuneMethod::Rosenbrock, |cost| {
+        settings.rosenbrock.minimize(cost, &x0)
+    })
+}
+
+/// The Nelder-Mead cross-check of [`tune_pid`]: the same cost, start and log10 search space.
+///
+/// On `scenarios/fig4a.toml` with [`TuneSettings::paper`] (SciPy's defaults) it reaches SciPy's
+/// Kp = 5.2264e5, KI = 5.4546e4, Kd = 0.998 and the same ISE as Rosenbrock, 9.0111e-7
+/// (m/s)^2 s, in 150 evaluations: different gains, the same ISE, because the ISE surface is
+/// flat (RECONSTRUCTION §5).
+pub fn tune_pid_nelder_mead(scenario: &Scenario, settings: &TuneSettings) -> Result<PidTuning> {
+    let x0 = log10_gains(&settings.start);
+    tune_with(scenario, TuneMethod::NelderMead, |cost| {
+        settings.nelder_mead.minimize(cost, &x0)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Override;
+
+    const FIG4A: &str = include_str!("../../../scenarios/fig4a.toml");
+
+    /// Fig. 4(a) over its first 20 ms only: cheap enough for unit tests.
+    fn short_fig4a() -> Scenario {
+        let o = [Override::parse("simulation.duration_s=0.02").unwrap()];
+        Scenario::parse(FIG4A, "fig4a", &o).unwrap()
+    }
+
+    fn tuning(anti_windup: bool) -> PidTuning {
+        PidTuning {
+            gains: PidGains {
+                kp: 521749.0869456394,
+                ki: 1e20,
+                kd: 0.6673614289586908,
+            },
+            ise: 9.011112303657308e-7,
+            evaluations: 259,
+            stages: 7,
+            stop: StopReason::StepsBelowTolerance,
+            method: TuneMethod::Rosenbrock,
+            scenario: "fig4a".into(),
+            anti_windup,
+        }
+    }
+
+    #[test]
+    fn the_pid_block_is_toml_at_full_precision() {
+        let t = tuning(false);
+        assert_eq!(
+            t.to_toml(),
+            "[pid]                               # ISE-tuned on fig4a by rosenbrock: ISE = 9.01111e-7 (m/s)^2 s, 259 evaluations, 7 stages\n\
+             kp = 521749.0869456394              # mA/(m/s)\n\
+             ki = 1e20                           # mA/m\n\
+             kd = 0.6673614289586908             # mA s^2/m, on dv/dt\n"
+        );
+        let table: toml::Table = toml::from_str(&t.to_toml()).unwrap();
+        let pid = table["pid"].as_table().unwrap();
+        for (key, value) in [("kp", t.gains.kp), ("ki", t.gains.ki), ("kd", t.gains.kd)] {
+            let parsed = pid[key].as_float().unwrap();
+            assert_eq!(parsed.to_bits(), value.to_bits(), "{key}");
+        }
+        assert!(!pid.contains_key("anti_windup"));
+        let with = tuning(true).to_toml();
+        let table: toml::Table = toml::from_str(&with).unwrap();
+        assert_eq!(table["pid"]["anti_windup"].as_bool(), Some(true));
+    }
+
+    #[test]
+    #[allow(clippy::float_cmp)] // the getters return exactly what was set
+    fn settings_are_validated() {
+        let s = TuneSettings::paper();
+        assert_eq!(s, TuneSettings::default());
+        assert_eq!(
+            s.start(),
+            PidGains {
+                kp: 1e3,
+                ki: 1e4,
+                kd: 1.0
+            }
+        );
+        assert_eq!(s.rosenbrock().initial_steps(), &[0.1, 0.1, 0.1]);
+        assert_eq!(s.rosenbrock().expansion(), 2.0);
+        assert_eq!(s.rosenbrock().contraction(), -0.5);
+        assert_eq!(s.nelder_mead().max_evaluations(), 600);
+        let msg = |r: Result<TuneSettings>| r.unwrap_err().to_string();
+        assert_eq!(
+            msg(s.clone().with_start(PidGains {
+                kp: 1.0,
+                ki: 1.0,
+                kd: 0.0
+            })),
+            "tune.start.kd must be finite and > 0 (got 0)"
+        );
+        assert_eq!(
+            msg(s.clone().with_start(PidGains {
+                kp: f64::INFINITY,
+                ki: 1.0,
+                kd: 1.0
+            })),
+            "tune.start.kp must be finite and > 0 (got inf)"
+        );
+        assert_eq!(
+            msg(s
+                .clone()
+                .with_rosenbrock(Rosenbrock::new(vec![0.1; 2]).unwrap())),
+            "rosenbrock.initial_steps must be 3 entries (log10 of kp, ki, kd) (got 2 entries)"
+        );
+        assert_eq!(
+            msg(s
+                .clone()
+                .with_nelder_mead(NelderMead::new(vec![0.1; 4]).unwrap())),
+            "nelder_mead.initial_steps must be 3 entries (log10 of kp, ki, kd) (got 4 entries)"
+        );
+        let start = PidGains {
+            kp: 10.0,
+            ki: 100.0,
+            kd: 0.01,
+        };
+        assert_eq!(s.with_start(start).unwrap().start(), start);
+    }
+
+    #[test]
+    fn a_short_tuning_lowers_the_ise_within_its_budget() {
+        let scenario = short_fig4a();
+        let mut start = scenario.clone();
+        start.pid = TuneSettings::paper().start();
+        let ise_start = start
+            .simulate(ControllerKind::Pid, &mut NoObserver)
+            .unwrap()
+            .metrics
+            .ise;
+        let settings = TuneSettings::paper()
+            .with_rosenbrock(
+                Rosenbrock::new(vec![0.1; 3])
+                    .unwrap()
+                    .with_max_evaluations(40)
+                    .unwrap(),
+            )
+            .unwrap();
+        let t = tune_pid(&scenario, &settings).unwrap();
+        assert_eq!(t.evaluations, 40);
+        assert_eq!(t.stop, StopReason::MaxEvaluations);
+        assert_eq!(t.method, TuneMethod::Rosenbrock);
+        assert!(t.ise < 0.9 * ise_start, "{} vs {ise_start}", t.ise);
+        // The reported ISE is that of the reported gains.
+        let mut check = scenario.clone();
+        check.pid = t.gains;
+        let ise = check
+            .simulate(ControllerKind::Pid, &mut NoObserver)
+            .unwrap()
+            .metrics
+            .ise;
+        assert_eq!(ise.to_bits(), t.ise.to_bits());
+    }
+
+    #[test]
+    fn failed_trials_cost_inf_and_a_bad_scenario_is_an_error() {
+        let mut input_error = None;
+        let mut cost = IseCost {
+            scenario: short_fig4a(),
+            input_error: &mut input_error,
+        };
+        // 10^400 overflows; NaN stays NaN: both are failed trials, not panics.
+        assert!(cost.cost(&[400.0, 4.0, 0.0]).is_infinite());
+        assert!(cost.cost(&[f64::NAN, 4.0, 0.0]).is_infinite());
+        assert!(cost.cost(&[3.0, 4.0, 0.0]).is_finite());
+        assert!(input_error.is_none());
+
+        let mut bad = short_fig4a();
+        bad.servo.params.current_limit_ma = -1.0;
+        let err = tune_pid(&bad, &TuneSettings::paper()).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "plant.current_limit_ma must be finite and > 0 (got -1)"
+        );
+        assert!(tune_pid_nelder_mead(&bad, &TuneSettings::paper()).is_err());
+    }
+}
