@@ -420,6 +420,19 @@ pub struct Scenario {
     pub record_every: usize,
     /// The TOML table the scenario came from, with overrides applied.
     table: toml::Table,
+    /// The AMFC design, computed once during validation when an AMFC controller is compared,
+    /// with the inputs it was computed from (the public fields may be changed afterwards).
+    design: Option<(DesignInputs, AmfcDesign)>,
+}
+
+/// Everything [`AmfcDesign::compute`] reads from a scenario.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct DesignInputs {
+    servo: Servo,
+    model: ReferenceModel,
+    amfc: AmfcSettings,
+    reference: Reference,
+    timing: Timing,
 }
 
 impl Scenario {
@@ -570,9 +583,11 @@ impl Scenario {
         let sampling = match s.sampling.as_str() {
             "held" => Sampling::Held,
             "per_stage" => Sampling::PerStage,
-            other => return Err(Error::parse(format!(
+            other => {
+                return Err(Error::parse(format!(
                 "simulation.sampling: unknown value {other:?}; expected \"held\" or \"per_stage\""
-            ))),
+            )))
+            }
         };
         let mut timing = Timing {
             dt_s: s.dt_s,
@@ -624,15 +639,17 @@ impl Scenario {
             timing,
             record_every: usize::try_from(s.record_every).unwrap_or(usize::MAX),
             table: toml::Table::new(),
+            design: None,
         };
         // The design depends on the plant too (Z2max >= Z2min, a solvable Lyapunov equation):
         // check it now, so an AMFC scenario that validates also runs.
+        let mut scenario = scenario;
         if scenario
             .controllers
             .iter()
             .any(|k| matches!(k, ControllerKind::Amfc | ControllerKind::Hgmfc))
         {
-            scenario.design()?;
+            scenario.design = Some((scenario.design_inputs(), scenario.compute_design()?));
         }
         Ok(scenario)
     }
@@ -648,6 +665,23 @@ impl Scenario {
 
     /// The AMFC design report for this scenario (RECONSTRUCTION §3, §8).
     pub fn design(&self) -> Result<AmfcDesign> {
+        match &self.design {
+            Some((inputs, d)) if *inputs == self.design_inputs() => Ok(d.clone()),
+            _ => self.compute_design(),
+        }
+    }
+
+    fn design_inputs(&self) -> DesignInputs {
+        DesignInputs {
+            servo: self.servo,
+            model: self.model,
+            amfc: self.amfc,
+            reference: self.reference,
+            timing: self.timing,
+        }
+    }
+
+    fn compute_design(&self) -> Result<AmfcDesign> {
         AmfcDesign::compute(
             &self.servo,
             &self.model,
@@ -981,6 +1015,15 @@ damping_ratio = 0.72
         );
         let msg = err(FIG4A, &["simulation.controller_period_s=7e-5"]);
         assert!(msg.contains("whole multiple of dt_s"), "{msg}");
+    }
+
+    #[test]
+    fn the_cached_design_follows_changes_to_the_public_fields() {
+        let mut s = Scenario::from_toml_str(FIG4A).unwrap();
+        let k100 = s.design().unwrap().effective_gain;
+        s.amfc.theta = 300.0;
+        let k300 = s.design().unwrap().effective_gain;
+        assert!((k300 / k100 - 3.0).abs() < 1e-12, "{k100} -> {k300}");
     }
 
     #[test]
