@@ -41,6 +41,7 @@ pub mod reference;
 pub mod rk4;
 pub mod scenario;
 pub mod sim;
+pub mod sweep;
 pub mod testing;
 pub mod tune;
 

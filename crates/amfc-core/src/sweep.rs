@@ -1,0 +1,741 @@
+//! Sweeps and Monte Carlo: a base scenario, a grid over any scenario keys and/or random draws,
+//! expanded into [`Case`]s (each a list of dotted-path overrides) and run in parallel.
+//!
+//! ```toml
+//! base = "fig4a.toml"                   # relative to the sweep file
+//! controllers = ["amfc", "pid"]         # default: the base's, without "model"
+//! metrics = ["ss_error_pct", "ripple_pct"]   # default: all
+//! seed = 1                              # Monte Carlo seed (default 0)
+//! [grid]                                # cartesian product, first key slowest
+//! "load.coefficient" = { linspace = [0.0, 1.2e7], num = 13 }
+//! "amfc.theta" = { values = [100, 300, 1000, 1e4] }
+//! "plant.supply_pressure_pa" = { logspace = [1e6, 2e7], num = 5 }
+//! [monte_carlo]                         # every grid point gets the same `draws` draws
+//! draws = 1000
+//! [monte_carlo.vary]
+//! "plant.mass_kg" = { uniform = [42.72, 64.08] }
+//! "plant.bulk_modulus_pa" = { normal = [3.43e8, 3.43e7] }
+//! "plant.flow_gain" = { log_uniform = [1.296e-9, 1.944e-9] }
+//! ```
+//!
+//! Draws come from SplitMix64 seeded by `seed`, generated in case order before any run, so the
+//! rows are the same for any number of jobs. A case that fails is a row with its error.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use rayon::prelude::*;
+use serde::Deserialize;
+
+use crate::error::{Error, Num, Result};
+use crate::metrics::Metrics;
+use crate::observe::NoObserver;
+use crate::scenario::{ControllerKind, Override, Scenario, Value};
+
+/// Most cases one sweep may expand to.
+pub const MAX_CASES: usize = 10_000_000;
+
+/// The serde mirror of a sweep file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepFile {
+    /// Path of the base scenario, relative to the sweep file (read by the caller).
+    pub base: String,
+    /// Controllers to run per case; default: the base scenario's, without `model`.
+    #[serde(default)]
+    pub controllers: Option<Vec<String>>,
+    /// Metrics to keep ([`Metrics::NAMES`]); default all.
+    #[serde(default)]
+    pub metrics: Option<Vec<String>>,
+    /// Seed of the Monte Carlo draws. Default 0.
+    #[serde(default)]
+    pub seed: u64,
+    /// Grid axes: dotted scenario key -> axis.
+    #[serde(default)]
+    pub grid: Option<toml::Table>,
+    /// Monte Carlo draws.
+    #[serde(default)]
+    pub monte_carlo: Option<MonteCarloFile>,
+}
+
+/// `[monte_carlo]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MonteCarloFile {
+    /// Number of draws (>= 1).
+    pub draws: u64,
+    /// Dotted scenario key -> distribution.
+    pub vary: toml::Table,
+}
+
+/// One grid axis spec, as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AxisFile {
+    #[serde(default)]
+    values: Option<Vec<Value>>,
+    #[serde(default)]
+    linspace: Option<[f64; 2]>,
+    #[serde(default)]
+    logspace: Option<[f64; 2]>,
+    #[serde(default)]
+    num: Option<u64>,
+}
+
+/// One distribution spec, as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DistributionFile {
+    #[serde(default)]
+    uniform: Option<[f64; 2]>,
+    #[serde(default)]
+    normal: Option<[f64; 2]>,
+    #[serde(default)]
+    log_uniform: Option<[f64; 2]>,
+}
+
+/// A random distribution of one parameter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Distribution {
+    /// Uniform on [lo, hi].
+    Uniform(f64, f64),
+    /// Normal with mean and standard deviation.
+    Normal(f64, f64),
+    /// log10 uniform on [lo, hi], 0 < lo.
+    LogUniform(f64, f64),
+}
+
+impl Distribution {
+    fn sample(&self, rng: &mut SplitMix64) -> f64 {
+        match *self {
+            Distribution::Uniform(lo, hi) => lo + (hi - lo) * rng.next_f64(),
+            Distribution::Normal(mean, sd) => mean + sd * rng.next_standard_normal(),
+            Distribution::LogUniform(lo, hi) => {
+                let (a, b) = (lo.log10(), hi.log10());
+                10f64.powf(a + (b - a) * rng.next_f64())
+            }
+        }
+    }
+}
+
+/// SplitMix64 (Steele, Lea, Flood 2014): a tiny, fast generator whose output is fixed by its
+/// definition, so a seed gives the same draws in every version of amfc.
+#[derive(Debug, Clone)]
+pub struct SplitMix64 {
+    state: u64,
+}
+
+impl SplitMix64 {
+    /// A generator seeded with `seed`.
+    pub fn new(seed: u64) -> Self {
+        SplitMix64 { state: seed }
+    }
+
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform on [0, 1) with 53 random bits.
+    pub fn next_f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// A standard normal draw (Box-Muller, one of the pair).
+    pub fn next_standard_normal(&mut self) -> f64 {
+        // 1 - u is in (0, 1], so the log is finite.
+        let u1 = 1.0 - self.next_f64();
+        let u2 = self.next_f64();
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+}
+
+/// One grid axis: a scenario key and its values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    /// Dotted scenario key.
+    pub path: String,
+    /// Its values, in order.
+    pub values: Vec<Value>,
+}
+
+/// A validated sweep.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    /// The base scenario.
+    pub base: Scenario,
+    /// Controllers per case.
+    pub controllers: Vec<ControllerKind>,
+    /// Metric names kept, in [`Metrics::NAMES`] order.
+    pub metrics: Vec<&'static str>,
+    /// Grid axes, slowest first.
+    pub axes: Vec<Axis>,
+    /// Monte Carlo parameters and their distributions.
+    pub vary: Vec<(String, Distribution)>,
+    /// Draws per grid point (1 without Monte Carlo).
+    pub draws: usize,
+    /// Seed.
+    pub seed: u64,
+}
+
+/// One case: its index and the overrides that make it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Case {
+    /// 0-based case number, in expansion order.
+    pub index: usize,
+    /// The swept keys and their values for this case.
+    pub overrides: Vec<Override>,
+}
+
+/// One row of a sweep's result: a case run with one controller.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// The case number.
+    pub case: usize,
+    /// The controller.
+    pub controller: ControllerKind,
+    /// The metrics, or the error message of a case that failed.
+    pub outcome: std::result::Result<Metrics, String>,
+}
+
+impl Sweep {
+    /// Parses a sweep file's text. `read_base` is given the `base` path as written and returns
+    /// the base scenario's text and default name (the caller resolves it relative to the sweep
+    /// file); `overrides` are applied to the base scenario first.
+    pub fn parse(
+        text: &str,
+        read_base: impl FnOnce(&str) -> Result<(String, String)>,
+        overrides: &[Override],
+    ) -> Result<Self> {
+        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+            let (line, column) = e
+                .span()
+                .map(|s| crate::scenario::line_column(text, s.start))
+                .map_or((None, None), |(l, c)| (Some(l), Some(c)));
+            Error::Parse {
+                line,
+                column,
+                message: e.message().trim().to_string(),
+            }
+        })?;
+        let file: SweepFile =
+            serde_path_to_error::deserialize(Value::Table(table)).map_err(|e| {
+                let path = e.path().to_string();
+                Error::parse(format!("{path}: {}", e.into_inner().message()))
+            })?;
+        let (base_text, base_name) = read_base(&file.base)?;
+        let base = Scenario::parse(&base_text, &base_name, overrides)
+            .map_err(|e| Error::parse(format!("base scenario {}: {e}", file.base)))?;
+        Self::validate(file, base)
+    }
+
+    fn validate(file: SweepFile, base: Scenario) -> Result<Self> {
+        let controllers = match &file.controllers {
+            Some(list) if !list.is_empty() => {
+                let mut out = Vec::new();
+                for name in list {
+                    let k: ControllerKind = name
+                        .parse()
+                        .map_err(|e: Error| Error::parse(format!("controllers: {e}")))?;
+                    if !out.contains(&k) {
+                        out.push(k);
+                    }
+                }
+                out
+            }
+            Some(_) => {
+                return Err(Error::parse(
+                    "controllers: must name at least one controller",
+                ))
+            }
+            None => base
+                .controllers
+                .iter()
+                .copied()
+                .filter(|k| *k != ControllerKind::Model)
+                .collect(),
+        };
+        if controllers.is_empty() {
+            return Err(Error::parse(
+                "controllers: the base scenario compares only the model; name the controllers to sweep",
+            ));
+        }
+        let metrics = match &file.metrics {
+            None => Metrics::NAMES.to_vec(),
+            Some(list) => {
+                for name in list {
+                    if !Metrics::NAMES.contains(&name.as_str()) {
+                        return Err(Error::parse(format!(
+                            "metrics: unknown metric {name:?}; expected one of {}",
+                            Metrics::NAMES.join(", ")
+                        )));
+                    }
+                }
+                Metrics::NAMES
+                    .iter()
+                    .copied()
+                    .filter(|n| list.iter().any(|l| l == n))
+                    .collect()
+            }
+        };
+        let mut axes = Vec::new();
+        for (path, spec) in file.grid.iter().flatten() {
+            let field = format!("grid.{path}");
+            let spec: AxisFile = AxisFile::deserialize(spec.clone())
+                .map_err(|e| Error::parse(format!("{field}: {}", e.message())))?;
+            let values = axis_values(&field, &spec)?;
+            check_key(&base, path, &values[0], &field)?;
+            axes.push(Axis {
+                path: path.clone(),
+                values,
+            });
+        }
+        let (vary, draws) = match &file.monte_carlo {
+            None => (Vec::new(), 1),
+            Some(mc) => {
+                if mc.draws == 0 {
+                    return Err(Error::out_of_range("monte_carlo.draws", ">= 1", 0.0));
+                }
+                let mut vary = Vec::new();
+                for (path, spec) in &mc.vary {
+                    let field = format!("monte_carlo.vary.{path}");
+                    let spec: DistributionFile = DistributionFile::deserialize(spec.clone())
+                        .map_err(|e| Error::parse(format!("{field}: {}", e.message())))?;
+                    let d = distribution(&field, &spec)?;
+                    let probe = match d {
+                        Distribution::Uniform(lo, _) | Distribution::LogUniform(lo, _) => lo,
+                        Distribution::Normal(mean, _) => mean,
+                    };
+                    check_key(&base, path, &Value::Float(probe), &field)?;
+                    if axes.iter().any(|a| &a.path == path) {
+                        return Err(Error::parse(format!("{field}: also a grid axis")));
+                    }
+                    vary.push((path.clone(), d));
+                }
+                if vary.is_empty() {
+                    return Err(Error::parse(
+                        "monte_carlo.vary: name at least one parameter",
+                    ));
+                }
+                (vary, usize::try_from(mc.draws).unwrap_or(usize::MAX))
+            }
+        };
+        let grid_points = axes
+            .iter()
+            .try_fold(1usize, |n, a| n.checked_mul(a.values.len()));
+        let total = grid_points.and_then(|g| g.checked_mul(draws));
+        match total {
+            Some(n) if n <= MAX_CASES => {}
+            _ => {
+                return Err(Error::out_of_range(
+                    "sweep cases (grid points x draws)",
+                    format!("<= {MAX_CASES}"),
+                    grid_points.map_or(f64::INFINITY, |g| g as f64 * draws as f64),
+                ))
+            }
+        }
+        Ok(Sweep {
+            base,
+            controllers,
+            metrics,
+            axes,
+            vary,
+            draws,
+            seed: file.seed,
+        })
+    }
+
+    /// The swept keys, in column order: grid axes, then Monte Carlo parameters.
+    pub fn swept_keys(&self) -> Vec<&str> {
+        self.axes
+            .iter()
+            .map(|a| a.path.as_str())
+            .chain(self.vary.iter().map(|(p, _)| p.as_str()))
+            .collect()
+    }
+
+    /// Number of cases (grid points x draws).
+    pub fn case_count(&self) -> usize {
+        self.axes.iter().map(|a| a.values.len()).product::<usize>() * self.draws
+    }
+
+    /// Expands the cases: grid points in row-major order (first axis slowest), each with
+    /// `draws` draws; draw d of every grid point is the same (common random numbers).
+    pub fn cases(&self) -> Vec<Case> {
+        let mut rng = SplitMix64::new(self.seed);
+        let draws: Vec<Vec<f64>> = (0..self.draws)
+            .map(|_| self.vary.iter().map(|(_, d)| d.sample(&mut rng)).collect())
+            .collect();
+        let grid_points: usize = self.axes.iter().map(|a| a.values.len()).product();
+        let mut cases = Vec::with_capacity(grid_points * self.draws);
+        for g in 0..grid_points {
+            let mut rest = g;
+            let mut grid_overrides = vec![None; self.axes.len()];
+            for (i, axis) in self.axes.iter().enumerate().rev() {
+                let n = axis.values.len();
+                grid_overrides[i] = Some(Override {
+                    path: axis.path.clone(),
+                    value: axis.values[rest % n].clone(),
+                });
+                rest /= n;
+            }
+            for draw in &draws {
+                let mut overrides: Vec<Override> =
+                    grid_overrides.iter().flatten().cloned().collect();
+                overrides.extend(self.vary.iter().zip(draw).map(|((path, _), x)| Override {
+                    path: path.clone(),
+                    value: Value::Float(*x),
+                }));
+                cases.push(Case {
+                    index: cases.len(),
+                    overrides,
+                });
+            }
+        }
+        cases
+    }
+
+    /// Runs one case with every controller.
+    pub fn run_case(&self, case: &Case) -> Vec<Row> {
+        let scenario = self.base.with_overrides(&case.overrides);
+        self.controllers
+            .iter()
+            .map(|&controller| Row {
+                case: case.index,
+                controller,
+                outcome: scenario.as_ref().map_err(|e| e.to_string()).and_then(|s| {
+                    s.simulate(controller, &mut NoObserver)
+                        .map(|r| r.metrics)
+                        .map_err(|e| e.to_string())
+                }),
+            })
+            .collect()
+    }
+
+    /// Runs `cases` on `jobs` threads (0: one per core). `progress(done, total)` is called after
+    /// each case from the worker threads; once `cancel` is set, cases not yet started are skipped.
+    /// Rows come back in case order, whatever the number of jobs.
+    pub fn run(
+        &self,
+        cases: &[Case],
+        jobs: usize,
+        cancel: &AtomicBool,
+        progress: &(dyn Fn(usize, usize) + Sync),
+    ) -> Result<Vec<Row>> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(jobs)
+            .build()
+            .map_err(|e| Error::Observer(format!("cannot start {jobs} worker threads: {e}")))?;
+        let done = AtomicUsize::new(0);
+        let total = cases.len();
+        let rows: Vec<Vec<Row>> = pool.install(|| {
+            cases
+                .par_iter()
+                .map(|case| {
+                    if cancel.load(Ordering::Relaxed) {
+                        return Vec::new();
+                    }
+                    let rows = self.run_case(case);
+                    progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+                    rows
+                })
+                .collect()
+        });
+        Ok(rows.into_iter().flatten().collect())
+    }
+
+    /// The value of every swept key in `case`, in [`Sweep::swept_keys`] order.
+    pub fn case_values<'c>(&self, case: &'c Case) -> Vec<&'c Value> {
+        case.overrides.iter().map(|o| &o.value).collect()
+    }
+}
+
+fn axis_values(field: &str, spec: &AxisFile) -> Result<Vec<Value>> {
+    let given = [
+        spec.values.is_some(),
+        spec.linspace.is_some(),
+        spec.logspace.is_some(),
+    ];
+    if given.iter().filter(|g| **g).count() != 1 {
+        return Err(Error::parse(format!(
+            "{field}: give exactly one of values = [...], linspace = [start, stop], logspace = [start, stop]"
+        )));
+    }
+    if let Some(values) = &spec.values {
+        if spec.num.is_some() {
+            return Err(Error::parse(format!(
+                "{field}: num goes with linspace or logspace, not values"
+            )));
+        }
+        if values.is_empty() {
+            return Err(Error::parse(format!("{field}: values must not be empty")));
+        }
+        return Ok(values.clone());
+    }
+    let num = spec
+        .num
+        .ok_or_else(|| Error::parse(format!("{field}: linspace and logspace need num = N")))?;
+    if num == 0 {
+        return Err(Error::out_of_range(format!("{field}.num"), ">= 1", 0.0));
+    }
+    let num = usize::try_from(num)
+        .unwrap_or(usize::MAX)
+        .min(MAX_CASES + 1);
+    let [a, b] = spec
+        .linspace
+        .or(spec.logspace)
+        .expect("one of them is given");
+    for x in [a, b] {
+        if !x.is_finite() {
+            return Err(Error::out_of_range(format!("{field} ends"), "finite", x));
+        }
+    }
+    let log = spec.logspace.is_some();
+    if log && !(a > 0.0 && b > 0.0) {
+        return Err(Error::out_of_range(
+            format!("{field}.logspace ends"),
+            "> 0",
+            a.min(b),
+        ));
+    }
+    let at = |i: usize| {
+        let f = if num == 1 {
+            0.0
+        } else {
+            i as f64 / (num - 1) as f64
+        };
+        if log {
+            10f64.powf(a.log10() + f * (b.log10() - a.log10()))
+        } else {
+            a + f * (b - a)
+        }
+    };
+    // The ends exactly as written (no rounding at 10^log10).
+    Ok((0..num)
+        .map(|i| {
+            Value::Float(if i + 1 == num && num > 1 {
+                b
+            } else if i == 0 {
+                a
+            } else {
+                at(i)
+            })
+        })
+        .collect())
+}
+
+fn distribution(field: &str, spec: &DistributionFile) -> Result<Distribution> {
+    let d = match (spec.uniform, spec.normal, spec.log_uniform) {
+        (Some([lo, hi]), None, None) => Distribution::Uniform(lo, hi),
+        (None, Some([mean, sd]), None) => Distribution::Normal(mean, sd),
+        (None, None, Some([lo, hi])) => Distribution::LogUniform(lo, hi),
+        _ => {
+            return Err(Error::parse(format!(
+                "{field}: give exactly one of uniform = [lo, hi], normal = [mean, sd], log_uniform = [lo, hi]"
+            )))
+        }
+    };
+    let (a, b) = match d {
+        Distribution::Uniform(a, b)
+        | Distribution::Normal(a, b)
+        | Distribution::LogUniform(a, b) => (a, b),
+    };
+    if !(a.is_finite() && b.is_finite()) {
+        return Err(Error::out_of_range(
+            field.to_string(),
+            "finite",
+            if a.is_finite() { b } else { a },
+        ));
+    }
+    match d {
+        Distribution::Uniform(lo, hi) if !(lo <= hi) => Err(Error::out_of_range(
+            format!("{field} upper end"),
+            format!(">= lower end {}", Num(lo)),
+            hi,
+        )),
+        Distribution::Normal(_, sd) if !(sd >= 0.0) => Err(Error::out_of_range(
+            format!("{field} standard deviation"),
+            ">= 0",
+            sd,
+        )),
+        Distribution::LogUniform(lo, hi) if !(lo > 0.0 && lo <= hi) => Err(Error::out_of_range(
+            format!("{field} ends"),
+            "0 < lo <= hi",
+            if lo > 0.0 { hi } else { lo },
+        )),
+        d => Ok(d),
+    }
+}
+
+/// Checks that `path` is a scenario key that takes `value`'s type: an unknown or mistyped key
+/// is an error of the sweep file, not of every case.
+fn check_key(base: &Scenario, path: &str, value: &Value, field: &str) -> Result<()> {
+    match base.with_overrides(&[Override {
+        path: path.to_string(),
+        value: value.clone(),
+    }]) {
+        Err(Error::Parse { message, .. }) => Err(Error::parse(format!("{field}: {message}"))),
+        _ => Ok(()),
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::float_cmp)] // grid values are compared exactly as written
+mod tests {
+    use super::*;
+
+    const BASE: &str = include_str!("../../../scenarios/fig4a.toml");
+
+    fn sweep(text: &str) -> Result<Sweep> {
+        Sweep::parse(text, |_| Ok((BASE.to_string(), "fig4a".to_string())), &[])
+    }
+
+    fn floats(case: &Case) -> Vec<f64> {
+        case.overrides
+            .iter()
+            .map(|o| {
+                o.value
+                    .as_float()
+                    .or(o.value.as_integer().map(|i| i as f64))
+                    .unwrap()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn splitmix64_matches_its_reference_output() {
+        // Reference values of SplitMix64 seeded with 1234567 (from the published C code).
+        let mut r = SplitMix64::new(1234567);
+        let expect = [
+            6457827717110365317u64,
+            3203168211198807973,
+            9817491932198370423,
+        ];
+        for e in expect {
+            assert_eq!(r.next_u64(), e);
+        }
+        let mut r = SplitMix64::new(7);
+        let n = 200_000;
+        let (mut sum, mut sum2) = (0.0, 0.0);
+        for _ in 0..n {
+            let z = r.next_standard_normal();
+            sum += z;
+            sum2 += z * z;
+        }
+        assert!((sum / n as f64).abs() < 0.01);
+        assert!((sum2 / n as f64 - 1.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn grid_expands_row_major_with_exact_ends() {
+        let s = sweep(
+            r#"
+base = "fig4a.toml"
+[grid]
+"load.coefficient" = { linspace = [0.0, 1.2e7], num = 4 }
+"amfc.theta" = { values = [100, 1e3] }
+"plant.supply_pressure_pa" = { logspace = [1e6, 1e7], num = 2 }
+"#,
+        )
+        .unwrap();
+        assert_eq!(
+            s.swept_keys(),
+            ["load.coefficient", "amfc.theta", "plant.supply_pressure_pa"]
+        );
+        let cases = s.cases();
+        assert_eq!(cases.len(), 16);
+        assert_eq!(floats(&cases[0]), [0.0, 100.0, 1e6]);
+        assert_eq!(floats(&cases[1]), [0.0, 100.0, 1e7]);
+        assert_eq!(floats(&cases[2]), [0.0, 1000.0, 1e6]);
+        assert_eq!(floats(&cases[15]), [1.2e7, 1000.0, 1e7]);
+        assert_eq!(floats(&cases[4])[0], 4e6);
+        assert_eq!(s.controllers, [ControllerKind::Amfc, ControllerKind::Pid]);
+    }
+
+    #[test]
+    fn monte_carlo_is_deterministic_by_seed_and_within_bounds() {
+        let text = r#"
+base = "fig4a.toml"
+seed = 42
+[grid]
+"load.coefficient" = { values = [0.0, 4.9e6] }
+[monte_carlo]
+draws = 50
+[monte_carlo.vary]
+"plant.mass_kg" = { uniform = [42.72, 64.08] }
+"plant.bulk_modulus_pa" = { normal = [3.43e8, 3.43e7] }
+"plant.flow_gain" = { log_uniform = [1.296e-9, 1.944e-9] }
+"#;
+        let a = sweep(text).unwrap().cases();
+        let b = sweep(text).unwrap().cases();
+        assert_eq!(a, b);
+        assert_eq!(a.len(), 100);
+        for c in &a {
+            let v = floats(c);
+            assert!((42.72..=64.08).contains(&v[1]));
+            assert!((1.296e-9..=1.944e-9).contains(&v[3]));
+        }
+        // Common random numbers: draw d is the same at every grid point.
+        assert_eq!(floats(&a[3])[1..], floats(&a[53])[1..]);
+        let other = sweep(&text.replace("seed = 42", "seed = 43"))
+            .unwrap()
+            .cases();
+        assert_ne!(a, other);
+    }
+
+    #[test]
+    fn bad_sweep_files_name_the_key() {
+        let msg = |t: &str| sweep(t).unwrap_err().to_string();
+        assert!(
+            msg("base = \"x\"\n[grid]\n\"plant.mas_kg\" = { values = [1.0] }\n")
+                .contains("grid.plant.mas_kg: plant.mas_kg: unknown field `mas_kg`")
+        );
+        assert!(
+            msg("base = \"x\"\n[grid]\n\"amfc.theta\" = { linspace = [1.0, 2.0] }\n")
+                .contains("need num")
+        );
+        assert!(
+            msg("base = \"x\"\n[grid]\n\"amfc.theta\" = { values = [] }\n")
+                .contains("must not be empty")
+        );
+        assert!(msg("base = \"x\"\nmetrics = [\"nope\"]\n").contains("unknown metric \"nope\""));
+        assert!(msg("base = \"x\"\n[monte_carlo]\ndraws = 3\n[monte_carlo.vary]\n\"plant.mass_kg\" = { uniform = [2.0, 1.0] }\n")
+            .contains("monte_carlo.vary.plant.mass_kg upper end must be >= lower end 2 (got 1)"));
+        assert!(
+            msg("base = \"x\"\n[grid]\n\"amfc.theta\" = { values = [1.0] }\n[grid2]\n")
+                .contains("unknown field `grid2`")
+        );
+    }
+
+    #[test]
+    fn failed_cases_are_rows_with_their_error_and_rows_keep_case_order() {
+        let s = sweep(
+            r#"
+base = "fig4a.toml"
+controllers = ["pid"]
+[grid]
+"plant.mass_kg" = { values = [53.4, -1.0, 60.0] }
+"simulation.duration_s" = { values = [0.02] }
+"#,
+        )
+        .unwrap();
+        let cases = s.cases();
+        let never = AtomicBool::new(false);
+        let one = s.run(&cases, 1, &never, &|_, _| {}).unwrap();
+        let two = s.run(&cases, 2, &never, &|_, _| {}).unwrap();
+        assert_eq!(one, two);
+        assert_eq!(one.len(), 3);
+        assert!(one[0].outcome.is_ok());
+        assert_eq!(
+            one[1].outcome.as_ref().unwrap_err(),
+            "plant.mass_kg must be finite and > 0 (got -1)"
+        );
+        assert!(one[2].outcome.is_ok());
+        // Cancelled before starting: no rows.
+        let stop = AtomicBool::new(true);
+        assert!(s.run(&cases, 2, &stop, &|_, _| {}).unwrap().is_empty());
+    }
+}
