@@ -1,0 +1,46 @@
+"""amfc: simulator and controllers for electrohydraulic velocity servos (Yun & Cho 1988).
+
+The same engine as the ``amfc`` command line, with numpy arrays in and out:
+
+- :class:`Scenario`: a validated TOML scenario (``Scenario.from_toml(path)``,
+  ``Scenario.from_toml_str(text)``, ``scenario.with_overrides({...})``, ``scenario.to_toml()``).
+- :func:`simulate`: one controller's run, a :class:`Run` with one array per CSV column
+  (``run.t_s``, ``run.v_m_per_s``, ...), ``run.metrics`` and ``run.to_pandas()``.
+- :func:`design`: the AMFC design report as a dict of floats and arrays.
+- :func:`linearize`: A_p, B_p and the linearised coefficients at a steady velocity.
+- :func:`lyap`: ``A X + X A^T + Q = 0`` (python-control's convention).
+- :class:`ScenarioError` (a ValueError) for bad input, :class:`SimulationError` (a RuntimeError)
+  for a failed run.
+
+Examples
+--------
+>>> import amfc
+>>> s = amfc.Scenario.from_toml("scenarios/fig4a.toml")
+>>> runs = {c: amfc.simulate(s, c) for c in s.controllers}
+>>> round(runs["pid"].metrics["ise"], 11)
+9.0111e-07
+"""
+
+from amfc._amfc import (
+    Run,
+    Scenario,
+    ScenarioError,
+    SimulationError,
+    __version__,
+    design,
+    linearize,
+    lyap,
+    simulate,
+)
+
+__all__ = [
+    "Run",
+    "Scenario",
+    "ScenarioError",
+    "SimulationError",
+    "__version__",
+    "design",
+    "linearize",
+    "lyap",
+    "simulate",
+]

@@ -1,0 +1,299 @@
+//! `amfc.design`, `amfc.linearize` and `amfc.lyap`: core's design report, linearisation and
+//! Lyapunov solver, with nalgebra matrices converted to and from numpy arrays.
+//!
+//! The dict keys are core's field names ([`AmfcDesign`], [`Linearization`]), so one name serves
+//! Rust, the command line's reports and Python.
+
+use amfc_core::design::{AmfcDesign, UltimateBound};
+use amfc_core::linearize::Linearization;
+use amfc_core::Error;
+use nalgebra::{DMatrix, Dim, Matrix, RawStorage};
+use numpy::ndarray::{Array2, Array3};
+use numpy::{
+    AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayDescrMethods, PyArrayLikeDyn,
+    PyUntypedArray, PyUntypedArrayMethods,
+};
+use pyo3::exceptions::PyTypeError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::scenario::PyScenario;
+use crate::{no_panic, IntoPyResult};
+
+/// A nalgebra matrix as a new 2-D float64 numpy array.
+pub fn matrix_to_py<'py, R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
+    py: Python<'py>,
+    m: &Matrix<f64, R, C, S>,
+) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)]).into_pyarray(py)
+}
+
+/// A 2-D array-like argument (numpy array of any real dtype, nested lists) as a matrix.
+/// A complex array is a TypeError; any other number of dimensions is a ValueError (through
+/// [`Error::Shape`]) naming the argument, the shape expected and the shape found.
+pub fn matrix_arg(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<DMatrix<f64>> {
+    if let Ok(array) = obj.cast::<PyUntypedArray>() {
+        if array.dtype().kind() == b'c' {
+            return Err(PyTypeError::new_err(format!(
+                "{name} must be a real array (got dtype {})",
+                array.dtype()
+            )));
+        }
+    }
+    let array: PyArrayLikeDyn<'_, f64, AllowTypeChange> = obj.extract().map_err(|e: PyErr| {
+        PyTypeError::new_err(format!(
+            "{name} must be a 2-D array of real numbers: {}",
+            e.value(obj.py())
+        ))
+    })?;
+    let view = array.as_array();
+    let shape = view.shape();
+    if shape.len() != 2 {
+        let dims: Vec<String> = shape.iter().map(usize::to_string).collect();
+        let tuple = if dims.len() == 1 {
+            format!("({},)", dims[0])
+        } else {
+            format!("({})", dims.join(", "))
+        };
+        return Err(Error::Shape {
+            what: name.into(),
+            expected: "a 2-D array (n x n)".into(),
+            found: format!("a {}-D array of shape {tuple}", shape.len()),
+        })
+        .py();
+    }
+    Ok(DMatrix::from_fn(shape[0], shape[1], |i, j| view[[i, j]]))
+}
+
+/// Solves the continuous Lyapunov equation ``A X + X A^T + Q = 0`` for X.
+///
+/// The convention is python-control's ``lyap(A, Q)``; scipy's
+/// ``solve_continuous_lyapunov(A, -Q)`` solves the same equation. The AMFC's
+/// ``A_m^T P + P A_m = -Q`` is ``lyap(A_m.T, Q)``.
+///
+/// Parameters
+/// ----------
+/// A : array_like, shape (n, n)
+///     A Hurwitz matrix (every eigenvalue with negative real part), 1 <= n <= 16.
+/// Q : array_like, shape (n, n)
+///     The right-hand side, usually symmetric positive definite.
+///
+/// Returns
+/// -------
+/// X : numpy.ndarray, shape (n, n)
+///
+/// Raises
+/// ------
+/// ValueError
+///     When A or Q is not 2-D, A is not square or Q does not match it; the message names the
+///     argument, the shape expected and the shape found.
+/// ScenarioError
+///     When A is not Hurwitz, or an entry is not finite (a subclass of ValueError).
+/// TypeError
+///     When an argument is not a real array.
+///
+/// Examples
+/// --------
+/// >>> import numpy as np, amfc
+/// >>> A = np.array([[0.0, 1.0], [-2.0, -3.0]])
+/// >>> X = amfc.lyap(A, np.eye(2))
+/// >>> bool(np.allclose(A @ X + X @ A.T + np.eye(2), 0.0))
+/// True
+#[pyfunction]
+#[pyo3(signature = (A, Q))]
+#[allow(non_snake_case)]
+pub fn lyap<'py>(
+    py: Python<'py>,
+    A: &Bound<'py, PyAny>,
+    Q: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let a = matrix_arg("A", A)?;
+    let q = matrix_arg("Q", Q)?;
+    let x = no_panic(|| amfc_core::lyap::lyap(&a, &q).py())?;
+    Ok(matrix_to_py(py, &x))
+}
+
+/// Linearises the scenario's plant at a steady velocity (eqns 5-7 of the paper).
+///
+/// Parameters
+/// ----------
+/// scenario : Scenario
+///     Its plant and load law (the load's mean coefficient) are linearised.
+/// velocity_m_per_s : float
+///     The operating point's velocity v* (m/s).
+///
+/// Returns
+/// -------
+/// dict
+///     ``operating_point`` (dict: ``velocity_m_per_s``, ``p_l_pa``, ``current_ma``), the
+///     coefficients ``k_q`` (m^3/(s mA)), ``k_c``, ``k_e`` (m^5/(N s)), ``d`` (N s/m),
+///     ``w_p_rad_per_s`` (the paper's w_p), ``w_p_exact_rad_per_s``, ``z_p``, and the
+///     state-space pair for x = [v, dv/dt], u = i (mA): ``a_p`` (2, 2), ``a_p_paper`` (2, 2)
+///     and ``b_p`` (2, 1), in python-control's shapes (``control.ss(a_p, b_p, C, D)``).
+///
+/// Raises
+/// ------
+/// ScenarioError
+///     When the velocity is not finite, or no current within the limit holds it.
+///
+/// Examples
+/// --------
+/// >>> import amfc
+/// >>> s = amfc.Scenario.from_toml("scenarios/fig4a.toml")
+/// >>> lin = amfc.linearize(s, velocity_m_per_s=0.015)
+/// >>> round(lin["w_p_rad_per_s"], 2), lin["a_p"].shape, lin["b_p"].shape
+/// (182.11, (2, 2), (2, 1))
+#[pyfunction]
+#[pyo3(signature = (scenario, velocity_m_per_s))]
+pub fn linearize<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyScenario>,
+    velocity_m_per_s: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let lin: Linearization = no_panic(|| scenario.get().inner.linearize(velocity_m_per_s).py())?;
+    let d = PyDict::new(py);
+    let point = PyDict::new(py);
+    point.set_item("velocity_m_per_s", lin.point.velocity_m_per_s)?;
+    point.set_item("p_l_pa", lin.point.p_l_pa)?;
+    point.set_item("current_ma", lin.point.current_ma)?;
+    d.set_item("operating_point", point)?;
+    d.set_item("k_q", lin.k_q)?;
+    d.set_item("k_c", lin.k_c)?;
+    d.set_item("k_e", lin.k_e)?;
+    d.set_item("d", lin.d)?;
+    d.set_item("w_p_rad_per_s", lin.w_p_rad_per_s)?;
+    d.set_item("w_p_exact_rad_per_s", lin.w_p_exact_rad_per_s)?;
+    d.set_item("z_p", lin.z_p)?;
+    d.set_item("a_p", matrix_to_py(py, &lin.a_p))?;
+    d.set_item("a_p_paper", matrix_to_py(py, &lin.a_p_paper))?;
+    d.set_item("b_p", matrix_to_py(py, &lin.b_p))?;
+    Ok(d)
+}
+
+/// The AMFC design report of a scenario (eqns 26-43 and 29 of the paper), computed from its
+/// parameters, as ``amfc design`` prints it.
+///
+/// A design whose Qtilde is not positive definite (the paper's own) is reported, not rejected:
+/// look at ``warnings``.
+///
+/// Parameters
+/// ----------
+/// scenario : Scenario
+///
+/// Returns
+/// -------
+/// dict
+///     Floats: ``w_p_rad_per_s``, ``w_m_rad_per_s``, ``z_m``, ``z1_computed`` (w_p / w_m),
+///     ``z1`` (used), ``k_q_min``, ``k_q_max`` (m^3/(s mA)), ``z1_limit``, ``xi_b_eqn26``,
+///     ``xi_b`` (1/s^2), ``z_p_min``, ``z2_min``, ``z2_max``, ``q22_bound`` (eqn 41), ``theta``,
+///     ``effective_gain`` (theta (w_m^2 - xi_b), mA), ``b_nominal``, ``controller_period_s``,
+///     ``fast_loop_gain`` (G = b k p22 dt), ``u_max_ma``.
+///     Arrays: ``q`` and ``p`` (2, 2); ``qtilde_z2`` (3,), the Z2 values checked (Z2min, 1,
+///     Z2max); ``qtilde`` (3, 2, 2) and ``qtilde_eigenvalues`` (3, 2, ascending) at those Z2.
+///     ``qtilde_positive_definite`` (bool, over the whole Z2 range); ``ultimate_bound``, a dict
+///     (``xi_r``, ``xi_x``, ``xi_a``, ``c``, ``b_min``, ``lambda_min_qtilde``, ``rho``,
+///     ``v_level``, ``vacuous``) or None, and then ``ultimate_bound_reason`` (str, else None);
+///     ``warnings`` (list of str).
+///
+/// Raises
+/// ------
+/// ScenarioError
+///     When the scenario's AMFC settings cannot give a design (e.g. Z2max < Z2min).
+///
+/// Examples
+/// --------
+/// >>> import amfc
+/// >>> d = amfc.design(amfc.Scenario.from_toml("scenarios/fig4a.toml"))
+/// >>> round(d["w_p_rad_per_s"], 2), round(d["q22_bound"], 4), round(d["fast_loop_gain"], 2)
+/// (182.11, 1.2988, 0.28)
+/// >>> d["qtilde_positive_definite"], d["ultimate_bound"] is None
+/// (False, True)
+#[pyfunction]
+pub fn design<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyScenario>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let s = scenario.get();
+    let report: AmfcDesign = py.detach(|| no_panic(|| s.inner.design().py_at(&s.origin)))?;
+    let d = PyDict::new(py);
+    let floats = [
+        ("w_p_rad_per_s", report.w_p_rad_per_s),
+        ("w_m_rad_per_s", report.w_m_rad_per_s),
+        ("z_m", report.z_m),
+        ("z1_computed", report.z1_computed),
+        ("z1", report.z1),
+        ("k_q_min", report.k_q_min),
+        ("k_q_max", report.k_q_max),
+        ("z1_limit", report.z1_limit),
+        ("xi_b_eqn26", report.xi_b_eqn26),
+        ("xi_b", report.xi_b),
+        ("z_p_min", report.z_p_min),
+        ("z2_min", report.z2_min),
+        ("z2_max", report.z2_max),
+        ("q22_bound", report.q22_bound),
+    ];
+    for (k, v) in floats {
+        d.set_item(k, v)?;
+    }
+    d.set_item("q", matrix_to_py(py, &report.q))?;
+    d.set_item("p", matrix_to_py(py, &report.p))?;
+    let z2: Vec<f64> = report.qtilde.iter().map(|at| at.z2).collect();
+    d.set_item("qtilde_z2", PyArray1::from_vec(py, z2))?;
+    let qtilde = Array3::from_shape_fn((3, 2, 2), |(k, i, j)| report.qtilde[k].qtilde[(i, j)]);
+    d.set_item("qtilde", qtilde.into_pyarray(py))?;
+    let eig = Array2::from_shape_fn((3, 2), |(k, i)| report.qtilde[k].eigenvalues[i]);
+    d.set_item("qtilde_eigenvalues", eig.into_pyarray(py))?;
+    d.set_item(
+        "qtilde_positive_definite",
+        report.qtilde_positive_definite(),
+    )?;
+    let floats = [
+        ("theta", report.theta),
+        ("effective_gain", report.effective_gain),
+        ("b_nominal", report.b_nominal),
+        ("controller_period_s", report.controller_period_s),
+        ("fast_loop_gain", report.fast_loop_gain),
+        ("u_max_ma", report.u_max_ma),
+    ];
+    for (k, v) in floats {
+        d.set_item(k, v)?;
+    }
+    match &report.ultimate_bound {
+        UltimateBound::None { reason } => {
+            d.set_item("ultimate_bound", py.None())?;
+            d.set_item("ultimate_bound_reason", reason)?;
+        }
+        UltimateBound::Exists {
+            xi_r,
+            xi_x,
+            xi_a,
+            c,
+            b_min,
+            lambda_min_qtilde,
+            rho,
+            v_level,
+            vacuous,
+        } => {
+            let b = PyDict::new(py);
+            b.set_item("xi_r", xi_r)?;
+            b.set_item("xi_x", xi_x)?;
+            b.set_item("xi_a", xi_a)?;
+            b.set_item("c", c)?;
+            b.set_item("b_min", b_min)?;
+            b.set_item("lambda_min_qtilde", lambda_min_qtilde)?;
+            b.set_item("rho", rho)?;
+            b.set_item("v_level", v_level)?;
+            b.set_item("vacuous", vacuous)?;
+            d.set_item("ultimate_bound", b)?;
+            d.set_item("ultimate_bound_reason", py.None())?;
+        }
+    }
+    d.set_item("warnings", report.warnings())?;
+    Ok(d)
+}
+
+#[cfg(test)]
+mod tests {
+    // The numpy conversions need numpy, which the interpreter that `cargo test` embeds may not
+    // have: they are tested from pytest (crates/amfc-py/tests/test_linalg.py).
+}

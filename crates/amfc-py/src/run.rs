@@ -1,0 +1,275 @@
+//! `amfc.simulate` and `amfc.Run`: one controller's run of a scenario, recorded in memory by
+//! core's [`MemoryRecorder`] (decimated by the scenario's `record_every`, as the CLI's files are)
+//! and handed to Python as one numpy array per CSV column ([`Sample::COLUMNS`]).
+
+use amfc_core::metrics::Metrics;
+use amfc_core::observe::{Every, MemoryRecorder, Observer, Sample};
+use amfc_core::scenario::ControllerKind;
+use amfc_core::Error;
+use numpy::PyArray1;
+use pyo3::exceptions::PyImportError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+
+use crate::scenario::{py_repr, PyScenario};
+use crate::{no_panic, IntoPyResult};
+
+/// How many samples pass between two checks for Ctrl-C while a run holds no GIL.
+const SIGNAL_CHECK_EVERY: usize = 1 << 14;
+
+/// One controller's run of a scenario: the recorded samples as numpy arrays named like the CSV
+/// columns of the command line, and the run's metrics.
+///
+/// Returned by :func:`simulate`. Every array has one float64 entry per recorded sample (every
+/// sample, or every ``simulation.record_every``-th one and the last).
+///
+/// Examples
+/// --------
+/// >>> import amfc
+/// >>> run = amfc.simulate(amfc.Scenario.from_toml("scenarios/fig4a.toml"), "amfc")
+/// >>> len(run), run.t_s[-1]
+/// (4001, 0.2)
+/// >>> round(run.metrics["ss_error_pct"], 2)
+/// 2.9
+#[pyclass(module = "amfc", name = "Run", frozen)]
+pub struct PyRun {
+    scenario: String,
+    controller: ControllerKind,
+    metrics: Metrics,
+    columns: Vec<Py<PyArray1<f64>>>,
+    len: usize,
+}
+
+impl PyRun {
+    fn column(&self, py: Python<'_>, i: usize) -> Py<PyArray1<f64>> {
+        self.columns[i].clone_ref(py)
+    }
+}
+
+#[pymethods]
+impl PyRun {
+    /// The column names, in the command line's CSV order.
+    #[classattr]
+    #[pyo3(name = "COLUMNS")]
+    fn columns_attr(py: Python<'_>) -> PyResult<Py<PyTuple>> {
+        Ok(PyTuple::new(py, Sample::COLUMNS)?.unbind())
+    }
+
+    /// The name of the scenario that was run.
+    #[getter]
+    fn scenario(&self) -> &str {
+        &self.scenario
+    }
+
+    /// The controller that was run (``"amfc"``, ``"pid"``, ``"model"``, ...).
+    #[getter]
+    fn controller(&self) -> &'static str {
+        self.controller.name()
+    }
+
+    /// The run's metrics, with the keys of the command line's ``--json``; a metric that does not
+    /// exist (no rise, never settles, not defined for the model) is None.
+    ///
+    /// Keys: ``final_velocity_m_per_s`` (m/s), ``ss_error_pct`` (% of r), ``rise_time_ms``,
+    /// ``overshoot_pct``, ``settling_time_ms``, ``ise`` ((m/s)^2 s), ``ise_model``, ``iae`` (m),
+    /// ``saturated_fraction``, ``ripple_pct``.
+    #[getter]
+    fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (name, value) in Metrics::NAMES.iter().zip(self.metrics.values()) {
+            d.set_item(name, value)?;
+        }
+        Ok(d)
+    }
+
+    /// Time t (s).
+    #[getter]
+    fn t_s(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
+        self.column(py, 0)
+    }
+
+    /// Reference velocity r (m/s).
+    #[getter]
+    fn r_m_per_s(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
+        self.column(py, 1)
+    }
+
+    /// Reference-model velocity v_m (m/s).
+    #[getter]
+    fn v_model_m_per_s(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
+        self.column(py, 2)
+    }
+
+    /// Piston velocity v (m/s); the model's velocity in the model's own run.
+    #[getter]
+    fn v_m_per_s(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
+        self.column(py, 3)
+    }
+
+    /// Piston acceleration dv/dt (m/s^2).
+    #[getter]
+    fn a_m_per_s2(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
+        self.column(py, 4)
+    }
+
+    /// Load pressure P_l (Pa).
+    #[getter]
+    fn p_l_pa(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
+        self.column(py, 5)
+    }
+
+    /// Valve current i (mA), applied over the step that starts at the sample.
+    #[getter]
+    fn i_ma(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
+        self.column(py, 6)
+    }
+
+    /// Load force F_l (N).
+    #[getter]
+    fn f_load_n(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
+        self.column(py, 7)
+    }
+
+    /// Reference-model acceleration dv_m/dt (m/s^2).
+    #[getter]
+    fn a_model_m_per_s2(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
+        self.column(py, 8)
+    }
+
+    /// The samples as a pandas DataFrame, one column per array in :attr:`Run.COLUMNS` order
+    /// (the command line's CSV, read with ``pandas.read_csv``, has the same columns).
+    ///
+    /// Returns
+    /// -------
+    /// pandas.DataFrame
+    ///
+    /// Raises
+    /// ------
+    /// ImportError
+    ///     When pandas is not installed (``pip install pandas``).
+    ///
+    /// Examples
+    /// --------
+    /// >>> import amfc
+    /// >>> run = amfc.simulate(amfc.Scenario.from_toml("scenarios/fig4a.toml"), "pid")
+    /// >>> df = run.to_pandas()
+    /// >>> list(df.columns) == list(amfc.Run.COLUMNS)
+    /// True
+    fn to_pandas<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let pandas = py.import("pandas").map_err(|e| {
+            PyImportError::new_err(format!(
+                "Run.to_pandas() needs pandas (pip install pandas): {e}"
+            ))
+        })?;
+        let data = PyDict::new(py);
+        for (name, column) in Sample::COLUMNS.iter().zip(&self.columns) {
+            data.set_item(name, column.bind(py))?;
+        }
+        pandas.call_method1("DataFrame", (data,))
+    }
+
+    fn __len__(&self) -> usize {
+        self.len
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(format!(
+            "Run(scenario={}, controller={}, samples={})",
+            py_repr(py, &self.scenario)?,
+            py_repr(py, self.controller.name())?,
+            self.len
+        ))
+    }
+}
+
+/// Checks for Ctrl-C now and then during a run that holds no GIL, and stops the run if Python
+/// has a pending signal exception.
+#[derive(Default)]
+struct SignalCheck {
+    pending: Option<PyErr>,
+}
+
+impl Observer for SignalCheck {
+    fn on_sample(&mut self, k: usize, sample: &Sample) -> amfc_core::Result<()> {
+        if k > 0 && k % SIGNAL_CHECK_EVERY == 0 {
+            if let Err(e) = Python::attach(|py| py.check_signals()) {
+                self.pending = Some(e);
+                return Err(Error::Interrupted { t_s: sample.t_s });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Simulates one controller on a scenario.
+///
+/// The run uses the scenario's plant, load, reference and time grid, exactly as
+/// ``amfc run`` does; the GIL is released while it runs, so runs in threads go in parallel.
+///
+/// Parameters
+/// ----------
+/// scenario : Scenario
+///     The scenario to run.
+/// controller : str, default "amfc"
+///     One of ``"model"`` (the reference model's own response), ``"amfc"``, ``"hgmfc"``,
+///     ``"pid"`` or ``"open_loop"``; it need not be among ``scenario.controllers``.
+///
+/// Returns
+/// -------
+/// Run
+///     The recorded arrays (``run.t_s``, ``run.v_m_per_s``, ...) and ``run.metrics``.
+///
+/// Raises
+/// ------
+/// ScenarioError
+///     For an unknown controller, or a design that the controller cannot use.
+/// SimulationError
+///     When the run diverges or its state becomes non-finite.
+///
+/// Examples
+/// --------
+/// >>> import amfc
+/// >>> s = amfc.Scenario.from_toml("scenarios/fig4a.toml")
+/// >>> run = amfc.simulate(s, controller="amfc")
+/// >>> round(run.metrics["final_velocity_m_per_s"], 7)
+/// 0.0145649
+/// >>> [amfc.simulate(s, c).controller for c in s.controllers]
+/// ['model', 'amfc', 'pid']
+#[pyfunction]
+#[pyo3(signature = (scenario, controller = "amfc"))]
+pub fn simulate(
+    py: Python<'_>,
+    scenario: &Bound<'_, PyScenario>,
+    controller: &str,
+) -> PyResult<PyRun> {
+    let kind: ControllerKind = controller.parse::<ControllerKind>().py()?;
+    let s = scenario.get();
+    let (result, samples, pending) = py.detach(|| {
+        no_panic(|| {
+            let mut observer = (
+                Every::new(s.inner.record_every, MemoryRecorder::new()),
+                SignalCheck::default(),
+            );
+            let result = s.inner.simulate(kind, &mut observer);
+            let (every, signal) = observer;
+            Ok((result, every.into_inner().samples, signal.pending))
+        })
+    })?;
+    if let Some(interrupt) = pending {
+        return Err(interrupt);
+    }
+    let result = result.py_run(&s.origin, kind.name())?;
+    let columns = (0..Sample::COLUMNS.len())
+        .map(|i| {
+            let column: Vec<f64> = samples.iter().map(|x| x.values()[i]).collect();
+            PyArray1::from_vec(py, column).unbind()
+        })
+        .collect();
+    Ok(PyRun {
+        scenario: s.inner.name.clone(),
+        controller: kind,
+        metrics: result.metrics,
+        columns,
+        len: samples.len(),
+    })
+}

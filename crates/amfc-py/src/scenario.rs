@@ -1,0 +1,352 @@
+//! `amfc.Scenario`: [`PyScenario`], a newtype over [`Scenario`] that also keeps the scenario's
+//! origin (the path as given, or `<string>`), so that its errors read like the CLI's; and
+//! [`to_toml_value`], which turns Python override values into TOML values (types only: core
+//! type-checks and validates them like a file's).
+
+use std::path::PathBuf;
+
+use amfc_core::scenario::{Override, Scenario, Value};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+
+use crate::{no_panic, IntoPyResult, ScenarioError};
+
+/// The origin of a scenario parsed from a string, as it appears in messages.
+pub const STRING_ORIGIN: &str = "<string>";
+
+/// A validated scenario: the servo, its load, the reference, the reference model, the controller
+/// settings and the time grid, read from a TOML scenario file.
+///
+/// Build one with :meth:`Scenario.from_toml` or :meth:`Scenario.from_toml_str`; change it with
+/// :meth:`Scenario.with_overrides`. A Scenario is immutable and is validated when it is built,
+/// with the same checks and messages as the ``amfc`` command line.
+///
+/// Examples
+/// --------
+/// >>> import amfc
+/// >>> s = amfc.Scenario.from_toml("scenarios/fig4a.toml")
+/// >>> s.name, s.controllers
+/// ('fig4a', ['model', 'amfc', 'pid'])
+#[pyclass(module = "amfc", name = "Scenario", frozen)]
+#[derive(Debug, Clone)]
+pub struct PyScenario {
+    /// The core scenario.
+    pub inner: Scenario,
+    /// Where it came from: the path as given, or `<string>`.
+    pub origin: String,
+}
+
+impl From<PyScenario> for Scenario {
+    fn from(s: PyScenario) -> Self {
+        s.inner
+    }
+}
+
+#[pymethods]
+impl PyScenario {
+    /// Reads and validates a scenario file.
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str or os.PathLike
+    ///     The TOML file. Without a ``name`` key, the scenario is named after the file's stem.
+    ///
+    /// Returns
+    /// -------
+    /// Scenario
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     When the file cannot be read or is not a valid scenario; the message names the file
+    ///     as given, like the command line's (``path:line:column: ...`` for a syntax error,
+    ///     ``path: plant.mass_kg must be finite and > 0 (got -1)`` for a bad value).
+    ///
+    /// Examples
+    /// --------
+    /// >>> import amfc
+    /// >>> amfc.Scenario.from_toml("scenarios/fig4a.toml").name
+    /// 'fig4a'
+    #[staticmethod]
+    fn from_toml(path: PathBuf) -> PyResult<Self> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| ScenarioError::new_err(format!("{origin}: cannot read scenario: {e}")))?;
+        let stem = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("scenario");
+        let inner = no_panic(|| Scenario::parse(&text, stem, &[]).py_at(&origin))?;
+        Ok(PyScenario { inner, origin })
+    }
+
+    /// Parses and validates a scenario from TOML text.
+    ///
+    /// Parameters
+    /// ----------
+    /// text : str
+    ///     The scenario, as in a file. Without a ``name`` key it is named ``"scenario"``.
+    ///
+    /// Returns
+    /// -------
+    /// Scenario
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     When the text is not a valid scenario; the message starts with ``<string>``.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import amfc
+    /// >>> text = amfc.Scenario.from_toml("scenarios/fig4a.toml").to_toml()
+    /// >>> amfc.Scenario.from_toml_str(text).name
+    /// 'fig4a'
+    #[staticmethod]
+    fn from_toml_str(text: &str) -> PyResult<Self> {
+        let inner = no_panic(|| Scenario::from_toml_str(text).py_at(STRING_ORIGIN))?;
+        Ok(PyScenario {
+            inner,
+            origin: STRING_ORIGIN.to_string(),
+        })
+    }
+
+    /// The same scenario with some keys changed, validated again.
+    ///
+    /// Parameters
+    /// ----------
+    /// overrides : dict of str to value
+    ///     Dotted keys as in the file (``"plant.mass_kg"``, ``"amfc.theta"``) and their new
+    ///     values: float, int, bool, str, or a list or dict of those. They are applied in order,
+    ///     like the command line's ``--set key.path=value``.
+    ///
+    /// Returns
+    /// -------
+    /// Scenario
+    ///     A new scenario; this one is unchanged.
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     When a key is unknown, a value has the wrong type or is out of range.
+    /// TypeError
+    ///     When a value is not one of the types above.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import amfc
+    /// >>> s = amfc.Scenario.from_toml("scenarios/fig4a.toml")
+    /// >>> heavy = s.with_overrides({"plant.mass_kg": 60.0, "controllers": ["amfc"]})
+    /// >>> heavy.controllers
+    /// ['amfc']
+    /// >>> 'mass_kg = 60.0' in heavy.to_toml()
+    /// True
+    fn with_overrides(&self, overrides: &Bound<'_, PyDict>) -> PyResult<Self> {
+        let mut list = Vec::with_capacity(overrides.len());
+        for (key, value) in overrides.iter() {
+            let path: String = key.extract().map_err(|_| {
+                PyTypeError::new_err(format!(
+                    "override keys must be dotted str paths like \"plant.mass_kg\" (got {})",
+                    key.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+                ))
+            })?;
+            let value = to_toml_value(&path, &value)?;
+            list.push(Override { path, value });
+        }
+        let inner = no_panic(|| self.inner.with_overrides(&list).py_at(&self.origin))?;
+        Ok(PyScenario {
+            inner,
+            origin: self.origin.clone(),
+        })
+    }
+
+    /// The scenario as TOML text, with its overrides applied.
+    ///
+    /// Returns
+    /// -------
+    /// str
+    ///     Text that :meth:`Scenario.from_toml_str` parses back into the same scenario.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import amfc
+    /// >>> s = amfc.Scenario.from_toml("scenarios/fig4a.toml")
+    /// >>> 'name = "fig4a"' in s.to_toml()
+    /// True
+    fn to_toml(&self) -> String {
+        self.inner.to_toml()
+    }
+
+    /// The scenario's name (its ``name`` key, else the file's stem).
+    #[getter]
+    fn name(&self) -> &str {
+        &self.inner.name
+    }
+
+    /// The scenario's free-text description, or None.
+    #[getter]
+    fn description(&self) -> Option<&str> {
+        self.inner.description.as_deref()
+    }
+
+    /// The controllers the scenario compares, in order (``"model"``, ``"amfc"``, ``"hgmfc"``,
+    /// ``"pid"``, ``"open_loop"``).
+    #[getter]
+    fn controllers(&self) -> Vec<&'static str> {
+        self.inner.controllers.iter().map(|k| k.name()).collect()
+    }
+
+    /// Where the scenario came from: the path as given, or ``"<string>"``.
+    #[getter]
+    fn origin(&self) -> &str {
+        &self.origin
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(format!(
+            "Scenario(name={}, controllers={}, origin={})",
+            py_repr(py, &self.inner.name)?,
+            PyList::new(py, self.controllers())?.repr()?,
+            py_repr(py, &self.origin)?
+        ))
+    }
+
+    /// Pickles as its TOML text, so a scenario can be sent to worker processes.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        let from_str = slf.get_type().getattr("from_toml_str")?;
+        Ok((from_str, (slf.get().inner.to_toml(),)))
+    }
+}
+
+/// Python's `repr` of a string (`'fig4a'`).
+pub(crate) fn py_repr(py: Python<'_>, s: &str) -> PyResult<String> {
+    Ok(PyString::new(py, s).repr()?.to_cow()?.into_owned())
+}
+
+/// Converts a Python override value to a TOML value: bool, int, float, str, list or tuple, dict.
+/// Other objects with `__index__` or `__float__` (numpy scalars) become integers or floats.
+/// `key` names the value in errors.
+pub fn to_toml_value(key: &str, obj: &Bound<'_, PyAny>) -> PyResult<Value> {
+    if let Ok(b) = obj.cast::<PyBool>() {
+        return Ok(Value::Boolean(b.is_true()));
+    }
+    if obj.is_instance_of::<PyFloat>() {
+        return Ok(Value::Float(obj.extract::<f64>()?));
+    }
+    if obj.is_instance_of::<PyInt>() {
+        return obj.extract::<i64>().map(Value::Integer).map_err(|_| {
+            PyValueError::new_err(format!("{key}: integer {obj} does not fit in 64 bits"))
+        });
+    }
+    if let Ok(s) = obj.cast::<PyString>() {
+        return Ok(Value::String(s.to_cow()?.into_owned()));
+    }
+    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
+        let mut items = Vec::new();
+        for (i, item) in obj.try_iter()?.enumerate() {
+            items.push(to_toml_value(&format!("{key}[{i}]"), &item?)?);
+        }
+        return Ok(Value::Array(items));
+    }
+    if let Ok(d) = obj.cast::<PyDict>() {
+        let mut table = toml::Table::new();
+        for (k, v) in d.iter() {
+            let k: String = k
+                .extract()
+                .map_err(|_| PyTypeError::new_err(format!("{key}: table keys must be str")))?;
+            let v = to_toml_value(&format!("{key}.{k}"), &v)?;
+            table.insert(k, v);
+        }
+        return Ok(Value::Table(table));
+    }
+    if obj.hasattr("__index__")? {
+        if let Ok(i) = obj.extract::<i64>() {
+            return Ok(Value::Integer(i));
+        }
+    }
+    if obj.hasattr("__float__")? {
+        if let Ok(x) = obj.extract::<f64>() {
+            return Ok(Value::Float(x));
+        }
+    }
+    Err(PyTypeError::new_err(format!(
+        "{key}: cannot use a {} as a scenario value (give a float, int, bool, str, list or dict)",
+        obj.get_type().name()?
+    )))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const FIG4A: &str = include_str!("../../../scenarios/fig4a.toml");
+
+    fn value(py: Python<'_>, expr: &str) -> PyResult<Value> {
+        let obj = py.eval(&std::ffi::CString::new(expr).unwrap(), None, None)?;
+        to_toml_value("k", &obj)
+    }
+
+    #[test]
+    fn python_values_become_toml_values() {
+        Python::initialize();
+        Python::attach(|py| {
+            assert_eq!(value(py, "True").unwrap(), Value::Boolean(true));
+            assert_eq!(value(py, "60").unwrap(), Value::Integer(60));
+            assert_eq!(value(py, "60.5").unwrap(), Value::Float(60.5));
+            assert!(
+                matches!(value(py, "float('inf')").unwrap(), Value::Float(x) if x.is_infinite())
+            );
+            assert_eq!(value(py, "'held'").unwrap(), Value::String("held".into()));
+            assert_eq!(
+                value(py, "['amfc', ('pid',)]").unwrap(),
+                Value::Array(vec![
+                    Value::String("amfc".into()),
+                    Value::Array(vec![Value::String("pid".into())])
+                ])
+            );
+            let t = value(py, "{'kp': 1.0}").unwrap();
+            assert_eq!(t.get("kp"), Some(&Value::Float(1.0)));
+            let big = value(py, "2**70").unwrap_err();
+            assert!(big.is_instance_of::<PyValueError>(py));
+            let bad = value(py, "[1, object()]").unwrap_err();
+            assert!(bad.is_instance_of::<PyTypeError>(py));
+            assert!(bad
+                .value(py)
+                .to_string()
+                .starts_with("k[1]: cannot use a object"));
+        });
+    }
+
+    #[test]
+    fn overrides_give_the_cli_messages() {
+        Python::initialize();
+        Python::attach(|py| {
+            let s = PyScenario {
+                inner: Scenario::parse(FIG4A, "fig4a", &[]).unwrap(),
+                origin: "scenarios/fig4a.toml".into(),
+            };
+            let d = PyDict::new(py);
+            d.set_item("plant.mass_kg", -1).unwrap();
+            let err = s.with_overrides(&d).unwrap_err();
+            assert!(err.is_instance_of::<ScenarioError>(py));
+            assert_eq!(
+                err.value(py).to_string(),
+                "scenarios/fig4a.toml: plant.mass_kg must be finite and > 0 (got -1)"
+            );
+            let d = PyDict::new(py);
+            d.set_item("plant.mass_kg", 60).unwrap();
+            let heavy = s.with_overrides(&d).unwrap();
+            assert!((heavy.inner.servo.params.mass_kg - 60.0).abs() < 1e-12);
+            assert_eq!(heavy.origin, "scenarios/fig4a.toml");
+            let err = PyScenario::from_toml_str("name = ").unwrap_err();
+            assert!(err.value(py).to_string().starts_with("<string>:1:"));
+            let err = PyScenario::from_toml(PathBuf::from("no/such.toml")).unwrap_err();
+            assert!(err.is_instance_of::<ScenarioError>(py));
+            assert!(err
+                .value(py)
+                .to_string()
+                .starts_with("no/such.toml: cannot read scenario: "));
+        });
+    }
+}

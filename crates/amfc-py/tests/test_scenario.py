@@ -1,0 +1,178 @@
+"""amfc.Scenario: loading, overrides, TOML round trip, and errors identical to the CLI's."""
+
+import pickle
+from pathlib import Path
+
+import pytest
+
+import amfc
+
+ROOT = Path(__file__).resolve().parents[3]
+FIG4A = ROOT / "scenarios" / "fig4a.toml"
+
+FIG4A_TEXT = FIG4A.read_text()
+
+# (file name, scenario text): each is invalid, with a different kind of mistake.
+BAD_SCENARIOS = [
+    ("syntax.toml", FIG4A_TEXT.replace("mass_kg = 53.4", "mass_kg = = 53.4")),
+    ("unknown_key.toml", FIG4A_TEXT.replace("mass_kg = 53.4", "mas_kg = 53.4")),
+    ("missing_key.toml", FIG4A_TEXT.replace("mass_kg = 53.4", "")),
+    ("wrong_type.toml", FIG4A_TEXT.replace("mass_kg = 53.4", 'mass_kg = "heavy"')),
+    ("negative_mass.toml", FIG4A_TEXT.replace("mass_kg = 53.4", "mass_kg = -1.0")),
+    ("zero_mass.toml", FIG4A_TEXT.replace("mass_kg = 53.4", "mass_kg = 0.0")),
+    ("nan_area.toml", FIG4A_TEXT.replace("piston_area_m2 = 1.52e-3", "piston_area_m2 = nan")),
+    ("dt_zero.toml", FIG4A_TEXT.replace("dt_s = 5e-5", "dt_s = 0.0")),
+    ("dt_too_long.toml", FIG4A_TEXT.replace("dt_s = 5e-5", "dt_s = 1.0")),
+    ("theta_zero.toml", FIG4A_TEXT.replace("theta = 100.0", "theta = 0.0")),
+    ("bad_controller.toml", FIG4A_TEXT.replace('"model", "amfc", "pid"', '"model", "lqr"')),
+    ("negative_damping.toml", FIG4A_TEXT.replace("damping_ratio = 0.72", "damping_ratio = -0.72")),
+    ("not_utf8.toml", None),
+]
+
+
+def test_from_toml_reads_the_paper_scenario(fig4a):
+    assert fig4a.name == "fig4a"
+    assert fig4a.controllers == ["model", "amfc", "pid"]
+    assert fig4a.description.startswith("Fig. 4(a)")
+    assert fig4a.origin == str(FIG4A)
+    assert repr(fig4a) == (
+        f"Scenario(name='fig4a', controllers=['model', 'amfc', 'pid'], origin={str(FIG4A)!r})"
+    )
+
+
+def test_from_toml_takes_str_and_pathlike_and_names_after_the_stem(tmp_path):
+    assert amfc.Scenario.from_toml(str(FIG4A)).name == "fig4a"
+    nameless = tmp_path / "my_rig.toml"
+    nameless.write_text(FIG4A_TEXT.replace('name = "fig4a"', ""))
+    s = amfc.Scenario.from_toml(nameless)
+    assert s.name == "my_rig"
+    assert amfc.Scenario.from_toml_str(nameless.read_text()).name == "scenario"
+
+
+def test_every_shipped_scenario_loads():
+    files = sorted((ROOT / "scenarios").glob("*.toml"))
+    assert len(files) >= 5
+    for f in files:
+        s = amfc.Scenario.from_toml(f)
+        assert s.controllers, f
+
+
+def test_to_toml_round_trips(fig4a):
+    again = amfc.Scenario.from_toml_str(fig4a.to_toml())
+    assert again.name == "fig4a"
+    assert again.origin == "<string>"
+    assert again.to_toml() == fig4a.to_toml()
+    assert amfc.simulate(again, "pid").metrics == amfc.simulate(fig4a, "pid").metrics
+
+
+def test_pickle_round_trips(fig4a):
+    again = pickle.loads(pickle.dumps(fig4a))
+    assert again.name == fig4a.name
+    assert again.to_toml() == fig4a.to_toml()
+
+
+def test_with_overrides_returns_a_new_validated_scenario(fig4a):
+    heavy = fig4a.with_overrides(
+        {
+            "plant.mass_kg": 60,  # an int is fine for a float key, as with --set
+            "amfc.theta": float("inf"),
+            "pid.anti_windup": True,
+            "simulation.sampling": "per_stage",
+            "controllers": ["amfc", "pid"],
+        }
+    )
+    assert heavy.controllers == ["amfc", "pid"]
+    assert fig4a.controllers == ["model", "amfc", "pid"]
+    text = heavy.to_toml()
+    assert "mass_kg = 60" in text
+    assert "theta = inf" in text
+    assert "anti_windup = true" in text
+    assert 'sampling = "per_stage"' in text
+    assert heavy.origin == fig4a.origin
+    assert heavy.name == "fig4a"
+    # A table value, and a tuple for an array.
+    retuned = fig4a.with_overrides({"pid": {"kp": 1e5, "ki": 1e4, "kd": 1.0}, "controllers": ("pid",)})
+    assert retuned.controllers == ["pid"]
+    assert "kp = 100000.0" in retuned.to_toml()
+
+
+def test_with_overrides_rejects_values_it_cannot_convert(fig4a):
+    with pytest.raises(TypeError, match=r"^plant.mass_kg: cannot use a object"):
+        fig4a.with_overrides({"plant.mass_kg": object()})
+    with pytest.raises(TypeError, match="dotted str paths"):
+        fig4a.with_overrides({1: 2.0})
+    with pytest.raises(ValueError, match="does not fit in 64 bits"):
+        fig4a.with_overrides({"simulation.record_every": 2**70})
+
+
+def test_numpy_scalars_are_accepted(fig4a):
+    np = pytest.importorskip("numpy")
+    s = fig4a.with_overrides({"plant.mass_kg": np.float32(60.0), "simulation.record_every": np.int64(10)})
+    assert "record_every = 10" in s.to_toml()
+    assert len(amfc.simulate(s, "pid")) == 401
+
+
+def test_scenario_error_is_a_value_error():
+    assert issubclass(amfc.ScenarioError, ValueError)
+    assert issubclass(amfc.SimulationError, RuntimeError)
+    assert amfc.ScenarioError.__module__ == "amfc"
+
+
+def test_from_toml_str_errors_name_the_string():
+    with pytest.raises(amfc.ScenarioError) as e:
+        amfc.Scenario.from_toml_str(FIG4A_TEXT.replace("mass_kg = 53.4", "mass_kg = -1.0"))
+    assert str(e.value) == "<string>: plant.mass_kg must be finite and > 0 (got -1)"
+    with pytest.raises(amfc.ScenarioError, match=r"^<string>:\d+:\d+: "):
+        amfc.Scenario.from_toml_str("name = = 1")
+
+
+def _write_bad(tmp_path: Path, name: str, text) -> Path:
+    path = tmp_path / name
+    if text is None:
+        path.write_bytes(b"name = \"\xff\xfe\"\n")
+    else:
+        path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("name,text", BAD_SCENARIOS, ids=[b[0] for b in BAD_SCENARIOS])
+def test_bad_scenarios_raise_the_cli_message(cli, tmp_path, name, text):
+    path = _write_bad(tmp_path, name, text)
+    with pytest.raises(amfc.ScenarioError) as e:
+        amfc.Scenario.from_toml(str(path))
+    result = cli.run("check", str(path))
+    assert result.returncode == 2, result.stderr
+    assert str(e.value) == cli.error(result)
+    assert str(e.value).startswith(f"{path}:")
+
+
+def test_a_missing_file_raises_the_cli_message(cli, tmp_path):
+    path = tmp_path / "no_such_scenario.toml"
+    with pytest.raises(amfc.ScenarioError) as e:
+        amfc.Scenario.from_toml(path)
+    result = cli.run("check", str(path))
+    assert result.returncode == 2
+    assert str(e.value) == cli.error(result)
+    assert str(e.value).startswith(f"{path}: cannot read scenario: ")
+
+
+@pytest.mark.parametrize(
+    "key,value,cli_value",
+    [
+        ("plant.mass_kg", -1, "-1"),
+        ("plant.mass_kg", "abc", "abc"),
+        ("plant.mas_kg", 3, "3"),
+        ("plant.mass_kg.x", 1, "1"),
+        ("simulation.dt_s", 3e-5, "3e-5"),
+        ("controllers", ["amfc", "lqr"], '["amfc", "lqr"]'),
+        ("reference.velocity_m_per_s", 0.0, "0.0"),
+        ("amfc.z2_max", 0.001, "0.001"),
+        ("simulation.record_every", 0, "0"),
+    ],
+)
+def test_bad_overrides_raise_the_cli_message(cli, fig4a, key, value, cli_value):
+    with pytest.raises(amfc.ScenarioError) as e:
+        fig4a.with_overrides({key: value})
+    result = cli.run("check", str(FIG4A), "--set", f"{key}={cli_value}")
+    assert result.returncode == 2, result.stderr
+    assert str(e.value) == cli.error(result)
