@@ -1,1 +1,69 @@
-fn main() {}
+//! `amfc`: the command line of amfc. TOML scenarios in; metrics, CSV, MCAP and SVG out.
+//!
+//! A thin driver over [`amfc_core`]: it reads files, converts values and writes files, and all
+//! physics, validation and metrics come from the core, so the CLI and the Python module agree.
+//!
+//! | command | what |
+//! |---|---|
+//! | `amfc run` | [`cmd::run`]: simulate every controller of a scenario, print metrics, write files |
+//! | `amfc design` | [`cmd::design`]: the AMFC design report (eqns 26-43, 29) |
+//! | `amfc check` | [`cmd::check`]: validate a scenario only |
+//!
+//! Exit codes: 0 success; 2 bad input (a missing, unreadable or invalid scenario, a bad `--set`,
+//! an output directory that cannot be created or written); 1 a run that fails while running. An
+//! error is printed once, as `error: <message>`, on stderr. A broken stdout pipe exits 0.
+
+mod cmd;
+mod write;
+
+use std::io::{self, Write};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use crate::cmd::Failure;
+
+/// Simulate and design adaptive model-following control (AMFC) of electrohydraulic velocity
+/// servos (Yun & Cho 1988).
+#[derive(Debug, Parser)]
+#[command(name = "amfc", version, propagate_version = true)]
+#[command(
+    after_help = "Scenario keys: docs/scenario.md. Exit codes: 0 ok, 1 failed run, 2 bad input."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Simulate every controller of a scenario; print its metrics and write CSV, MCAP and SVG.
+    Run(cmd::run::RunArgs),
+    /// Print the AMFC design report of a scenario (w_p, Z1, xi_b, P, Qtilde, G, ultimate bound).
+    Design(cmd::design::DesignArgs),
+    /// Validate a scenario without running it.
+    Check(cmd::check::CheckArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let stdout = io::stdout();
+    let stderr = io::stderr();
+    let mut out = stdout.lock();
+    let mut err = stderr.lock();
+    let result = match cli.command {
+        Command::Run(args) => cmd::run::run(&args, &mut out, &mut err),
+        Command::Design(args) => cmd::design::design(&args, &mut out),
+        Command::Check(args) => cmd::check::check(&args, &mut out),
+    };
+    let result = result.and_then(|()| out.flush().map_err(Failure::stdout));
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(failure) if failure.is_broken_pipe() => ExitCode::SUCCESS,
+        Err(failure) => {
+            // Nothing sensible is left to do if stderr itself is gone.
+            writeln!(err, "error: {:#}", failure.error()).ok();
+            ExitCode::from(failure.exit_code())
+        }
+    }
+}

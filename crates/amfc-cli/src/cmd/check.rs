@@ -1,0 +1,24 @@
+//! `amfc check SCENARIO [--set KEY=VALUE]...`: validate a scenario (the same checks as `run`,
+//! including the AMFC design's) without simulating it. Prints `ok: <name> (<controllers>)`.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use super::{controller_list, load, Failure};
+
+/// Arguments of `amfc check`.
+#[derive(Debug, clap::Args)]
+pub struct CheckArgs {
+    /// Scenario file (TOML; every key is described in docs/scenario.md).
+    pub scenario: PathBuf,
+    /// Override a scenario key, e.g. `--set plant.mass_kg=60` (repeatable; validated like the file).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+}
+
+/// Runs `amfc check`.
+pub fn check(args: &CheckArgs, out: &mut dyn Write) -> Result<(), Failure> {
+    let loaded = load(&args.scenario, &args.sets)?;
+    let s = &loaded.scenario;
+    writeln!(out, "ok: {} ({})", s.name, controller_list(s)).map_err(Failure::stdout)
+}

@@ -1,0 +1,103 @@
+//! The subcommands, each a thin driver over amfc-core, and what they share: loading a scenario
+//! file with its `--set` overrides ([`load`]) and the [`Failure`] that decides the exit code.
+
+pub mod check;
+pub mod design;
+pub mod run;
+
+use std::io;
+use std::path::Path;
+
+use amfc_core::scenario::{describe_error, Override, Scenario};
+use anyhow::anyhow;
+
+/// Why a command failed, which decides the exit code (CLARIFICATIONS.md, Interfaces).
+#[derive(Debug)]
+pub enum Failure {
+    /// Bad input: a missing, unreadable or invalid scenario, a bad `--set`, an output directory
+    /// that cannot be created or written. Exit code 2.
+    Input(anyhow::Error),
+    /// A run that failed while running (divergence, non-finite state, a write that failed
+    /// midway). Exit code 1.
+    Run(anyhow::Error),
+}
+
+impl Failure {
+    /// The process exit code.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Failure::Input(_) => 2,
+            Failure::Run(_) => 1,
+        }
+    }
+
+    /// The error, to print with `{:#}` (the whole context chain on one line).
+    pub fn error(&self) -> &anyhow::Error {
+        match self {
+            Failure::Input(e) | Failure::Run(e) => e,
+        }
+    }
+
+    /// An error writing to stdout.
+    pub fn stdout(e: io::Error) -> Self {
+        Failure::Run(anyhow::Error::new(e).context("writing to stdout"))
+    }
+
+    /// True when stdout was closed early (`amfc run ... | head`), which is not an error.
+    pub fn is_broken_pipe(&self) -> bool {
+        self.error().chain().any(|cause| {
+            cause
+                .downcast_ref::<io::Error>()
+                .is_some_and(|e| e.kind() == io::ErrorKind::BrokenPipe)
+        })
+    }
+
+    /// A core error about the scenario at `origin`, with the message the Python module also
+    /// prints ([`describe_error`]); the exit code follows [`amfc_core::Error::is_input_error`].
+    pub fn core(origin: &str, err: &amfc_core::Error) -> Self {
+        let e = anyhow!(describe_error(origin, err));
+        if err.is_input_error() {
+            Failure::Input(e)
+        } else {
+            Failure::Run(e)
+        }
+    }
+}
+
+/// A scenario loaded from a file, and the file's name as the user gave it.
+#[derive(Debug)]
+pub struct Loaded {
+    /// The validated scenario, overrides applied.
+    pub scenario: Scenario,
+    /// The path as given on the command line, for messages.
+    pub origin: String,
+}
+
+/// Reads the scenario at `path`, applies the `--set` assignments in order, and validates it. The
+/// scenario's name defaults to the file's stem.
+pub fn load(path: &Path, sets: &[String]) -> Result<Loaded, Failure> {
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        Failure::Input(anyhow::Error::new(e).context(format!("{origin}: cannot read scenario")))
+    })?;
+    let overrides = sets
+        .iter()
+        .map(|s| Override::parse(s).map_err(|e| Failure::Input(anyhow!("--set: {e}"))))
+        .collect::<Result<Vec<_>, _>>()?;
+    let stem = path
+        .file_stem()
+        .map_or_else(|| "scenario".into(), |s| s.to_string_lossy());
+    let scenario =
+        Scenario::parse(&text, &stem, &overrides).map_err(|e| Failure::core(&origin, &e))?;
+    Ok(Loaded { scenario, origin })
+}
+
+/// The scenario's controllers as `model, amfc, pid`.
+pub fn controller_list(scenario: &Scenario) -> String {
+    scenario
+        .controllers
+        .iter()
+        .map(|k| k.name())
+        .collect::<Vec<_>>()
+        .join(", ")
+}

@@ -1,0 +1,249 @@
+//! Snapshots of what a user reads: help, the metrics table, the JSON, the design report and error
+//! messages (insta + insta-cmd; the `.snap` files are in `snapshots/` and are checked in).
+//!
+//! Temporary paths are replaced by `[TMP]`, and the JSON's full-precision floats are cut to 9
+//! significant digits, so a harmless change in the last bits of a result (or another platform's
+//! libm) does not break the snapshot; `paper.rs` checks the numbers themselves.
+
+use std::process::Command;
+
+use insta_cmd::assert_cmd_snapshot;
+
+use crate::{amfc, arg, run_cmd};
+
+/// Snapshots a command's exit code, stdout and stderr (insta-cmd's layout) after replacing each
+/// `(from, to)` pair in them.
+fn snapshot_with(name: &str, cmd: &mut Command, replace: &[(&str, &str)], cut_digits: bool) {
+    let line: Vec<String> = std::iter::once("amfc".to_string())
+        .chain(cmd.get_args().map(|a| a.to_string_lossy().into_owned()))
+        .collect();
+    let out = run_cmd(cmd);
+    let clean = |s: &str| {
+        let mut s = s.to_string();
+        for (from, to) in replace {
+            s = s.replace(from, to);
+        }
+        if cut_digits {
+            s = cut_to_9_digits(&s);
+        }
+        s
+    };
+    let text = format!(
+        "success: {}\nexit_code: {}\n----- stdout -----\n{}\n----- stderr -----\n{}",
+        out.code == 0,
+        out.code,
+        clean(&out.stdout),
+        clean(&out.stderr)
+    );
+    let mut settings = insta::Settings::clone_current();
+    settings.set_omit_expression(true);
+    settings.set_description(clean(&line.join(" ")));
+    settings.bind(|| insta::assert_snapshot!(name, text));
+}
+
+/// Keeps at most 9 significant digits of each decimal number with a fraction (digits are cut,
+/// not rounded); integers, exponents and digits inside words (`fig4a`) are left alone.
+fn cut_to_9_digits(s: &str) -> String {
+    let c: Vec<char> = s.chars().collect();
+    let mut out = String::with_capacity(s.len());
+    let mut i = 0;
+    while i < c.len() {
+        let starts_number =
+            c[i].is_ascii_digit() && (i == 0 || !(c[i - 1].is_alphanumeric() || c[i - 1] == '_'));
+        if !starts_number {
+            out.push(c[i]);
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < c.len() && (c[i].is_ascii_digit() || c[i] == '.') {
+            i += 1;
+        }
+        let mantissa: String = c[start..i].iter().collect();
+        if !mantissa.contains('.') {
+            out.push_str(&mantissa);
+            continue;
+        }
+        let mut significant = 0;
+        for ch in mantissa.chars() {
+            if ch.is_ascii_digit() && (significant > 0 || ch != '0') {
+                significant += 1;
+            }
+            if ch == '.' || significant <= 9 {
+                out.push(ch);
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn cutting_digits_keeps_nine_significant_ones() {
+    assert_eq!(
+        cut_to_9_digits("\"v\": 0.014564872744123456,"),
+        "\"v\": 0.0145648727,"
+    );
+    assert_eq!(cut_to_9_digits("1.4570575434850217e-6"), "1.45705754e-6");
+    assert_eq!(cut_to_9_digits("13.200000000000001"), "13.2000000");
+    assert_eq!(cut_to_9_digits("fig4a 4001"), "fig4a 4001");
+}
+
+#[test]
+fn help() {
+    assert_cmd_snapshot!("help", amfc().arg("--help"));
+}
+
+#[test]
+fn run_help() {
+    assert_cmd_snapshot!("run_help", amfc().args(["run", "--help"]));
+}
+
+#[test]
+fn design_help() {
+    assert_cmd_snapshot!("design_help", amfc().args(["design", "--help"]));
+}
+
+#[test]
+fn run_fig4a_table() {
+    assert_cmd_snapshot!(
+        "run_fig4a_table",
+        amfc().args(["run", "scenarios/fig4a.toml"])
+    );
+}
+
+#[test]
+fn run_fig4a_json() {
+    snapshot_with(
+        "run_fig4a_json",
+        amfc().args(["run", "scenarios/fig4a.toml", "--json"]),
+        &[],
+        true,
+    );
+}
+
+#[test]
+fn run_fig4a_with_files() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("out");
+    let dir_s = arg(&dir).to_string();
+    snapshot_with(
+        "run_fig4a_with_files",
+        amfc().args([
+            "run",
+            "scenarios/fig4a.toml",
+            "--out-dir",
+            &dir_s,
+            "--format",
+            "csv,mcap",
+            "--plot",
+        ]),
+        &[(dir_s.as_str(), "[TMP]/out")],
+        false,
+    );
+}
+
+#[test]
+fn design_fig4a() {
+    assert_cmd_snapshot!(
+        "design_fig4a",
+        amfc().args(["design", "scenarios/fig4a.toml"])
+    );
+}
+
+#[test]
+fn design_my_servo_json() {
+    snapshot_with(
+        "design_my_servo_json",
+        amfc().args(["design", "scenarios/my_servo.toml", "--json"]),
+        &[],
+        true,
+    );
+}
+
+#[test]
+fn check_fig5() {
+    assert_cmd_snapshot!("check_fig5", amfc().args(["check", "scenarios/fig5.toml"]));
+}
+
+#[test]
+fn error_out_of_range() {
+    assert_cmd_snapshot!(
+        "error_out_of_range",
+        amfc().args([
+            "run",
+            "scenarios/fig4a.toml",
+            "--set",
+            "plant.supply_pressure_pa=-2.1e7"
+        ])
+    );
+}
+
+#[test]
+fn error_syntax() {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("broken.toml");
+    std::fs::write(&path, "name = \"broken\"\n[plant]\nmass_kg = = 53.4\n").unwrap();
+    let p = arg(&path).to_string();
+    snapshot_with(
+        "error_syntax",
+        amfc().args(["check", &p]),
+        &[(arg(tmp.path()), "[TMP]")],
+        false,
+    );
+}
+
+#[test]
+fn error_unknown_key() {
+    assert_cmd_snapshot!(
+        "error_unknown_key",
+        amfc().args(["run", "scenarios/fig4a.toml", "--set", "plant.mas_kg=3"])
+    );
+}
+
+#[test]
+fn error_missing_file() {
+    assert_cmd_snapshot!(
+        "error_missing_file",
+        amfc().args(["run", "scenarios/nope.toml"])
+    );
+}
+
+#[test]
+fn error_bad_set() {
+    assert_cmd_snapshot!(
+        "error_bad_set",
+        amfc().args(["run", "scenarios/fig4a.toml", "--set", "plantmass"])
+    );
+}
+
+#[test]
+fn error_unwritable_out_dir() {
+    let tmp = tempfile::tempdir().unwrap();
+    let blocker = tmp.path().join("blocker");
+    std::fs::write(&blocker, "a file").unwrap();
+    let dir = blocker.join("out");
+    let dir_s = arg(&dir).to_string();
+    snapshot_with(
+        "error_unwritable_out_dir",
+        amfc().args(["run", "scenarios/fig4a.toml", "--out-dir", &dir_s]),
+        &[(arg(tmp.path()), "[TMP]")],
+        false,
+    );
+}
+
+#[test]
+fn error_failed_run() {
+    snapshot_with(
+        "error_failed_run",
+        amfc().args([
+            "run",
+            "scenarios/fig4a.toml",
+            "--set",
+            "plant.total_volume_m3=1e-9",
+            "--set",
+            "simulation.dt_s=1e-3",
+        ]),
+        &[],
+        true,
+    );
+}
