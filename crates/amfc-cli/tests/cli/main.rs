@@ -3,6 +3,7 @@
 //! output a user sees (help, table, design report, error messages).
 
 mod bad_input;
+mod docs;
 mod files;
 mod paper;
 mod snapshots;
