@@ -105,6 +105,8 @@ impl Metrics {
 #[derive(Debug, Clone, Default)]
 pub struct MetricsObserver {
     meta: Option<RunMeta>,
+    /// 1 / r, so y = v / r is a multiply per sample.
+    inv_r: f64,
     window_20ms_start: usize,
     window_50ms_start: usize,
     count: usize,
@@ -175,6 +177,7 @@ impl Observer for MetricsObserver {
         let window = |seconds: f64| n.saturating_sub((seconds / meta.dt_s).round() as usize);
         *self = MetricsObserver {
             meta: Some(*meta),
+            inv_r: 1.0 / meta.reference_m_per_s,
             window_20ms_start: window(0.020),
             window_50ms_start: window(0.050),
             y_min_50ms: f64::INFINITY,
@@ -185,15 +188,14 @@ impl Observer for MetricsObserver {
         Ok(())
     }
 
-    #[inline]
+    #[inline(always)]
     fn on_sample(&mut self, k: usize, s: &Sample) -> Result<()> {
         let Some(meta) = self.meta else {
             return Ok(());
         };
         let dt = meta.dt_s;
-        let r = meta.reference_m_per_s;
         let v = s.v_m_per_s;
-        let y = v / r;
+        let y = v * self.inv_r;
         self.count += 1;
         self.last_v = v;
         let e = s.r_m_per_s - v;

@@ -93,7 +93,7 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     fn on_start(&mut self, meta: &RunMeta) -> Result<()> {
         (**self).on_start(meta)
     }
-    #[inline]
+    #[inline(always)]
     fn on_sample(&mut self, k: usize, sample: &Sample) -> Result<()> {
         (**self).on_sample(k, sample)
     }
@@ -107,7 +107,7 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
         self.0.on_start(meta)?;
         self.1.on_start(meta)
     }
-    #[inline]
+    #[inline(always)]
     fn on_sample(&mut self, k: usize, sample: &Sample) -> Result<()> {
         self.0.on_sample(k, sample)?;
         self.1.on_sample(k, sample)
@@ -123,7 +123,7 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
 pub struct NoObserver;
 
 impl Observer for NoObserver {
-    #[inline]
+    #[inline(always)]
     fn on_sample(&mut self, _k: usize, _sample: &Sample) -> Result<()> {
         Ok(())
     }
@@ -167,7 +167,7 @@ impl<O: Observer> Observer for Every<O> {
         };
         self.inner.on_start(&decimated)
     }
-    #[inline]
+    #[inline(always)]
     fn on_sample(&mut self, k: usize, sample: &Sample) -> Result<()> {
         if k % self.n == 0 || k == self.last {
             self.inner.on_sample(k, sample)
@@ -207,7 +207,7 @@ impl Observer for MemoryRecorder {
         self.samples.reserve(meta.samples_expected);
         Ok(())
     }
-    #[inline]
+    #[inline(always)]
     fn on_sample(&mut self, _k: usize, sample: &Sample) -> Result<()> {
         self.samples.push(*sample);
         Ok(())

@@ -207,20 +207,32 @@ impl Servo {
     /// Piston acceleration dv/dt (m/s^2) from eqn 3: (A P_l - B v - F_l) / M.
     #[inline]
     pub fn acceleration_m_per_s2(&self, t_s: f64, x: PlantState) -> f64 {
-        let p = &self.params;
-        let f_l = self.load.force_n(t_s, x.v_m_per_s);
-        (p.piston_area_m2 * x.p_l_pa - p.viscous_damping_n_s_per_m * x.v_m_per_s - f_l) / p.mass_kg
+        let k = self.coefficients();
+        k.acceleration_m_per_s2(x, k.load_force_n(t_s, x.v_m_per_s))
     }
 
     /// Right-hand side of eqns 1-3: (dv/dt in m/s^2, dP_l/dt in Pa/s) at time `t_s`, state `x`,
     /// valve current `i_ma` (clamped to +-i_max).
     #[inline]
     pub fn derivatives(&self, t_s: f64, x: PlantState, i_ma: f64) -> (f64, f64) {
+        let k = self.coefficients();
+        let f_l = k.load_force_n(t_s, x.v_m_per_s);
+        (
+            k.acceleration_m_per_s2(x, f_l),
+            k.pressure_rate_pa_per_s(x, i_ma),
+        )
+    }
+
+    /// The right-hand side's constants, folded once (1/M, 4 beta / V_t) for the step loop.
+    #[inline]
+    pub fn coefficients(&self) -> PlantCoefficients {
         let p = &self.params;
-        let q_l = p.load_flow_m3_per_s(i_ma, x.p_l_pa);
-        let dp = 4.0 * p.bulk_modulus_pa / p.total_volume_m3
-            * (q_l - p.piston_area_m2 * x.v_m_per_s - p.leakage_m5_per_n_s * x.p_l_pa);
-        (self.acceleration_m_per_s2(t_s, x), dp)
+        PlantCoefficients {
+            params: *p,
+            load: self.load,
+            inv_mass_per_kg: 1.0 / p.mass_kg,
+            stiffness_pa_per_m3: 4.0 * p.bulk_modulus_pa / p.total_volume_m3,
+        }
     }
 
     /// Stored energy E = M v^2 / 2 + V_t P_l^2 / (8 beta) (J): kinetic plus compressed oil.
@@ -229,6 +241,79 @@ impl Servo {
         let p = &self.params;
         0.5 * p.mass_kg * x.v_m_per_s.powi(2)
             + p.total_volume_m3 * x.p_l_pa.powi(2) / (8.0 * p.bulk_modulus_pa)
+    }
+}
+
+/// The plant's right-hand side with its constants folded: what [`Servo::derivatives`] computes,
+/// split so the simulation can reuse the load force between the measurement and the stages.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantCoefficients {
+    /// The parameters.
+    pub params: ServoParams,
+    /// The load law.
+    pub load: LoadLaw,
+    /// 1 / M (1/kg).
+    pub inv_mass_per_kg: f64,
+    /// 4 beta / V_t (Pa/m^3).
+    pub stiffness_pa_per_m3: f64,
+}
+
+impl PlantCoefficients {
+    /// F_l(t, v) (N).
+    #[inline(always)]
+    pub fn load_force_n(&self, t_s: f64, v_m_per_s: f64) -> f64 {
+        self.load.force_n(t_s, v_m_per_s)
+    }
+
+    /// dv/dt = (A P_l - B v - F_l) / M (m/s^2), for the load force `f_load_n`.
+    #[inline(always)]
+    pub fn acceleration_m_per_s2(&self, x: PlantState, f_load_n: f64) -> f64 {
+        let p = &self.params;
+        (p.piston_area_m2 * x.p_l_pa - p.viscous_damping_n_s_per_m * x.v_m_per_s - f_load_n)
+            * self.inv_mass_per_kg
+    }
+
+    /// dP_l/dt = (4 beta / V_t) (Q_l(i, P_l) - A v - C_t P_l) (Pa/s).
+    #[inline(always)]
+    pub fn pressure_rate_pa_per_s(&self, x: PlantState, i_ma: f64) -> f64 {
+        let p = &self.params;
+        let q_l = p.load_flow_m3_per_s(i_ma, x.p_l_pa);
+        self.stiffness_pa_per_m3
+            * (q_l - p.piston_area_m2 * x.v_m_per_s - p.leakage_m5_per_n_s * x.p_l_pa)
+    }
+}
+
+/// The valve's terms while a current is held over a step: sgn(i) and (4 beta / V_t) K_i i, so a
+/// stage's dP_l/dt costs one square root and three multiply-adds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeldValve {
+    /// sgn(i) of the clamped current.
+    pub sign_i: f64,
+    /// (4 beta / V_t) K_i i (Pa/(s sqrt(Pa))).
+    pub gain: f64,
+}
+
+impl PlantCoefficients {
+    /// The valve terms of current `i_ma` (clamped to +-i_max).
+    #[inline(always)]
+    pub fn held_valve(&self, i_ma: f64) -> HeldValve {
+        let p = &self.params;
+        let i = i_ma.clamp(-p.current_limit_ma, p.current_limit_ma);
+        HeldValve {
+            sign_i: sign(i),
+            gain: self.stiffness_pa_per_m3 * p.flow_gain * i,
+        }
+    }
+
+    /// dP_l/dt (Pa/s) with the valve terms of a held current: the same equation as
+    /// [`PlantCoefficients::pressure_rate_pa_per_s`], grouped so the square root is the only
+    /// long operation on the pressure's dependency chain (rounding may differ in the last bit).
+    #[inline(always)]
+    pub fn pressure_rate_held_pa_per_s(&self, x: PlantState, valve: &HeldValve) -> f64 {
+        let p = &self.params;
+        let root = signed_sqrt(p.supply_pressure_pa - valve.sign_i * x.p_l_pa);
+        let losses = p.piston_area_m2 * x.v_m_per_s + p.leakage_m5_per_n_s * x.p_l_pa;
+        valve.gain * root - self.stiffness_pa_per_m3 * losses
     }
 }
 
@@ -296,6 +381,30 @@ mod tests {
         let q = p.load_flow_m3_per_s(5.0, 8.86e6);
         assert_relative_eq!(q, -1.62e-9 * 5.0 * (2.0e6f64).sqrt(), max_relative = 1e-14);
         assert_eq!(p.load_flow_m3_per_s(0.0, 3.0e6), 0.0);
+    }
+
+    #[test]
+    fn held_valve_form_equals_the_plain_right_hand_side() {
+        let servo = Servo::new(ServoParams::paper(), LoadLaw::quadratic(4.9e6)).unwrap();
+        let k = servo.coefficients();
+        for &(v, pl, i) in &[
+            (0.01, 2e5, 6.0),
+            (-0.02, -3e6, -15.0),
+            (0.0, 9e6, 4.0),
+            (0.01, 1e6, 0.0),
+            (0.01, 1e6, 40.0),
+        ] {
+            let x = PlantState {
+                v_m_per_s: v,
+                p_l_pa: pl,
+            };
+            let plain = k.pressure_rate_pa_per_s(x, i);
+            let held = k.pressure_rate_held_pa_per_s(x, &k.held_valve(i));
+            assert!(
+                (plain - held).abs() <= 1e-12 * plain.abs().max(1.0),
+                "{plain} vs {held}"
+            );
+        }
     }
 
     #[test]

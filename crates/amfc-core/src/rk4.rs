@@ -8,22 +8,37 @@
 
 use nalgebra::SVector;
 
+/// A right-hand side `f(t, x)` of `dx/dt = f(t, x)`. Closures implement it; the simulation
+/// implements it on small structs whose `eval` is `#[inline(always)]`, so the four stages of a
+/// step inline into one block (a closure's body is left to the optimiser's judgement).
+pub trait Rhs<const N: usize> {
+    /// dx/dt at (t, x).
+    fn eval(&mut self, t_s: f64, x: &SVector<f64, N>) -> SVector<f64, N>;
+}
+
+impl<const N: usize, F> Rhs<N> for F
+where
+    F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>,
+{
+    #[inline(always)]
+    fn eval(&mut self, t_s: f64, x: &SVector<f64, N>) -> SVector<f64, N> {
+        self(t_s, x)
+    }
+}
+
 /// One RK4 step of `dx/dt = f(t, x)` from `(t_s, x)` over `h_s` seconds.
 #[inline(always)]
-pub fn rk4_step<const N: usize, F>(
+pub fn rk4_step<const N: usize, F: Rhs<N>>(
     f: &mut F,
     t_s: f64,
     x: &SVector<f64, N>,
     h_s: f64,
-) -> SVector<f64, N>
-where
-    F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>,
-{
+) -> SVector<f64, N> {
     let half = 0.5 * h_s;
-    let k1 = f(t_s, x);
-    let k2 = f(t_s + half, &(x + k1 * half));
-    let k3 = f(t_s + half, &(x + k2 * half));
-    let k4 = f(t_s + h_s, &(x + k3 * h_s));
+    let k1 = f.eval(t_s, x);
+    let k2 = f.eval(t_s + half, &(x + k1 * half));
+    let k3 = f.eval(t_s + half, &(x + k2 * half));
+    let k4 = f.eval(t_s + h_s, &(x + k3 * h_s));
     x + (k1 + (k2 + k3) * 2.0 + k4) * (h_s / 6.0)
 }
 

@@ -15,9 +15,9 @@ use crate::control::{ControlInput, Controller};
 use crate::error::{check_positive, Error, Result};
 use crate::model::ReferenceModel;
 use crate::observe::{Observer, RunMeta, Sample};
-use crate::plant::{PlantState, Servo};
+use crate::plant::{HeldValve, PlantCoefficients, PlantState, Servo};
 use crate::reference::Reference;
-use crate::rk4::rk4_step;
+use crate::rk4::{rk4_step, Rhs};
 
 /// The integrated state [v (m/s), P_l (Pa), x_m1 (m/s), x_m2 (m/s^2), ∫e (m)].
 pub type SimState = SVector<f64, 5>;
@@ -154,27 +154,45 @@ impl<'a, C: Controller> Simulation<'a, C> {
     /// What the controller measures at (t, x): r(t), v, dv/dt from eqn 3, x_m and ∫e.
     #[inline(always)]
     pub fn input(&self, t_s: f64, x: &SimState) -> ControlInput {
-        let plant = PlantState {
-            v_m_per_s: x[0],
-            p_l_pa: x[1],
-        };
+        let k = self.servo.coefficients();
+        let plant = plant_state(x);
+        self.input_with(
+            &k,
+            t_s,
+            x,
+            k.acceleration_m_per_s2(plant, k.load_force_n(t_s, x[0])),
+        )
+    }
+
+    #[inline(always)]
+    fn input_with(
+        &self,
+        _k: &PlantCoefficients,
+        t_s: f64,
+        x: &SimState,
+        a_m_per_s2: f64,
+    ) -> ControlInput {
         ControlInput {
             t_s,
             r_m_per_s: self.reference.at(t_s),
             v_m_per_s: x[0],
-            a_m_per_s2: self.servo.acceleration_m_per_s2(t_s, plant),
+            a_m_per_s2,
             x_m: Vector2::new(x[2], x[3]),
             integral_error_m: x[4],
         }
     }
 
-    /// dX/dt at (t, x) with current `u_ma`; `r` = r(t).
+    /// dX/dt at (t, x) with current `u_ma`, acceleration `a` and reference `r` = r(t).
     #[inline(always)]
-    fn derivative(&self, x: &SimState, r: f64, a: f64, u_ma: f64) -> SimState {
-        let p = &self.servo.params;
-        let q_l = p.load_flow_m3_per_s(u_ma, x[1]);
-        let dp = 4.0 * p.bulk_modulus_pa / p.total_volume_m3
-            * (q_l - p.piston_area_m2 * x[0] - p.leakage_m5_per_n_s * x[1]);
+    fn derivative(
+        &self,
+        k: &PlantCoefficients,
+        x: &SimState,
+        r: f64,
+        a: f64,
+        u_ma: f64,
+    ) -> SimState {
+        let dp = k.pressure_rate_pa_per_s(plant_state(x), u_ma);
         let dxm = self.model.derivative(Vector2::new(x[2], x[3]), r);
         SimState::new(
             a,
@@ -185,13 +203,77 @@ impl<'a, C: Controller> Simulation<'a, C> {
         )
     }
 
+    /// dX/dt with the current held at `u_ma` (held sampling), its valve terms in `valve`.
+    #[inline(always)]
+    fn derivative_held(
+        &self,
+        k: &PlantCoefficients,
+        t_s: f64,
+        x: &SimState,
+        u_ma: f64,
+        valve: &HeldValve,
+    ) -> SimState {
+        let plant = plant_state(x);
+        let a = k.acceleration_m_per_s2(plant, k.load_force_n(t_s, x[0]));
+        let dp = k.pressure_rate_held_pa_per_s(plant, valve);
+        let r = self.reference.at(t_s);
+        let dxm = self.model.derivative(Vector2::new(x[2], x[3]), r);
+        SimState::new(
+            a,
+            dp,
+            dxm[0],
+            dxm[1],
+            self.controller.integral_rate(r - x[0], u_ma),
+        )
+    }
+
+    /// dX/dt with the controller evaluated at this stage (per-stage sampling).
+    #[inline(always)]
+    fn derivative_per_stage(&self, k: &PlantCoefficients, t_s: f64, x: &SimState) -> SimState {
+        let a = k.acceleration_m_per_s2(plant_state(x), k.load_force_n(t_s, x[0]));
+        let input = self.input_with(k, t_s, x, a);
+        let u = self.controller.current_ma(&input);
+        self.derivative(k, x, input.r_m_per_s, a, u)
+    }
+
+    /// One RK4 step of dt from (t, x). With held sampling the current `u_ma` (computed by the
+    /// controller at the start of the controller period) is applied in all four stages; with
+    /// per-stage sampling the controller is evaluated in each stage and `u_ma` is ignored.
+    #[inline(always)]
+    pub fn step(&self, t_s: f64, x: &SimState, u_ma: f64) -> SimState {
+        self.step_with(&self.servo.coefficients(), t_s, x, u_ma)
+    }
+
+    #[inline(always)]
+    fn step_with(&self, k: &PlantCoefficients, t_s: f64, x: &SimState, u_ma: f64) -> SimState {
+        let dt = self.timing.dt_s;
+        match self.timing.sampling {
+            Sampling::Held => {
+                let valve = k.held_valve(u_ma);
+                rk4_step(
+                    &mut Held {
+                        sim: self,
+                        k,
+                        u_ma,
+                        valve,
+                    },
+                    t_s,
+                    x,
+                    dt,
+                )
+            }
+            Sampling::PerStage => rk4_step(&mut PerStage { sim: self, k }, t_s, x, dt),
+        }
+    }
+
     /// Runs from the zero state (v = P_l = 0, x_m = 0, ∫e = 0) over the grid, giving `observer`
     /// samples k = 0..=N.
     pub fn run<O: Observer>(&self, observer: &mut O) -> Result<FinalState> {
         self.timing.validate()?;
         let dt = self.timing.dt_s;
         let n = self.timing.n_steps();
-        let m = self.timing.controller_substeps;
+        let substeps = self.timing.controller_substeps;
+        let per_stage = self.timing.sampling == Sampling::PerStage;
         observer.on_start(&RunMeta {
             n_steps: n,
             dt_s: dt,
@@ -199,20 +281,29 @@ impl<'a, C: Controller> Simulation<'a, C> {
             current_limit_ma: Some(self.controller.current_limit_ma()),
             samples_expected: n + 1,
         })?;
+        let coefficients = self.servo.coefficients();
+        let k = &coefficients;
         let limits = RunawayLimits::new(self.servo);
         let mut x = SimState::zeros();
         let mut u = 0.0;
-        for k in 0..=n {
-            let t = k as f64 * dt;
-            let input = self.input(t, &x);
-            if k % m == 0 || self.timing.sampling == Sampling::PerStage {
+        // Steps left until the controller's next update (a counter, not k % substeps: the
+        // divider is shared with the square roots).
+        let mut until_update = 0usize;
+        for step in 0..=n {
+            let t = step as f64 * dt;
+            let f_load = k.load_force_n(t, x[0]);
+            let a = k.acceleration_m_per_s2(plant_state(&x), f_load);
+            let input = self.input_with(k, t, &x, a);
+            if until_update == 0 || per_stage {
                 u = self.controller.current_ma(&input);
+                until_update = substeps;
             }
-            observer.on_sample(k, &self.sample(&input, x[1], u))?;
-            if k == n {
+            until_update -= 1;
+            observer.on_sample(step, &sample(&input, x[1], u, f_load))?;
+            if step == n {
                 break;
             }
-            x = self.step(t, &x, u);
+            x = self.step_with(k, t, &x, u);
             limits.check(t + dt, &x, self.servo, dt)?;
         }
         observer.on_finish()?;
@@ -221,50 +312,57 @@ impl<'a, C: Controller> Simulation<'a, C> {
             x,
         })
     }
+}
 
-    /// One RK4 step of dt from (t, x). With held sampling the current `u_ma` (computed by the
-    /// controller at the start of the controller period) is applied in all four stages; with
-    /// per-stage sampling the controller is evaluated in each stage and `u_ma` is ignored.
+/// The closed-loop right-hand side with the current held.
+struct Held<'s, 'a, C> {
+    sim: &'s Simulation<'a, C>,
+    k: &'s PlantCoefficients,
+    u_ma: f64,
+    valve: HeldValve,
+}
+
+impl<C: Controller> Rhs<5> for Held<'_, '_, C> {
     #[inline(always)]
-    pub fn step(&self, t_s: f64, x: &SimState, u_ma: f64) -> SimState {
-        let dt = self.timing.dt_s;
-        match self.timing.sampling {
-            Sampling::Held => {
-                let mut f = |ts: f64, xs: &SimState| {
-                    let plant = PlantState {
-                        v_m_per_s: xs[0],
-                        p_l_pa: xs[1],
-                    };
-                    let a = self.servo.acceleration_m_per_s2(ts, plant);
-                    self.derivative(xs, self.reference.at(ts), a, u_ma)
-                };
-                rk4_step(&mut f, t_s, x, dt)
-            }
-            Sampling::PerStage => {
-                let mut f = |ts: f64, xs: &SimState| {
-                    let inp = self.input(ts, xs);
-                    let us = self.controller.current_ma(&inp);
-                    self.derivative(xs, inp.r_m_per_s, inp.a_m_per_s2, us)
-                };
-                rk4_step(&mut f, t_s, x, dt)
-            }
-        }
+    fn eval(&mut self, t_s: f64, x: &SimState) -> SimState {
+        self.sim
+            .derivative_held(self.k, t_s, x, self.u_ma, &self.valve)
     }
+}
 
+/// The closed-loop right-hand side with the controller evaluated in every stage.
+struct PerStage<'s, 'a, C> {
+    sim: &'s Simulation<'a, C>,
+    k: &'s PlantCoefficients,
+}
+
+impl<C: Controller> Rhs<5> for PerStage<'_, '_, C> {
     #[inline(always)]
-    fn sample(&self, input: &ControlInput, p_l_pa: f64, u: f64) -> Sample {
-        let x_m = input.x_m;
-        Sample {
-            t_s: input.t_s,
-            r_m_per_s: input.r_m_per_s,
-            v_model_m_per_s: x_m[0],
-            v_m_per_s: input.v_m_per_s,
-            a_m_per_s2: input.a_m_per_s2,
-            p_l_pa,
-            i_ma: u,
-            f_load_n: self.servo.load.force_n(input.t_s, input.v_m_per_s),
-            a_model_m_per_s2: x_m[1],
-        }
+    fn eval(&mut self, t_s: f64, x: &SimState) -> SimState {
+        self.sim.derivative_per_stage(self.k, t_s, x)
+    }
+}
+
+#[inline(always)]
+fn plant_state(x: &SimState) -> PlantState {
+    PlantState {
+        v_m_per_s: x[0],
+        p_l_pa: x[1],
+    }
+}
+
+#[inline(always)]
+fn sample(input: &ControlInput, p_l_pa: f64, u: f64, f_load_n: f64) -> Sample {
+    Sample {
+        t_s: input.t_s,
+        r_m_per_s: input.r_m_per_s,
+        v_model_m_per_s: input.x_m[0],
+        v_m_per_s: input.v_m_per_s,
+        a_m_per_s2: input.a_m_per_s2,
+        p_l_pa,
+        i_ma: u,
+        f_load_n,
+        a_model_m_per_s2: input.x_m[1],
     }
 }
 

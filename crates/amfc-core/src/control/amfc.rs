@@ -82,7 +82,7 @@ impl Amfc {
     }
 
     /// f_e = p12 e1 + p22 e2 for the input's tracking error e = x_m - [v, dv/dt].
-    #[inline]
+    #[inline(always)]
     pub fn f_e(&self, input: &ControlInput) -> f64 {
         let e1 = input.x_m[0] - input.v_m_per_s;
         let e2 = input.x_m[1] - input.a_m_per_s2;
@@ -91,7 +91,7 @@ impl Amfc {
 }
 
 impl Controller for Amfc {
-    #[inline]
+    #[inline(always)]
     fn current_ma(&self, input: &ControlInput) -> f64 {
         let f_e = self.f_e(input);
         match self.law {

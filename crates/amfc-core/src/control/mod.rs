@@ -39,7 +39,7 @@ pub trait Controller {
 
     /// d/dt of the integral-of-error state for velocity error `e_m_per_s` = r - v while the
     /// current `u_ma` is applied. Default: e (a plain integrator).
-    #[inline]
+    #[inline(always)]
     fn integral_rate(&self, e_m_per_s: f64, _u_ma: f64) -> f64 {
         e_m_per_s
     }
@@ -60,7 +60,7 @@ pub enum AnyController {
 }
 
 impl Controller for AnyController {
-    #[inline]
+    #[inline(always)]
     fn current_ma(&self, input: &ControlInput) -> f64 {
         match self {
             AnyController::Amfc(c) => c.current_ma(input),
@@ -69,7 +69,7 @@ impl Controller for AnyController {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn integral_rate(&self, e_m_per_s: f64, u_ma: f64) -> f64 {
         match self {
             AnyController::Amfc(c) => c.integral_rate(e_m_per_s, u_ma),

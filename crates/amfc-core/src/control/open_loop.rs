@@ -23,7 +23,7 @@ impl OpenLoop {
 }
 
 impl Controller for OpenLoop {
-    #[inline]
+    #[inline(always)]
     fn current_ma(&self, _input: &ControlInput) -> f64 {
         saturate(self.current_ma, self.u_max_ma)
     }

@@ -64,7 +64,7 @@ impl Pid {
 }
 
 impl Controller for Pid {
-    #[inline]
+    #[inline(always)]
     fn current_ma(&self, input: &ControlInput) -> f64 {
         let e = input.r_m_per_s - input.v_m_per_s;
         let g = &self.gains;
@@ -72,7 +72,7 @@ impl Controller for Pid {
         saturate(u, self.u_max_ma)
     }
 
-    #[inline]
+    #[inline(always)]
     fn integral_rate(&self, e_m_per_s: f64, u_ma: f64) -> f64 {
         if self.anti_windup && u_ma.abs() >= self.u_max_ma && e_m_per_s * u_ma > 0.0 {
             0.0
