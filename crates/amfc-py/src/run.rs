@@ -27,7 +27,7 @@ const SIGNAL_CHECK_EVERY: usize = 1 << 14;
 /// --------
 /// >>> import amfc
 /// >>> run = amfc.simulate(amfc.Scenario.from_toml("scenarios/fig4a.toml"), "amfc")
-/// >>> len(run), run.t_s[-1]
+/// >>> len(run), float(run.t_s[-1])
 /// (4001, 0.2)
 /// >>> round(run.metrics["ss_error_pct"], 2)
 /// 2.9

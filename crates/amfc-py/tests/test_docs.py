@@ -1,0 +1,82 @@
+"""Every public object of amfc has a numpydoc docstring whose examples run, and the stubs match."""
+
+import doctest
+import importlib.util
+import inspect
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import amfc
+
+ROOT = Path(__file__).resolve().parents[3]
+
+
+def public_objects():
+    """(qualified name, object) for the module, every name in __all__ but the version and the
+    exceptions, and every public method and property of the classes."""
+    yield "amfc", amfc
+    for name in amfc.__all__:
+        obj = getattr(amfc, name)
+        if name == "__version__" or (inspect.isclass(obj) and issubclass(obj, Exception)):
+            continue
+        yield f"amfc.{name}", obj
+        if inspect.isclass(obj):
+            for attr, member in vars(obj).items():
+                if not attr.startswith("_") and attr != "COLUMNS":
+                    # getattr unwraps staticmethods; properties stay descriptors.
+                    if not type(member).__name__ == "getset_descriptor":
+                        member = getattr(obj, attr)
+                    yield f"amfc.{name}.{attr}", member
+
+
+PUBLIC = list(public_objects())
+# Callables and classes carry Parameters/Returns and an example; properties a one-line docstring.
+WITH_EXAMPLES = [
+    (name, obj) for name, obj in PUBLIC if not isinstance(obj, property) and type(obj).__name__ != "getset_descriptor"
+]
+
+
+@pytest.mark.parametrize("name,obj", PUBLIC, ids=[n for n, _ in PUBLIC])
+def test_every_public_object_has_a_docstring(name, obj):
+    doc = inspect.getdoc(obj)
+    assert doc and len(doc.strip()) > 10, name
+
+
+@pytest.mark.parametrize("name,obj", WITH_EXAMPLES, ids=[n for n, _ in WITH_EXAMPLES])
+def test_docstring_examples_run(name, obj, monkeypatch):
+    doc = inspect.getdoc(obj)
+    assert "Examples\n--------\n>>> " in doc, f"{name} has no numpydoc Examples section"
+    if callable(obj) and not inspect.isclass(obj) and name != "amfc":
+        assert "Parameters\n----------" in doc or "Returns\n-------" in doc, name
+    if "to_pandas" in name:
+        pytest.importorskip("pandas")
+    monkeypatch.chdir(ROOT)  # the examples name scenarios/fig4a.toml
+    test = doctest.DocTestParser().get_doctest(doc, {}, name, None, 0)
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    out = []
+    runner.run(test, out=out.append)
+    assert runner.failures == 0, "".join(out)
+    assert runner.tries > 0
+
+
+def test_version_and_stubs_are_installed():
+    assert amfc.__version__.count(".") == 2
+    package = Path(amfc.__file__).parent
+    assert (package / "py.typed").is_file()
+    assert (package / "_amfc.pyi").is_file()
+
+
+def test_stubs_match_the_module():
+    if importlib.util.find_spec("mypy") is None:
+        pytest.skip("mypy is not installed (pip install mypy to check the stubs with stubtest)")
+    result = subprocess.run(
+        [sys.executable, "-m", "mypy.stubtest", "amfc._amfc"],
+        cwd=ROOT / "target" if (ROOT / "target").is_dir() else None,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr

@@ -1,0 +1,250 @@
+"""amfc.simulate and amfc.Run: the arrays equal the CLI's CSV, the metrics its --json, and the
+fig4a numbers those of RECONSTRUCTION.md §6."""
+
+import csv
+import json
+import math
+import subprocess
+import sys
+import threading
+import time
+from decimal import Decimal
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import amfc
+
+ROOT = Path(__file__).resolve().parents[3]
+FIG4A = ROOT / "scenarios" / "fig4a.toml"
+METRIC_NAMES = [
+    "final_velocity_m_per_s",
+    "ss_error_pct",
+    "rise_time_ms",
+    "overshoot_pct",
+    "settling_time_ms",
+    "ise",
+    "ise_model",
+    "iae",
+    "saturated_fraction",
+    "ripple_pct",
+]
+
+
+@pytest.fixture(scope="module")
+def runs(fig4a):
+    return {c: amfc.simulate(fig4a, c) for c in fig4a.controllers}
+
+
+@pytest.fixture(scope="module")
+def cli_fig4a(cli, tmp_path_factory):
+    """The CLI's CSV files and --json for fig4a: (out_dir, parsed json)."""
+    out = tmp_path_factory.mktemp("cli_fig4a")
+    result = cli.run("run", str(FIG4A), "--json", "--format", "csv", "--out-dir", str(out))
+    assert result.returncode == 0, result.stderr
+    return out, json.loads(result.stdout)
+
+
+def same_to_last_digit(text: str, value: float) -> bool:
+    """True when `value` printed with `text`'s digits is `text`: |value - text| <= half a unit
+    of text's last digit."""
+    printed = Decimal(text)
+    half_unit = Decimal(1).scaleb(printed.as_tuple().exponent) / 2
+    return abs(Decimal(value) - printed) <= half_unit
+
+
+def test_run_has_one_float64_array_per_csv_column(runs):
+    run = runs["amfc"]
+    assert amfc.Run.COLUMNS == (
+        "t_s",
+        "r_m_per_s",
+        "v_model_m_per_s",
+        "v_m_per_s",
+        "a_m_per_s2",
+        "p_l_pa",
+        "i_ma",
+        "f_load_n",
+        "a_model_m_per_s2",
+    )
+    assert len(run) == 4001
+    for name in amfc.Run.COLUMNS:
+        a = getattr(run, name)
+        assert isinstance(a, np.ndarray) and a.dtype == np.float64 and a.shape == (4001,), name
+    assert run.t_s[0] == 0.0 and math.isclose(run.t_s[-1], 0.2, rel_tol=1e-12)
+    assert run.controller == "amfc" and run.scenario == "fig4a"
+    assert repr(run) == "Run(scenario='fig4a', controller='amfc', samples=4001)"
+    assert list(run.metrics) == METRIC_NAMES
+
+
+def test_the_default_controller_is_amfc(fig4a, runs):
+    run = amfc.simulate(fig4a)
+    assert run.controller == "amfc"
+    assert np.array_equal(run.v_m_per_s, runs["amfc"].v_m_per_s)
+
+
+def test_arrays_equal_the_cli_csv_to_the_last_digit(runs, cli_fig4a):
+    out, _ = cli_fig4a
+    for controller, run in runs.items():
+        with open(out / f"fig4a-{controller}.csv", newline="") as f:
+            rows = list(csv.reader(f))
+        header, body = rows[0], rows[1:]
+        assert header[: len(amfc.Run.COLUMNS)] == list(amfc.Run.COLUMNS)
+        assert len(body) == len(run)
+        for j, name in enumerate(header):
+            values = getattr(run, name)
+            bad = [
+                (k, row[j], repr(values[k]))
+                for k, row in enumerate(body)
+                if not same_to_last_digit(row[j], float(values[k]))
+            ]
+            assert not bad, f"{controller}.{name}: first mismatches {bad[:3]}"
+
+
+def test_decimated_arrays_equal_the_cli_csv(fig4a, cli, tmp_path):
+    s = fig4a.with_overrides({"simulation.record_every": 7, "controllers": ["pid"]})
+    run = amfc.simulate(s, "pid")
+    result = cli.run(
+        "run", str(FIG4A), "--set", "simulation.record_every=7", "--set", 'controllers=["pid"]',
+        "--format", "csv", "--out-dir", str(tmp_path),
+    )
+    assert result.returncode == 0, result.stderr
+    with open(tmp_path / "fig4a-pid.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == len(run) == 4000 // 7 + 2  # every 7th sample and the last
+    for name in amfc.Run.COLUMNS:
+        values = getattr(run, name)
+        assert all(same_to_last_digit(r[name], float(v)) for r, v in zip(rows, values)), name
+    # Decimation is of the arrays only: the metrics use every sample.
+    assert run.metrics == amfc.simulate(fig4a, "pid").metrics
+
+
+def test_metrics_equal_the_cli_json(runs, cli_fig4a):
+    _, report = cli_fig4a
+    assert report["scenario"] == "fig4a"
+    assert [r["controller"] for r in report["runs"]] == list(runs)
+    for r in report["runs"]:
+        assert runs[r["controller"]].metrics == r["metrics"], r["controller"]
+
+
+# RECONSTRUCTION.md §6, fig4a, to the digits printed there.
+SECTION_6 = {
+    "model": {
+        "final_velocity_m_per_s": (0.0150000, 1e-7),
+        "ss_error_pct": (0.0, 1e-4),
+        "rise_time_ms": (13.20, 0.005),
+        "overshoot_pct": (3.8411, 1e-4),
+        "ise": (1.4571e-06, 1e-10),
+    },
+    "amfc": {
+        "final_velocity_m_per_s": (0.0145649, 1e-7),
+        "ss_error_pct": (2.9008, 1e-4),
+        "rise_time_ms": (17.55, 0.005),
+        "overshoot_pct": (0.0, 1e-4),
+        "ise": (1.6403e-06, 1e-10),
+        "ise_model": (7.1941e-08, 1e-12),
+        "saturated_fraction": (0.05374, 1e-5),
+        "ripple_pct": (0.0, 1e-4),
+    },
+    "pid": {
+        "final_velocity_m_per_s": (0.0150000, 1e-7),
+        "ss_error_pct": (0.0002, 1e-4),
+        "rise_time_ms": (14.55, 0.005),
+        "overshoot_pct": (0.2345, 1e-4),
+        "ise": (9.0111e-07, 1e-11),
+        "ise_model": (1.0525e-07, 1e-11),
+        "saturated_fraction": (0.10447, 1e-5),
+        "ripple_pct": (0.0, 1e-4),
+    },
+}
+
+
+@pytest.mark.parametrize("controller", list(SECTION_6))
+def test_fig4a_metrics_match_reconstruction_section_6(runs, controller):
+    m = runs[controller].metrics
+    for name, (expected, half_unit) in SECTION_6[controller].items():
+        assert abs(m[name] - expected) <= half_unit, (name, m[name], expected)
+    if controller == "model":
+        assert m["ise_model"] is None and m["saturated_fraction"] is None
+    assert runs[controller].metrics["settling_time_ms"] is None or controller != "amfc"
+
+
+def test_amfc_final_velocity_matches_the_c_implementation(runs):
+    # RECONSTRUCTION §6: an independent C implementation gives 0.014564872744 at fig4a.
+    assert abs(runs["amfc"].v_m_per_s[-1] - 0.014564872744) <= 5e-13
+
+
+def test_unknown_controller_is_a_scenario_error(fig4a):
+    with pytest.raises(amfc.ScenarioError, match=r'unknown controller "lqr"; expected one of model, amfc'):
+        amfc.simulate(fig4a, "lqr")
+
+
+def test_any_controller_runs_even_if_not_listed(fig4a):
+    s = fig4a.with_overrides({"controllers": ["model"], "open_loop.current_ma": 3.0})
+    assert amfc.simulate(s, "open_loop").controller == "open_loop"
+    assert amfc.simulate(s, "hgmfc").controller == "hgmfc"
+
+
+def test_a_failed_run_raises_simulation_error_with_the_cli_message(fig4a, cli):
+    sets = {"simulation.dt_s": 2e-3, "controllers": ["open_loop"], "open_loop.current_ma": 15}
+    s = fig4a.with_overrides(sets)
+    with pytest.raises(amfc.SimulationError) as e:
+        amfc.simulate(s, "open_loop")
+    assert str(e.value).startswith(f"open_loop run failed: {FIG4A}: simulation diverged at t = ")
+    result = cli.run(
+        "run", str(FIG4A), "--set", "simulation.dt_s=2e-3", "--set", 'controllers=["open_loop"]',
+        "--set", "open_loop.current_ma=15",
+    )
+    assert result.returncode == 1
+    assert str(e.value) == cli.error(result)
+
+
+def test_to_pandas_has_the_csv_columns(runs, cli_fig4a):
+    pd = pytest.importorskip("pandas")
+    out, _ = cli_fig4a
+    df = runs["pid"].to_pandas()
+    assert list(df.columns) == list(amfc.Run.COLUMNS)
+    assert np.array_equal(df["v_m_per_s"].to_numpy(), runs["pid"].v_m_per_s)
+    from_csv = pd.read_csv(out / "fig4a-pid.csv")
+    pd.testing.assert_frame_equal(df, from_csv[list(amfc.Run.COLUMNS)], check_exact=False, rtol=1e-15)
+
+
+def test_simulate_releases_the_gil(fig4a):
+    long = fig4a.with_overrides(
+        {"simulation.duration_s": 5.0, "simulation.record_every": 1000, "controllers": ["pid"]}
+    )
+    window = []
+
+    def work():
+        t0 = time.perf_counter()
+        amfc.simulate(long, "pid")
+        window.extend([t0, time.perf_counter()])
+
+    ticks = []
+    worker = threading.Thread(target=work)
+    worker.start()
+    while worker.is_alive():
+        ticks.append(time.perf_counter())
+    worker.join()
+    t0, t1 = window
+    inside = sum(t0 < t < t1 for t in ticks)
+    # With the GIL held for the whole run, this thread could not tick while it ran.
+    assert inside > 100, (inside, t1 - t0)
+
+
+def test_runs_in_threads_give_the_same_numbers(fig4a, runs):
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        results = list(pool.map(lambda c: amfc.simulate(fig4a, c), ["amfc", "pid", "amfc", "pid"]))
+    for r in results:
+        assert np.array_equal(r.v_m_per_s, runs[r.controller].v_m_per_s)
+
+
+def test_the_readme_one_liner_works(root):
+    code = "import amfc; print(amfc.simulate(amfc.Scenario.from_toml('scenarios/fig4a.toml')).metrics)"
+    result = subprocess.run(
+        [sys.executable, "-c", code], cwd=root, capture_output=True, text=True, timeout=120
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith("{'final_velocity_m_per_s': 0.0145648727")
