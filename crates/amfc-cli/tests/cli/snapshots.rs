@@ -1,9 +1,12 @@
 //! Snapshots of what a user reads: help, the metrics table, the JSON, the design report and error
 //! messages (insta + insta-cmd; the `.snap` files are in `snapshots/` and are checked in).
 //!
-//! Temporary paths are replaced by `[TMP]`, and the JSON's full-precision floats are cut to 9
-//! significant digits, so a harmless change in the last bits of a result (or another platform's
-//! libm) does not break the snapshot; `paper.rs` checks the numbers themselves.
+//! Temporary paths are replaced by `[TMP]`, and full-precision floats are cut to a few significant
+//! digits (4 for metrics, as many as RECONSTRUCTION §6 prints; 6 for the design), so that a
+//! harmless change in the last bits of a result (a reordered sum, another platform's libm) does
+//! not break a snapshot: some metrics are rounding noise (the model's steady-state error of
+//! -3e-9 %). The numbers themselves are checked elsewhere: `paper.rs` against §6, `files.rs` bit
+//! for bit against an in-process run.
 
 use std::process::Command;
 
@@ -13,7 +16,7 @@ use crate::{amfc, arg, run_cmd};
 
 /// Snapshots a command's exit code, stdout and stderr (insta-cmd's layout) after replacing each
 /// `(from, to)` pair in them.
-fn snapshot_with(name: &str, cmd: &mut Command, replace: &[(&str, &str)], cut_digits: bool) {
+fn snapshot_with(name: &str, cmd: &mut Command, replace: &[(&str, &str)], digits: Option<usize>) {
     let line: Vec<String> = std::iter::once("amfc".to_string())
         .chain(cmd.get_args().map(|a| a.to_string_lossy().into_owned()))
         .collect();
@@ -23,8 +26,8 @@ fn snapshot_with(name: &str, cmd: &mut Command, replace: &[(&str, &str)], cut_di
         for (from, to) in replace {
             s = s.replace(from, to);
         }
-        if cut_digits {
-            s = cut_to_9_digits(&s);
+        if let Some(n) = digits {
+            s = cut_digits(&hide_tiny_percentages(&s), n);
         }
         s
     };
@@ -41,9 +44,30 @@ fn snapshot_with(name: &str, cmd: &mut Command, replace: &[(&str, &str)], cut_di
     settings.bind(|| insta::assert_snapshot!(name, text));
 }
 
-/// Keeps at most 9 significant digits of each decimal number with a fraction (digits are cut,
+/// Writes a JSON percentage below 1e-4 % as `"[< 1e-4]"`: those are zero up to rounding (the
+/// model's steady-state error, the ripple of a settled run), and their digits are noise.
+fn hide_tiny_percentages(s: &str) -> String {
+    s.lines()
+        .map(|line| {
+            let Some((key, value)) = line.split_once("_pct\": ") else {
+                return line.to_string();
+            };
+            let number = value.trim_end_matches(',');
+            match number.parse::<f64>() {
+                Ok(x) if x.abs() < 1e-4 && x != 0.0 => {
+                    format!("{key}_pct\": \"[< 1e-4]\"{}", &value[number.len()..])
+                }
+                _ => line.to_string(),
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+        + if s.ends_with('\n') { "\n" } else { "" }
+}
+
+/// Keeps at most `n` significant digits of each decimal number with a fraction (digits are cut,
 /// not rounded); integers, exponents and digits inside words (`fig4a`) are left alone.
-fn cut_to_9_digits(s: &str) -> String {
+fn cut_digits(s: &str, n: usize) -> String {
     let c: Vec<char> = s.chars().collect();
     let mut out = String::with_capacity(s.len());
     let mut i = 0;
@@ -69,7 +93,7 @@ fn cut_to_9_digits(s: &str) -> String {
             if ch.is_ascii_digit() && (significant > 0 || ch != '0') {
                 significant += 1;
             }
-            if ch == '.' || significant <= 9 {
+            if ch == '.' || significant <= n {
                 out.push(ch);
             }
         }
@@ -78,14 +102,15 @@ fn cut_to_9_digits(s: &str) -> String {
 }
 
 #[test]
-fn cutting_digits_keeps_nine_significant_ones() {
+fn cutting_digits_keeps_n_significant_ones() {
     assert_eq!(
-        cut_to_9_digits("\"v\": 0.014564872744123456,"),
+        cut_digits("\"v\": 0.014564872744123456,", 9),
         "\"v\": 0.0145648727,"
     );
-    assert_eq!(cut_to_9_digits("1.4570575434850217e-6"), "1.45705754e-6");
-    assert_eq!(cut_to_9_digits("13.200000000000001"), "13.2000000");
-    assert_eq!(cut_to_9_digits("fig4a 4001"), "fig4a 4001");
+    assert_eq!(cut_digits("1.4570575434850217e-6", 9), "1.45705754e-6");
+    assert_eq!(cut_digits("13.200000000000001", 4), "13.20");
+    assert_eq!(cut_digits("-3.1919027606204984e-9", 4), "-3.191e-9");
+    assert_eq!(cut_digits("fig4a 4001 5e-5", 4), "fig4a 4001 5e-5");
 }
 
 #[test]
@@ -117,7 +142,7 @@ fn run_fig4a_json() {
         "run_fig4a_json",
         amfc().args(["run", "scenarios/fig4a.toml", "--json"]),
         &[],
-        true,
+        Some(4),
     );
 }
 
@@ -138,7 +163,7 @@ fn run_fig4a_with_files() {
             "--plot",
         ]),
         &[(dir_s.as_str(), "[TMP]/out")],
-        false,
+        None,
     );
 }
 
@@ -156,7 +181,7 @@ fn design_my_servo_json() {
         "design_my_servo_json",
         amfc().args(["design", "scenarios/my_servo.toml", "--json"]),
         &[],
-        true,
+        Some(6),
     );
 }
 
@@ -188,7 +213,7 @@ fn error_syntax() {
         "error_syntax",
         amfc().args(["check", &p]),
         &[(arg(tmp.path()), "[TMP]")],
-        false,
+        None,
     );
 }
 
@@ -227,7 +252,7 @@ fn error_unwritable_out_dir() {
         "error_unwritable_out_dir",
         amfc().args(["run", "scenarios/fig4a.toml", "--out-dir", &dir_s]),
         &[(arg(tmp.path()), "[TMP]")],
-        false,
+        None,
     );
 }
 
@@ -244,6 +269,6 @@ fn error_failed_run() {
             "simulation.dt_s=1e-3",
         ]),
         &[],
-        true,
+        Some(4),
     );
 }
