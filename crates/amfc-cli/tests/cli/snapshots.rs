@@ -88,14 +88,23 @@ fn cut_digits(s: &str, n: usize) -> String {
             out.push_str(&mantissa);
             continue;
         }
-        let mut significant = 0;
-        for ch in mantissa.chars() {
-            if ch.is_ascii_digit() && (significant > 0 || ch != '0') {
+        // The integer part is kept whole (it is the magnitude); the fraction is cut.
+        let (int, frac) = mantissa.split_once('.').unwrap_or((&mantissa, ""));
+        out.push_str(int);
+        let mut significant = int.trim_start_matches('0').len();
+        let mut kept = String::new();
+        for ch in frac.chars() {
+            if significant > 0 || ch != '0' {
                 significant += 1;
             }
-            if ch == '.' || significant <= n {
-                out.push(ch);
+            if significant > n {
+                break;
             }
+            kept.push(ch);
+        }
+        if !kept.is_empty() {
+            out.push('.');
+            out.push_str(&kept);
         }
     }
     out
@@ -111,6 +120,8 @@ fn cutting_digits_keeps_n_significant_ones() {
     assert_eq!(cut_digits("13.200000000000001", 4), "13.20");
     assert_eq!(cut_digits("-3.1919027606204984e-9", 4), "-3.191e-9");
     assert_eq!(cut_digits("fig4a 4001 5e-5", 4), "fig4a 4001 5e-5");
+    assert_eq!(cut_digits("G = 10110989.3170 >= 2", 4), "G = 10110989 >= 2");
+    assert_eq!(cut_digits("0.0 and 1.5", 4), "0.0 and 1.5");
 }
 
 #[test]
