@@ -8,6 +8,9 @@
 //! | `amfc run` | [`cmd::run`]: simulate every controller of a scenario, print metrics, write files |
 //! | `amfc design` | [`cmd::design`]: the AMFC design report (eqns 26-43, 29) |
 //! | `amfc check` | [`cmd::check`]: validate a scenario only |
+//! | `amfc tune` | [`cmd::tune`]: ISE-tune the PID by Rosenbrock's method |
+//! | `amfc reproduce` | [`cmd::reproduce`]: regenerate the paper reproduction report |
+//! | `amfc sweep` | [`cmd::sweep`]: grid and Monte Carlo sweeps in parallel |
 //!
 //! Exit codes: 0 success; 2 bad input (a missing, unreadable or invalid scenario, a bad `--set`,
 //! an output directory that cannot be created or written); 1 a run that fails while running. An
@@ -43,6 +46,12 @@ enum Command {
     Design(cmd::design::DesignArgs),
     /// Validate a scenario without running it.
     Check(cmd::check::CheckArgs),
+    /// Tune the PID gains by minimising ISE with Rosenbrock's rotating-coordinates search.
+    Tune(cmd::tune::TuneArgs),
+    /// Run the paper's scenarios and regenerate the reproduction report, figures and tables.
+    Reproduce(cmd::reproduce::ReproduceArgs),
+    /// Run a grid and/or Monte Carlo sweep of a scenario in parallel; one CSV row per case.
+    Sweep(cmd::sweep::SweepArgs),
 }
 
 fn main() -> ExitCode {
@@ -55,6 +64,9 @@ fn main() -> ExitCode {
         Command::Run(args) => cmd::run::run(&args, &mut out, &mut err),
         Command::Design(args) => cmd::design::design(&args, &mut out),
         Command::Check(args) => cmd::check::check(&args, &mut out),
+        Command::Tune(args) => cmd::tune::tune(&args, &mut out),
+        Command::Reproduce(args) => cmd::reproduce::reproduce(&args, &mut out, &mut err),
+        Command::Sweep(args) => cmd::sweep::sweep(&args, &mut out, &mut err),
     };
     let result = result.and_then(|()| out.flush().map_err(Failure::stdout));
     match result {

@@ -3,7 +3,10 @@
 
 pub mod check;
 pub mod design;
+pub mod reproduce;
 pub mod run;
+pub mod sweep;
+pub mod tune;
 
 use std::io;
 use std::path::Path;
