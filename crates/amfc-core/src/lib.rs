@@ -30,6 +30,8 @@
 pub mod control;
 pub mod design;
 mod error;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod linearize;
 pub mod lyap;
 pub mod metrics;

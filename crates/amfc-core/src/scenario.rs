@@ -172,18 +172,20 @@ pub struct AmfcFile {
     pub pressure_ratio_bound: f64,
 }
 
+/// A missing `[amfc]` table means the same as an empty one: xi_b from eqn 26 and Z1 = w_p / w_m
+/// (the defaults for a user's own servo; the paper's scenarios give xi_b and z1 explicitly).
 impl Default for AmfcFile {
     fn default() -> Self {
         AmfcFile {
-            theta: 100.0,
-            xi_b: Some(1946.1),
+            theta: hundred(),
+            xi_b: None,
             q11: None,
             q12: None,
             q22: None,
             p: None,
-            z1: Some(1.1),
-            z2_max: 5.0,
-            pressure_ratio_bound: 0.66666,
+            z1: None,
+            z2_max: five(),
+            pressure_ratio_bound: paper_c_p(),
         }
     }
 }
@@ -486,11 +488,15 @@ impl Scenario {
             .name
             .clone()
             .unwrap_or_else(|| default_name.to_string());
-        if name.is_empty() || name.contains(['/', '\\']) || name.starts_with('.') {
+        if name.is_empty()
+            || name.contains(['/', '\\'])
+            || name.starts_with('.')
+            || name.chars().any(char::is_control)
+        {
             return Err(Error::Inconsistent {
                 field: "name".into(),
                 message: format!(
-                    "must be a non-empty file name without '/' or '\\' or a leading '.' (got {name:?})"
+                    "must be a non-empty file name without '/', '\\', control characters or a leading '.' (got {name:?})"
                 ),
             });
         }
@@ -932,6 +938,9 @@ velocity_m_per_s = 0.015
 [model]
 natural_frequency_rad_per_s = 165.44
 damping_ratio = 0.72
+[amfc]
+xi_b = 1946.1
+z1 = 1.1
 "#;
 
     fn err(text: &str, overrides: &[&str]) -> String {
@@ -1015,6 +1024,19 @@ damping_ratio = 0.72
         );
         let msg = err(FIG4A, &["simulation.controller_period_s=7e-5"]);
         assert!(msg.contains("whole multiple of dt_s"), "{msg}");
+    }
+
+    #[test]
+    fn a_missing_amfc_table_equals_an_empty_one() {
+        let without = FIG4A.replace("[amfc]\nxi_b = 1946.1\nz1 = 1.1\n", "");
+        let empty = FIG4A.replace("[amfc]\nxi_b = 1946.1\nz1 = 1.1\n", "[amfc]\n");
+        let a = Scenario::from_toml_str(&without).unwrap();
+        let b = Scenario::from_toml_str(&empty).unwrap();
+        assert_eq!(a.amfc, b.amfc);
+        assert_eq!(a.amfc.xi_b, None);
+        assert_eq!(a.amfc.z1, None);
+        let msg = err(FIG4A, &["name=\"a\\u0000b\""]);
+        assert!(msg.contains("control characters"), "{msg}");
     }
 
     #[test]

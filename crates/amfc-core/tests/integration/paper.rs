@@ -326,8 +326,9 @@ fn every_bundled_scenario_loads_and_runs() {
             continue;
         }
         let text = std::fs::read_to_string(&path).unwrap();
-        if text.contains("[sweep") || text.contains("base_scenario") {
-            continue; // sweep files have their own loader
+        let table: toml::Table = text.parse().unwrap();
+        if table.contains_key("base") {
+            continue; // a sweep file (amfc_core::sweep), tested with the sweeps
         }
         let stem = path.file_stem().unwrap().to_str().unwrap();
         let s =
