@@ -1,5 +1,6 @@
 //! Integration tests of amfc-core on the paper's scenarios (RECONSTRUCTION §6, §9).
 
+mod bound;
 mod fuzz_regressions;
 mod paper;
 mod properties;
