@@ -248,3 +248,26 @@ def test_the_readme_one_liner_works(root):
     )
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith("{'final_velocity_m_per_s': 0.0145648727")
+
+
+def test_ctrl_c_interrupts_a_long_run(fig4a):
+    import os
+    import signal
+
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("signals are handled in the main thread only")
+    # 8e6 steps: seconds of work, interrupted after 0.3 s.
+    long = fig4a.with_overrides(
+        {"simulation.duration_s": 400.0, "simulation.record_every": 100000, "controllers": ["pid"]}
+    )
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    try:
+        t0 = time.perf_counter()
+        timer.start()
+        with pytest.raises(KeyboardInterrupt):
+            amfc.simulate(long, "pid")
+        assert time.perf_counter() - t0 < 2.0
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
