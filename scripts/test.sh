@@ -20,4 +20,6 @@ python3 -m venv .venv
 .venv/bin/python -m pip install --quiet pytest scipy pandas mcap
 
 echo "== pytest"
-.venv/bin/python -m pytest crates/amfc-py/tests tests
+# --rootdir: without it pytest takes crates/amfc-py (its pyproject.toml) as the root and names the
+# root tests/ files as if they were under it.
+.venv/bin/python -m pytest --rootdir "$root" crates/amfc-py/tests tests

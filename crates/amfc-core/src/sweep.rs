@@ -153,6 +153,17 @@ impl SplitMix64 {
     }
 }
 
+/// How a grid axis was written, which says how to draw it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AxisScale {
+    /// `values = [...]`: a list, drawn as categories in the order given.
+    Values,
+    /// `linspace = [start, stop]`: evenly spaced values, drawn on a linear scale.
+    Linear,
+    /// `logspace = [start, stop]`: evenly spaced in log10, drawn on a log scale.
+    Log,
+}
+
 /// One grid axis: a scenario key and its values.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Axis {
@@ -160,12 +171,14 @@ pub struct Axis {
     pub path: String,
     /// Its values, in order.
     pub values: Vec<Value>,
+    /// How the values were given.
+    pub scale: AxisScale,
 }
 
 /// A validated sweep.
 #[derive(Debug, Clone)]
 pub struct Sweep {
-    /// The base scenario.
+    /// The base scenario, `--set` overrides applied, its controllers those of the sweep.
     pub base: Scenario,
     /// Controllers per case.
     pub controllers: Vec<ControllerKind>,
@@ -263,6 +276,22 @@ impl Sweep {
                 "controllers: the base scenario compares only the model; name the controllers to sweep",
             ));
         }
+        // Every case is validated for the controllers that run, not the base's: a PID sweep of
+        // an AMFC scenario neither computes the AMFC design per case nor fails where only that
+        // design would.
+        let base = if base.controllers == controllers {
+            base
+        } else {
+            let names = controllers
+                .iter()
+                .map(|k| Value::String(k.name().to_string()))
+                .collect();
+            base.with_overrides(&[Override {
+                path: "controllers".into(),
+                value: Value::Array(names),
+            }])
+            .map_err(|e| Error::parse(format!("base scenario {}: {e}", file.base)))?
+        };
         let metrics = match &file.metrics {
             None => Metrics::NAMES.to_vec(),
             Some(list) => {
@@ -288,9 +317,17 @@ impl Sweep {
                 .map_err(|e| Error::parse(format!("{field}: {}", e.message())))?;
             let values = axis_values(&field, &spec)?;
             check_key(&base, path, &values[0], &field)?;
+            let scale = if spec.values.is_some() {
+                AxisScale::Values
+            } else if spec.logspace.is_some() {
+                AxisScale::Log
+            } else {
+                AxisScale::Linear
+            };
             axes.push(Axis {
                 path: path.clone(),
                 values,
+                scale,
             });
         }
         let (vary, draws) = match &file.monte_carlo {
@@ -737,5 +774,87 @@ controllers = ["pid"]
         // Cancelled before starting: no rows.
         let stop = AtomicBool::new(true);
         assert!(s.run(&cases, 2, &stop, &|_, _| {}).unwrap().is_empty());
+    }
+
+    #[test]
+    fn cancelling_mid_run_keeps_whole_finished_cases_in_order() {
+        let s = sweep(
+            r#"
+base = "fig4a.toml"
+controllers = ["amfc", "pid"]
+[grid]
+"load.coefficient" = { linspace = [0.0, 1.2e7], num = 40 }
+"simulation.duration_s" = { values = [0.005] }
+"#,
+        )
+        .unwrap();
+        let cases = s.cases();
+        for jobs in [1, 2] {
+            let cancel = AtomicBool::new(false);
+            // Ctrl-C arrives while the fourth case finishes.
+            let rows = s
+                .run(&cases, jobs, &cancel, &|done, _| {
+                    if done == 4 {
+                        cancel.store(true, Ordering::Relaxed);
+                    }
+                })
+                .unwrap();
+            let finished: Vec<usize> = rows.chunks(2).map(|pair| pair[0].case).collect();
+            assert_eq!(rows.len() % 2, 0);
+            for (pair, case) in rows.chunks(2).zip(&finished) {
+                assert_eq!(
+                    [pair[0].controller, pair[1].controller],
+                    [ControllerKind::Amfc, ControllerKind::Pid]
+                );
+                assert_eq!(pair[1].case, *case, "a case has all its rows");
+            }
+            assert!(finished.windows(2).all(|w| w[0] < w[1]), "case order");
+            // Each running worker finishes its case; no new one starts.
+            assert!(
+                (4..=4 + jobs).contains(&finished.len()),
+                "jobs {jobs}: {} cases finished",
+                finished.len()
+            );
+            if jobs == 1 {
+                assert_eq!(finished, [0, 1, 2, 3]);
+            }
+        }
+    }
+
+    #[test]
+    fn axes_keep_their_scale_and_cases_run_with_the_sweeps_controllers() {
+        let s = sweep(
+            r#"
+base = "fig4a.toml"
+controllers = ["pid"]
+[grid]
+"amfc.theta" = { values = [100.0] }
+"load.coefficient" = { linspace = [0.0, 1.0], num = 2 }
+"plant.supply_pressure_pa" = { logspace = [1e6, 1e7], num = 2 }
+"#,
+        )
+        .unwrap();
+        let scales: Vec<AxisScale> = s.axes.iter().map(|a| a.scale).collect();
+        assert_eq!(
+            scales,
+            [AxisScale::Values, AxisScale::Linear, AxisScale::Log]
+        );
+        // fig4a compares the model, the AMFC and the PID; this sweep runs only the PID, so a case
+        // whose AMFC design would fail (Z2max below Z2min) is still a PID run.
+        assert_eq!(s.base.controllers, [ControllerKind::Pid]);
+        let case = Case {
+            index: 0,
+            overrides: vec![
+                Override {
+                    path: "amfc.z2_max".into(),
+                    value: Value::Float(0.001),
+                },
+                Override {
+                    path: "simulation.duration_s".into(),
+                    value: Value::Float(0.005),
+                },
+            ],
+        };
+        assert!(s.run_case(&case)[0].outcome.is_ok());
     }
 }

@@ -50,8 +50,14 @@ def test_from_toml_takes_str_and_pathlike_and_names_after_the_stem(tmp_path):
 
 
 def test_every_shipped_scenario_loads():
-    files = sorted((ROOT / "scenarios").glob("*.toml"))
-    assert len(files) >= 5
+    # scenarios/ also holds sweep definitions (a `base` scenario and a grid): not scenarios.
+    files = [
+        f
+        for f in sorted((ROOT / "scenarios").glob("*.toml"))
+        if not any(line.startswith("base =") for line in f.read_text().splitlines())
+    ]
+    names = {f.stem for f in files}
+    assert {"fig4a", "fig4b", "fig4c", "fig5", "my_servo"} <= names
     for f in files:
         s = amfc.Scenario.from_toml(f)
         assert s.controllers, f

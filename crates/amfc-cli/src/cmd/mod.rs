@@ -23,6 +23,9 @@ pub enum Failure {
     /// A run that failed while running (divergence, non-finite state, a write that failed
     /// midway). Exit code 1.
     Run(anyhow::Error),
+    /// Stopped by Ctrl-C after writing what had finished (`amfc sweep`). Exit code 130, as a
+    /// shell reports a process ended by SIGINT.
+    Interrupted(anyhow::Error),
 }
 
 impl Failure {
@@ -31,13 +34,14 @@ impl Failure {
         match self {
             Failure::Input(_) => 2,
             Failure::Run(_) => 1,
+            Failure::Interrupted(_) => 130,
         }
     }
 
     /// The error, to print with `{:#}` (the whole context chain on one line).
     pub fn error(&self) -> &anyhow::Error {
         match self {
-            Failure::Input(e) | Failure::Run(e) => e,
+            Failure::Input(e) | Failure::Run(e) | Failure::Interrupted(e) => e,
         }
     }
 

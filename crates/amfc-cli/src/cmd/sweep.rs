@@ -1,17 +1,515 @@
-//! `amfc sweep`: not written yet (issue 7).
+//! `amfc sweep SWEEP.toml [--set KEY=VALUE]... [--jobs N] [--out FILE.csv] [--plot [FILE.svg]]
+//! [--x KEY --y KEY --metric NAME --controller NAME]`
+//!
+//! Expands a sweep file ([`amfc_core::sweep`]: a base scenario, a grid and/or Monte Carlo draws)
+//! into cases, runs them on `--jobs` threads, and writes one CSV row per case and controller:
+//! `case,controller,<swept keys...>,<metrics...>,error`. A metric that does not exist, and every
+//! metric of a failed case, is an empty cell; a failed case's message is in `error`, and the sweep
+//! goes on. Rows come in case order and the draws are fixed by the seed, so the CSV is the same
+//! byte for byte whatever `--jobs` is.
+//!
+//! Everything that can be checked before the run is (the sweep file, its base scenario, `--set`,
+//! the `--plot` axes, the output directories): bad input exits 2 before any case runs. The CSV
+//! (to `--out`, else stdout) and the heat map ([`crate::write::heatmap`]) go to temporary files
+//! renamed into place once written.
+//!
+//! A progress bar with rate and ETA is drawn on stderr only when stderr is a terminal. Ctrl-C
+//! stops starting new cases: the cases already running finish, their rows are written as above,
+//! and the command exits 130 saying how many cases finished. A second Ctrl-C exits at once,
+//! writing nothing.
 
-use std::io::Write;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
 
-use anyhow::anyhow;
-use clap::Args;
+use amfc_core::metrics::Metrics;
+use amfc_core::scenario::{describe_error, ControllerKind, Override, Value};
+use amfc_core::sweep::{Case, Row, Sweep};
+use anyhow::{anyhow, Context};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde::Serialize;
 
 use super::Failure;
+use crate::write::heatmap::{self, HeatMap};
+use crate::write::{OutDir, Staged};
 
 /// Arguments of `amfc sweep`.
-#[derive(Debug, Args)]
-pub struct SweepArgs {}
+#[derive(Debug, clap::Args)]
+#[command(
+    after_help = "The sweep file format is described in docs/sweep.md. Without --out the CSV \
+goes to stdout; the summary and the progress bar (on a terminal only) go to stderr. \
+Ctrl-C keeps the rows of the cases finished so far, writes them and exits 130."
+)]
+pub struct SweepArgs {
+    /// Sweep file (TOML): `base` (a scenario, relative to this file), `controllers`, `metrics`,
+    /// `seed`, `[grid]` and `[monte_carlo]`.
+    pub sweep: PathBuf,
+    /// Override a key of the base scenario, e.g. `--set load.exponent=1.5` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Worker threads [default: one per core].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=1024))]
+    pub jobs: Option<u16>,
+    /// Write the CSV to this file instead of stdout (its directory is created if needed).
+    #[arg(long, value_name = "FILE.csv")]
+    pub out: Option<PathBuf>,
+    /// Also draw an SVG heat map of one metric over two grid axes [default file: the --out file
+    /// with .svg, else <sweep file stem>.svg].
+    #[arg(long, value_name = "FILE.svg", num_args = 0..=1)]
+    pub plot: Option<Option<PathBuf>>,
+    /// The heat map's x axis: a grid key [default: the first].
+    #[arg(long, value_name = "KEY", requires = "plot")]
+    pub x: Option<String>,
+    /// The heat map's y axis: a grid key [default: the second].
+    #[arg(long, value_name = "KEY", requires = "plot")]
+    pub y: Option<String>,
+    /// The metric the heat map colours [default: ss_error_pct].
+    #[arg(long, value_name = "NAME", requires = "plot")]
+    pub metric: Option<String>,
+    /// The controller whose rows the heat map shows [default: the sweep's first].
+    #[arg(long, value_name = "NAME", requires = "plot")]
+    pub controller: Option<String>,
+}
+
+/// Set by the SIGINT handler; the core's runner starts no case once it is set.
+static CANCEL: AtomicBool = AtomicBool::new(false);
 
 /// Runs `amfc sweep`.
-pub fn sweep(_args: &SweepArgs, _out: &mut impl Write, _err: &mut impl Write) -> Result<(), Failure> {
-    Err(Failure::Input(anyhow!("amfc sweep is not available yet")))
+pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Result<(), Failure> {
+    let origin = args.sweep.display().to_string();
+    let overrides = args
+        .sets
+        .iter()
+        .map(|s| Override::parse(s).map_err(|e| Failure::Input(anyhow!("--set: {e}"))))
+        .collect::<Result<Vec<_>, _>>()?;
+    let text = std::fs::read_to_string(&args.sweep).map_err(|e| {
+        Failure::Input(anyhow::Error::new(e).context(format!("{origin}: cannot read sweep file")))
+    })?;
+    let dir = match args.sweep.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let sweep = Sweep::parse(&text, |base| read_base(&dir, base), &overrides)
+        .map_err(|e| Failure::Input(anyhow!(describe_error(&origin, &e))))?;
+    let plot = match &args.plot {
+        None => None,
+        Some(file) => Some(PlotSpec::new(&sweep, args, file.as_deref(), &origin)?),
+    };
+    let csv_target = args
+        .out
+        .as_deref()
+        .map(|p| Target::prepare(p, "--out"))
+        .transpose()?;
+    let plot_target = plot
+        .as_ref()
+        .map(|p| Target::prepare(&p.file, "--plot"))
+        .transpose()?;
+    if let (Some(c), Some(p)) = (&csv_target, &plot_target) {
+        if c.path == p.path {
+            return Err(Failure::Input(anyhow!(
+                "--plot and --out name the same file {}",
+                c.path.display()
+            )));
+        }
+    }
+    let jobs = args.jobs.map_or_else(
+        || std::thread::available_parallelism().map_or(1, |n| n.get()),
+        usize::from,
+    );
+
+    let cases = sweep.cases();
+    if let Err(e) = install_interrupt_handler() {
+        writeln!(
+            err,
+            "warning: cannot catch Ctrl-C ({e}); an interrupt will lose the finished rows"
+        )
+        .ok();
+    }
+    let started = Instant::now();
+    let rows = run_with_progress(&sweep, &cases, jobs)?;
+    let wall_s = started.elapsed().as_secs_f64();
+
+    let finished = finished_cases(&rows);
+    let interrupted = finished < cases.len();
+    let failed = rows.iter().filter(|r| r.outcome.is_err()).count();
+    let mut staged: Vec<(Staged, String)> = Vec::new();
+    match &csv_target {
+        Some(t) => {
+            let (file, st) = t.dir.temp_file(&t.file_name).map_err(Failure::Run)?;
+            let target = st.target().to_path_buf();
+            let mut w = std::io::BufWriter::with_capacity(1 << 16, file);
+            write_csv(&mut w, &sweep, &cases, &rows)
+                .and_then(|()| w.flush())
+                .map_err(|e| Failure::Run(anyhow!("writing {}: {e}", target.display())))?;
+            let file = w.into_inner().map_err(|e| {
+                Failure::Run(anyhow!("writing {}: {}", target.display(), e.error()))
+            })?;
+            crate::write::sync(&file, &target).map_err(|e| Failure::Run(e.into()))?;
+            staged.push((st, format!("CSV, {} rows", rows.len())));
+        }
+        None => write_csv(out, &sweep, &cases, &rows).map_err(Failure::stdout)?,
+    }
+    if let (Some(spec), Some(t)) = (&plot, &plot_target) {
+        let map = HeatMap::from_sweep(&sweep, &rows, spec.x, spec.y, spec.metric, spec.controller);
+        let svg = heatmap::render(&map).map_err(Failure::Run)?;
+        let (mut file, st) = t.dir.temp_file(&t.file_name).map_err(Failure::Run)?;
+        let target = st.target().to_path_buf();
+        file.write_all(svg.as_bytes())
+            .and_then(|()| crate::write::sync(&file, &target))
+            .map_err(|e| Failure::Run(anyhow!("writing {}: {e}", target.display())))?;
+        staged.push((
+            st,
+            format!(
+                "heat map of {} for {} over {} x {}",
+                spec.metric, spec.controller, sweep.axes[spec.x].path, sweep.axes[spec.y].path
+            ),
+        ));
+    }
+    let mut written = Vec::new();
+    for (st, what) in staged {
+        written.push((st.persist().map_err(Failure::Run)?, what));
+    }
+
+    let controllers = sweep.controllers.len();
+    let rate = if wall_s > 0.0 {
+        finished as f64 / wall_s
+    } else {
+        0.0
+    };
+    let done = if interrupted {
+        format!("{finished} of {} cases", cases.len())
+    } else {
+        format!("{} cases", cases.len())
+    };
+    writeln!(
+        err,
+        "{origin}: {done} x {controllers} controller{} = {} rows, {failed} failed; {wall_s:.2} s on {jobs} job{} ({rate:.0} cases/s)",
+        plural(controllers),
+        rows.len(),
+        plural(jobs),
+    )
+    .ok();
+    for (path, what) in &written {
+        writeln!(err, "wrote {} ({what})", path.display()).ok();
+    }
+    if interrupted {
+        let whereto = csv_target
+            .as_ref()
+            .map_or_else(|| "stdout".to_string(), |t| t.path.display().to_string());
+        return Err(Failure::Interrupted(anyhow!(
+            "interrupted: {finished} of {} cases finished; their {} rows were written to {whereto}",
+            cases.len(),
+            rows.len()
+        )));
+    }
+    Ok(())
+}
+
+fn plural(n: usize) -> &'static str {
+    if n == 1 {
+        ""
+    } else {
+        "s"
+    }
+}
+
+/// Reads the base scenario named by the sweep file, relative to the sweep file's directory.
+fn read_base(dir: &Path, base: &str) -> amfc_core::Result<(String, String)> {
+    let path = dir.join(base);
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        amfc_core::Error::parse(format!(
+            "base: cannot read scenario {}: {e}",
+            path.display()
+        ))
+    })?;
+    let stem = path
+        .file_stem()
+        .map_or_else(|| "scenario".into(), |s| s.to_string_lossy().into_owned());
+    Ok((text, stem))
+}
+
+/// Installs the SIGINT handler: the first Ctrl-C sets [`CANCEL`], a second one exits at once.
+fn install_interrupt_handler() -> Result<(), ctrlc::Error> {
+    ctrlc::set_handler(|| {
+        if CANCEL.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+    })
+}
+
+/// Runs the cases on a helper thread while this thread, which holds stderr's lock, draws the
+/// progress bar (only on a terminal).
+fn run_with_progress(sweep: &Sweep, cases: &[Case], jobs: usize) -> Result<Vec<Row>, Failure> {
+    let bar = if std::io::stderr().is_terminal() {
+        let bar =
+            ProgressBar::with_draw_target(Some(cases.len() as u64), ProgressDrawTarget::stderr());
+        if let Ok(style) =
+            ProgressStyle::with_template("{bar:40} {pos}/{len} cases  {per_sec}  ETA {eta}  {msg}")
+        {
+            bar.set_style(style);
+        }
+        bar
+    } else {
+        ProgressBar::hidden()
+    };
+    let done = AtomicUsize::new(0);
+    let main_thread = std::thread::current();
+    let result = std::thread::scope(|s| {
+        let worker = s.spawn(|| {
+            let rows = sweep.run(cases, jobs, &CANCEL, &|_, _| {
+                done.fetch_add(1, Ordering::Relaxed);
+            });
+            main_thread.unpark();
+            rows
+        });
+        while !worker.is_finished() {
+            bar.set_position(done.load(Ordering::Relaxed) as u64);
+            if CANCEL.load(Ordering::Relaxed) {
+                bar.set_message("interrupted: finishing the running cases");
+            }
+            std::thread::park_timeout(Duration::from_millis(100));
+        }
+        worker
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+    });
+    bar.finish_and_clear();
+    result.map_err(|e| Failure::Run(anyhow!("{e}")))
+}
+
+/// How many cases have rows (a case has a row per controller, or none if it never started).
+fn finished_cases(rows: &[Row]) -> usize {
+    let mut n = 0;
+    let mut last = None;
+    for r in rows {
+        if last != Some(r.case) {
+            n += 1;
+            last = Some(r.case);
+        }
+    }
+    n
+}
+
+/// An output file: its directory, made and proved writable before the run.
+struct Target {
+    path: PathBuf,
+    dir: OutDir,
+    file_name: String,
+}
+
+impl Target {
+    fn prepare(path: &Path, option: &str) -> Result<Self, Failure> {
+        if path.is_dir() {
+            return Err(Failure::Input(anyhow!(
+                "{option} {} is a directory; give a file name",
+                path.display()
+            )));
+        }
+        let file_name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .ok_or_else(|| {
+                Failure::Input(anyhow!("{option} {}: not a file name", path.display()))
+            })?;
+        let parent = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        let dir = OutDir::prepare(parent)
+            .with_context(|| format!("{option} {}", path.display()))
+            .map_err(Failure::Input)?;
+        Ok(Target {
+            path: path.to_path_buf(),
+            dir,
+            file_name,
+        })
+    }
+}
+
+/// What `--plot`, `--x`, `--y`, `--metric` and `--controller` ask for, checked against the sweep.
+struct PlotSpec {
+    /// Index of the x axis in [`Sweep::axes`].
+    x: usize,
+    /// Index of the y axis.
+    y: usize,
+    metric: &'static str,
+    controller: ControllerKind,
+    file: PathBuf,
+}
+
+impl PlotSpec {
+    fn new(
+        sweep: &Sweep,
+        args: &SweepArgs,
+        file: Option<&Path>,
+        origin: &str,
+    ) -> Result<Self, Failure> {
+        let input = |m: String| Failure::Input(anyhow!(m));
+        let axes: Vec<&str> = sweep.axes.iter().map(|a| a.path.as_str()).collect();
+        let listed = if axes.is_empty() {
+            "none".to_string()
+        } else {
+            axes.join(", ")
+        };
+        if axes.len() < 2 {
+            return Err(input(format!(
+                "--plot: the heat map needs a sweep with at least two [grid] axes; {origin} has {} ({listed})",
+                axes.len()
+            )));
+        }
+        let axis = |option: &str, given: Option<&String>, default: usize| match given {
+            None => Ok(default),
+            Some(key) => axes.iter().position(|a| a == key).ok_or_else(|| {
+                input(format!(
+                    "{option} {key}: not a [grid] axis of {origin}; its axes are {listed}"
+                ))
+            }),
+        };
+        let x = axis("--x", args.x.as_ref(), 0)?;
+        let y = axis("--y", args.y.as_ref(), if x == 1 { 0 } else { 1 })?;
+        if x == y {
+            return Err(input(format!(
+                "--x and --y are both {}; the heat map needs two different axes",
+                axes[x]
+            )));
+        }
+        let metric = args.metric.as_deref().unwrap_or("ss_error_pct");
+        let metric = match sweep.metrics.iter().find(|m| **m == metric) {
+            Some(m) => *m,
+            None if Metrics::NAMES.contains(&metric) => {
+                return Err(input(format!(
+                    "--metric {metric}: not kept by {origin} (its metrics are {})",
+                    sweep.metrics.join(", ")
+                )))
+            }
+            None => {
+                return Err(input(format!(
+                    "--metric {metric}: unknown metric; expected one of {}",
+                    sweep.metrics.join(", ")
+                )))
+            }
+        };
+        let names: Vec<&str> = sweep.controllers.iter().map(|k| k.name()).collect();
+        let controller = match &args.controller {
+            None => sweep.controllers[0],
+            Some(name) => sweep
+                .controllers
+                .iter()
+                .copied()
+                .find(|k| k.name() == name)
+                .ok_or_else(|| {
+                    input(format!(
+                        "--controller {name}: not swept by {origin} (its controllers are {})",
+                        names.join(", ")
+                    ))
+                })?,
+        };
+        let file = match file {
+            Some(f) => f.to_path_buf(),
+            None => match &args.out {
+                Some(csv) => csv.with_extension("svg"),
+                None => {
+                    let stem = args
+                        .sweep
+                        .file_stem()
+                        .map_or_else(|| "sweep".into(), |s| s.to_string_lossy());
+                    PathBuf::from(format!("{stem}.svg"))
+                }
+            },
+        };
+        Ok(PlotSpec {
+            x,
+            y,
+            metric,
+            controller,
+            file,
+        })
+    }
+}
+
+/// One CSV cell.
+enum Field<'a> {
+    Float(f64),
+    Int(i64),
+    Text(std::borrow::Cow<'a, str>),
+    Empty,
+}
+
+impl Serialize for Field<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            // The csv crate writes f64 with ryu: the shortest text that parses back to the value.
+            Field::Float(x) => s.serialize_f64(*x),
+            Field::Int(i) => s.serialize_i64(*i),
+            Field::Text(t) => s.serialize_str(t),
+            Field::Empty => s.serialize_none(),
+        }
+    }
+}
+
+fn value_field(v: &Value) -> Field<'_> {
+    match v {
+        Value::Float(x) => Field::Float(*x),
+        Value::Integer(i) => Field::Int(*i),
+        Value::String(s) => Field::Text(s.as_str().into()),
+        other => Field::Text(other.to_string().into()),
+    }
+}
+
+/// Writes the header and one row per [`Row`]: `case,controller,<swept keys>,<metrics>,error`.
+fn write_csv(
+    out: &mut impl Write,
+    sweep: &Sweep,
+    cases: &[Case],
+    rows: &[Row],
+) -> std::io::Result<()> {
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(out);
+    let keys = sweep.swept_keys();
+    let mut header: Vec<&str> = vec!["case", "controller"];
+    header.extend(&keys);
+    header.extend(&sweep.metrics);
+    header.push("error");
+    w.write_record(&header)?;
+    let metric_index: Vec<usize> = sweep
+        .metrics
+        .iter()
+        .map(|m| {
+            Metrics::NAMES
+                .iter()
+                .position(|n| n == m)
+                .expect("the sweep keeps known metrics")
+        })
+        .collect();
+    let mut fields: Vec<Field> = Vec::with_capacity(header.len());
+    for row in rows {
+        fields.clear();
+        fields.push(Field::Int(row.case as i64));
+        fields.push(Field::Text(row.controller.name().into()));
+        fields.extend(
+            sweep
+                .case_values(&cases[row.case])
+                .into_iter()
+                .map(value_field),
+        );
+        match &row.outcome {
+            Ok(m) => {
+                let values = m.values();
+                fields.extend(metric_index.iter().map(|&i| {
+                    values[i]
+                        .filter(|v| v.is_finite())
+                        .map_or(Field::Empty, Field::Float)
+                }));
+                fields.push(Field::Empty);
+            }
+            Err(e) => {
+                fields.extend(metric_index.iter().map(|_| Field::Empty));
+                fields.push(Field::Text(e.as_str().into()));
+            }
+        }
+        w.serialize(&fields)?;
+    }
+    w.flush()
 }

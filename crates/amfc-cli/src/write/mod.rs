@@ -6,6 +6,7 @@
 //! run leaves no partial file: dropping a [`Staged`] (or a writer) removes its temporary file.
 
 pub mod csv;
+pub mod heatmap;
 pub mod mcap;
 pub mod svg;
 

@@ -7,6 +7,7 @@ mod docs;
 mod files;
 mod paper;
 mod snapshots;
+mod sweep;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

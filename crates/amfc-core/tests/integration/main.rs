@@ -4,4 +4,5 @@ mod bound;
 mod fuzz_regressions;
 mod paper;
 mod properties;
+mod sweeps;
 mod tune;

@@ -1,0 +1,60 @@
+//! Every bundled sweep file (a `scenarios/*.toml` with a top-level `base` key) parses, expands and
+//! runs: its first cases give finite metrics with every controller.
+
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+
+use amfc_core::sweep::Sweep;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+#[test]
+fn every_bundled_sweep_parses_and_its_first_cases_run() {
+    let dir = repo().join("scenarios");
+    let mut count = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        let table: toml::Table = text.parse().unwrap();
+        if !table.contains_key("base") {
+            continue; // a scenario, tested in paper.rs
+        }
+        let sweep = Sweep::parse(
+            &text,
+            |base| {
+                let p = dir.join(base);
+                let stem = p.file_stem().unwrap().to_string_lossy().into_owned();
+                Ok((std::fs::read_to_string(&p).unwrap(), stem))
+            },
+            &[],
+        )
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let cases = sweep.cases();
+        assert_eq!(cases.len(), sweep.case_count(), "{}", path.display());
+        assert!(
+            cases.len() >= 100,
+            "{}: {} cases",
+            path.display(),
+            cases.len()
+        );
+        let first = &cases[..3];
+        let rows = sweep
+            .run(first, 2, &AtomicBool::new(false), &|_, _| {})
+            .unwrap();
+        assert_eq!(rows.len(), 3 * sweep.controllers.len());
+        for row in &rows {
+            let m = row
+                .outcome
+                .as_ref()
+                .unwrap_or_else(|e| panic!("{} case {}: {e}", path.display(), row.case));
+            assert!(m.final_velocity_m_per_s.is_finite());
+        }
+        count += 1;
+    }
+    assert!(count >= 2, "found {count} sweep files");
+}
