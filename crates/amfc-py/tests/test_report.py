@@ -188,3 +188,25 @@ def test_linearize_errors():
         amfc.linearize(s, velocity_m_per_s=1.0)
     with pytest.raises(TypeError):
         amfc.linearize(s)
+
+
+def test_design_equals_the_cli_design_json(fig4a, cli):
+    import json
+
+    result = cli.run("design", str(FIG4A), "--json")
+    assert result.returncode == 0, result.stderr
+    expected = json.loads(result.stdout)
+    d = amfc.design(fig4a)
+    # Arrays in Python, nested lists in JSON; the Z2 checks as arrays rather than a list of dicts;
+    # no bound is None (with its reason beside it) rather than {"exists": false, "reason": ...}.
+    qtilde = expected.pop("qtilde")
+    assert np.array_equal(d.pop("qtilde_z2"), [q["z2"] for q in qtilde])
+    assert np.array_equal(d.pop("qtilde"), [q["qtilde"] for q in qtilde])
+    assert np.array_equal(d.pop("qtilde_eigenvalues"), [q["eigenvalues"] for q in qtilde])
+    bound = expected.pop("ultimate_bound")
+    assert bound == {"exists": False, "reason": d.pop("ultimate_bound_reason")}
+    assert d.pop("ultimate_bound") is None
+    for key in ("p", "q"):
+        assert np.array_equal(d.pop(key), expected.pop(key)), key
+    expected.pop("scenario", None)
+    assert d == expected
