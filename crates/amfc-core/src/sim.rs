@@ -182,7 +182,8 @@ impl<'a, C: Controller> Simulation<'a, C> {
         }
     }
 
-    /// dX/dt at (t, x) with current `u_ma`, acceleration `a` and reference `r` = r(t).
+    /// dX/dt at (t, x) with current `u_ma` (valve terms `valve`), piston acceleration `a` and
+    /// reference `r` = r(t).
     #[inline(always)]
     fn derivative(
         &self,
@@ -191,8 +192,9 @@ impl<'a, C: Controller> Simulation<'a, C> {
         r: f64,
         a: f64,
         u_ma: f64,
+        valve: &HeldValve,
     ) -> SimState {
-        let dp = k.pressure_rate_pa_per_s(plant_state(x), u_ma);
+        let dp = k.pressure_rate_held_pa_per_s(plant_state(x), valve);
         let dxm = self.model.derivative(Vector2::new(x[2], x[3]), r);
         SimState::new(
             a,
@@ -213,18 +215,8 @@ impl<'a, C: Controller> Simulation<'a, C> {
         u_ma: f64,
         valve: &HeldValve,
     ) -> SimState {
-        let plant = plant_state(x);
-        let a = k.acceleration_m_per_s2(plant, k.load_force_n(t_s, x[0]));
-        let dp = k.pressure_rate_held_pa_per_s(plant, valve);
-        let r = self.reference.at(t_s);
-        let dxm = self.model.derivative(Vector2::new(x[2], x[3]), r);
-        SimState::new(
-            a,
-            dp,
-            dxm[0],
-            dxm[1],
-            self.controller.integral_rate(r - x[0], u_ma),
-        )
+        let a = k.acceleration_m_per_s2(plant_state(x), k.load_force_n(t_s, x[0]));
+        self.derivative(k, x, self.reference.at(t_s), a, u_ma, valve)
     }
 
     /// dX/dt with the controller evaluated at this stage (per-stage sampling).
@@ -233,7 +225,7 @@ impl<'a, C: Controller> Simulation<'a, C> {
         let a = k.acceleration_m_per_s2(plant_state(x), k.load_force_n(t_s, x[0]));
         let input = self.input_with(k, t_s, x, a);
         let u = self.controller.current_ma(&input);
-        self.derivative(k, x, input.r_m_per_s, a, u)
+        self.derivative(k, x, input.r_m_per_s, a, u, &k.held_valve(u))
     }
 
     /// One RK4 step of dt from (t, x). With held sampling the current `u_ma` (computed by the

@@ -4,6 +4,7 @@
 #![allow(unsafe_code)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -16,16 +17,37 @@ struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Counting is on only on the thread that runs the simulation: the test harness's own
+    /// threads allocate at times of their choosing.
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn note_allocation() {
+    if COUNTING.with(Cell::get) {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+    }
+}
+
+/// Allocations made by `f` on this thread.
+fn allocations_in(f: impl FnOnce()) -> usize {
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    COUNTING.with(|c| c.set(true));
+    f();
+    COUNTING.with(|c| c.set(false));
+    ALLOCATIONS.load(Ordering::SeqCst) - before
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        note_allocation();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        note_allocation();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -38,6 +60,8 @@ fn a_whole_run_allocates_only_the_recorder_buffer() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/fig4a.toml");
     let text = std::fs::read_to_string(path).unwrap();
     let scenario = Scenario::parse(&text, "fig4a", &[]).unwrap();
+    // The counter itself works: one Vec is one allocation.
+    assert_eq!(allocations_in(|| drop(std::hint::black_box(vec![1u8]))), 1);
     for kind in [ControllerKind::Amfc, ControllerKind::Pid] {
         let controller = scenario.controller(kind).unwrap().unwrap();
         let sim = Simulation {
@@ -49,9 +73,9 @@ fn a_whole_run_allocates_only_the_recorder_buffer() {
         };
         // Metrics alone: nothing at all.
         let mut metrics = MetricsObserver::new();
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
-        sim.run(&mut metrics).unwrap();
-        let during = ALLOCATIONS.load(Ordering::SeqCst) - before;
+        let during = allocations_in(|| {
+            sim.run(&mut metrics).unwrap();
+        });
         assert_eq!(
             during, 0,
             "{kind}: {during} allocations in a run scored online"
@@ -62,9 +86,9 @@ fn a_whole_run_allocates_only_the_recorder_buffer() {
             MetricsObserver::new(),
             Every::new(10, MemoryRecorder::new()),
         );
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
-        sim.run(&mut recorder).unwrap();
-        let during = ALLOCATIONS.load(Ordering::SeqCst) - before;
+        let during = allocations_in(|| {
+            sim.run(&mut recorder).unwrap();
+        });
         assert_eq!(during, 1, "{kind}: {during} allocations with a recorder");
         assert_eq!(recorder.1.inner().samples.len(), 401);
     }
