@@ -3,6 +3,7 @@
 
 pub mod check;
 pub mod design;
+pub mod interrupt;
 pub mod reproduce;
 pub mod run;
 pub mod sweep;
@@ -63,7 +64,9 @@ impl Failure {
     /// prints ([`describe_error`]); the exit code follows [`amfc_core::Error::is_input_error`].
     pub fn core(origin: &str, err: &amfc_core::Error) -> Self {
         let e = anyhow!(describe_error(origin, err));
-        if err.is_input_error() {
+        if matches!(err, amfc_core::Error::Interrupted { .. }) {
+            Failure::Interrupted(e)
+        } else if err.is_input_error() {
             Failure::Input(e)
         } else {
             Failure::Run(e)

@@ -18,11 +18,12 @@ use anyhow::anyhow;
 use serde::ser::SerializeMap;
 use serde::Serialize;
 
+use super::interrupt::{self, StopOnInterrupt};
 use super::{load, Failure};
 use crate::write::csv::CsvWriter;
 use crate::write::mcap::McapWriter;
 use crate::write::svg::{self, PlotRecorder};
-use crate::write::{Opt, OutDir, Staged};
+use crate::write::{persist_all, Opt, OutDir, Staged};
 
 /// An output format of `--format`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -101,6 +102,8 @@ struct Written {
 
 /// Runs `amfc run`.
 pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), Failure> {
+    // Before any temporary file exists, so Ctrl-C always finds the handler that removes them.
+    let interrupted = interrupt::flag();
     let loaded = load(&args.scenario, &args.sets)?;
     let s = &loaded.scenario;
     let outputs = Outputs::from_args(args);
@@ -108,6 +111,11 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(
         Some(d) => Some(OutDir::prepare(d).map_err(Failure::Input)?),
         None => None,
     };
+    if let Some(d) = &dir {
+        for name in output_names(s, outputs) {
+            d.check_target(&name).map_err(Failure::Input)?;
+        }
+    }
     if s.controllers
         .iter()
         .any(|k| matches!(k, ControllerKind::Amfc | ControllerKind::Hgmfc))
@@ -138,8 +146,11 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(
         let plot = outputs.svg.then(|| PlotRecorder::new(kind));
         let channel = mcap.as_mut().map(|m| m.channel(kind));
         let mut observer = (
-            Every::new(s.record_every, (Opt(csv), Opt(channel))),
-            Opt(plot),
+            (
+                Every::new(s.record_every, (Opt(csv), Opt(channel))),
+                Opt(plot),
+            ),
+            StopOnInterrupt(interrupted),
         );
         let result = s.simulate(kind, &mut observer).map_err(|e| {
             let f = Failure::core(&loaded.origin, &e);
@@ -148,7 +159,7 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(
                 input => input,
             }
         })?;
-        let (recorded, Opt(plot)) = observer;
+        let ((recorded, Opt(plot)), _) = observer;
         let (Opt(csv), _) = recorded.into_inner();
         if let Some(csv) = csv {
             let (file, rows) = csv
@@ -179,11 +190,11 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(
             "plot of velocity and current".into(),
         ));
     }
-    let mut written = Vec::with_capacity(staged.len());
-    for (file, what) in staged {
-        let path = file.persist().map_err(Failure::Run)?;
-        written.push(Written { path, what });
-    }
+    let written: Vec<Written> = persist_all(staged)
+        .map_err(Failure::Run)?
+        .into_iter()
+        .map(|(path, what)| Written { path, what })
+        .collect();
 
     if args.json {
         let json = serde_json::to_string_pretty(&RunReport {
@@ -204,6 +215,25 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(
         print_written(out, &written).map_err(Failure::stdout)?;
     }
     Ok(())
+}
+
+/// The file names `amfc run` will write into the output directory.
+fn output_names(s: &Scenario, outputs: Outputs) -> Vec<String> {
+    let mut names = Vec::new();
+    if outputs.csv {
+        names.extend(
+            s.controllers
+                .iter()
+                .map(|k| format!("{}-{}.csv", s.name, k.name())),
+        );
+    }
+    if outputs.mcap {
+        names.push(format!("{}.mcap", s.name));
+    }
+    if outputs.svg {
+        names.push(format!("{}.svg", s.name));
+    }
+    names
 }
 
 fn write_plot(dir: &OutDir, s: &Scenario, traces: &[svg::Trace]) -> anyhow::Result<Staged> {

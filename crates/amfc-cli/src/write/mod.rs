@@ -51,6 +51,23 @@ impl OutDir {
         self.path.join(file_name)
     }
 
+    /// Checks, before anything runs, that `<dir>/<file_name>` can become a file: it must not be
+    /// an existing directory (or anything else that is not a regular file).
+    pub fn check_target(&self, file_name: &str) -> anyhow::Result<()> {
+        let target = self.join(file_name);
+        match std::fs::symlink_metadata(&target) {
+            Ok(m) if m.is_dir() => Err(anyhow!(
+                "output path {} is a directory; remove it or choose another --out-dir",
+                target.display()
+            )),
+            Ok(m) if !m.is_file() && !m.file_type().is_symlink() => Err(anyhow!(
+                "output path {} exists and is not a regular file",
+                target.display()
+            )),
+            _ => Ok(()),
+        }
+    }
+
     /// A new temporary file in this directory, to become `<dir>/<file_name>` on success.
     pub fn temp_file(&self, file_name: &str) -> anyhow::Result<(File, Staged)> {
         let target = self.join(file_name);
@@ -97,6 +114,26 @@ impl Staged {
             .with_context(|| format!("cannot rename the output into {}", target.display()))?;
         Ok(target)
     }
+}
+
+/// Renames every staged output into place, all or nothing: if one rename fails, the outputs
+/// already renamed by this call are removed again (and the rest are dropped, which removes their
+/// temporary files), so a failure leaves no partial set of outputs.
+pub fn persist_all<T>(staged: Vec<(Staged, T)>) -> anyhow::Result<Vec<(PathBuf, T)>> {
+    let mut done: Vec<(PathBuf, T)> = Vec::with_capacity(staged.len());
+    for (file, what) in staged {
+        match file.persist() {
+            Ok(path) => done.push((path, what)),
+            Err(e) => {
+                for (path, _) in &done {
+                    // Best effort: the error being reported is the rename that failed.
+                    std::fs::remove_file(path).ok();
+                }
+                return Err(e);
+            }
+        }
+    }
+    Ok(done)
 }
 
 /// An observer that may be absent: `Opt(None)` ignores everything.

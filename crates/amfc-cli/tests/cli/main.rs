@@ -4,6 +4,7 @@
 
 mod bad_input;
 mod docs;
+mod faults;
 mod files;
 mod paper;
 mod snapshots;
