@@ -89,6 +89,9 @@ impl McapWriter {
         let ctx = || format!("writing {}", target.display());
         let mut writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            // Level 1: JSON samples compress about as well as at zstd's default 3, at a third of
+            // the time, which was most of `amfc run`'s (docs/performance.md).
+            .compression_level(1)
             .compression_threads(0)
             .library(format!("amfc {}", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::with_capacity(1 << 16, file))
