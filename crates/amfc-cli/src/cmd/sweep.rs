@@ -27,12 +27,12 @@ use amfc_core::metrics::Metrics;
 use amfc_core::scenario::{describe_error, ControllerKind, Override, Value};
 use amfc_core::sweep::{Case, Row, Sweep};
 use anyhow::{anyhow, Context};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
 use serde::Serialize;
 
-use super::Failure;
+use super::{interrupt, Failure};
 use crate::write::heatmap::{self, HeatMap};
-use crate::write::{OutDir, Staged};
+use crate::write::{persist_all, OutDir, Staged};
 
 /// Arguments of `amfc sweep`.
 #[derive(Debug, clap::Args)]
@@ -72,11 +72,10 @@ pub struct SweepArgs {
     pub controller: Option<String>,
 }
 
-/// Set by the SIGINT handler; the core's runner starts no case once it is set.
-static CANCEL: AtomicBool = AtomicBool::new(false);
-
 /// Runs `amfc sweep`.
 pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Result<(), Failure> {
+    // Set by the first Ctrl-C; the core's runner then starts no new case.
+    let cancel = interrupt::flag();
     let origin = args.sweep.display().to_string();
     let overrides = args
         .sets
@@ -119,15 +118,8 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
     );
 
     let cases = sweep.cases();
-    if let Err(e) = install_interrupt_handler() {
-        writeln!(
-            err,
-            "warning: cannot catch Ctrl-C ({e}); an interrupt will lose the finished rows"
-        )
-        .ok();
-    }
     let started = Instant::now();
-    let rows = run_with_progress(&sweep, &cases, jobs)?;
+    let rows = run_with_progress(&sweep, &cases, jobs, cancel)?;
     let wall_s = started.elapsed().as_secs_f64();
 
     let finished = finished_cases(&rows);
@@ -166,10 +158,7 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
             ),
         ));
     }
-    let mut written = Vec::new();
-    for (st, what) in staged {
-        written.push((st.persist().map_err(Failure::Run)?, what));
-    }
+    let written = persist_all(staged).map_err(Failure::Run)?;
 
     let controllers = sweep.controllers.len();
     let rate = if wall_s > 0.0 {
@@ -229,25 +218,26 @@ fn read_base(dir: &Path, base: &str) -> amfc_core::Result<(String, String)> {
     Ok((text, stem))
 }
 
-/// Installs the SIGINT handler: the first Ctrl-C sets [`CANCEL`], a second one exits at once.
-fn install_interrupt_handler() -> Result<(), ctrlc::Error> {
-    ctrlc::set_handler(|| {
-        if CANCEL.swap(true, Ordering::SeqCst) {
-            std::process::exit(130);
-        }
-    })
-}
-
 /// Runs the cases on a helper thread while this thread, which holds stderr's lock, draws the
 /// progress bar (only on a terminal).
-fn run_with_progress(sweep: &Sweep, cases: &[Case], jobs: usize) -> Result<Vec<Row>, Failure> {
+fn run_with_progress(
+    sweep: &Sweep,
+    cases: &[Case],
+    jobs: usize,
+    cancel: &AtomicBool,
+) -> Result<Vec<Row>, Failure> {
     let bar = if std::io::stderr().is_terminal() {
         let bar =
             ProgressBar::with_draw_target(Some(cases.len() as u64), ProgressDrawTarget::stderr());
         if let Ok(style) =
-            ProgressStyle::with_template("{bar:40} {pos}/{len} cases  {per_sec}  ETA {eta}  {msg}")
+            ProgressStyle::with_template("{bar:40} {pos}/{len} cases  {rate}  ETA {eta}  {msg}")
         {
-            bar.set_style(style);
+            bar.set_style(style.with_key(
+                "rate",
+                |state: &ProgressState, w: &mut dyn std::fmt::Write| {
+                    write!(w, "{:.0} cases/s", state.per_sec()).ok();
+                },
+            ));
         }
         bar
     } else {
@@ -257,7 +247,7 @@ fn run_with_progress(sweep: &Sweep, cases: &[Case], jobs: usize) -> Result<Vec<R
     let main_thread = std::thread::current();
     let result = std::thread::scope(|s| {
         let worker = s.spawn(|| {
-            let rows = sweep.run(cases, jobs, &CANCEL, &|_, _| {
+            let rows = sweep.run(cases, jobs, cancel, &|_, _| {
                 done.fetch_add(1, Ordering::Relaxed);
             });
             main_thread.unpark();
@@ -265,7 +255,7 @@ fn run_with_progress(sweep: &Sweep, cases: &[Case], jobs: usize) -> Result<Vec<R
         });
         while !worker.is_finished() {
             bar.set_position(done.load(Ordering::Relaxed) as u64);
-            if CANCEL.load(Ordering::Relaxed) {
+            if cancel.load(Ordering::Relaxed) {
                 bar.set_message("interrupted: finishing the running cases");
             }
             std::thread::park_timeout(Duration::from_millis(100));
@@ -317,6 +307,7 @@ impl Target {
             _ => Path::new("."),
         };
         let dir = OutDir::prepare(parent)
+            .and_then(|d| d.check_target(&file_name).map(|()| d))
             .with_context(|| format!("{option} {}", path.display()))
             .map_err(Failure::Input)?;
         Ok(Target {

@@ -569,7 +569,7 @@ controllers = ["amfc"]
         .spawn()
         .unwrap();
     // Wait until the SIGINT handler is installed (bit 2 - 1 of SigCgt), then a little longer,
-    // so some cases finish.
+    // so the run starts and some cases finish.
     let start = Instant::now();
     while caught_signals(child.id()) & (1 << 1) == 0 {
         assert!(
@@ -578,7 +578,7 @@ controllers = ["amfc"]
         );
         std::thread::sleep(Duration::from_millis(20));
     }
-    std::thread::sleep(Duration::from_millis(400));
+    std::thread::sleep(Duration::from_millis(1500));
     let killed = std::process::Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()
