@@ -17,7 +17,7 @@ echo "== Python: venv, module from the checkout, test packages"
 python3 -m venv .venv
 .venv/bin/python -m pip install --quiet --upgrade pip
 .venv/bin/python -m pip install --quiet ./crates/amfc-py
-.venv/bin/python -m pip install --quiet pytest scipy pandas mcap
+.venv/bin/python -m pip install --quiet pytest scipy pandas mcap mypy "dask[distributed]"
 
 echo "== pytest"
 # --rootdir: without it pytest takes crates/amfc-py (its pyproject.toml) as the root and names the

@@ -12,6 +12,7 @@
 //! | `amfc.design(scenario)` | [`report::design`] over [`amfc_core::design::AmfcDesign`] |
 //! | `amfc.linearize(scenario, velocity_m_per_s)` | [`report::linearize`] |
 //! | `amfc.lyap(A, Q)` | [`report::lyap`] over [`amfc_core::lyap::lyap`] |
+//! | `amfc.Sweep`, `sweep.run_cases(indices)` | [`sweep::PySweep`] over [`amfc_core::sweep::Sweep`] |
 //! | `amfc.ScenarioError`, `amfc.SimulationError` | [`CoreError`], the one mapping of [`amfc_core::Error`] |
 //!
 //! The crate is built without pyo3's `extension-module` feature: maturin (>= 1.9.4) tells pyo3 not
@@ -25,6 +26,7 @@ use pyo3::prelude::*;
 pub mod report;
 pub mod run;
 pub mod scenario;
+pub mod sweep;
 
 pyo3::create_exception!(
     amfc,
@@ -140,6 +142,7 @@ fn _amfc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SimulationError", py.get_type::<SimulationError>())?;
     m.add_class::<scenario::PyScenario>()?;
     m.add_class::<run::PyRun>()?;
+    m.add_class::<sweep::PySweep>()?;
     m.add_function(wrap_pyfunction!(run::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(report::design, m)?)?;
     m.add_function(wrap_pyfunction!(report::linearize, m)?)?;

@@ -132,6 +132,8 @@ impl PyScenario {
     ///     When a key is unknown, a value has the wrong type or is out of range.
     /// TypeError
     ///     When a value is not one of the types above.
+    /// ValueError
+    ///     When an int does not fit in 64 bits.
     ///
     /// Examples
     /// --------

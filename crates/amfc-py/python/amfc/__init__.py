@@ -9,6 +9,8 @@ The same engine as the ``amfc`` command line, with numpy arrays in and out:
 - :func:`design`: the AMFC design report as a dict of floats and arrays.
 - :func:`linearize`: A_p, B_p and the linearised coefficients at a steady velocity.
 - :func:`lyap`: ``A X + X A^T + Q = 0`` (python-control's convention).
+- :class:`Sweep` and :func:`sweep`: a grid and/or Monte Carlo draws over scenario keys, run on
+  threads or a Dask cluster, as a DataFrame with the columns of ``amfc sweep``'s CSV.
 - :class:`ScenarioError` (a ValueError) for bad input, :class:`SimulationError` (a RuntimeError)
   for a failed run.
 
@@ -26,21 +28,25 @@ from amfc._amfc import (
     Scenario,
     ScenarioError,
     SimulationError,
+    Sweep,
     __version__,
     design,
     linearize,
     lyap,
     simulate,
 )
+from amfc._sweep import sweep
 
 __all__ = [
     "Run",
     "Scenario",
     "ScenarioError",
     "SimulationError",
+    "Sweep",
     "__version__",
     "design",
     "linearize",
     "lyap",
     "simulate",
+    "sweep",
 ]

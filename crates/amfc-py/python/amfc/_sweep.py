@@ -1,0 +1,118 @@
+"""amfc.sweep: a sweep's rows as a DataFrame, run here on threads or on a Dask cluster."""
+
+import os
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Union
+
+import numpy as np
+
+from amfc._amfc import Sweep
+
+__all__ = ["sweep"]
+
+# With a Dask client, the cases are cut into this many chunks per worker thread: enough to keep
+# every thread busy when cases take unequal times, few enough that each task runs for a while.
+CHUNKS_PER_THREAD = 4
+
+
+def _run_chunk(sw: Sweep, indices: Sequence[int], jobs: int) -> Dict[str, np.ndarray]:
+    """Runs some cases of a sweep (on a Dask worker: `sw` arrives pickled as its texts)."""
+    return sw.run_cases(list(indices), jobs)
+
+
+def _concatenate(parts: List[Dict[str, np.ndarray]], names: Sequence[str]) -> Dict[str, np.ndarray]:
+    return {name: np.concatenate([p[name] for p in parts]) for name in names}
+
+
+def _chunks(n_cases: int, n_chunks: int) -> List[List[int]]:
+    n_chunks = max(1, min(n_chunks, n_cases))
+    return [c.tolist() for c in np.array_split(np.arange(n_cases), n_chunks) if len(c)]
+
+
+def _client_threads(client: Any) -> int:
+    """The number of threads of the client's workers (at least 1)."""
+    return max(1, sum(client.nthreads().values()))
+
+
+def sweep(
+    sweep_or_path: Union[Sweep, str, "os.PathLike[str]"],
+    jobs: int = 0,
+    client: Any = None,
+    overrides: Optional[Mapping[str, Any]] = None,
+) -> Any:
+    """Runs a sweep: every case with every controller, one row each.
+
+    The rows are those of ``amfc sweep``'s CSV, in the same order and with the same columns
+    (:attr:`Sweep.columns`: ``case``, ``controller``, the swept keys, the metrics, ``error``). A
+    metric that does not exist (no rise, never settles) and every metric of a failed case is NaN
+    (an empty CSV cell); a failed case's message is in ``error`` (None for the others), and the
+    sweep goes on (in a DataFrame, a missing error is pandas' missing value: ``df.error.isna()``).
+    The draws are fixed by the sweep's seed, so the rows are the same for any
+    ``jobs`` and on a cluster.
+
+    Parameters
+    ----------
+    sweep_or_path : Sweep, str or os.PathLike
+        A :class:`Sweep`, or the path of a sweep file (read with :meth:`Sweep.from_toml`).
+    jobs : int, default 0
+        Threads per run: 0 for one per core. With ``client``, the threads each Dask task uses,
+        0 meaning 1 (the workers' threads are the parallelism).
+    client : dask.distributed.Client, optional
+        Runs the cases on the client's cluster: cut into about 4 chunks per worker thread, each
+        chunk a task that rebuilds the sweep from its pickled texts (the workers need amfc, not
+        the sweep's files), gathered back in case order. Install with ``pip install amfc[dask]``.
+    overrides : dict of str to value, optional
+        With a path, keys of the base scenario to change, like ``amfc sweep --set``.
+
+    Returns
+    -------
+    pandas.DataFrame or dict of str to numpy.ndarray
+        One row per case and controller; a dict of column arrays when pandas is not installed.
+
+    Raises
+    ------
+    ScenarioError
+        When the sweep file or its base scenario is invalid.
+    TypeError
+        For overrides with a built :class:`Sweep`, or an override value of no scenario type.
+    ValueError
+        When ``jobs`` is negative.
+    KeyboardInterrupt
+        On Ctrl-C (local runs): no new case starts, the running ones finish, and no rows are
+        returned.
+
+    Examples
+    --------
+    >>> import amfc
+    >>> df = amfc.sweep("scenarios/sweep_load_theta.toml", jobs=2)
+    >>> df.shape
+    (234, 15)
+    >>> list(df.columns[:4])
+    ['case', 'controller', 'load.coefficient', 'amfc.theta']
+    >>> stiff = df[(df.controller == "amfc") & (df["amfc.theta"] >= 300)]
+    >>> bool(stiff.ss_error_pct.abs().max() < 1.5), int(df.error.notna().sum())
+    (True, 0)
+    """
+    if isinstance(sweep_or_path, Sweep):
+        if overrides:
+            raise TypeError("overrides go with a sweep file's path; this Sweep is already built")
+        sw = sweep_or_path
+    else:
+        sw = Sweep.from_toml(sweep_or_path, overrides=dict(overrides) if overrides else None)
+    jobs = int(jobs)
+    if jobs < 0:
+        raise ValueError(f"jobs must be >= 0 (got {jobs})")
+    names = sw.columns
+    if client is None:
+        columns = sw.run_cases(range(sw.case_count), jobs)
+    else:
+        chunks = _chunks(sw.case_count, CHUNKS_PER_THREAD * _client_threads(client))
+        futures = [
+            client.submit(_run_chunk, sw, chunk, jobs or 1, pure=False) for chunk in chunks
+        ]
+        parts = client.gather(futures) if futures else [sw.run_cases([], 1)]
+        columns = _concatenate(parts, names)
+    try:
+        import pandas as pd
+    except ImportError:
+        return {name: columns[name] for name in names}
+    return pd.DataFrame({name: columns[name] for name in names}, columns=list(names))

@@ -1,0 +1,748 @@
+//! `amfc.Sweep`: [`PySweep`], a newtype over core's [`Sweep`] (a base scenario, a grid and/or
+//! Monte Carlo draws, expanded into cases), with the texts it was built from so that it pickles;
+//! and `Sweep.run_cases`, which runs some of its cases on core's thread pool with the GIL
+//! released and returns the rows as columns named like the command line's sweep CSV
+//! (`case,controller,<swept keys...>,<metrics...>,error`).
+//!
+//! The Python function `amfc.sweep` (in `python/amfc/_sweep.py`) builds a DataFrame from these
+//! columns, locally or in chunks on Dask workers.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::OnceLock;
+use std::time::Duration;
+
+use amfc_core::metrics::Metrics;
+use amfc_core::scenario::{Override, Value};
+use amfc_core::sweep::{Case, Row, Sweep};
+use amfc_core::Error;
+use numpy::PyArray1;
+use pyo3::exceptions::{PyIndexError, PyTypeError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyTuple};
+
+use crate::scenario::{py_repr, to_toml_value, PyScenario, STRING_ORIGIN};
+use crate::{no_panic, IntoPyResult, ScenarioError, SimulationError};
+
+/// What `Sweep.__reduce__` returns: `Sweep._from_texts` and its arguments.
+type Reduced<'py> = (Bound<'py, PyAny>, (String, String, String, String));
+
+/// How often the thread waiting for a sweep checks for Ctrl-C.
+const SIGNAL_CHECK_PERIOD: Duration = Duration::from_millis(50);
+
+/// A validated sweep: a base scenario, a grid over scenario keys and/or Monte Carlo draws, the
+/// controllers to run on every case and the metrics to keep, read from a TOML sweep file (the
+/// format of ``amfc sweep``, described in docs/sweep.md).
+///
+/// Build one with :meth:`Sweep.from_toml` or :meth:`Sweep.from_toml_str`, and run it with
+/// :func:`amfc.sweep`. A Sweep is immutable, validated when it is built (with the command line's
+/// checks and messages), and pickles, so it can be sent to worker processes.
+///
+/// Examples
+/// --------
+/// >>> import amfc
+/// >>> sw = amfc.Sweep.from_toml("scenarios/sweep_load_theta.toml")
+/// >>> sw.case_count, sw.swept_keys, sw.controllers
+/// (117, ['load.coefficient', 'amfc.theta'], ['amfc', 'pid'])
+#[pyclass(module = "amfc", name = "Sweep", frozen)]
+#[derive(Debug)]
+pub struct PySweep {
+    /// The core sweep.
+    pub inner: Sweep,
+    /// Where it came from: the sweep file's path as given, or `<string>`.
+    pub origin: String,
+    /// The sweep file's text, kept for pickling.
+    text: String,
+    /// The cases, expanded once on first use.
+    cases: OnceLock<Vec<Case>>,
+}
+
+impl From<PySweep> for Sweep {
+    fn from(s: PySweep) -> Self {
+        s.inner
+    }
+}
+
+impl PySweep {
+    fn new(inner: Sweep, origin: String, text: String) -> Self {
+        PySweep {
+            inner,
+            origin,
+            text,
+            cases: OnceLock::new(),
+        }
+    }
+
+    /// Parses `text` from `origin`, reading the base scenario relative to `dir`.
+    fn parse(text: String, origin: String, dir: &Path, overrides: &[Override]) -> PyResult<Self> {
+        let inner = no_panic(|| {
+            Sweep::parse(&text, |base| read_base(dir, base), overrides).py_at(&origin)
+        })?;
+        Ok(PySweep::new(inner, origin, text))
+    }
+
+    /// The expanded cases, in case order.
+    pub fn all_cases(&self) -> &[Case] {
+        self.cases.get_or_init(|| self.inner.cases())
+    }
+
+    /// The column names of the command line's sweep CSV.
+    fn column_names(&self) -> Vec<&str> {
+        let mut names = vec!["case", "controller"];
+        names.extend(self.inner.swept_keys());
+        names.extend(self.inner.metrics.iter().copied());
+        names.push("error");
+        names
+    }
+}
+
+/// Reads the base scenario named by a sweep file, relative to the sweep file's directory, with
+/// the command line's message when it cannot.
+fn read_base(dir: &Path, base: &str) -> amfc_core::Result<(String, String)> {
+    let path = dir.join(base);
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        Error::parse(format!(
+            "base: cannot read scenario {}: {e}",
+            path.display()
+        ))
+    })?;
+    let stem = path
+        .file_stem()
+        .map_or_else(|| "scenario".into(), |s| s.to_string_lossy().into_owned());
+    Ok((text, stem))
+}
+
+/// `--set`-style overrides from a Python mapping of dotted keys to values.
+fn overrides_arg(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<Override>> {
+    let mut list = Vec::new();
+    for (key, value) in overrides.iter().flat_map(|d| d.iter()) {
+        let path: String = key.extract().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "override keys must be dotted str paths like \"plant.mass_kg\" (got {})",
+                key.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+            ))
+        })?;
+        let value = to_toml_value(&path, &value)?;
+        list.push(Override { path, value });
+    }
+    Ok(list)
+}
+
+/// A TOML value as the Python value a scenario file's key would read as.
+fn value_to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match v {
+        Value::Float(x) => x.into_pyobject(py)?.into_any(),
+        Value::Integer(i) => i.into_pyobject(py)?.into_any(),
+        Value::Boolean(b) => b.into_pyobject(py)?.to_owned().into_any(),
+        Value::String(s) => s.into_pyobject(py)?.into_any(),
+        Value::Array(items) => {
+            let list = PyList::empty(py);
+            for item in items {
+                list.append(value_to_py(py, item)?)?;
+            }
+            list.into_any()
+        }
+        Value::Table(t) => {
+            let d = PyDict::new(py);
+            for (k, item) in t {
+                d.set_item(k, value_to_py(py, item)?)?;
+            }
+            d.into_any()
+        }
+        other => other.to_string().into_pyobject(py)?.into_any(),
+    })
+}
+
+/// How a swept key's column is typed: by all the values its axis can take, so that every chunk
+/// of a sweep gives the same dtype.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ColumnKind {
+    /// Every value an integer: int64.
+    Int,
+    /// Numbers, some of them floats (Monte Carlo draws are floats): float64.
+    Float,
+    /// Anything else (strings, booleans, arrays): an object array of Python values.
+    Object,
+}
+
+fn column_kinds(sweep: &Sweep) -> Vec<ColumnKind> {
+    let axes = sweep.axes.iter().map(|axis| {
+        if axis.values.iter().all(|v| matches!(v, Value::Integer(_))) {
+            ColumnKind::Int
+        } else if axis
+            .values
+            .iter()
+            .all(|v| matches!(v, Value::Integer(_) | Value::Float(_)))
+        {
+            ColumnKind::Float
+        } else {
+            ColumnKind::Object
+        }
+    });
+    axes.chain(sweep.vary.iter().map(|_| ColumnKind::Float))
+        .collect()
+}
+
+/// Runs `cases` on core's thread pool with the GIL released, while this thread checks for
+/// Ctrl-C every [`SIGNAL_CHECK_PERIOD`]. On Ctrl-C no further case starts; the running ones
+/// finish, and the signal's exception (KeyboardInterrupt) is returned.
+fn run_interruptibly(
+    py: Python<'_>,
+    sweep: &Sweep,
+    cases: &[Case],
+    jobs: usize,
+) -> PyResult<Vec<Row>> {
+    let cancel = AtomicBool::new(false);
+    let (rows, pending) = py.detach(|| {
+        no_panic(|| {
+            let waiter = std::thread::current();
+            std::thread::scope(|s| {
+                let worker = s.spawn(|| {
+                    let rows = sweep.run(cases, jobs, &cancel, &|_, _| {});
+                    waiter.unpark();
+                    rows
+                });
+                let mut pending = None;
+                while !worker.is_finished() {
+                    std::thread::park_timeout(SIGNAL_CHECK_PERIOD);
+                    if pending.is_none() {
+                        if let Err(e) = Python::attach(|py| py.check_signals()) {
+                            cancel.store(true, Ordering::Relaxed);
+                            pending = Some(e);
+                        }
+                    }
+                }
+                let rows = worker
+                    .join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+                Ok((rows, pending))
+            })
+        })
+    })?;
+    if let Some(interrupt) = pending {
+        return Err(interrupt);
+    }
+    rows.map_err(|e| SimulationError::new_err(e.to_string()))
+}
+
+#[pymethods]
+impl PySweep {
+    /// Reads and validates a sweep file and its base scenario.
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str or os.PathLike
+    ///     The TOML sweep file; its ``base`` scenario is read relative to the file's directory.
+    /// overrides : dict of str to value, optional
+    ///     Keys of the base scenario to change first, like the command line's
+    ///     ``amfc sweep --set key.path=value`` (see :meth:`Scenario.with_overrides`).
+    ///
+    /// Returns
+    /// -------
+    /// Sweep
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     When the sweep file or its base scenario cannot be read or is invalid; the message
+    ///     names the sweep file as given, like the command line's
+    ///     (``sweep.toml: grid.plant.mas_kg: plant.mas_kg: unknown field ...``).
+    /// TypeError
+    ///     When an override value cannot be a scenario value.
+    /// ValueError
+    ///     When an override int does not fit in 64 bits.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import amfc
+    /// >>> sw = amfc.Sweep.from_toml("scenarios/sweep_monte_carlo.toml")
+    /// >>> sw.case_count, sw.swept_keys[0]
+    /// (1000, 'plant.mass_kg')
+    /// >>> amfc.Sweep.from_toml("scenarios/sweep_load_theta.toml",
+    /// ...                      overrides={"load.exponent": 1.5}).case_count
+    /// 117
+    #[staticmethod]
+    #[pyo3(signature = (path, overrides = None))]
+    fn from_toml(path: PathBuf, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let overrides = overrides_arg(overrides)?;
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            ScenarioError::new_err(format!("{origin}: cannot read sweep file: {e}"))
+        })?;
+        let dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        PySweep::parse(text, origin, &dir, &overrides)
+    }
+
+    /// Parses and validates a sweep from TOML text.
+    ///
+    /// Parameters
+    /// ----------
+    /// text : str
+    ///     The sweep, as in a file.
+    /// base_dir : str or os.PathLike, default "."
+    ///     The directory its ``base`` scenario path is relative to.
+    /// overrides : dict of str to value, optional
+    ///     Keys of the base scenario to change first, as in :meth:`Sweep.from_toml`.
+    ///
+    /// Returns
+    /// -------
+    /// Sweep
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     When the text or its base scenario is invalid; the message starts with ``<string>``.
+    /// TypeError, ValueError
+    ///     As for :meth:`Sweep.from_toml`'s overrides.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import amfc
+    /// >>> text = '''
+    /// ... base = "fig4a.toml"
+    /// ... controllers = ["pid"]
+    /// ... [grid]
+    /// ... "plant.mass_kg" = { linspace = [40.0, 60.0], num = 3 }
+    /// ... '''
+    /// >>> sw = amfc.Sweep.from_toml_str(text, base_dir="scenarios")
+    /// >>> sw.cases()
+    /// [{'plant.mass_kg': 40.0}, {'plant.mass_kg': 50.0}, {'plant.mass_kg': 60.0}]
+    #[staticmethod]
+    #[pyo3(
+        signature = (text, base_dir = PathBuf::from("."), overrides = None),
+        text_signature = "(text, base_dir='.', overrides=None)"
+    )]
+    fn from_toml_str(
+        text: String,
+        base_dir: PathBuf,
+        overrides: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let overrides = overrides_arg(overrides)?;
+        PySweep::parse(text, STRING_ORIGIN.to_string(), &base_dir, &overrides)
+    }
+
+    /// Rebuilds a pickled sweep from its text and its base scenario's text (with any
+    /// overrides already applied), without reading any file.
+    #[staticmethod]
+    fn _from_texts(
+        text: String,
+        base_text: String,
+        base_name: String,
+        origin: String,
+    ) -> PyResult<Self> {
+        let inner =
+            no_panic(|| Sweep::parse(&text, |_| Ok((base_text, base_name)), &[]).py_at(&origin))?;
+        Ok(PySweep::new(inner, origin, text))
+    }
+
+    /// The swept scenario keys, in column order: the grid axes (first the slowest), then the
+    /// Monte Carlo parameters.
+    #[getter]
+    fn swept_keys(&self) -> Vec<&str> {
+        self.inner.swept_keys()
+    }
+
+    /// The controllers run on every case (``"amfc"``, ``"pid"``, ...), in column order.
+    #[getter]
+    fn controllers(&self) -> Vec<&'static str> {
+        self.inner.controllers.iter().map(|k| k.name()).collect()
+    }
+
+    /// The metrics kept, in column order (a subset of :attr:`Run.metrics`' keys).
+    #[getter]
+    fn metrics(&self) -> Vec<&'static str> {
+        self.inner.metrics.clone()
+    }
+
+    /// Number of cases: grid points times Monte Carlo draws (each case runs every controller).
+    #[getter]
+    fn case_count(&self) -> usize {
+        self.inner.case_count()
+    }
+
+    /// The result's column names, those of the command line's sweep CSV:
+    /// ``case``, ``controller``, the swept keys, the metrics, ``error``.
+    #[getter]
+    fn columns<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        PyTuple::new(py, self.column_names())
+    }
+
+    /// The base scenario, with the sweep's controllers and any overrides applied.
+    #[getter]
+    fn base(&self) -> PyScenario {
+        PyScenario {
+            inner: self.inner.base.clone(),
+            origin: self.origin.clone(),
+        }
+    }
+
+    /// Where the sweep came from: the sweep file's path as given, or ``"<string>"``.
+    #[getter]
+    fn origin(&self) -> &str {
+        &self.origin
+    }
+
+    /// The cases, in case order: for each, the swept keys and their values.
+    ///
+    /// Returns
+    /// -------
+    /// list of dict of str to value
+    ///     Case ``i`` is ``cases()[i]``; ``base.with_overrides(cases()[i])`` is its scenario.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import amfc
+    /// >>> sw = amfc.Sweep.from_toml("scenarios/sweep_load_theta.toml")
+    /// >>> sw.cases()[10]
+    /// {'load.coefficient': 1000000.0, 'amfc.theta': 31.622776601683793}
+    fn cases<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for case in self.all_cases() {
+            let d = PyDict::new(py);
+            for o in &case.overrides {
+                d.set_item(&o.path, value_to_py(py, &o.value)?)?;
+            }
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+
+    /// Runs some of the cases and returns their rows as columns (the low-level step of
+    /// :func:`amfc.sweep`, which is what to call).
+    ///
+    /// The cases run on ``jobs`` threads with the GIL released. Ctrl-C stops starting cases;
+    /// the running ones finish and KeyboardInterrupt is raised.
+    ///
+    /// Parameters
+    /// ----------
+    /// indices : sequence of int
+    ///     Case numbers, 0 <= i < :attr:`case_count`; rows come in this order.
+    /// jobs : int, default 0
+    ///     Worker threads; 0 for one per core.
+    ///
+    /// Returns
+    /// -------
+    /// dict of str to numpy.ndarray
+    ///     One array per name of :attr:`columns`, one entry per row (case and controller):
+    ///     ``case`` int64; ``controller`` object (str); each swept key int64, float64 or
+    ///     object, by its values; each metric float64, NaN where the metric does not exist or
+    ///     the case failed; ``error`` object, None or the failed case's message.
+    ///
+    /// Raises
+    /// ------
+    /// IndexError
+    ///     For a case number out of range (negative numbers too: they do not count from the end).
+    /// KeyboardInterrupt
+    ///     On Ctrl-C.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import amfc
+    /// >>> sw = amfc.Sweep.from_toml("scenarios/sweep_load_theta.toml")
+    /// >>> cols = sw.run_cases([0, 116], jobs=1)
+    /// >>> cols["case"].tolist(), cols["controller"].tolist()
+    /// ([0, 0, 116, 116], ['amfc', 'pid', 'amfc', 'pid'])
+    /// >>> cols["load.coefficient"].tolist()
+    /// [0.0, 0.0, 12000000.0, 12000000.0]
+    #[pyo3(signature = (indices, jobs = 0))]
+    fn run_cases<'py>(
+        &self,
+        py: Python<'py>,
+        indices: Vec<i64>,
+        jobs: usize,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let all = self.all_cases();
+        let cases = indices
+            .iter()
+            .map(|&i| {
+                usize::try_from(i)
+                    .ok()
+                    .and_then(|i| all.get(i))
+                    .cloned()
+                    .ok_or_else(|| {
+                        PyIndexError::new_err(format!(
+                            "case {i} is out of range: the sweep has {} cases",
+                            all.len()
+                        ))
+                    })
+            })
+            .collect::<PyResult<Vec<Case>>>()?;
+        let rows = run_interruptibly(py, &self.inner, &cases, jobs)?;
+        let out = PyDict::new(py);
+        for (name, column) in columns(&self.inner, all, &rows) {
+            out.set_item(name, column.into_py(py)?)?;
+        }
+        Ok(out)
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(format!(
+            "Sweep(origin={}, cases={}, controllers={}, swept_keys={})",
+            py_repr(py, &self.origin)?,
+            self.inner.case_count(),
+            PyList::new(py, self.controllers())?.repr()?,
+            PyList::new(py, self.swept_keys())?.repr()?,
+        ))
+    }
+
+    /// Pickles as the sweep file's text and its base scenario's text (overrides applied), so a
+    /// sweep can be sent to worker processes that cannot read its files.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Reduced<'py>> {
+        let rebuild = slf.get_type().getattr("_from_texts")?;
+        let s = slf.get();
+        Ok((
+            rebuild,
+            (
+                s.text.clone(),
+                s.inner.base.to_toml(),
+                s.inner.base.name.clone(),
+                s.origin.clone(),
+            ),
+        ))
+    }
+}
+
+/// One result column, before it becomes a numpy array.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Column<'a> {
+    /// int64: the case numbers, and swept keys whose values are all integers.
+    Int(Vec<i64>),
+    /// float64: the metrics (NaN where a CSV cell is empty), and numeric swept keys.
+    Float(Vec<f64>),
+    /// object, str or None: the controllers and the errors.
+    Text(Vec<Option<&'a str>>),
+    /// object, the Python value of each: swept keys with strings, booleans or arrays.
+    Values(Vec<&'a Value>),
+}
+
+impl Column<'_> {
+    fn into_py<'py>(self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let objects = |v: Vec<Py<PyAny>>| PyArray1::from_vec(py, v).into_any();
+        Ok(match self {
+            Column::Int(v) => PyArray1::from_vec(py, v).into_any(),
+            Column::Float(v) => PyArray1::from_vec(py, v).into_any(),
+            Column::Text(v) => objects(
+                v.into_iter()
+                    .map(|t| match t {
+                        Some(t) => pyo3::types::PyString::new(py, t).into_any().unbind(),
+                        None => py.None(),
+                    })
+                    .collect(),
+            ),
+            Column::Values(v) => objects(
+                v.into_iter()
+                    .map(|x| value_to_py(py, x).map(Bound::unbind))
+                    .collect::<PyResult<_>>()?,
+            ),
+        })
+    }
+}
+
+/// The rows as columns named and ordered like the command line's sweep CSV
+/// (`case,controller,<swept keys...>,<metrics...>,error`); `cases` is every case of the sweep,
+/// indexed by [`Row::case`].
+pub fn columns<'a>(
+    sweep: &'a Sweep,
+    cases: &'a [Case],
+    rows: &'a [Row],
+) -> Vec<(&'a str, Column<'a>)> {
+    let mut out = Vec::new();
+    out.push((
+        "case",
+        Column::Int(
+            rows.iter()
+                .map(|r| i64::try_from(r.case).unwrap_or(i64::MAX))
+                .collect(),
+        ),
+    ));
+    out.push((
+        "controller",
+        Column::Text(rows.iter().map(|r| Some(r.controller.name())).collect()),
+    ));
+    let kinds = column_kinds(sweep);
+    for (k, (key, kind)) in sweep.swept_keys().into_iter().zip(kinds).enumerate() {
+        let values = rows.iter().map(|r| &cases[r.case].overrides[k].value);
+        let column = match kind {
+            ColumnKind::Int => Column::Int(values.map(|v| v.as_integer().unwrap_or(0)).collect()),
+            ColumnKind::Float => Column::Float(
+                values
+                    .map(|v| match v {
+                        Value::Integer(i) => *i as f64,
+                        other => other.as_float().unwrap_or(f64::NAN),
+                    })
+                    .collect(),
+            ),
+            ColumnKind::Object => Column::Values(values.collect()),
+        };
+        out.push((key, column));
+    }
+    for name in &sweep.metrics {
+        let i = Metrics::NAMES
+            .iter()
+            .position(|m| m == name)
+            .expect("the sweep keeps known metrics");
+        // Like the CSV's empty cells: a metric that does not exist or is not finite, and every
+        // metric of a failed case, is NaN.
+        let v = rows
+            .iter()
+            .map(|r| match &r.outcome {
+                Ok(m) => m.values()[i].filter(|x| x.is_finite()).unwrap_or(f64::NAN),
+                Err(_) => f64::NAN,
+            })
+            .collect();
+        out.push((*name, Column::Float(v)));
+    }
+    out.push((
+        "error",
+        Column::Text(
+            rows.iter()
+                .map(|r| r.outcome.as_ref().err().map(String::as_str))
+                .collect(),
+        ),
+    ));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scenarios() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
+    }
+
+    const GRID: &str = r#"
+base = "fig4a.toml"
+controllers = ["pid"]
+metrics = ["final_velocity_m_per_s", "rise_time_ms"]
+[grid]
+"plant.mass_kg" = { values = [53.4, -1.0] }
+"simulation.record_every" = { values = [1, 2] }
+"simulation.duration_s" = { values = [0.005] }
+"#;
+
+    #[test]
+    fn rows_become_the_csv_columns() {
+        let s = PySweep::parse(GRID.into(), "g.toml".into(), &scenarios(), &[]).unwrap();
+        assert_eq!(
+            s.column_names(),
+            [
+                "case",
+                "controller",
+                "plant.mass_kg",
+                "simulation.record_every",
+                "simulation.duration_s",
+                "final_velocity_m_per_s",
+                "rise_time_ms",
+                "error"
+            ]
+        );
+        assert_eq!(
+            column_kinds(&s.inner),
+            [ColumnKind::Float, ColumnKind::Int, ColumnKind::Float]
+        );
+        let all = s.all_cases();
+        let picked = [all[3].clone(), all[0].clone()];
+        let never = AtomicBool::new(false);
+        let rows = s.inner.run(&picked, 1, &never, &|_, _| {}).unwrap();
+        let cols = columns(&s.inner, all, &rows);
+        let names: Vec<&str> = cols.iter().map(|(n, _)| *n).collect();
+        assert_eq!(names, s.column_names());
+        let col = |name: &str| cols.iter().find(|(n, _)| *n == name).unwrap().1.clone();
+        assert_eq!(col("case"), Column::Int(vec![3, 0]));
+        assert_eq!(col("controller"), Column::Text(vec![Some("pid"); 2]));
+        assert_eq!(col("plant.mass_kg"), Column::Float(vec![-1.0, 53.4]));
+        assert_eq!(col("simulation.record_every"), Column::Int(vec![2, 1]));
+        assert_eq!(
+            col("error"),
+            Column::Text(vec![
+                Some("plant.mass_kg must be finite and > 0 (got -1)"),
+                None
+            ])
+        );
+        let Column::Float(v) = col("final_velocity_m_per_s") else {
+            panic!("a float column")
+        };
+        assert!(v[0].is_nan() && v[1] > 0.0);
+        // A 5 ms PID run does not rise: no rise time, NaN like the CSV's empty cell.
+        let Column::Float(rise) = col("rise_time_ms") else {
+            panic!("a float column")
+        };
+        assert!(rise[1].is_nan());
+        let strings = PySweep::parse(
+            GRID.replace(
+                "\"simulation.duration_s\" = { values = [0.005] }",
+                "\"simulation.sampling\" = { values = [\"held\"] }",
+            ),
+            "g.toml".into(),
+            &scenarios(),
+            &[],
+        )
+        .unwrap();
+        assert_eq!(column_kinds(&strings.inner)[2], ColumnKind::Object);
+    }
+
+    #[test]
+    fn out_of_range_case_numbers_are_an_index_error() {
+        Python::initialize();
+        Python::attach(|py| {
+            let s = PySweep::parse(GRID.into(), "g.toml".into(), &scenarios(), &[]).unwrap();
+            let err = s.run_cases(py, vec![4], 1).unwrap_err();
+            assert!(err.is_instance_of::<PyIndexError>(py));
+            assert_eq!(
+                err.value(py).to_string(),
+                "case 4 is out of range: the sweep has 4 cases"
+            );
+        });
+    }
+
+    #[test]
+    fn errors_name_the_sweep_file_like_the_cli() {
+        Python::initialize();
+        Python::attach(|py| {
+            let bad = GRID.replace("plant.mass_kg\"", "plant.mas_kg\"");
+            let err = PySweep::parse(bad, "g.toml".into(), &scenarios(), &[]).unwrap_err();
+            assert!(err.is_instance_of::<ScenarioError>(py));
+            assert!(err
+                .value(py)
+                .to_string()
+                .starts_with("g.toml: grid.plant.mas_kg: plant.mas_kg: unknown field `mas_kg`"));
+            let missing = GRID.replace("fig4a.toml", "nope.toml");
+            let err = PySweep::parse(missing, "g.toml".into(), &scenarios(), &[]).unwrap_err();
+            let msg = err.value(py).to_string();
+            assert!(
+                msg.starts_with("g.toml: base: cannot read scenario "),
+                "{msg}"
+            );
+            let err = PySweep::from_toml(PathBuf::from("no/such.toml"), None).unwrap_err();
+            assert!(err
+                .value(py)
+                .to_string()
+                .starts_with("no/such.toml: cannot read sweep file: "));
+        });
+    }
+
+    #[test]
+    fn a_sweep_rebuilt_from_its_texts_gives_the_same_cases() {
+        let s = PySweep::parse(
+            std::fs::read_to_string(scenarios().join("sweep_monte_carlo.toml")).unwrap(),
+            "mc.toml".into(),
+            &scenarios(),
+            &[Override::parse("load.exponent=1.5").unwrap()],
+        )
+        .unwrap();
+        let again = PySweep::_from_texts(
+            s.text.clone(),
+            s.inner.base.to_toml(),
+            s.inner.base.name.clone(),
+            s.origin.clone(),
+        )
+        .unwrap();
+        assert_eq!(again.all_cases(), s.all_cases());
+        assert_eq!(again.inner.base.to_toml(), s.inner.base.to_toml());
+        assert!(again.inner.base.to_toml().contains("exponent = 1.5"));
+    }
+}
