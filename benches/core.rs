@@ -6,6 +6,7 @@ use std::hint::black_box;
 use std::path::PathBuf;
 
 use amfc_core::control::{AnyController, Controller};
+use amfc_core::design::AmfcDesign;
 use amfc_core::lyap::lyap;
 use amfc_core::observe::NoObserver;
 use amfc_core::plant::PlantState;
