@@ -151,8 +151,8 @@ fn design_json(d: &AmfcDesign) -> serde_json::Value {
     })
 }
 
-/// The readable report.
-fn report(name: &str, d: &AmfcDesign) -> String {
+/// The readable report (also shown in `amfc reproduce`'s REPRODUCTION.md).
+pub fn report(name: &str, d: &AmfcDesign) -> String {
     let mut lines: Vec<(String, String)> = Vec::new();
     let mut row = |label: &str, value: String| lines.push((label.to_string(), value));
     row(

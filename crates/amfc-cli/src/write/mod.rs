@@ -6,8 +6,10 @@
 //! run leaves no partial file: dropping a [`Staged`] (or a writer) removes its temporary file.
 
 pub mod csv;
+pub mod figure;
 pub mod heatmap;
 pub mod mcap;
+pub mod report;
 pub mod svg;
 
 use std::fs::File;

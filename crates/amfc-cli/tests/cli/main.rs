@@ -9,6 +9,7 @@ mod files;
 mod paper;
 mod snapshots;
 mod sweep;
+mod tune;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -1,0 +1,215 @@
+//! `amfc tune` and `amfc reproduce` from the outside: the tuned ISE of Fig. 4(a) against
+//! RECONSTRUCTION §5, the `[pid]` block run back through `amfc run`, and snapshots of the output
+//! and the errors. Full-precision numbers in the snapshots are cut to 6 significant digits, so a
+//! last-bit change in the core does not break them (the numbers are checked here and in
+//! amfc-core's own tests). The full `amfc reproduce` takes minutes in a debug build; it is run,
+//! from the release binary, by `tests/test_reproduction.py`.
+
+use insta_cmd::assert_cmd_snapshot;
+use serde_json::Value;
+
+use crate::{amfc, arg, files_in, run, run_cmd};
+
+/// Keeps at most `n` significant digits of each decimal fraction (digits cut, not rounded).
+fn cut_digits(s: &str, n: usize) -> String {
+    let c: Vec<char> = s.chars().collect();
+    let mut out = String::with_capacity(s.len());
+    let mut i = 0;
+    while i < c.len() {
+        let starts =
+            c[i].is_ascii_digit() && (i == 0 || !(c[i - 1].is_alphanumeric() || c[i - 1] == '_'));
+        if !starts {
+            out.push(c[i]);
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < c.len() && (c[i].is_ascii_digit() || c[i] == '.') {
+            i += 1;
+        }
+        let number: String = c[start..i].iter().collect();
+        let Some((int, frac)) = number.split_once('.') else {
+            out.push_str(&number);
+            continue;
+        };
+        out.push_str(int);
+        let mut significant = int.trim_start_matches('0').len();
+        let mut kept = String::new();
+        for ch in frac.chars() {
+            if significant > 0 || ch != '0' {
+                significant += 1;
+            }
+            if significant > n {
+                break;
+            }
+            kept.push(ch);
+        }
+        if !kept.is_empty() {
+            out.push('.');
+            out.push_str(&kept);
+        }
+    }
+    out
+}
+
+/// Snapshots a command's exit code, stdout and stderr, numbers cut to 6 digits and each
+/// `(from, to)` replaced.
+fn snapshot(name: &str, args: &[&str], replace: &[(&str, &str)]) {
+    let mut cmd = amfc();
+    cmd.args(args);
+    let out = run_cmd(&mut cmd);
+    let clean = |s: &str| {
+        let mut s = s.to_string();
+        for (from, to) in replace {
+            s = s.replace(from, to);
+        }
+        cut_digits(&s, 6)
+    };
+    let text = format!(
+        "success: {}\nexit_code: {}\n----- stdout -----\n{}\n----- stderr -----\n{}",
+        out.code == 0,
+        out.code,
+        clean(&out.stdout),
+        clean(&out.stderr)
+    );
+    let mut settings = insta::Settings::clone_current();
+    settings.set_omit_expression(true);
+    settings.set_description(clean(&format!("amfc {}", args.join(" "))));
+    settings.bind(|| insta::assert_snapshot!(name, text));
+}
+
+#[test]
+fn cutting_keeps_six_digits() {
+    assert_eq!(cut_digits("kp = 521749.0869456394", 6), "kp = 521749");
+    assert_eq!(cut_digits("9.011112303657308e-7", 6), "9.01111e-7");
+    assert_eq!(cut_digits("fig4a 259", 6), "fig4a 259");
+}
+
+#[test]
+fn tune_fig4a_reaches_the_paper_ise_and_its_block_runs() {
+    let out = run(&["tune", "scenarios/fig4a.toml", "--json"]);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    let t: Value = serde_json::from_str(&out.stdout).unwrap();
+    let ise = t["ise"].as_f64().unwrap();
+    assert!((ise / 9.011e-7 - 1.0).abs() < 0.005, "ISE {ise}");
+    assert_eq!(t["method"], "rosenbrock");
+    assert_eq!(t["evaluations"], 259);
+    assert_eq!(t["stages"], 7);
+    assert_eq!(t["stop"], "steps_below_tolerance");
+    assert_eq!(t["converged"], true);
+    let g = &t["gains"];
+    let (kp, ki, kd) = (
+        g["kp"].as_f64().unwrap(),
+        g["ki"].as_f64().unwrap(),
+        g["kd"].as_f64().unwrap(),
+    );
+    for (k, v) in [("kp", kp), ("ki", ki), ("kd", kd)] {
+        assert!(
+            t["toml"]
+                .as_str()
+                .unwrap()
+                .contains(&format!("{k} = {v:?} ")),
+            "{k} in the block"
+        );
+    }
+    // The gains pasted into the scenario give the tuned ISE, bit for bit.
+    let sets = [
+        format!("pid.kp={kp:?}"),
+        format!("pid.ki={ki:?}"),
+        format!("pid.kd={kd:?}"),
+    ];
+    let mut args = vec!["run", "scenarios/fig4a.toml", "--json"];
+    for s in &sets {
+        args.extend(["--set", s.as_str()]);
+    }
+    let out = run(&args);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    let r: Value = serde_json::from_str(&out.stdout).unwrap();
+    let pid = r["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|run| run["controller"] == "pid")
+        .unwrap();
+    assert_eq!(
+        pid["metrics"]["ise"].as_f64().unwrap().to_bits(),
+        ise.to_bits()
+    );
+}
+
+#[test]
+fn tune_short_fig4a() {
+    snapshot(
+        "tune_short_fig4a",
+        &[
+            "tune",
+            "scenarios/fig4a.toml",
+            "--set",
+            "simulation.duration_s=0.05",
+        ],
+        &[],
+    );
+}
+
+#[test]
+fn tune_short_fig4a_nelder_mead_json() {
+    snapshot(
+        "tune_short_fig4a_nelder_mead_json",
+        &[
+            "tune",
+            "scenarios/fig4a.toml",
+            "--set",
+            "simulation.duration_s=0.02",
+            "--method",
+            "nelder-mead",
+            "--json",
+        ],
+        &[],
+    );
+}
+
+#[test]
+fn tune_help() {
+    assert_cmd_snapshot!("tune_help", amfc().args(["tune", "--help"]));
+}
+
+#[test]
+fn tune_error_bad_scenario() {
+    assert_cmd_snapshot!(
+        "tune_error_bad_scenario",
+        amfc().args([
+            "tune",
+            "scenarios/fig4a.toml",
+            "--set",
+            "plant.current_limit_ma=-1"
+        ])
+    );
+}
+
+#[test]
+fn tune_error_unknown_method() {
+    assert_cmd_snapshot!(
+        "tune_error_unknown_method",
+        amfc().args(["tune", "scenarios/fig4a.toml", "--method", "simplex"])
+    );
+}
+
+#[test]
+fn reproduce_help() {
+    assert_cmd_snapshot!("reproduce_help", amfc().args(["reproduce", "--help"]));
+}
+
+#[test]
+fn reproduce_error_unwritable_out_dir() {
+    let tmp = tempfile::tempdir().unwrap();
+    let blocker = tmp.path().join("blocker");
+    std::fs::write(&blocker, "a file").unwrap();
+    let dir = blocker.join("out");
+    let dir_s = arg(&dir).to_string();
+    snapshot(
+        "reproduce_error_unwritable_out_dir",
+        &["reproduce", "--out-dir", &dir_s],
+        &[(arg(tmp.path()), "[TMP]")],
+    );
+    assert_eq!(files_in(tmp.path()), vec!["blocker".to_string()]);
+}
