@@ -39,7 +39,7 @@ pub struct TuneArgs {
     /// The search.
     #[arg(long, value_enum, default_value = "rosenbrock")]
     pub method: Method,
-    /// Print the result as JSON (gains, ISE, evaluations, stages, stop reason, the [pid] block).
+    /// Print the result as JSON (gains, ISE, evaluations, stages, stop reason, the `[pid]` block).
     #[arg(long)]
     pub json: bool,
 }
