@@ -81,8 +81,20 @@ fn full_run(c: &mut Criterion) {
 
 fn design(c: &mut Criterion) {
     let s = fig4a();
+    // AmfcDesign::compute itself (Scenario::design returns the copy cached at validation).
     c.bench_function("amfc_design_report_fig4a", |b| {
-        b.iter(|| black_box(&s).design().unwrap())
+        b.iter(|| {
+            AmfcDesign::compute(
+                black_box(&s.servo),
+                &s.model,
+                &s.amfc,
+                &s.reference,
+                s.timing.dt_s,
+                s.timing.duration_s,
+                s.timing.controller_period_s(),
+            )
+            .unwrap()
+        })
     });
 }
 
