@@ -266,7 +266,7 @@ impl AmfcDesign {
         if settings.z2_max < z2_min {
             return Err(Error::out_of_range(
                 "amfc.z2_max",
-                format!(">= Z2min = {z2_min}"),
+                format!(">= Z2min = {}", crate::Num(z2_min)),
                 settings.z2_max,
             ));
         }
@@ -275,7 +275,10 @@ impl AmfcDesign {
             LyapunovWeight::Q(q) => {
                 let a = DMatrix::from_column_slice(2, 2, a_m.transpose().as_slice());
                 let qd = DMatrix::from_column_slice(2, 2, q.as_slice());
-                let p = lyap(&a, &qd)?;
+                let p = lyap(&a, &qd).map_err(|e| Error::Inconsistent {
+                    field: "amfc.q".into(),
+                    message: format!("cannot solve A_m^T P + P A_m = -Q for P: {e}"),
+                })?;
                 let p = Matrix2::from_column_slice(p.as_slice());
                 // Symmetrise away rounding so f_e uses one p12.
                 (q, (p + p.transpose()) * 0.5)
@@ -403,7 +406,9 @@ impl AmfcDesign {
     pub fn warnings(&self) -> Vec<String> {
         let mut w = Vec::new();
         for at in &self.qtilde {
-            if !at.is_positive_definite() {
+            // Z2 = 1 is reported for reference, but only the checked range [Z2min, Z2max] counts.
+            let in_range = at.z2 >= self.z2_min && at.z2 <= self.z2_max;
+            if in_range && !at.is_positive_definite() {
                 w.push(format!(
                     "Qtilde is not positive definite at Z2 = {:.6} (eigenvalues {:.6e}, {:.6e}): the Lyapunov sufficient condition is not met",
                     at.z2, at.eigenvalues[0], at.eigenvalues[1]
@@ -583,11 +588,58 @@ mod tests {
         assert!(d.qtilde_positive_definite(), "{:?}", d.qtilde);
         match d.ultimate_bound {
             UltimateBound::Exists {
-                rho, xi_r, xi_x, ..
+                rho,
+                xi_r,
+                xi_x,
+                xi_a,
+                c,
+                b_min,
+                lambda_min_qtilde,
+                v_level,
+                ..
             } => {
-                assert!(rho > 0.0 && rho.is_finite());
                 assert_relative_eq!(xi_r, 0.015);
-                assert!(xi_x > 0.015);
+                // xi_x against the closed-form step response of the model: x1 = r (1 - e^{-zwt}
+                // (cos w_d t + z/sqrt(1-z^2) sin w_d t)), x2 = r w / sqrt(1-z^2) e^{-zwt} sin w_d t,
+                // maximised on a grid 50x finer than the simulation's.
+                let (w, z, r) = (165.44f64, 0.72f64, 0.015f64);
+                let wd = w * (1.0 - z * z).sqrt();
+                let exact = (0..200_000)
+                    .map(|i| {
+                        let t = i as f64 * 1e-6;
+                        let e = (-z * w * t).exp();
+                        let x1 = r
+                            * (1.0
+                                - e * ((wd * t).cos() + z / (1.0 - z * z).sqrt() * (wd * t).sin()));
+                        let x2 = r * w / (1.0 - z * z).sqrt() * e * (wd * t).sin();
+                        (x1 * x1 + x2 * x2).sqrt()
+                    })
+                    .fold(0.0, f64::max);
+                assert_relative_eq!(xi_x, exact, max_relative = 1e-4);
+                // xi_a: the larger norm of dA's second row at the ends of the Z2 range.
+                let (k_a, k_b, z1) = (w * w, 2.0 * z * w, d.z1);
+                let row = |z2: f64| ((z1 * z1 - 1.0) * k_a).hypot((z1 * z2 - 1.0) * k_b);
+                assert_relative_eq!(xi_a, row(d.z2_min).max(row(1.0)), max_relative = 1e-12);
+                assert_relative_eq!(c, k_a * r + xi_a * xi_x, max_relative = 1e-12);
+                let w_p2 = 4.0 * params.bulk_modulus_pa * params.piston_area_m2.powi(2)
+                    / (params.total_volume_m3 * params.mass_kg);
+                let k_q_min =
+                    params.flow_gain * (params.supply_pressure_pa * (1.0 - 0.66666)).sqrt();
+                assert_relative_eq!(
+                    b_min,
+                    w_p2 * k_q_min / params.piston_area_m2,
+                    max_relative = 1e-12
+                );
+                let lambda = d.qtilde[0].eigenvalues[0].min(d.qtilde[2].eigenvalues[0]);
+                assert_relative_eq!(lambda_min_qtilde, lambda, max_relative = 1e-12);
+                let k = 100.0 * (k_a - 1946.1);
+                assert_relative_eq!(
+                    rho,
+                    c / (2.0 * b_min * k * lambda).sqrt(),
+                    max_relative = 1e-12
+                );
+                let p_max = d.p.symmetric_eigenvalues().max();
+                assert_relative_eq!(v_level, p_max * rho * rho, max_relative = 1e-12);
             }
             other => panic!("expected a bound, got {other:?}"),
         }

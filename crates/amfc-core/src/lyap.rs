@@ -93,6 +93,10 @@ pub fn lyap(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     if let Some(dx) = lu.solve(&r) {
         x += dx;
     }
+    // A badly scaled A (e.g. subnormal entries) can still overflow in the elimination.
+    if !x.iter().all(|v| v.is_finite()) {
+        return Err(Error::SingularLyapunov { pivot });
+    }
     let x = DMatrix::from_column_slice(n, n, x.as_slice());
     Ok(x)
 }
@@ -164,6 +168,15 @@ mod tests {
         );
         let err = lyap(&DMatrix::identity(3, 3).scale(-1.0), &q).unwrap_err();
         assert_eq!(err.to_string(), "Q must be 3 x 3 (got 2 x 2)");
+        // Subnormal A: the elimination overflows; an error, not NaN.
+        let tiny = lyap(
+            &DMatrix::from_element(1, 1, -1e-320),
+            &DMatrix::from_element(1, 1, 1.0),
+        );
+        assert!(
+            matches!(tiny, Err(Error::SingularLyapunov { .. })),
+            "{tiny:?}"
+        );
         let mut nan = DMatrix::identity(2, 2).scale(-1.0);
         nan[(0, 1)] = f64::NAN;
         assert!(matches!(lyap(&nan, &q), Err(Error::OutOfRange { .. })));

@@ -140,7 +140,8 @@ impl MetricsObserver {
         }
         let r = meta.reference_m_per_s;
         let has_y = r != 0.0 && r.is_finite();
-        let y = |x: f64| has_y.then_some(x);
+        // A metric that is not a finite number does not exist (JSON null, Python None).
+        let y = |x: f64| (has_y && x.is_finite()).then_some(x);
         let is_model = meta.current_limit_ma.is_none();
         let mean_v = self.sum_v_20ms / self.n_20ms.max(1) as f64;
         Some(Metrics {
@@ -273,9 +274,16 @@ mod tests {
             epsilon = 0.011
         );
         assert_eq!(m.overshoot_pct, Some(0.0));
-        // ISE of r e^{-t/tau}: r^2 tau / 2 (the rectangle sum adds r^2 dt / 2 at t = 0).
+        // The rectangle sums of r e^{-t/tau} over k = 0..N are geometric series: ISE =
+        // r^2 dt (1 - q^(N+1)) / (1 - q) with q = e^{-2 dt/tau}, IAE likewise with e^{-dt/tau}.
+        // (A trapezoid sum would be smaller by r^2 dt / 2, 1e-3 relative here.)
+        let geometric = |q: f64| (1.0 - q.powi(n as i32 + 1)) / (1.0 - q);
+        let q2 = (-2.0 * dt / tau).exp();
+        let q1 = (-dt / tau).exp();
+        assert_relative_eq!(m.ise, r * r * dt * geometric(q2), max_relative = 1e-9);
+        assert_relative_eq!(m.iae, r * dt * geometric(q1), max_relative = 1e-9);
+        // And both approach the integrals r^2 tau / 2 and r tau.
         assert_relative_eq!(m.ise, r * r * tau / 2.0, max_relative = 2e-3);
-        assert_relative_eq!(m.iae, r * tau, max_relative = 2e-3);
         assert_relative_eq!(
             m.saturated_fraction.unwrap(),
             5001.0 / 20001.0,

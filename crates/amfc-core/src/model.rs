@@ -23,6 +23,15 @@ impl ReferenceModel {
         check_positive("model.natural_frequency_rad_per_s", w_m_rad_per_s)?;
         check_positive("model.damping_ratio", z_m)?;
         let k_a = w_m_rad_per_s * w_m_rad_per_s;
+        // w_m^2 and 2 z_m w_m must be representable (and w_m^2 not subnormal).
+        if !(k_a.is_finite() && k_a >= f64::MIN_POSITIVE && (2.0 * z_m * w_m_rad_per_s).is_finite())
+        {
+            return Err(Error::out_of_range(
+                "model.natural_frequency_rad_per_s",
+                "such that w_m^2 and 2 z_m w_m are finite normal numbers (about 1e-150 .. 1e150)",
+                w_m_rad_per_s,
+            ));
+        }
         Self::new(
             Matrix2::new(0.0, 1.0, -k_a, -2.0 * z_m * w_m_rad_per_s),
             Vector2::new(0.0, k_a),
@@ -134,6 +143,13 @@ mod tests {
             "{err}"
         );
         assert!(err.to_string().starts_with("A_m is not Hurwitz"));
+        let err = ReferenceModel::second_order(1e160, 0.7)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with("model.natural_frequency_rad_per_s must be such that"),
+            "{err}"
+        );
         let err = ReferenceModel::new(Matrix2::new(1.0, 1.0, -4.0, -1.0), Vector2::new(0.0, 4.0))
             .unwrap_err();
         assert!(matches!(err, Error::Inconsistent { .. }));

@@ -4,7 +4,7 @@
 //! One [`Sample`] per time step; its field names are the CSV columns ([`Sample::COLUMNS`]), so
 //! one name serves CSV, MCAP and Python.
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 
 /// One recorded instant of a run. For the reference model's own run, v and a are the model's.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -180,8 +180,9 @@ impl<O: Observer> Observer for Every<O> {
     }
 }
 
-/// Keeps every sample it is given in memory (capacity reserved in `on_start`, so recording does
-/// not allocate inside the step loop).
+/// Keeps every sample it is given in memory. Capacity for up to 2^20 samples is reserved in
+/// `on_start`, so recording a run of that size does not allocate inside the step loop; a longer
+/// one grows, and running out of memory is an error, not an abort.
 #[derive(Debug, Clone, Default)]
 pub struct MemoryRecorder {
     /// The recorded samples, in order.
@@ -201,14 +202,36 @@ impl MemoryRecorder {
     }
 }
 
+/// Most samples a [`MemoryRecorder`] reserves up front (72 MB); beyond it, it grows as it goes.
+const RESERVE_AT_MOST: usize = 1 << 20;
+
+impl MemoryRecorder {
+    #[cold]
+    fn grow(&mut self, k: usize, t_s: f64) -> Result<()> {
+        let more = self.samples.len().max(1024);
+        self.samples.try_reserve(more).map_err(|_| {
+            Error::Observer(format!(
+                "out of memory recording {} samples at t = {} s (sample {k}); record fewer with simulation.record_every",
+                self.samples.len() + more,
+                crate::Num(t_s)
+            ))
+        })
+    }
+}
+
 impl Observer for MemoryRecorder {
     fn on_start(&mut self, meta: &RunMeta) -> Result<()> {
         self.samples.clear();
-        self.samples.reserve(meta.samples_expected);
-        Ok(())
+        let want = meta.samples_expected.min(RESERVE_AT_MOST);
+        self.samples
+            .try_reserve(want)
+            .map_err(|_| Error::Observer(format!("out of memory reserving {want} samples")))
     }
     #[inline(always)]
-    fn on_sample(&mut self, _k: usize, sample: &Sample) -> Result<()> {
+    fn on_sample(&mut self, k: usize, sample: &Sample) -> Result<()> {
+        if self.samples.len() == self.samples.capacity() {
+            self.grow(k, sample.t_s)?;
+        }
         self.samples.push(*sample);
         Ok(())
     }

@@ -834,7 +834,8 @@ fn reference_from_file(r: &ReferenceFile) -> Result<Reference> {
     };
     reference.validate()?;
     let nominal = reference.nominal_m_per_s();
-    if nominal == 0.0 {
+    // The metrics are of y = v / r: a zero (or subnormally small) r would make them infinite.
+    if !(nominal.abs() >= 1e-9) {
         let field = if r.kind == "sine" {
             "reference.offset_m_per_s"
         } else {
@@ -842,7 +843,7 @@ fn reference_from_file(r: &ReferenceFile) -> Result<Reference> {
         };
         return Err(Error::out_of_range(
             field,
-            "!= 0 (the metrics are of y = v / r)",
+            "at least 1e-9 m/s in magnitude (the metrics are of y = v / r)",
             nominal,
         ));
     }
@@ -1019,7 +1020,7 @@ z1 = 1.1
         assert!(msg.contains("give either P"), "{msg}");
         let msg = err(FIG4A, &["reference.velocity_m_per_s=0"]);
         assert!(
-            msg.contains("reference.velocity_m_per_s must be != 0"),
+            msg.contains("reference.velocity_m_per_s must be at least 1e-9 m/s in magnitude"),
             "{msg}"
         );
         let msg = err(FIG4A, &["simulation.controller_period_s=7e-5"]);

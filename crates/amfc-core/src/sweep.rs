@@ -310,13 +310,41 @@ impl Sweep {
                     .collect()
             }
         };
-        let mut axes = Vec::new();
+        // Parse every axis and count its values first, so a huge grid is refused before any of
+        // it is built (and the message gives the real count).
+        let mut specs = Vec::new();
         for (path, spec) in file.grid.iter().flatten() {
             let field = format!("grid.{path}");
             let spec: AxisFile = AxisFile::deserialize(spec.clone())
                 .map_err(|e| Error::parse(format!("{field}: {}", e.message())))?;
+            specs.push((path.clone(), field, spec));
+        }
+        let grid_size: f64 = specs
+            .iter()
+            .map(|(_, _, spec)| match (&spec.values, spec.num) {
+                (Some(v), _) => v.len() as f64,
+                (None, Some(n)) => n as f64,
+                (None, None) => 1.0,
+            })
+            .product();
+        if grid_size > MAX_CASES as f64 {
+            return Err(Error::out_of_range(
+                "sweep cases (grid points x draws)",
+                format!("<= {MAX_CASES}"),
+                grid_size,
+            ));
+        }
+        let mut axes = Vec::new();
+        for (path, field, spec) in specs {
             let values = axis_values(&field, &spec)?;
-            check_key(&base, path, &values[0], &field)?;
+            // Every value must be one the key takes (a type error is the sweep file's, not a
+            // failed case's); values out of range stay cases that fail with their message.
+            for value in &values {
+                check_key(&base, &path, value, &field)?;
+                if spec.values.is_none() {
+                    break; // a linspace/logspace axis is all floats: the first one decides
+                }
+            }
             let scale = if spec.values.is_some() {
                 AxisScale::Values
             } else if spec.logspace.is_some() {
@@ -325,7 +353,7 @@ impl Sweep {
                 AxisScale::Linear
             };
             axes.push(Axis {
-                path: path.clone(),
+                path,
                 values,
                 scale,
             });
@@ -370,7 +398,7 @@ impl Sweep {
                 return Err(Error::out_of_range(
                     "sweep cases (grid points x draws)",
                     format!("<= {MAX_CASES}"),
-                    grid_points.map_or(f64::INFINITY, |g| g as f64 * draws as f64),
+                    grid_size * draws as f64,
                 ))
             }
         }
@@ -744,6 +772,26 @@ draws = 50
         assert!(
             msg("base = \"x\"\n[grid]\n\"amfc.theta\" = { values = [1.0] }\n[grid2]\n")
                 .contains("unknown field `grid2`")
+        );
+    }
+
+    #[test]
+    fn a_huge_grid_is_refused_before_it_is_built_with_its_real_size() {
+        let msg = sweep(
+            "base = \"x\"\n[grid]\n\"amfc.theta\" = { linspace = [1.0, 2.0], num = 100000000000 }\n\"plant.mass_kg\" = { linspace = [1.0, 2.0], num = 100000000000 }\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert_eq!(
+            msg,
+            "sweep cases (grid points x draws) must be <= 10000000 (got 1e22)"
+        );
+        let msg = sweep("base = \"x\"\n[grid]\n\"amfc.theta\" = { values = [100.0, \"abc\"] }\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("grid.amfc.theta: amfc.theta: invalid type: string \"abc\""),
+            "{msg}"
         );
     }
 

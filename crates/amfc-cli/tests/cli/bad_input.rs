@@ -109,7 +109,7 @@ const CASES: &[Case] = &[
     case("negative xi_b", Set(&["amfc.xi_b=-1"]),
         &["case.toml: amfc.xi_b must be finite and >= 0 (got -1)"]),
     case("zero reference", Replace("velocity_m_per_s = 0.015", "velocity_m_per_s = 0.0"),
-        &["case.toml: reference.velocity_m_per_s must be != 0", "(got 0)"]),
+        &["case.toml: reference.velocity_m_per_s must be at least 1e-9 m/s in magnitude", "(got 0)"]),
     case("unknown reference kind", Set(&["reference.kind=\"square\""]),
         &["case.toml: reference.kind: unknown value \"square\""]),
     case("ramp without a rate", Set(&["reference.kind=\"ramp\""]),

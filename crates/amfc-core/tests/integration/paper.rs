@@ -228,9 +228,9 @@ fn trajectories_match_the_independent_implementation_sample_by_sample() {
                     .zip(&reference)
                     .map(|(s, r)| (ours(s)[col] - r[col]).abs() / peak)
                     .fold(0.0, f64::max);
-                // 10 printed digits, plus the 5-digit q22 of CLARIFICATIONS (about 2e-7 in i_ma).
+                // The files print 10 significant digits; the same semantics agree to ~5e-11.
                 assert!(
-                    worst < 1e-6,
+                    worst < 1e-9,
                     "{fig} {kind} column {col}: worst relative difference {worst:e}"
                 );
             }
