@@ -46,7 +46,7 @@ fn a_write_that_fails_midway_fails_the_run_and_leaves_no_file() {
 fn ctrl_c_stops_a_long_run_exits_130_and_leaves_no_file() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let mut child = amfc()
+    let child = amfc()
         .args([
             "run",
             "scenarios/fig4a.toml",
