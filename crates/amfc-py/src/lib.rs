@@ -14,13 +14,14 @@
 //! | `amfc.lyap(A, Q)` | [`report::lyap`] over [`amfc_core::lyap::lyap`] |
 //! | `amfc.Sweep`, `sweep.run_cases(indices)` | [`sweep::PySweep`] over [`amfc_core::sweep::Sweep`] |
 //! | `amfc.ScenarioError`, `amfc.SimulationError` | [`CoreError`], the one mapping of [`amfc_core::Error`] |
+//! | `amfc.DesignWarning` | [`DesignWarning`], each of [`amfc_core::design::AmfcDesign::warnings`] |
 //!
 //! The crate is built without pyo3's `extension-module` feature: maturin (>= 1.9.4) tells pyo3 not
 //! to link libpython when it builds the wheel, and `cargo test` links it to run the unit tests.
 
 use amfc_core::scenario::describe_error;
 use amfc_core::Error;
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyUserWarning, PyValueError};
 use pyo3::prelude::*;
 
 pub mod report;
@@ -41,6 +42,16 @@ pyo3::create_exception!(
     SimulationError,
     PyRuntimeError,
     "A run failed while running: its state diverged or became non-finite (a subclass of RuntimeError)."
+);
+
+pyo3::create_exception!(
+    amfc,
+    DesignWarning,
+    PyUserWarning,
+    "A warning of the AMFC design (a subclass of UserWarning), issued by :func:`simulate` for the\n\
+     ``amfc`` and ``hgmfc`` controllers, as ``amfc run`` prints ``warning: amfc design: ...``.\n\n\
+     The message is one of the design's ``warnings`` (see :func:`design`), e.g. ``Qtilde is not\n\
+     positive definite at Z2 = ...: the Lyapunov sufficient condition is not met``."
 );
 
 /// An [`amfc_core::Error`] on its way to Python, with what names it for a user: the scenario's
@@ -140,6 +151,7 @@ fn _amfc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("ScenarioError", py.get_type::<ScenarioError>())?;
     m.add("SimulationError", py.get_type::<SimulationError>())?;
+    m.add("DesignWarning", py.get_type::<DesignWarning>())?;
     m.add_class::<scenario::PyScenario>()?;
     m.add_class::<run::PyRun>()?;
     m.add_class::<sweep::PySweep>()?;
@@ -217,6 +229,11 @@ mod tests {
             assert!(py
                 .get_type::<ScenarioError>()
                 .is_subclass(&value_error)
+                .unwrap());
+            let user_warning = py.get_type::<PyUserWarning>();
+            assert!(py
+                .get_type::<DesignWarning>()
+                .is_subclass(&user_warning)
                 .unwrap());
             let runtime_error = py.get_type::<PyRuntimeError>();
             assert!(py

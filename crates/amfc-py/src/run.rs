@@ -2,17 +2,19 @@
 //! core's [`MemoryRecorder`] (decimated by the scenario's `record_every`, as the CLI's files are)
 //! and handed to Python as one numpy array per CSV column ([`Sample::COLUMNS`]).
 
+use std::ffi::CString;
+
 use amfc_core::metrics::Metrics;
 use amfc_core::observe::{Every, MemoryRecorder, Observer, Sample};
 use amfc_core::scenario::ControllerKind;
 use amfc_core::Error;
 use numpy::PyArray1;
-use pyo3::exceptions::PyImportError;
+use pyo3::exceptions::{PyImportError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
 use crate::scenario::{py_repr, PyScenario};
-use crate::{no_panic, IntoPyResult};
+use crate::{no_panic, DesignWarning, IntoPyResult};
 
 /// How many samples pass between two checks for Ctrl-C while a run holds no GIL.
 const SIGNAL_CHECK_EVERY: usize = 1 << 14;
@@ -201,6 +203,20 @@ impl Observer for SignalCheck {
     }
 }
 
+/// Issues each of the AMFC design's warnings as an `amfc.DesignWarning`, as `amfc run` prints
+/// them on stderr. A design that fails is left to the run, which raises its error.
+fn warn_design(py: Python<'_>, s: &PyScenario) -> PyResult<()> {
+    let Ok(design) = no_panic(|| Ok(s.inner.design()))? else {
+        return Ok(());
+    };
+    let category = py.get_type::<DesignWarning>();
+    for w in design.warnings() {
+        let message = CString::new(w).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        PyErr::warn(py, &category, &message, 1)?;
+    }
+    Ok(())
+}
+
 /// Simulates one controller on a scenario.
 ///
 /// The run uses the scenario's plant, load, reference and time grid, exactly as
@@ -218,6 +234,13 @@ impl Observer for SignalCheck {
 /// -------
 /// Run
 ///     The recorded arrays (``run.t_s``, ``run.v_m_per_s``, ...) and ``run.metrics``.
+///
+/// Warns
+/// -----
+/// DesignWarning
+///     For ``"amfc"`` and ``"hgmfc"``, once per warning of the AMFC design (the ``warnings`` of
+///     :func:`design`), as ``amfc run`` prints ``warning: amfc design: ...``. Silence them with
+///     ``warnings.simplefilter("ignore", amfc.DesignWarning)``.
 ///
 /// Raises
 /// ------
@@ -244,6 +267,9 @@ pub fn simulate(
 ) -> PyResult<PyRun> {
     let kind: ControllerKind = controller.parse::<ControllerKind>().py()?;
     let s = scenario.get();
+    if matches!(kind, ControllerKind::Amfc | ControllerKind::Hgmfc) {
+        warn_design(py, s)?;
+    }
     let (result, samples, pending) = py.detach(|| {
         no_panic(|| {
             let mut observer = (

@@ -6,7 +6,8 @@
 use std::path::PathBuf;
 
 use amfc_core::scenario::{Override, Scenario, Value};
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use amfc_core::Error;
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
@@ -130,10 +131,10 @@ impl PyScenario {
     /// ------
     /// ScenarioError
     ///     When a key is unknown, a value has the wrong type or is out of range.
+    ///     Also when an int does not fit in 64 bits, or lists and dicts nest more than 64
+    ///     levels deep.
     /// TypeError
     ///     When a value is not one of the types above.
-    /// ValueError
-    ///     When an int does not fit in 64 bits.
     ///
     /// Examples
     /// --------
@@ -153,7 +154,7 @@ impl PyScenario {
                     key.repr().map_or_else(|_| "?".into(), |r| r.to_string())
                 ))
             })?;
-            let value = to_toml_value(&path, &value)?;
+            let value = to_toml_value(&self.origin, &path, &value)?;
             list.push(Override { path, value });
         }
         let inner = no_panic(|| self.inner.with_overrides(&list).py_at(&self.origin))?;
@@ -226,10 +227,28 @@ pub(crate) fn py_repr(py: Python<'_>, s: &str) -> PyResult<String> {
     Ok(PyString::new(py, s).repr()?.to_cow()?.into_owned())
 }
 
+/// How deep lists and dicts may nest in one override value (a list or dict that contains itself
+/// would otherwise recurse until the stack overflows).
+pub const MAX_VALUE_DEPTH: usize = 64;
+
 /// Converts a Python override value to a TOML value: bool, int, float, str, list or tuple, dict.
 /// Other objects with `__index__` or `__float__` (numpy scalars) become integers or floats.
-/// `key` names the value in errors.
-pub fn to_toml_value(key: &str, obj: &Bound<'_, PyAny>) -> PyResult<Value> {
+/// `key` names the value in errors, and `origin` (the scenario's or sweep's path, or `<string>`)
+/// starts the message of an `amfc.ScenarioError`: for an int that does not fit in 64 bits, or
+/// lists and dicts nested more than [`MAX_VALUE_DEPTH`] levels deep.
+pub fn to_toml_value(origin: &str, key: &str, obj: &Bound<'_, PyAny>) -> PyResult<Value> {
+    convert(origin, key, key, obj, 0)
+}
+
+/// [`to_toml_value`] of `obj`, found at `path` inside the value of the override `key`, inside
+/// `depth` lists or dicts.
+fn convert(
+    origin: &str,
+    key: &str,
+    path: &str,
+    obj: &Bound<'_, PyAny>,
+    depth: usize,
+) -> PyResult<Value> {
     if let Ok(b) = obj.cast::<PyBool>() {
         return Ok(Value::Boolean(b.is_true()));
     }
@@ -237,27 +256,46 @@ pub fn to_toml_value(key: &str, obj: &Bound<'_, PyAny>) -> PyResult<Value> {
         return Ok(Value::Float(obj.extract::<f64>()?));
     }
     if obj.is_instance_of::<PyInt>() {
-        return obj.extract::<i64>().map(Value::Integer).map_err(|_| {
-            PyValueError::new_err(format!("{key}: integer {obj} does not fit in 64 bits"))
-        });
+        return match obj.extract::<i64>() {
+            Ok(i) => Ok(Value::Integer(i)),
+            Err(_) => Err(Error::parse(format!(
+                "{path}: integer {obj} does not fit in 64 bits"
+            )))
+            .py_at(origin),
+        };
     }
     if let Ok(s) = obj.cast::<PyString>() {
         return Ok(Value::String(s.to_cow()?.into_owned()));
     }
-    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
+    let is_list = obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>();
+    let dict = obj.cast::<PyDict>().ok();
+    if (is_list || dict.is_some()) && depth >= MAX_VALUE_DEPTH {
+        return Err(Error::parse(format!(
+            "{key}: lists and dicts nest more than {MAX_VALUE_DEPTH} levels deep \
+             (does the value contain itself?)"
+        )))
+        .py_at(origin);
+    }
+    if is_list {
         let mut items = Vec::new();
         for (i, item) in obj.try_iter()?.enumerate() {
-            items.push(to_toml_value(&format!("{key}[{i}]"), &item?)?);
+            items.push(convert(
+                origin,
+                key,
+                &format!("{path}[{i}]"),
+                &item?,
+                depth + 1,
+            )?);
         }
         return Ok(Value::Array(items));
     }
-    if let Ok(d) = obj.cast::<PyDict>() {
+    if let Some(d) = dict {
         let mut table = toml::Table::new();
         for (k, v) in d.iter() {
             let k: String = k
                 .extract()
-                .map_err(|_| PyTypeError::new_err(format!("{key}: table keys must be str")))?;
-            let v = to_toml_value(&format!("{key}.{k}"), &v)?;
+                .map_err(|_| PyTypeError::new_err(format!("{path}: table keys must be str")))?;
+            let v = convert(origin, key, &format!("{path}.{k}"), &v, depth + 1)?;
             table.insert(k, v);
         }
         return Ok(Value::Table(table));
@@ -273,7 +311,7 @@ pub fn to_toml_value(key: &str, obj: &Bound<'_, PyAny>) -> PyResult<Value> {
         }
     }
     Err(PyTypeError::new_err(format!(
-        "{key}: cannot use a {} as a scenario value (give a float, int, bool, str, list or dict)",
+        "{path}: cannot use a {} as a scenario value (give a float, int, bool, str, list or dict)",
         obj.get_type().name()?
     )))
 }
@@ -286,7 +324,7 @@ mod tests {
 
     fn value(py: Python<'_>, expr: &str) -> PyResult<Value> {
         let obj = py.eval(&std::ffi::CString::new(expr).unwrap(), None, None)?;
-        to_toml_value("k", &obj)
+        to_toml_value("s.toml", "k", &obj)
     }
 
     #[test]
@@ -310,7 +348,25 @@ mod tests {
             let t = value(py, "{'kp': 1.0}").unwrap();
             assert_eq!(t.get("kp"), Some(&Value::Float(1.0)));
             let big = value(py, "2**70").unwrap_err();
-            assert!(big.is_instance_of::<PyValueError>(py));
+            assert!(big.is_instance_of::<ScenarioError>(py));
+            assert_eq!(
+                big.value(py).to_string(),
+                format!("s.toml: k: integer {} does not fit in 64 bits", 1u128 << 70)
+            );
+            let deep = format!("{}{}", "[".repeat(65), "]".repeat(65));
+            let err = value(py, &deep).unwrap_err();
+            assert!(err.is_instance_of::<ScenarioError>(py));
+            assert_eq!(
+                err.value(py).to_string(),
+                "s.toml: k: lists and dicts nest more than 64 levels deep (does the value contain itself?)"
+            );
+            let ok = format!("{}{}", "[".repeat(64), "]".repeat(64));
+            assert!(value(py, &ok).is_ok());
+            let cycle = py
+                .eval(c"(lambda l: (l.append(l), l)[1])([])", None, None)
+                .unwrap();
+            let err = to_toml_value("s.toml", "k", &cycle).unwrap_err();
+            assert!(err.is_instance_of::<ScenarioError>(py));
             let bad = value(py, "[1, object()]").unwrap_err();
             assert!(bad.is_instance_of::<PyTypeError>(py));
             assert!(bad

@@ -17,7 +17,7 @@ use amfc_core::scenario::{Override, Value};
 use amfc_core::sweep::{Case, Row, Sweep};
 use amfc_core::Error;
 use numpy::PyArray1;
-use pyo3::exceptions::{PyIndexError, PyTypeError};
+use pyo3::exceptions::{PyIndexError, PyOverflowError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
@@ -112,8 +112,24 @@ fn read_base(dir: &Path, base: &str) -> amfc_core::Result<(String, String)> {
     Ok((text, stem))
 }
 
+/// The largest number of worker threads, as for the command line's `--jobs` (a u16).
+pub const MAX_JOBS: u16 = u16::MAX;
+
+/// The `jobs` argument as a thread count: an int, 0 <= jobs <= [`MAX_JOBS`]; ValueError for an
+/// int out of range, TypeError for a non-integer.
+fn jobs_arg(jobs: &Bound<'_, PyAny>) -> PyResult<usize> {
+    match jobs.extract::<u16>() {
+        Ok(n) => Ok(usize::from(n)),
+        Err(e) if e.is_instance_of::<PyOverflowError>(jobs.py()) => Err(PyValueError::new_err(
+            format!("jobs must be >= 0 and <= {MAX_JOBS} (got {jobs})"),
+        )),
+        Err(e) => Err(e),
+    }
+}
+
 /// `--set`-style overrides from a Python mapping of dotted keys to values.
-fn overrides_arg(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<Override>> {
+/// `origin` (the sweep file's path, or `<string>`) starts the message of a ScenarioError.
+fn overrides_arg(origin: &str, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<Override>> {
     let mut list = Vec::new();
     for (key, value) in overrides.iter().flat_map(|d| d.iter()) {
         let path: String = key.extract().map_err(|_| {
@@ -122,7 +138,7 @@ fn overrides_arg(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<Override
                 key.repr().map_or_else(|_| "?".into(), |r| r.to_string())
             ))
         })?;
-        let value = to_toml_value(&path, &value)?;
+        let value = to_toml_value(origin, &path, &value)?;
         list.push(Override { path, value });
     }
     Ok(list)
@@ -264,8 +280,8 @@ impl PySweep {
     #[staticmethod]
     #[pyo3(signature = (path, overrides = None))]
     fn from_toml(path: PathBuf, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let overrides = overrides_arg(overrides)?;
         let origin = path.display().to_string();
+        let overrides = overrides_arg(&origin, overrides)?;
         let text = std::fs::read_to_string(&path).map_err(|e| {
             ScenarioError::new_err(format!("{origin}: cannot read sweep file: {e}"))
         })?;
@@ -320,7 +336,7 @@ impl PySweep {
         base_dir: PathBuf,
         overrides: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let overrides = overrides_arg(overrides)?;
+        let overrides = overrides_arg(STRING_ORIGIN, overrides)?;
         PySweep::parse(text, STRING_ORIGIN.to_string(), &base_dir, &overrides)
     }
 
@@ -421,7 +437,7 @@ impl PySweep {
     /// indices : sequence of int
     ///     Case numbers, 0 <= i < :attr:`case_count`; rows come in this order.
     /// jobs : int, default 0
-    ///     Worker threads; 0 for one per core.
+    ///     Worker threads, 0 <= jobs <= 65535 (the command line's ``--jobs``); 0 for one per core.
     ///
     /// Returns
     /// -------
@@ -435,6 +451,8 @@ impl PySweep {
     /// ------
     /// IndexError
     ///     For a case number out of range (negative numbers too: they do not count from the end).
+    /// ValueError
+    ///     When ``jobs`` is negative or more than 65535.
     /// KeyboardInterrupt
     ///     On Ctrl-C.
     ///
@@ -447,13 +465,16 @@ impl PySweep {
     /// ([0, 0, 116, 116], ['amfc', 'pid', 'amfc', 'pid'])
     /// >>> cols["load.coefficient"].tolist()
     /// [0.0, 0.0, 12000000.0, 12000000.0]
-    #[pyo3(signature = (indices, jobs = 0))]
+    // `jobs` is taken as any object so that an int out of range is a ValueError, not pyo3's
+    // OverflowError; None (not in the signature users see) is the default.
+    #[pyo3(signature = (indices, jobs = None), text_signature = "(self, indices, jobs=0)")]
     fn run_cases<'py>(
         &self,
         py: Python<'py>,
         indices: Vec<i64>,
-        jobs: usize,
+        jobs: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let jobs = jobs.map_or(Ok(0), jobs_arg)?;
         let all = self.all_cases();
         let cases = indices
             .iter()
@@ -690,12 +711,24 @@ metrics = ["final_velocity_m_per_s", "rise_time_ms"]
         Python::initialize();
         Python::attach(|py| {
             let s = PySweep::parse(GRID.into(), "g.toml".into(), &scenarios(), &[]).unwrap();
-            let err = s.run_cases(py, vec![4], 1).unwrap_err();
+            let one = 1i64.into_pyobject(py).unwrap().into_any();
+            let err = s.run_cases(py, vec![4], Some(&one)).unwrap_err();
             assert!(err.is_instance_of::<PyIndexError>(py));
             assert_eq!(
                 err.value(py).to_string(),
                 "case 4 is out of range: the sweep has 4 cases"
             );
+            for bad in ["-1", "65536", "2**70"] {
+                let jobs = py
+                    .eval(&std::ffi::CString::new(bad).unwrap(), None, None)
+                    .unwrap();
+                let err = s.run_cases(py, vec![0], Some(&jobs)).unwrap_err();
+                assert!(err.is_instance_of::<PyValueError>(py), "{bad}");
+                assert!(err
+                    .value(py)
+                    .to_string()
+                    .starts_with("jobs must be >= 0 and <= 65535 (got "));
+            }
         });
     }
 

@@ -45,6 +45,8 @@ def test_every_public_object_has_a_docstring(name, obj):
     assert doc and len(doc.strip()) > 10, name
 
 
+# fig4a's AMFC design has two warnings, which the examples that simulate "amfc" issue.
+@pytest.mark.filterwarnings("ignore::amfc.DesignWarning")
 @pytest.mark.parametrize("name,obj", WITH_EXAMPLES, ids=[n for n, _ in WITH_EXAMPLES])
 def test_docstring_examples_run(name, obj, monkeypatch):
     doc = inspect.getdoc(obj)

@@ -60,7 +60,10 @@ CASES = [
      TypeError, r"dotted str paths"),
     ("override_int_overflow", amfc.Scenario.with_overrides,
      lambda s, d: s.with_overrides({"simulation.record_every": 2**70}),
-     ValueError, r"does not fit in 64 bits"),
+     amfc.ScenarioError, r"fig4a\.toml: simulation\.record_every: integer 1180591620717411303424 does not fit in 64 bits$"),
+    ("override_contains_itself", amfc.Scenario.with_overrides,
+     lambda s, d: s.with_overrides({"controllers": (lambda l: l.append(l) or l)([])}),
+     amfc.ScenarioError, r"fig4a\.toml: controllers: lists and dicts nest more than 64 levels deep"),
     # Runs.
     ("simulate_unknown_controller", amfc.simulate, lambda s, d: amfc.simulate(s, "lqr"),
      amfc.ScenarioError, r'unknown controller "lqr"'),
@@ -106,7 +109,13 @@ CASES = [
     ("sweep_case_out_of_range", amfc.Sweep.run_cases, lambda s, d: amfc.Sweep.from_toml(GRID).run_cases([99]),
      IndexError, r"^case 99 is out of range: the sweep has 12 cases$"),
     ("sweep_negative_jobs", amfc.sweep, lambda s, d: amfc.sweep(GRID, jobs=-1),
-     ValueError, r"^jobs must be >= 0 \(got -1\)$"),
+     ValueError, r"^jobs must be >= 0 and <= 65535 \(got -1\)$"),
+    ("sweep_too_many_jobs", amfc.sweep, lambda s, d: amfc.sweep(GRID, jobs=65536),
+     ValueError, r"^jobs must be >= 0 and <= 65535 \(got 65536\)$"),
+    ("run_cases_negative_jobs", amfc.Sweep.run_cases, lambda s, d: amfc.Sweep.from_toml(GRID).run_cases([0], jobs=-1),
+     ValueError, r"^jobs must be >= 0 and <= 65535 \(got -1\)$"),
+    ("run_cases_too_many_jobs", amfc.Sweep.run_cases, lambda s, d: amfc.Sweep.from_toml(GRID).run_cases([0], 2**70),
+     ValueError, r"^jobs must be >= 0 and <= 65535 \(got 1180591620717411303424\)$"),
 ]
 
 

@@ -107,8 +107,57 @@ def test_with_overrides_rejects_values_it_cannot_convert(fig4a):
         fig4a.with_overrides({"plant.mass_kg": object()})
     with pytest.raises(TypeError, match="dotted str paths"):
         fig4a.with_overrides({1: 2.0})
-    with pytest.raises(ValueError, match="does not fit in 64 bits"):
+    with pytest.raises(amfc.ScenarioError, match="does not fit in 64 bits"):
         fig4a.with_overrides({"simulation.record_every": 2**70})
+
+
+def test_an_int_too_big_is_a_scenario_error_naming_the_origin_and_key(fig4a):
+    with pytest.raises(amfc.ScenarioError) as e:
+        fig4a.with_overrides({"pid": {"kp": [1, 2**64]}})
+    assert str(e.value) == f"{FIG4A}: pid.kp[1]: integer {2**64} does not fit in 64 bits"
+    text = amfc.Scenario.from_toml_str(FIG4A_TEXT)
+    with pytest.raises(amfc.ScenarioError, match=r"^<string>: simulation\.record_every: integer -\d+ does not fit"):
+        text.with_overrides({"simulation.record_every": -(2**63) - 1})
+    assert "record_every = -9223372036854775808" not in fig4a.to_toml()
+    with pytest.raises(amfc.ScenarioError, match=r"sweep_grid\.toml: plant\.mass_kg: integer \d+ does not fit"):
+        amfc.Sweep.from_toml(Path(__file__).parent / "data" / "sweep_grid.toml", overrides={"plant.mass_kg": 2**70})
+
+
+def test_a_value_that_contains_itself_is_a_scenario_error_not_a_crash(fig4a):
+    looped = []
+    looped.append(looped)
+    message = (
+        f"{FIG4A}: controllers: lists and dicts nest more than 64 levels deep"
+        " (does the value contain itself?)"
+    )
+    with pytest.raises(amfc.ScenarioError) as e:
+        fig4a.with_overrides({"controllers": looped})
+    assert str(e.value) == message
+    table = {}
+    table["pid"] = table
+    with pytest.raises(amfc.ScenarioError, match=r"^.*fig4a\.toml: pid: lists and dicts nest more than 64"):
+        fig4a.with_overrides({"pid": table})
+
+
+def _nested(depth):
+    value = []
+    for _ in range(depth - 1):
+        value = [value]
+    return value
+
+
+def test_values_may_nest_64_levels_but_not_more(fig4a):
+    # 64 nested lists get to core (which rejects them as the wrong type); 65 do not, nor 100000.
+    with pytest.raises(amfc.ScenarioError, match=r"controllers\[0\]: invalid type: sequence"):
+        fig4a.with_overrides({"controllers": _nested(64)})
+    for depth in (65, 100_000):
+        with pytest.raises(amfc.ScenarioError, match=r": controllers: lists and dicts nest more than 64 levels deep"):
+            fig4a.with_overrides({"controllers": _nested(depth)})
+    deep_dict = {}
+    for _ in range(100_000):
+        deep_dict = {"x": deep_dict}
+    with pytest.raises(amfc.ScenarioError, match=r": amfc: lists and dicts nest more than 64 levels deep"):
+        fig4a.with_overrides({"amfc": deep_dict})
 
 
 def test_numpy_scalars_are_accepted(fig4a):

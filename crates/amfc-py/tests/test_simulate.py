@@ -4,10 +4,12 @@ fig4a numbers those of RECONSTRUCTION.md §6."""
 import csv
 import json
 import math
+import re
 import subprocess
 import sys
 import threading
 import time
+import warnings
 from decimal import Decimal
 from pathlib import Path
 
@@ -32,9 +34,13 @@ METRIC_NAMES = [
 ]
 
 
+QTILDE_WARNING = r"^Qtilde is not positive definite at Z2 = .*: the Lyapunov sufficient condition is not met$"
+
+
 @pytest.fixture(scope="module")
 def runs(fig4a):
-    return {c: amfc.simulate(fig4a, c) for c in fig4a.controllers}
+    with pytest.warns(amfc.DesignWarning, match=QTILDE_WARNING):
+        return {c: amfc.simulate(fig4a, c) for c in fig4a.controllers}
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +84,8 @@ def test_run_has_one_float64_array_per_csv_column(runs):
 
 
 def test_the_default_controller_is_amfc(fig4a, runs):
-    run = amfc.simulate(fig4a)
+    with pytest.warns(amfc.DesignWarning, match=QTILDE_WARNING):
+        run = amfc.simulate(fig4a)
     assert run.controller == "amfc"
     assert np.array_equal(run.v_m_per_s, runs["amfc"].v_m_per_s)
 
@@ -182,7 +189,8 @@ def test_unknown_controller_is_a_scenario_error(fig4a):
 def test_any_controller_runs_even_if_not_listed(fig4a):
     s = fig4a.with_overrides({"controllers": ["model"], "open_loop.current_ma": 3.0})
     assert amfc.simulate(s, "open_loop").controller == "open_loop"
-    assert amfc.simulate(s, "hgmfc").controller == "hgmfc"
+    with pytest.warns(amfc.DesignWarning, match=QTILDE_WARNING):
+        assert amfc.simulate(s, "hgmfc").controller == "hgmfc"
 
 
 def test_a_failed_run_raises_simulation_error_with_the_cli_message(fig4a, cli):
@@ -232,6 +240,7 @@ def test_simulate_releases_the_gil(fig4a):
     assert inside > 100, (inside, t1 - t0)
 
 
+@pytest.mark.filterwarnings("ignore::amfc.DesignWarning")
 def test_runs_in_threads_give_the_same_numbers(fig4a, runs):
     from concurrent.futures import ThreadPoolExecutor
 
@@ -239,6 +248,46 @@ def test_runs_in_threads_give_the_same_numbers(fig4a, runs):
         results = list(pool.map(lambda c: amfc.simulate(fig4a, c), ["amfc", "pid", "amfc", "pid"]))
     for r in results:
         assert np.array_equal(r.v_m_per_s, runs[r.controller].v_m_per_s)
+
+
+def _design_warnings(scenario, controller):
+    """The messages of the DesignWarnings that simulate(scenario, controller) issues."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        amfc.simulate(scenario, controller)
+    assert all(w.category is amfc.DesignWarning for w in caught), [w.category for w in caught]
+    return [str(w.message) for w in caught]
+
+
+def test_fig4a_amfc_warns_of_the_design_like_the_cli(fig4a, cli):
+    assert issubclass(amfc.DesignWarning, UserWarning) and amfc.DesignWarning.__module__ == "amfc"
+    messages = _design_warnings(fig4a, "amfc")
+    assert len(messages) == 2
+    assert all(re.match(QTILDE_WARNING, m) for m in messages), messages
+    # The core's strings, those of amfc.design() and of `amfc run`'s stderr lines.
+    assert messages == amfc.design(fig4a)["warnings"]
+    assert _design_warnings(fig4a, "hgmfc") == messages
+    result = cli.run("run", str(FIG4A))
+    assert result.returncode == 0, result.stderr
+    printed = [l for l in result.stderr.splitlines() if l.startswith("warning: amfc design: ")]
+    assert printed == [f"warning: amfc design: {m} (see `amfc design`)" for m in messages]
+
+
+def test_pid_model_and_open_loop_do_not_warn(fig4a):
+    assert _design_warnings(fig4a, "pid") == []
+    assert _design_warnings(fig4a, "model") == []
+    s = fig4a.with_overrides({"open_loop.current_ma": 3.0, "simulation.duration_s": 0.01})
+    assert _design_warnings(s, "open_loop") == []
+
+
+def test_design_warnings_follow_pythons_filters(fig4a):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", amfc.DesignWarning)
+        assert amfc.simulate(fig4a, "amfc").controller == "amfc"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", amfc.DesignWarning)
+        with pytest.raises(amfc.DesignWarning, match=QTILDE_WARNING):
+            amfc.simulate(fig4a, "amfc")
 
 
 def test_the_readme_one_liner_works(root):

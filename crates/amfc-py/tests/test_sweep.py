@@ -95,6 +95,7 @@ def test_grid_expands_row_major_with_exact_ends(grid):
     )
 
 
+@pytest.mark.filterwarnings("ignore::amfc.DesignWarning")
 def test_a_case_is_its_base_with_the_cases_overrides(grid, grid_rows):
     rows = as_dict(grid_rows)
     case = 7
@@ -242,8 +243,27 @@ def test_overrides_apply_to_the_base_like_set(grid_rows):
     assert not np.array_equal(rows["ise"], base["ise"])
     with pytest.raises(TypeError, match="overrides go with a sweep file's path"):
         amfc.sweep(amfc.Sweep.from_toml(GRID), overrides={"plant.mass_kg": 40})
-    with pytest.raises(ValueError, match=r"^jobs must be >= 0 \(got -1\)$"):
+    with pytest.raises(ValueError, match=r"^jobs must be >= 0 and <= 65535 \(got -1\)$"):
         amfc.sweep(GRID, jobs=-1)
+
+
+@pytest.mark.parametrize("jobs", [-1, 65536, 2**64, -(2**70)])
+def test_run_cases_rejects_jobs_outside_the_cli_bound(grid, jobs):
+    with pytest.raises(ValueError) as e:
+        grid.run_cases([0], jobs=jobs)
+    assert type(e.value) is ValueError
+    assert str(e.value) == f"jobs must be >= 0 and <= 65535 (got {jobs})"
+    with pytest.raises(ValueError, match=r"^jobs must be >= 0 and <= 65535 "):
+        amfc.sweep(grid, jobs=jobs)
+
+
+def test_run_cases_takes_ints_and_numpy_ints_as_jobs(grid):
+    # (65535 is accepted too, but would start as many threads.)
+    for jobs in (0, 1, np.int64(2)):
+        assert grid.run_cases([0], jobs=jobs)["case"].tolist() == [0, 0]
+    assert grid.run_cases([0])["case"].tolist() == [0, 0]
+    with pytest.raises(TypeError):
+        grid.run_cases([0], jobs=1.5)
 
 
 def test_from_toml_str_reads_the_base_relative_to_base_dir():

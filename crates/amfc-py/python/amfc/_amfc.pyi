@@ -7,6 +7,7 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "DesignWarning",
     "Run",
     "Scenario",
     "ScenarioError",
@@ -28,6 +29,9 @@ class ScenarioError(ValueError):
 
 class SimulationError(RuntimeError):
     """A run failed while running (divergence, non-finite state)."""
+
+class DesignWarning(UserWarning):
+    """A warning of the AMFC design, issued by simulate() for the amfc and hgmfc controllers."""
 
 @final
 class Scenario:

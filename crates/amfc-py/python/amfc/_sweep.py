@@ -13,6 +13,9 @@ __all__ = ["sweep"]
 # every thread busy when cases take unequal times, few enough that each task runs for a while.
 CHUNKS_PER_THREAD = 4
 
+# The most threads `jobs` may ask for, as for the command line's `--jobs` (a u16).
+MAX_JOBS = 65535
+
 
 def _run_chunk(sw: Sweep, indices: Sequence[int], jobs: int) -> Dict[str, np.ndarray]:
     """Runs some cases of a sweep (on a Dask worker: `sw` arrives pickled as its texts)."""
@@ -75,7 +78,7 @@ def sweep(
     TypeError
         For overrides with a built :class:`Sweep`, or an override value of no scenario type.
     ValueError
-        When ``jobs`` is negative.
+        When ``jobs`` is negative or more than 65535 (the command line's ``--jobs`` bound).
     KeyboardInterrupt
         On Ctrl-C (local runs): no new case starts, the running ones finish, and no rows are
         returned.
@@ -99,8 +102,8 @@ def sweep(
     else:
         sw = Sweep.from_toml(sweep_or_path, overrides=dict(overrides) if overrides else None)
     jobs = int(jobs)
-    if jobs < 0:
-        raise ValueError(f"jobs must be >= 0 (got {jobs})")
+    if not 0 <= jobs <= MAX_JOBS:
+        raise ValueError(f"jobs must be >= 0 and <= {MAX_JOBS} (got {jobs})")
     names = sw.columns
     if client is None:
         columns = sw.run_cases(range(sw.case_count), jobs)
