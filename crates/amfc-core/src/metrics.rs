@@ -15,8 +15,9 @@
 use crate::error::Result;
 use crate::observe::{Observer, RunMeta, Sample};
 
-/// The metrics of one run. `None` is a metric that does not exist (JSON null).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The metrics of one run. `None` is a metric that does not exist (JSON null). Serialises with
+/// the field names, which are [`Metrics::NAMES`].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Metrics {
     /// v at the last sample (m/s).
     pub final_velocity_m_per_s: f64,
@@ -319,6 +320,21 @@ mod tests {
         let m = Metrics::from_samples(&s, 1e-3, 0.01, Some(15.0)).unwrap();
         assert_eq!(m.rise_time_ms, None);
         assert_relative_eq!(m.ss_error_pct.unwrap(), 50.0, max_relative = 1e-12);
+    }
+
+    #[test]
+    fn serialised_names_are_the_metric_names() {
+        let s = series(|_| 0.005, 100, 1e-3, 0.01);
+        let m = Metrics::from_samples(&s, 1e-3, 0.01, Some(15.0)).unwrap();
+        let table = toml::Table::try_from(m).unwrap();
+        let keys: Vec<&str> = table.keys().map(String::as_str).collect();
+        // rise_time_ms and settling_time_ms are None here, which TOML leaves out.
+        let expect: Vec<&str> = Metrics::NAMES
+            .iter()
+            .copied()
+            .filter(|n| m.get(n).unwrap().is_some())
+            .collect();
+        assert_eq!(keys, expect);
     }
 
     #[test]

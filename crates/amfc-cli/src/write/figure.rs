@@ -4,6 +4,7 @@
 //! fonts or system libraries needed). The series are recorded with [`super::svg::PlotRecorder`],
 //! whose min/max buckets keep a chattering current visible as a band.
 
+use super::svg::range;
 use anyhow::anyhow;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -82,25 +83,6 @@ impl Panel {
         self.height = PANEL_HEIGHT / 2 + 40;
         self
     }
-}
-
-/// `(lo, hi)` of the values, widened by 5 % (and to a non-empty range), including `extra`.
-fn range(points: impl Iterator<Item = f64>, extra: &[f64]) -> (f64, f64) {
-    let (mut lo, mut hi) = points
-        .chain(extra.iter().copied())
-        .filter(|y| y.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| {
-            (lo.min(y), hi.max(y))
-        });
-    if lo > hi {
-        (lo, hi) = (0.0, 1.0);
-    }
-    let pad = if hi > lo {
-        0.05 * (hi - lo)
-    } else {
-        0.05 * hi.abs().max(1e-12)
-    };
-    (lo - pad, hi + pad)
 }
 
 fn plot_error(e: impl std::fmt::Display) -> anyhow::Error {

@@ -151,7 +151,7 @@ const LIMIT_COLOR: RGBColor = RGBColor(127, 127, 127);
 const GRID_COLOR: RGBColor = RGBColor(242, 242, 242);
 
 /// `(lo, hi)` of the values, widened by 5 % (and to a non-empty range), including `extra`.
-fn range(points: impl Iterator<Item = f64>, extra: &[f64]) -> (f64, f64) {
+pub(crate) fn range(points: impl Iterator<Item = f64>, extra: &[f64]) -> (f64, f64) {
     let (mut lo, mut hi) = points
         .chain(extra.iter().copied())
         .filter(|y| y.is_finite())

@@ -11,47 +11,9 @@ use crate::metrics::Metrics;
 use crate::observe::{MemoryRecorder, Sample};
 use crate::scenario::{ControllerKind, Scenario};
 
-/// The metrics of RECONSTRUCTION §9, as a serialisable record (same names as [`Metrics`]).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct MetricsRecord {
-    /// v at the last sample (m/s).
-    pub final_velocity_m_per_s: f64,
-    /// Steady-state error over the last 20 ms (% of r).
-    pub ss_error_pct: Option<f64>,
-    /// 10-90 % rise time (ms).
-    pub rise_time_ms: Option<f64>,
-    /// Overshoot (% of r).
-    pub overshoot_pct: Option<f64>,
-    /// 2 % settling time (ms).
-    pub settling_time_ms: Option<f64>,
-    /// ISE of r - v ((m/s)^2 s).
-    pub ise: f64,
-    /// ISE of v_m - v ((m/s)^2 s); None for the model's own run.
-    pub ise_model: Option<f64>,
-    /// IAE of r - v (m).
-    pub iae: f64,
-    /// Fraction of samples at the current limit; None for the model's own run.
-    pub saturated_fraction: Option<f64>,
-    /// Peak-to-peak y over the last 50 ms (% of r); None for the model's own run.
-    pub ripple_pct: Option<f64>,
-}
-
-impl From<Metrics> for MetricsRecord {
-    fn from(m: Metrics) -> Self {
-        MetricsRecord {
-            final_velocity_m_per_s: m.final_velocity_m_per_s,
-            ss_error_pct: m.ss_error_pct,
-            rise_time_ms: m.rise_time_ms,
-            overshoot_pct: m.overshoot_pct,
-            settling_time_ms: m.settling_time_ms,
-            ise: m.ise,
-            ise_model: m.ise_model,
-            iae: m.iae,
-            saturated_fraction: m.saturated_fraction,
-            ripple_pct: m.ripple_pct,
-        }
-    }
-}
+/// The metrics of RECONSTRUCTION §9 as the report keeps them: [`Metrics`] itself, which
+/// serialises with the names of [`Metrics::NAMES`].
+pub type MetricsRecord = Metrics;
 
 /// Numbers of a run beyond the metrics, which the paper's claims are about. Windows are by
 /// sample index, as in RECONSTRUCTION §9 (the last 50 ms are k >= N - round(0.050/dt)).
@@ -231,7 +193,7 @@ pub fn record_run_with_samples(
     Ok((
         RunRecord {
             controller: kind.name().to_string(),
-            metrics: run.metrics.into(),
+            metrics: run.metrics,
             extras,
         },
         recorder.samples,
