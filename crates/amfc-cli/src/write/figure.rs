@@ -4,7 +4,7 @@
 //! fonts or system libraries needed). The series are recorded with [`super::svg::PlotRecorder`],
 //! whose min/max buckets keep a chattering current visible as a band.
 
-use super::svg::range;
+use super::svg::{draw_current_limits, range};
 use anyhow::anyhow;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -26,7 +26,6 @@ pub const PALETTE: [RGBColor; 8] = [
     RGBColor(23, 190, 207),
 ];
 
-const LIMIT_COLOR: RGBColor = RGBColor(127, 127, 127);
 const GRID_COLOR: RGBColor = RGBColor(242, 242, 242);
 
 /// One line of a panel: (t in ms, value) points.
@@ -135,21 +134,7 @@ fn draw(
         .draw()
         .map_err(plot_error)?;
     if let Some(limit) = panel.limit {
-        for (n, sign) in [1.0, -1.0].into_iter().enumerate() {
-            let series = chart
-                .draw_series(DashedLineSeries::new(
-                    [(0.0, sign * limit), (t_end_ms, sign * limit)],
-                    8,
-                    6,
-                    LIMIT_COLOR.stroke_width(1),
-                ))
-                .map_err(plot_error)?;
-            if n == 0 {
-                series
-                    .label(format!("+-{limit} mA limit"))
-                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], LIMIT_COLOR));
-            }
-        }
+        draw_current_limits(&mut chart, limit, t_end_ms)?;
     }
     for s in &panel.series {
         let style = s.color.stroke_width(s.width);

@@ -150,6 +150,34 @@ fn color(kind: ControllerKind) -> RGBColor {
 const LIMIT_COLOR: RGBColor = RGBColor(127, 127, 127);
 const GRID_COLOR: RGBColor = RGBColor(242, 242, 242);
 
+/// Draws the dashed +-`limit_ma` lines over t in [0, `t_end_ms`], with one legend entry.
+pub(crate) fn draw_current_limits(
+    chart: &mut ChartContext<
+        '_,
+        SVGBackend<'_>,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    limit_ma: f64,
+    t_end_ms: f64,
+) -> anyhow::Result<()> {
+    for (n, sign) in [1.0, -1.0].into_iter().enumerate() {
+        let series = chart
+            .draw_series(DashedLineSeries::new(
+                [(0.0, sign * limit_ma), (t_end_ms, sign * limit_ma)],
+                8,
+                6,
+                LIMIT_COLOR.stroke_width(1),
+            ))
+            .map_err(plot_error)?;
+        if n == 0 {
+            series
+                .label(format!("+-{limit_ma} mA limit"))
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], LIMIT_COLOR));
+        }
+    }
+    Ok(())
+}
+
 /// `(lo, hi)` of the values, widened by 5 % (and to a non-empty range), including `extra`.
 pub(crate) fn range(points: impl Iterator<Item = f64>, extra: &[f64]) -> (f64, f64) {
     let (mut lo, mut hi) = points
@@ -278,21 +306,7 @@ fn draw_current(
         .y_desc("i (mA)")
         .draw()
         .map_err(plot_error)?;
-    for (n, sign) in [1.0, -1.0].into_iter().enumerate() {
-        let series = chart
-            .draw_series(DashedLineSeries::new(
-                [(0.0, sign * limit), (t_end, sign * limit)],
-                8,
-                6,
-                LIMIT_COLOR.stroke_width(1),
-            ))
-            .map_err(plot_error)?;
-        if n == 0 {
-            series
-                .label(format!("+-{limit} mA limit"))
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], LIMIT_COLOR));
-        }
-    }
+    draw_current_limits(&mut chart, limit, t_end)?;
     for t in controlled {
         let c = color(t.controller);
         chart

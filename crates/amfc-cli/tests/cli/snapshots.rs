@@ -67,7 +67,7 @@ fn hide_tiny_percentages(s: &str) -> String {
 
 /// Keeps at most `n` significant digits of each decimal number with a fraction (digits are cut,
 /// not rounded); integers, exponents and digits inside words (`fig4a`) are left alone.
-fn cut_digits(s: &str, n: usize) -> String {
+pub(crate) fn cut_digits(s: &str, n: usize) -> String {
     let c: Vec<char> = s.chars().collect();
     let mut out = String::with_capacity(s.len());
     let mut i = 0;

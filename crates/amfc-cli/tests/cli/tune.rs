@@ -8,49 +8,8 @@
 use insta_cmd::assert_cmd_snapshot;
 use serde_json::Value;
 
+use crate::snapshots::cut_digits;
 use crate::{amfc, arg, files_in, run, run_cmd};
-
-/// Keeps at most `n` significant digits of each decimal fraction (digits cut, not rounded).
-fn cut_digits(s: &str, n: usize) -> String {
-    let c: Vec<char> = s.chars().collect();
-    let mut out = String::with_capacity(s.len());
-    let mut i = 0;
-    while i < c.len() {
-        let starts =
-            c[i].is_ascii_digit() && (i == 0 || !(c[i - 1].is_alphanumeric() || c[i - 1] == '_'));
-        if !starts {
-            out.push(c[i]);
-            i += 1;
-            continue;
-        }
-        let start = i;
-        while i < c.len() && (c[i].is_ascii_digit() || c[i] == '.') {
-            i += 1;
-        }
-        let number: String = c[start..i].iter().collect();
-        let Some((int, frac)) = number.split_once('.') else {
-            out.push_str(&number);
-            continue;
-        };
-        out.push_str(int);
-        let mut significant = int.trim_start_matches('0').len();
-        let mut kept = String::new();
-        for ch in frac.chars() {
-            if significant > 0 || ch != '0' {
-                significant += 1;
-            }
-            if significant > n {
-                break;
-            }
-            kept.push(ch);
-        }
-        if !kept.is_empty() {
-            out.push('.');
-            out.push_str(&kept);
-        }
-    }
-    out
-}
 
 /// Snapshots a command's exit code, stdout and stderr, numbers cut to 6 digits and each
 /// `(from, to)` replaced.
