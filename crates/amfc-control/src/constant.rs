@@ -1,0 +1,66 @@
+//! Open loop: a constant valve current, [`ConstantCurrent`].
+
+use crate::controller::{ContinuousController, Controller};
+use crate::error::{finite, positive, ParamError};
+use crate::measurement::Measurement;
+use crate::real::Real;
+
+/// A constant current, limited to +-u_max; no state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConstantCurrent<T = f64> {
+    /// The current (mA), before the limit.
+    pub current_ma: T,
+    /// Current limit u_max (mA).
+    pub u_max_ma: T,
+}
+
+impl ConstantCurrent<f64> {
+    /// Constant `current_ma` (finite), limited to +-`u_max_ma` (> 0).
+    pub fn new(current_ma: f64, u_max_ma: f64) -> Result<Self, ParamError> {
+        finite("open_loop.current_ma", current_ma)?;
+        positive("plant.current_limit_ma", u_max_ma)?;
+        Ok(ConstantCurrent {
+            current_ma,
+            u_max_ma,
+        })
+    }
+}
+
+impl<T: Real> ConstantCurrent<T> {
+    /// The limited current (mA).
+    #[inline(always)]
+    pub fn limited_ma(&self) -> T {
+        self.current_ma.clamp(-self.u_max_ma, self.u_max_ma)
+    }
+}
+
+impl<T: Real> ContinuousController<T> for ConstantCurrent<T> {
+    type State = [T; 0];
+
+    #[inline(always)]
+    fn initial_state(&self) -> [T; 0] {
+        []
+    }
+
+    #[inline(always)]
+    fn output(&self, _x: &[T; 0], _m: &Measurement<T>) -> T {
+        self.limited_ma()
+    }
+
+    #[inline(always)]
+    fn derivative(&self, _x: &[T; 0], _m: &Measurement<T>, _u_ma: T) -> [T; 0] {
+        []
+    }
+}
+
+impl Controller for ConstantCurrent<f64> {
+    #[inline]
+    fn output(&self, _m: &Measurement) -> f64 {
+        self.limited_ma()
+    }
+
+    #[inline]
+    fn advance(&mut self, _m: &Measurement, _u_ma: f64) {}
+
+    fn reset(&mut self) {}
+}
