@@ -5,13 +5,14 @@
 use std::hint::black_box;
 use std::path::PathBuf;
 
-use amfc_core::control::{AnyController, Controller};
+use amfc_core::control::{AmfcLaw, ContinuousController};
 use amfc_core::design::AmfcDesign;
 use amfc_core::lyap::lyap;
 use amfc_core::observe::NoObserver;
+use amfc_core::plant::Plant;
 use amfc_core::plant::PlantState;
 use amfc_core::scenario::{ControllerKind, Scenario};
-use amfc_core::sim::{SimState, Simulation};
+use amfc_core::sim::{LoopState, Simulation};
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use nalgebra::DMatrix;
 
@@ -19,11 +20,6 @@ fn fig4a() -> Scenario {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/fig4a.toml");
     let text = std::fs::read_to_string(path).expect("scenarios/fig4a.toml");
     Scenario::parse(&text, "fig4a", &[]).expect("fig4a is valid")
-}
-
-/// A state in the middle of fig4a's transient, so the square roots and the load are non-trivial.
-fn mid_state() -> SimState {
-    SimState::new(0.012, 1.2e6, 0.0148, 0.35, 1.1e-3)
 }
 
 fn plant(c: &mut Criterion) {
@@ -42,28 +38,50 @@ fn plant(c: &mut Criterion) {
 
 fn step(c: &mut Criterion) {
     let s = fig4a();
-    for kind in [ControllerKind::Amfc, ControllerKind::Pid] {
-        let controller: AnyController = s.controller(kind).unwrap().unwrap();
-        let sim = Simulation {
-            servo: &s.servo,
-            model: &s.model,
-            reference: &s.reference,
-            controller,
-            timing: s.timing,
-        };
-        // One closed-loop step as the run does it: measure, control, RK4 over dt.
-        c.bench_function(&format!("closed_loop_rk4_step_{kind}_state5"), |b| {
-            b.iter_batched(
-                mid_state,
-                |x| {
-                    let input = sim.input(black_box(0.01), &x);
-                    let u = sim.controller.current_ma(&input);
-                    sim.step(0.01, &x, u)
-                },
-                BatchSize::SmallInput,
-            )
-        });
-    }
+    let plant = s.plant();
+    // A state in the middle of fig4a's transient, so the square roots and the load are
+    // non-trivial: v, P_l, and the model's x_m (AMFC) or ∫e (PID).
+    let p_mid = [0.012, 1.2e6];
+    bench_step(
+        c,
+        "amfc",
+        &s,
+        &plant,
+        s.amfc(AmfcLaw::Linear).unwrap(),
+        (p_mid, [0.0148, 0.35]),
+    );
+    bench_step(
+        c,
+        "pid",
+        &s,
+        &plant,
+        s.pid_law().unwrap(),
+        (p_mid, [1.1e-3]),
+    );
+}
+
+/// One closed-loop step as the run does it: measure, control, RK4 over dt. (The name keeps the
+/// first round's, `state5`, so criterion compares it with the runs before the seam.)
+fn bench_step<P: Plant, C: ContinuousController + Copy>(
+    c: &mut Criterion,
+    kind: &str,
+    s: &Scenario,
+    plant: &P,
+    controller: C,
+    mid: LoopState<P, C>,
+) {
+    let sim = Simulation::new(plant, &s.model, &s.reference, controller, s.timing);
+    c.bench_function(&format!("closed_loop_rk4_step_{kind}_state5"), |b| {
+        b.iter_batched(
+            || mid,
+            |x| {
+                let (m, _) = sim.measure(black_box(0.01), &x);
+                let u = sim.controller.output(&x.1, &m);
+                sim.step(0.01, &x, u)
+            },
+            BatchSize::SmallInput,
+        )
+    });
 }
 
 fn full_run(c: &mut Criterion) {

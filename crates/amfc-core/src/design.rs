@@ -16,6 +16,7 @@
 
 use nalgebra::{DMatrix, Matrix2, Vector2};
 
+use crate::control::AmfcGains;
 use crate::error::{check_finite, check_non_negative, check_positive, Error, Result};
 use crate::lyap::lyap;
 use crate::model::ReferenceModel;
@@ -401,6 +402,19 @@ impl AmfcDesign {
         self.qtilde[0].is_positive_definite() && self.qtilde[2].is_positive_definite()
     }
 
+    /// The gains of the law (eqn 28) this design gives: P's second column (p12, p22), the margin
+    /// w_m^2 - xi_b, theta and u_max.
+    pub fn gains(&self) -> Result<AmfcGains> {
+        Ok(AmfcGains::new(
+            self.p[(0, 1)],
+            self.p[(1, 1)],
+            self.w_m_rad_per_s.powi(2),
+            self.xi_b,
+            self.theta,
+            self.u_max_ma,
+        )?)
+    }
+
     /// Everything a user must not miss: a Qtilde that is not positive definite, G >= 2 (the
     /// sampled fast loop chatters), xi_b >= w_m^2 (no control), Z1 beyond eqn 31's limit.
     pub fn warnings(&self) -> Vec<String> {
@@ -449,15 +463,16 @@ fn model_extent(
     duration_s: f64,
 ) -> (f64, f64) {
     let steps = (duration_s / dt_s).round() as usize;
-    let mut x = Vector2::zeros();
-    let mut f = |t: f64, x: &Vector2<f64>| model.derivative(*x, reference.at(t));
+    let dynamics = model.dynamics();
+    let mut x = [0.0; 2];
+    let mut f = |t: f64, x: &[f64; 2]| dynamics.derivative(x, reference.at(t));
     let mut xi_r = reference.at(0.0).abs();
     let mut xi_x = 0.0f64;
     for k in 0..steps {
         let t = k as f64 * dt_s;
         x = rk4_step(&mut f, t, &x, dt_s);
         xi_r = xi_r.max(reference.at(t + dt_s).abs());
-        xi_x = xi_x.max(x.norm());
+        xi_x = xi_x.max(Vector2::new(x[0], x[1]).norm());
     }
     (xi_r, xi_x)
 }

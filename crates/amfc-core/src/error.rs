@@ -106,6 +106,22 @@ pub enum Error {
     /// An observer (a writer at the edge) failed; the run stops.
     #[error("{0}")]
     Observer(String),
+    /// A sampled controller gave a current that is not a finite number.
+    #[error("the controller's output at t = {} s is not a finite current (got {})", Num(*.t_s), Num(*.value))]
+    ControllerOutput {
+        /// Time of the sample (s).
+        t_s: f64,
+        /// What it returned.
+        value: f64,
+    },
+    /// A sampled controller failed (a user's controller raised an error); the run is abandoned.
+    #[error("the controller failed at t = {} s: {message}", Num(*.t_s))]
+    ControllerFailed {
+        /// Time of the sample (s).
+        t_s: f64,
+        /// What went wrong.
+        message: String,
+    },
     /// The run was interrupted by the user.
     #[error("interrupted at t = {} s", Num(*.t_s))]
     Interrupted {
@@ -139,9 +155,18 @@ impl Error {
             self,
             Error::NonFinite { .. }
                 | Error::Diverged { .. }
+                | Error::ControllerOutput { .. }
+                | Error::ControllerFailed { .. }
                 | Error::Observer(_)
                 | Error::Interrupted { .. }
         )
+    }
+}
+
+/// A controller parameter out of range, named as in a scenario file.
+impl From<amfc_control::ParamError> for Error {
+    fn from(e: amfc_control::ParamError) -> Self {
+        Error::out_of_range(e.field, e.bound, e.value)
     }
 }
 

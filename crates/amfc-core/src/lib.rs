@@ -5,21 +5,25 @@
 //! PID, a fixed-step RK4 simulation and the step-response metrics.
 //!
 //! The road from a scenario to numbers is straight:
-//! TOML -> [`scenario::Scenario`] (validated) -> [`plant::Servo`], [`model::ReferenceModel`],
+//! TOML -> [`scenario::Scenario`] (validated) -> [`plant::ServoPlant`], [`model::ReferenceModel`],
 //! [`design::AmfcDesign`], [`control`] -> [`sim::Simulation`] -> [`observe::Observer`]s
 //! ([`metrics::MetricsObserver`], [`observe::MemoryRecorder`], writers at the edge).
+//!
+//! The controllers themselves (the reference model, the AMFC, HGMFC and PID laws) live in the
+//! `no_std` crate [`amfc_control`], once, in discrete and continuous form; the simulation is
+//! generic over a [`plant::Plant`] and a controller, so a user's own of either runs on it.
 //!
 //! Units are SI throughout, except the valve current, which is in mA as in the paper.
 //!
 //! | module | what |
 //! |---|---|
-//! | [`plant`] | ServoParams, LoadLaw, the nonlinear right-hand side (eqns 1-4, 45) |
+//! | [`plant`] | the [`plant::Plant`] seam; the servo: ServoParams, LoadLaw, the nonlinear right-hand side (eqns 1-4, 45) |
 //! | [`linearize`] | operating point, K_q, K_c, K_e, D, w_p, z_p, A_p, B_p (eqns 5-7) |
 //! | [`model`] | the reference model (eqn 12) |
 //! | [`lyap`] | `lyap(A, Q)`: A X + X Aᵀ + Q = 0 |
 //! | [`design`] | the AMFC design report (eqns 26-43, 29) |
-//! | [`control`] | AMFC, HGMFC, PID, open loop |
-//! | [`rk4`], [`sim`] | RK4 and the closed-loop simulation |
+//! | [`control`] | AMFC, HGMFC, PID, open loop (re-exported from [`amfc_control`]) |
+//! | [`rk4`], [`sim`] | RK4 and the closed-loop simulation, continuous or sampled |
 //! | [`observe`], [`metrics`] | recording and scoring |
 //! | [`scenario`] | scenario files: parsing, overrides, validation, running |
 #![warn(missing_docs)]

@@ -6,35 +6,27 @@
 
 use nalgebra::{DMatrix, Matrix2, Vector2};
 
-use crate::error::{check_finite, check_positive, Error, Result};
+use crate::error::{check_finite, Error, Result};
 use crate::lyap::max_real_eigenvalue;
 
-/// A Hurwitz second-order reference model in companion form.
+/// A Hurwitz second-order reference model in companion form: the matrices for the design, and
+/// the dynamics ([`amfc_control::ReferenceModel`], the one implementation of eqn 12) for the
+/// controllers and the simulation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReferenceModel {
     a_m: Matrix2<f64>,
     b_m: Vector2<f64>,
+    dynamics: amfc_control::ReferenceModel,
 }
 
 impl ReferenceModel {
     /// The model `s^2 + 2 z_m w_m s + w_m^2` with unit DC gain: natural frequency `w_m_rad_per_s`
     /// (rad/s, > 0; paper 165.44) and damping ratio `z_m` (> 0; paper 0.72).
     pub fn second_order(w_m_rad_per_s: f64, z_m: f64) -> Result<Self> {
-        check_positive("model.natural_frequency_rad_per_s", w_m_rad_per_s)?;
-        check_positive("model.damping_ratio", z_m)?;
-        let k_a = w_m_rad_per_s * w_m_rad_per_s;
-        // w_m^2 and 2 z_m w_m must be representable (and w_m^2 not subnormal).
-        if !(k_a.is_finite() && k_a >= f64::MIN_POSITIVE && (2.0 * z_m * w_m_rad_per_s).is_finite())
-        {
-            return Err(Error::out_of_range(
-                "model.natural_frequency_rad_per_s",
-                "such that w_m^2 and 2 z_m w_m are finite normal numbers (about 1e-150 .. 1e150)",
-                w_m_rad_per_s,
-            ));
-        }
+        let d = amfc_control::ReferenceModel::second_order(w_m_rad_per_s, z_m)?;
         Self::new(
-            Matrix2::new(0.0, 1.0, -k_a, -2.0 * z_m * w_m_rad_per_s),
-            Vector2::new(0.0, k_a),
+            Matrix2::new(0.0, 1.0, d.a21, d.a22),
+            Vector2::new(0.0, d.b2),
         )
     }
 
@@ -62,7 +54,8 @@ impl ReferenceModel {
                 max_re,
             });
         }
-        Ok(ReferenceModel { a_m, b_m })
+        let dynamics = amfc_control::ReferenceModel::companion(a_m[(1, 0)], a_m[(1, 1)], b_m[1])?;
+        Ok(ReferenceModel { a_m, b_m, dynamics })
     }
 
     /// A_m (1/s and 1/s^2 in its second row).
@@ -95,10 +88,17 @@ impl ReferenceModel {
         self.k_b() / (2.0 * self.natural_frequency_rad_per_s())
     }
 
+    /// The model's dynamics (eqn 12), as the controllers and the simulation integrate them.
+    #[inline(always)]
+    pub fn dynamics(&self) -> amfc_control::ReferenceModel {
+        self.dynamics
+    }
+
     /// dx_m/dt = A_m x_m + B_m r for reference `r_m_per_s`.
     #[inline]
     pub fn derivative(&self, x_m: Vector2<f64>, r_m_per_s: f64) -> Vector2<f64> {
-        self.a_m * x_m + self.b_m * r_m_per_s
+        let d = self.dynamics.derivative(&[x_m[0], x_m[1]], r_m_per_s);
+        Vector2::new(d[0], d[1])
     }
 }
 

@@ -12,16 +12,19 @@ use std::str::FromStr;
 use nalgebra::Matrix2;
 use serde::{Deserialize, Serialize};
 
-use crate::control::{Amfc, AmfcLaw, AnyController, OpenLoop, Pid, PidGains};
+use crate::control::{
+    Amfc, AmfcController, AmfcLaw, AnyController, ConstantCurrent, ContinuousController, Pid,
+    PidController, PidGains,
+};
 use crate::design::{AmfcDesign, AmfcSettings, LyapunovWeight, PAPER_Q22};
 use crate::error::{check_finite, Error, Result};
 use crate::linearize::{linearize, Linearization};
 use crate::metrics::{Metrics, MetricsObserver};
 use crate::model::ReferenceModel;
 use crate::observe::Observer;
-use crate::plant::{LoadLaw, Servo, ServoParams};
+use crate::plant::{LoadLaw, Servo, ServoParams, ServoPlant};
 use crate::reference::Reference;
-use crate::sim::{simulate_model, FinalState, Sampling, Simulation, Timing};
+use crate::sim::{simulate_model, SampledController, Sampling, Simulation, Timing};
 
 pub use toml::Value;
 
@@ -584,7 +587,7 @@ impl Scenario {
             kd: file.pid.kd,
         };
         Pid::new(pid, servo.params.current_limit_ma)?;
-        OpenLoop::new(file.open_loop.current_ma, servo.params.current_limit_ma)?;
+        ConstantCurrent::new(file.open_loop.current_ma, servo.params.current_limit_ma)?;
         let s = &file.simulation;
         let sampling = match s.sampling.as_str() {
             "held" => Sampling::Held,
@@ -704,58 +707,130 @@ impl Scenario {
         linearize(&self.servo, v_m_per_s)
     }
 
-    /// The controller of `kind`, built from the scenario (None for the model).
+    /// The paper's servo of this scenario as the simulation's plant.
+    pub fn plant(&self) -> ServoPlant {
+        ServoPlant::new(&self.servo)
+    }
+
+    /// The AMFC (`AmfcLaw::Linear`) or HGMFC (`AmfcLaw::Relay`) in continuous form: the design's
+    /// gains with the scenario's reference model.
+    pub fn amfc(&self, law: AmfcLaw) -> Result<Amfc> {
+        Ok(Amfc::new(
+            self.design()?.gains()?,
+            law,
+            self.model.dynamics(),
+        ))
+    }
+
+    /// The PID law (its gains, the valve limit and anti-windup).
+    pub fn pid_law(&self) -> Result<Pid> {
+        Ok(Pid::new(self.pid, self.servo.params.current_limit_ma)?
+            .with_anti_windup(self.pid_anti_windup))
+    }
+
+    /// The open loop's constant current.
+    pub fn constant_current(&self) -> Result<ConstantCurrent> {
+        Ok(ConstantCurrent::new(
+            self.open_loop_current_ma,
+            self.servo.params.current_limit_ma,
+        )?)
+    }
+
+    /// The discrete controller of `kind` at the scenario's controller period, from its initial
+    /// state (None for the model): what runs on a target, in a user's loop, in an FMU.
     pub fn controller(&self, kind: ControllerKind) -> Result<Option<AnyController>> {
-        let u_max = self.servo.params.current_limit_ma;
         Ok(match kind {
             ControllerKind::Model => None,
-            ControllerKind::Amfc => Some(AnyController::Amfc(Amfc::from_design(
-                &self.design()?,
-                AmfcLaw::Linear,
+            ControllerKind::Amfc => Some(AnyController::Amfc(AmfcController::new(
+                self.amfc(AmfcLaw::Linear)?,
+                self.timing.period()?,
             ))),
-            ControllerKind::Hgmfc => Some(AnyController::Amfc(Amfc::from_design(
-                &self.design()?,
-                AmfcLaw::Relay,
+            ControllerKind::Hgmfc => Some(AnyController::Amfc(AmfcController::new(
+                self.amfc(AmfcLaw::Relay)?,
+                self.timing.period()?,
             ))),
-            ControllerKind::Pid => Some(AnyController::Pid(
-                Pid::new(self.pid, u_max)?.with_anti_windup(self.pid_anti_windup),
-            )),
-            ControllerKind::OpenLoop => Some(AnyController::OpenLoop(OpenLoop::new(
-                self.open_loop_current_ma,
-                u_max,
+            ControllerKind::Pid => Some(AnyController::Pid(PidController::new(
+                self.pid_law()?,
+                self.timing.controller_period_s(),
             )?)),
+            ControllerKind::OpenLoop => Some(AnyController::Constant(self.constant_current()?)),
         })
     }
 
-    /// Simulates one controller, giving every sample to `observer`, and returns its metrics.
-    /// Errors from a failed run carry the time; the observer has then seen a partial run.
+    /// Simulates one built-in controller in the paper's loop (its states integrated with the
+    /// plant), giving every sample to `observer`, and returns its metrics. Errors from a failed
+    /// run carry the time; the observer has then seen a partial run.
     pub fn simulate<O: Observer>(
         &self,
         kind: ControllerKind,
         observer: &mut O,
     ) -> Result<RunResult> {
         let mut both = (MetricsObserver::new(), observer);
-        let final_state = match self.controller(kind)? {
-            None => simulate_model(&self.model, &self.reference, &self.timing, &mut both)?,
-            Some(controller) => Simulation {
-                servo: &self.servo,
-                model: &self.model,
-                reference: &self.reference,
-                controller,
-                timing: self.timing,
+        match kind {
+            ControllerKind::Model => {
+                simulate_model(&self.model, &self.reference, &self.timing, &mut both)?;
             }
-            .run(&mut both)?,
-        };
-        let metrics = both
-            .0
-            .metrics()
-            .ok_or_else(|| Error::Observer("the run recorded no sample".into()))?;
+            ControllerKind::Amfc => self.run_continuous(self.amfc(AmfcLaw::Linear)?, &mut both)?,
+            ControllerKind::Hgmfc => self.run_continuous(self.amfc(AmfcLaw::Relay)?, &mut both)?,
+            ControllerKind::Pid => self.run_continuous(self.pid_law()?, &mut both)?,
+            ControllerKind::OpenLoop => self.run_continuous(self.constant_current()?, &mut both)?,
+        }
         Ok(RunResult {
             controller: kind,
-            metrics,
-            final_state,
+            metrics: finished_metrics(&both.0)?,
         })
     }
+
+    fn run_continuous<C: ContinuousController + Clone, O: Observer>(
+        &self,
+        controller: C,
+        observer: &mut O,
+    ) -> Result<()> {
+        let plant = self.plant();
+        Simulation::new(
+            &plant,
+            &self.model,
+            &self.reference,
+            controller,
+            self.timing,
+        )
+        .run(observer)?;
+        Ok(())
+    }
+
+    /// Simulates a discrete controller of the caller's (a user's own, or a built-in one from
+    /// [`Scenario::controller`]) on the scenario's plant, sampled once per controller period, its
+    /// output limited to the valve's range; returns the run's metrics.
+    pub fn simulate_with<C: SampledController, O: Observer>(
+        &self,
+        controller: &mut C,
+        observer: &mut O,
+    ) -> Result<crate::metrics::Metrics> {
+        /// The caller's controller, borrowed for the run.
+        struct Borrowed<'c, C>(&'c mut C);
+        impl<C: SampledController> SampledController for Borrowed<'_, C> {
+            #[inline(always)]
+            fn sample(&mut self, m: &crate::control::Measurement) -> Result<f64> {
+                self.0.sample(m)
+            }
+        }
+        let mut both = (MetricsObserver::new(), observer);
+        let plant = self.plant();
+        Simulation::new(
+            &plant,
+            &self.model,
+            &self.reference,
+            Borrowed(controller),
+            self.timing,
+        )
+        .run_sampled(&mut both)?;
+        finished_metrics(&both.0)
+    }
+}
+
+fn finished_metrics(m: &MetricsObserver) -> Result<Metrics> {
+    m.metrics()
+        .ok_or_else(|| Error::Observer("the run recorded no sample".into()))
 }
 
 /// What a run returns besides its samples.
@@ -763,10 +838,8 @@ impl Scenario {
 pub struct RunResult {
     /// Which controller.
     pub controller: ControllerKind,
-    /// Its metrics (RECONSTRUCTION §9).
+    /// Its metrics (docs/model.md §9).
     pub metrics: Metrics,
-    /// The state at the end.
-    pub final_state: FinalState,
 }
 
 fn reference_from_file(r: &ReferenceFile) -> Result<Reference> {

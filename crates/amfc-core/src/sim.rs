@@ -1,35 +1,34 @@
-//! The simulation: classical RK4 at a fixed step over the integrated state
-//! `[v, P_l, x_m1, x_m2, ∫e]` (RECONSTRUCTION §1), driving an [`Observer`].
+//! The simulation: classical RK4 at a fixed step dt over any [`Plant`] and a controller, driving
+//! an [`Observer`].
 //!
-//! Controller sampling ([`Sampling`]): `Held` computes u once at the start of each controller
-//! period from the state there (a digital controller) and holds it through the RK4 stages;
-//! `PerStage` recomputes u inside every stage (a continuous-time controller). The controller
-//! period is an integer number of RK4 steps ([`Timing::controller_substeps`]).
+//! Two ways to close the loop:
+//! - [`Simulation::run`]: a controller in continuous form ([`ContinuousController`]), whose
+//!   states (the AMFC's reference model, the PID's ∫e) are integrated with the plant in the same
+//!   RK4 step (docs/model.md §1). This is the paper's loop and keeps its numbers. Controller
+//!   sampling ([`Sampling`]): `Held` computes u once at the start of each controller period from
+//!   the state there (a digital controller) and holds it through the RK4 stages; `PerStage`
+//!   recomputes u inside every stage (a continuous-time controller).
+//! - [`Simulation::run_sampled`]: a discrete controller ([`SampledController`]: any
+//!   [`amfc_control::Controller`], a user's own, a Python object) sampled once per controller
+//!   period with what the sensors read, its output limited to the valve's range and held.
+//!
+//! The controller period is an integer number of RK4 steps ([`Timing::controller_substeps`]).
+//! The recorded model velocity is the controller's own reference model when it has one, and
+//! otherwise the scenario's reference model integrated beside the plant.
 //!
 //! The step loop allocates nothing and does no I/O; a non-finite or runaway state ends the run
-//! with an error that gives the time and a time step that keeps RK4 stable on the plant.
+//! with an error that gives the time (and, for the servo, a time step that keeps RK4 stable).
 
-use nalgebra::{SVector, Vector2};
+use amfc_control::rk4::{rk4_step, Rhs};
+use amfc_control::{ContinuousController, Controller, Measurement};
 
-use crate::control::{ControlInput, Controller};
 use crate::error::{check_positive, Error, Result};
 use crate::model::ReferenceModel;
 use crate::observe::{Observer, RunMeta, Sample};
-use crate::plant::{HeldValve, PlantCoefficients, PlantState, Servo};
+use crate::plant::{Plant, PlantOutputs};
 use crate::reference::Reference;
-use crate::rk4::{rk4_step, Rhs};
 
-/// The integrated state [v (m/s), P_l (Pa), x_m1 (m/s), x_m2 (m/s^2), ∫e (m)].
-pub type SimState = SVector<f64, 5>;
-
-/// Names of the entries of [`SimState`], for error messages.
-const STATE_NAMES: [&str; 5] = [
-    "piston velocity v",
-    "load pressure P_l",
-    "model velocity x_m1",
-    "model acceleration x_m2",
-    "integral of error",
-];
+pub use crate::plant::stable_dt_s;
 
 /// When the controller computes its output.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -124,179 +123,280 @@ impl Timing {
     pub fn controller_period_s(&self) -> f64 {
         self.dt_s * self.controller_substeps as f64
     }
+
+    /// The controller period as a discrete controller takes it: its RK4 substeps of dt.
+    pub fn period(&self) -> Result<amfc_control::Period> {
+        let substeps = u32::try_from(self.controller_substeps).map_err(|_| {
+            Error::out_of_range(
+                "simulation.controller_period_s / simulation.dt_s",
+                "<= 4294967295",
+                self.controller_substeps as f64,
+            )
+        })?;
+        amfc_control::Period::new(self.dt_s, substeps).map_err(Error::from)
+    }
 }
 
 /// Where a run ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FinalState {
+pub struct FinalState<S> {
     /// Time (s).
     pub t_s: f64,
-    /// The integrated state there.
-    pub x: SimState,
+    /// The plant's state there.
+    pub x: S,
 }
 
-/// A servo, its load, a reference model, a reference and a controller on a time grid.
+/// A discrete controller as the simulation samples it: the current (mA) for a measurement,
+/// once per controller period, or an error that abandons the run. Every
+/// [`amfc_control::Controller`] is one (`update`, which cannot fail); a controller written in
+/// Python implements it to carry the exception out.
+pub trait SampledController {
+    /// The current for measurement `m` (the simulation limits it to the valve's range).
+    fn sample(&mut self, m: &Measurement) -> Result<f64>;
+}
+
+impl<C: Controller> SampledController for C {
+    #[inline(always)]
+    fn sample(&mut self, m: &Measurement) -> Result<f64> {
+        Ok(self.update(m))
+    }
+}
+
+/// A plant, a reference, a reference model (recorded as the model velocity) and a controller
+/// on a time grid.
 #[derive(Debug, Clone, Copy)]
-pub struct Simulation<'a, C> {
+pub struct Simulation<'a, P: Plant, C> {
     /// The plant.
-    pub servo: &'a Servo,
-    /// The reference model.
+    pub plant: &'a P,
+    /// The reference model whose velocity is recorded (when the controller has none of its own).
     pub model: &'a ReferenceModel,
     /// r(t).
     pub reference: &'a Reference,
-    /// The control law.
+    /// The controller.
     pub controller: C,
     /// The time grid.
     pub timing: Timing,
+    /// The plant's state at t = 0.
+    pub initial_state: P::State,
 }
 
-impl<'a, C: Controller> Simulation<'a, C> {
-    /// What the controller measures at (t, x): r(t), v, dv/dt from eqn 3, x_m and ∫e.
-    #[inline(always)]
-    pub fn input(&self, t_s: f64, x: &SimState) -> ControlInput {
-        let k = self.servo.coefficients();
-        let plant = plant_state(x);
-        self.input_with(
-            &k,
-            t_s,
-            x,
-            k.acceleration_m_per_s2(plant, k.load_force_n(t_s, x[0])),
-        )
-    }
-
-    #[inline(always)]
-    fn input_with(
-        &self,
-        _k: &PlantCoefficients,
-        t_s: f64,
-        x: &SimState,
-        a_m_per_s2: f64,
-    ) -> ControlInput {
-        ControlInput {
-            t_s,
-            r_m_per_s: self.reference.at(t_s),
-            v_m_per_s: x[0],
-            a_m_per_s2,
-            x_m: Vector2::new(x[2], x[3]),
-            integral_error_m: x[4],
+impl<'a, P: Plant, C> Simulation<'a, P, C> {
+    /// `plant` driven by `controller` to follow `reference` on `timing`, from the plant's own
+    /// initial state (zero for the servo).
+    pub fn new(
+        plant: &'a P,
+        model: &'a ReferenceModel,
+        reference: &'a Reference,
+        controller: C,
+        timing: Timing,
+    ) -> Self {
+        Simulation {
+            plant,
+            model,
+            reference,
+            controller,
+            timing,
+            initial_state: plant.initial_state(),
         }
     }
 
-    /// dX/dt at (t, x) with current `u_ma` (valve terms `valve`), piston acceleration `a` and
-    /// reference `r` = r(t).
+    /// The same simulation from the plant state `x0` at t = 0.
+    pub fn with_initial_state(mut self, x0: P::State) -> Self {
+        self.initial_state = x0;
+        self
+    }
+
+    fn meta(&self) -> Result<RunMeta> {
+        self.timing.validate()?;
+        let n = self.timing.n_steps();
+        Ok(RunMeta {
+            n_steps: n,
+            dt_s: self.timing.dt_s,
+            reference_m_per_s: self.reference.nominal_m_per_s(),
+            current_limit_ma: Some(self.plant.current_limit_ma()),
+            samples_expected: n + 1,
+        })
+    }
+
+    /// The scenario's reference model one step of dt later (RK4 with r(t) at the stage times).
     #[inline(always)]
-    fn derivative(
-        &self,
-        k: &PlantCoefficients,
-        x: &SimState,
-        r: f64,
-        a: f64,
-        u_ma: f64,
-        valve: &HeldValve,
-    ) -> SimState {
-        let dp = k.pressure_rate_held_pa_per_s(plant_state(x), valve);
-        let dxm = self.model.derivative(Vector2::new(x[2], x[3]), r);
-        SimState::new(
-            a,
-            dp,
-            dxm[0],
-            dxm[1],
-            self.controller.integral_rate(r - x[0], u_ma),
+    fn step_monitor(&self, t_s: f64, x: &[f64; 2]) -> [f64; 2] {
+        let mut rhs = ModelRhs {
+            model: self.model.dynamics(),
+            reference: self.reference,
+        };
+        rk4_step(&mut rhs, t_s, x, self.timing.dt_s)
+    }
+}
+
+/// The closed loop's integrated state: the plant's and the controller's.
+pub type LoopState<P, C> = (<P as Plant>::State, <C as ContinuousController>::State);
+
+impl<P: Plant, C: ContinuousController> Simulation<'_, P, C> {
+    /// What the controller measures at (t, x): r(t), and the plant's v and dv/dt.
+    #[inline(always)]
+    pub fn measure(&self, t_s: f64, x: &LoopState<P, C>) -> (Measurement, PlantOutputs) {
+        let out = self.plant.outputs(t_s, &x.0);
+        (
+            Measurement::new(t_s, self.reference.at(t_s), out.v_m_per_s, out.a_m_per_s2),
+            out,
         )
     }
 
-    /// dX/dt with the current held at `u_ma` (held sampling), its valve terms in `valve`.
-    #[inline(always)]
-    fn derivative_held(
-        &self,
-        k: &PlantCoefficients,
-        t_s: f64,
-        x: &SimState,
-        u_ma: f64,
-        valve: &HeldValve,
-    ) -> SimState {
-        let a = k.acceleration_m_per_s2(plant_state(x), k.load_force_n(t_s, x[0]));
-        self.derivative(k, x, self.reference.at(t_s), a, u_ma, valve)
+    /// The closed loop's state at t = 0.
+    pub fn initial_loop_state(&self) -> LoopState<P, C> {
+        (self.initial_state, self.controller.initial_state())
     }
 
-    /// dX/dt with the controller evaluated at this stage (per-stage sampling).
+    /// d/dt of the loop state at a stage, with the plant input `input` of the current `u_ma`.
     #[inline(always)]
-    fn derivative_per_stage(&self, k: &PlantCoefficients, t_s: f64, x: &SimState) -> SimState {
-        let a = k.acceleration_m_per_s2(plant_state(x), k.load_force_n(t_s, x[0]));
-        let input = self.input_with(k, t_s, x, a);
-        let u = self.controller.current_ma(&input);
-        self.derivative(k, x, input.r_m_per_s, a, u, &k.held_valve(u))
+    fn derivative(
+        &self,
+        t_s: f64,
+        x: &LoopState<P, C>,
+        input: &P::Input,
+        u_ma: f64,
+    ) -> LoopState<P, C> {
+        let dxp = self.plant.derivative(t_s, &x.0, input);
+        let (v, a) = self.plant.sensed(&x.0, &dxp);
+        let m = Measurement::new(t_s, self.reference.at(t_s), v, a);
+        (dxp, self.controller.derivative(&x.1, &m, u_ma))
     }
 
     /// One RK4 step of dt from (t, x). With held sampling the current `u_ma` (computed by the
     /// controller at the start of the controller period) is applied in all four stages; with
     /// per-stage sampling the controller is evaluated in each stage and `u_ma` is ignored.
     #[inline(always)]
-    pub fn step(&self, t_s: f64, x: &SimState, u_ma: f64) -> SimState {
-        self.step_with(&self.servo.coefficients(), t_s, x, u_ma)
-    }
-
-    #[inline(always)]
-    fn step_with(&self, k: &PlantCoefficients, t_s: f64, x: &SimState, u_ma: f64) -> SimState {
+    pub fn step(&self, t_s: f64, x: &LoopState<P, C>, u_ma: f64) -> LoopState<P, C> {
         let dt = self.timing.dt_s;
         match self.timing.sampling {
             Sampling::Held => {
-                let valve = k.held_valve(u_ma);
-                rk4_step(
-                    &mut Held {
-                        sim: self,
-                        k,
-                        u_ma,
-                        valve,
-                    },
-                    t_s,
-                    x,
-                    dt,
-                )
+                let mut rhs = HeldRhs {
+                    sim: self,
+                    input: self.plant.input(u_ma),
+                    u_ma,
+                };
+                rk4_step(&mut rhs, t_s, x, dt)
             }
-            Sampling::PerStage => rk4_step(&mut PerStage { sim: self, k }, t_s, x, dt),
+            Sampling::PerStage => rk4_step(&mut PerStageRhs { sim: self }, t_s, x, dt),
         }
     }
 
-    /// Runs from the zero state (v = P_l = 0, x_m = 0, ∫e = 0) over the grid, giving `observer`
-    /// samples k = 0..=N.
-    pub fn run<O: Observer>(&self, observer: &mut O) -> Result<FinalState> {
-        self.timing.validate()?;
+    /// Runs from the initial state over the grid, giving `observer` samples k = 0..=N.
+    pub fn run<O: Observer>(&self, observer: &mut O) -> Result<FinalState<P::State>>
+    where
+        P: Clone,
+        C: Clone,
+    {
+        // Local copies: the observer's calls are opaque, and the optimiser must otherwise assume
+        // they change what the references point to, and reload the constants every step.
+        let plant = self.plant.clone();
+        let local = Simulation {
+            plant: &plant,
+            model: self.model,
+            reference: self.reference,
+            controller: self.controller.clone(),
+            timing: self.timing,
+            initial_state: self.initial_state,
+        };
+        local.run_local(observer)
+    }
+
+    #[inline(always)]
+    fn run_local<O: Observer>(&self, observer: &mut O) -> Result<FinalState<P::State>> {
+        let meta = self.meta()?;
+        observer.on_start(&meta)?;
         let dt = self.timing.dt_s;
-        let n = self.timing.n_steps();
+        let n = meta.n_steps;
         let substeps = self.timing.controller_substeps;
         let per_stage = self.timing.sampling == Sampling::PerStage;
-        observer.on_start(&RunMeta {
-            n_steps: n,
-            dt_s: dt,
-            reference_m_per_s: self.reference.nominal_m_per_s(),
-            current_limit_ma: Some(self.controller.current_limit_ma()),
-            samples_expected: n + 1,
-        })?;
-        let coefficients = self.servo.coefficients();
-        let k = &coefficients;
-        let limits = RunawayLimits::new(self.servo);
-        let mut x = SimState::zeros();
+        let mut x = self.initial_loop_state();
+        // The scenario's reference model, integrated only when the controller has none.
+        let own_model = self.controller.reference_model_state(&x.1).is_some();
+        let mut monitor = [0.0; 2];
         let mut u = 0.0;
         // Steps left until the controller's next update (a counter, not k % substeps: the
         // divider is shared with the square roots).
         let mut until_update = 0usize;
         for step in 0..=n {
             let t = step as f64 * dt;
-            let f_load = k.load_force_n(t, x[0]);
-            let a = k.acceleration_m_per_s2(plant_state(&x), f_load);
-            let input = self.input_with(k, t, &x, a);
+            let (m, out) = self.measure(t, &x);
             if until_update == 0 || per_stage {
-                u = self.controller.current_ma(&input);
+                u = self.controller.output(&x.1, &m);
                 until_update = substeps;
             }
             until_update -= 1;
-            observer.on_sample(step, &sample(&input, x[1], u, f_load))?;
+            let x_model = self
+                .controller
+                .reference_model_state(&x.1)
+                .unwrap_or(monitor);
+            observer.on_sample(step, &sample(&m, &out, u, x_model))?;
             if step == n {
                 break;
             }
-            x = self.step_with(k, t, &x, u);
-            limits.check(t + dt, &x, self.servo, dt)?;
+            x = self.step(t, &x, u);
+            if !own_model {
+                monitor = self.step_monitor(t, &monitor);
+            }
+            // A non-finite controller state shows in the current, and so in the plant's state.
+            self.plant.check(t + dt, &x.0, dt)?;
+        }
+        observer.on_finish()?;
+        Ok(FinalState {
+            t_s: n as f64 * dt,
+            x: x.0,
+        })
+    }
+}
+
+impl<P: Plant, C: SampledController> Simulation<'_, P, C> {
+    /// Runs the discrete controller from the initial state over the grid: at each controller
+    /// instant it is given the measurement (t, r(t), v, dv/dt), its output is limited to the
+    /// valve's +-u_max and held over the period's RK4 steps. Samples k = 0..=N go to `observer`.
+    ///
+    /// A controller error abandons the run with it; a non-finite output is an error naming the
+    /// time. Held sampling only (a discrete controller has no per-stage reading).
+    pub fn run_sampled<O: Observer>(&mut self, observer: &mut O) -> Result<FinalState<P::State>> {
+        if self.timing.sampling == Sampling::PerStage {
+            return Err(Error::Inconsistent {
+                field: "simulation.sampling".into(),
+                message: "per_stage sampling needs a controller in continuous form; a sampled controller is held over its period".into(),
+            });
+        }
+        let meta = self.meta()?;
+        observer.on_start(&meta)?;
+        let dt = self.timing.dt_s;
+        let n = meta.n_steps;
+        let substeps = self.timing.controller_substeps;
+        let limit = self.plant.current_limit_ma();
+        let mut x = self.initial_state;
+        let mut monitor = [0.0; 2];
+        let mut u = 0.0;
+        let mut until_update = 0usize;
+        for step in 0..=n {
+            let t = step as f64 * dt;
+            let out = self.plant.outputs(t, &x);
+            let m = Measurement::new(t, self.reference.at(t), out.v_m_per_s, out.a_m_per_s2);
+            if until_update == 0 {
+                let raw = self.controller.sample(&m)?;
+                if !raw.is_finite() {
+                    return Err(Error::ControllerOutput { t_s: t, value: raw });
+                }
+                u = raw.clamp(-limit, limit);
+                until_update = substeps;
+            }
+            until_update -= 1;
+            observer.on_sample(step, &sample(&m, &out, u, monitor))?;
+            if step == n {
+                break;
+            }
+            let mut rhs = PlantRhs {
+                plant: self.plant,
+                input: self.plant.input(u),
+            };
+            x = rk4_step(&mut rhs, t, &x, dt);
+            monitor = self.step_monitor(t, &monitor);
+            self.plant.check(t + dt, &x, dt)?;
         }
         observer.on_finish()?;
         Ok(FinalState {
@@ -306,66 +406,88 @@ impl<'a, C: Controller> Simulation<'a, C> {
     }
 }
 
-/// The closed-loop right-hand side with the current held.
-struct Held<'s, 'a, C> {
-    sim: &'s Simulation<'a, C>,
-    k: &'s PlantCoefficients,
+// The right-hand sides as small structs whose `eval` is `#[inline(always)]`, so the four stages
+// of a step inline into one block (a closure's body is left to the optimiser's judgement, and
+// it measurably declined: 78 ns against 54 ns per AMFC step).
+
+/// The closed loop with the current held over the step.
+struct HeldRhs<'s, 'a, P: Plant, C> {
+    sim: &'s Simulation<'a, P, C>,
+    input: P::Input,
     u_ma: f64,
-    valve: HeldValve,
 }
 
-impl<C: Controller> Rhs<5> for Held<'_, '_, C> {
+impl<P: Plant, C: ContinuousController> Rhs<LoopState<P, C>> for HeldRhs<'_, '_, P, C> {
     #[inline(always)]
-    fn eval(&mut self, t_s: f64, x: &SimState) -> SimState {
-        self.sim
-            .derivative_held(self.k, t_s, x, self.u_ma, &self.valve)
+    fn eval(&mut self, t_s: f64, x: &LoopState<P, C>) -> LoopState<P, C> {
+        self.sim.derivative(t_s, x, &self.input, self.u_ma)
     }
 }
 
-/// The closed-loop right-hand side with the controller evaluated in every stage.
-struct PerStage<'s, 'a, C> {
-    sim: &'s Simulation<'a, C>,
-    k: &'s PlantCoefficients,
+/// The closed loop with the controller evaluated in every stage.
+struct PerStageRhs<'s, 'a, P: Plant, C> {
+    sim: &'s Simulation<'a, P, C>,
 }
 
-impl<C: Controller> Rhs<5> for PerStage<'_, '_, C> {
+impl<P: Plant, C: ContinuousController> Rhs<LoopState<P, C>> for PerStageRhs<'_, '_, P, C> {
     #[inline(always)]
-    fn eval(&mut self, t_s: f64, x: &SimState) -> SimState {
-        self.sim.derivative_per_stage(self.k, t_s, x)
+    fn eval(&mut self, t_s: f64, x: &LoopState<P, C>) -> LoopState<P, C> {
+        let (m, _) = self.sim.measure(t_s, x);
+        let u = self.sim.controller.output(&x.1, &m);
+        self.sim.derivative(t_s, x, &self.sim.plant.input(u), u)
+    }
+}
+
+/// The plant alone with its input held (a sampled controller's loop).
+struct PlantRhs<'p, P: Plant> {
+    plant: &'p P,
+    input: P::Input,
+}
+
+impl<P: Plant> Rhs<P::State> for PlantRhs<'_, P> {
+    #[inline(always)]
+    fn eval(&mut self, t_s: f64, x: &P::State) -> P::State {
+        self.plant.derivative(t_s, x, &self.input)
+    }
+}
+
+/// The reference model driven by r(t).
+struct ModelRhs<'r> {
+    model: amfc_control::ReferenceModel,
+    reference: &'r Reference,
+}
+
+impl Rhs<[f64; 2]> for ModelRhs<'_> {
+    #[inline(always)]
+    fn eval(&mut self, t_s: f64, x: &[f64; 2]) -> [f64; 2] {
+        self.model.derivative(x, self.reference.at(t_s))
     }
 }
 
 #[inline(always)]
-fn plant_state(x: &SimState) -> PlantState {
-    PlantState {
-        v_m_per_s: x[0],
-        p_l_pa: x[1],
-    }
-}
-
-#[inline(always)]
-fn sample(input: &ControlInput, p_l_pa: f64, u: f64, f_load_n: f64) -> Sample {
+fn sample(m: &Measurement, out: &PlantOutputs, u: f64, x_model: [f64; 2]) -> Sample {
     Sample {
-        t_s: input.t_s,
-        r_m_per_s: input.r_m_per_s,
-        v_model_m_per_s: input.x_m[0],
-        v_m_per_s: input.v_m_per_s,
-        a_m_per_s2: input.a_m_per_s2,
-        p_l_pa,
+        t_s: m.t_s,
+        r_m_per_s: m.r_m_per_s,
+        v_model_m_per_s: x_model[0],
+        v_m_per_s: out.v_m_per_s,
+        a_m_per_s2: out.a_m_per_s2,
+        p_l_pa: out.p_l_pa,
         i_ma: u,
-        f_load_n,
-        a_model_m_per_s2: input.x_m[1],
+        f_load_n: out.f_load_n,
+        a_model_m_per_s2: x_model[1],
     }
 }
 
 /// Runs the reference model alone on the grid (the "model" of the paper's figures): its samples
 /// carry the model's velocity and acceleration as v and a, with zero pressure, current and load.
+/// Returns the model's final state [v_m, dv_m/dt].
 pub fn simulate_model<O: Observer>(
     model: &ReferenceModel,
     reference: &Reference,
     timing: &Timing,
     observer: &mut O,
-) -> Result<FinalState> {
+) -> Result<FinalState<[f64; 2]>> {
     timing.validate()?;
     let dt = timing.dt_s;
     let n = timing.n_steps();
@@ -376,8 +498,9 @@ pub fn simulate_model<O: Observer>(
         current_limit_ma: None,
         samples_expected: n + 1,
     })?;
-    let mut x = Vector2::zeros();
-    let mut f = |t: f64, x: &Vector2<f64>| model.derivative(*x, reference.at(t));
+    let dynamics = model.dynamics();
+    let mut x = [0.0; 2];
+    let mut f = |t: f64, x: &[f64; 2]| dynamics.derivative(x, reference.at(t));
     for k in 0..=n {
         let t = k as f64 * dt;
         let sample = Sample {
@@ -397,93 +520,17 @@ pub fn simulate_model<O: Observer>(
     observer.on_finish()?;
     Ok(FinalState {
         t_s: n as f64 * dt,
-        x: SimState::new(x[0], 0.0, x[0], x[1], 0.0),
+        x,
     })
-}
-
-/// Bounds beyond which the state is a numerical blow-up, not physics.
-#[derive(Debug, Clone, Copy)]
-struct RunawayLimits {
-    v_m_per_s: f64,
-    p_l_pa: f64,
-}
-
-impl RunawayLimits {
-    fn new(servo: &Servo) -> Self {
-        let p = &servo.params;
-        // 100x the fastest free piston (full current, no load, drop 2 Ps) and 100x the supply.
-        let v_max = p.flow_gain * p.current_limit_ma * (2.0 * p.supply_pressure_pa).sqrt()
-            / p.piston_area_m2;
-        RunawayLimits {
-            v_m_per_s: 100.0 * v_max,
-            p_l_pa: 100.0 * p.supply_pressure_pa,
-        }
-    }
-
-    #[inline(always)]
-    fn check(&self, t_s: f64, x: &SimState, servo: &Servo, dt_s: f64) -> Result<()> {
-        let finite = x.iter().all(|v| v.is_finite());
-        if finite && x[0].abs() <= self.v_m_per_s && x[1].abs() <= self.p_l_pa {
-            return Ok(());
-        }
-        Err(self.diagnose(t_s, x, servo, dt_s))
-    }
-
-    #[cold]
-    fn diagnose(&self, t_s: f64, x: &SimState, servo: &Servo, dt_s: f64) -> Error {
-        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-            return Error::NonFinite {
-                t_s,
-                what: STATE_NAMES[i].into(),
-            };
-        }
-        let (what, value, limit) = if x[0].abs() > self.v_m_per_s {
-            (STATE_NAMES[0], x[0], self.v_m_per_s)
-        } else {
-            (STATE_NAMES[1], x[1], self.p_l_pa)
-        };
-        Error::Diverged {
-            t_s,
-            what: what.into(),
-            value,
-            limit,
-            suggested_dt_s: stable_dt_s(servo).min(dt_s / 2.0),
-        }
-    }
-}
-
-/// A time step that keeps RK4 stable on the plant linearised at rest and on the load's damping
-/// at the free velocity: |lambda| dt <= 1 for the fastest eigenvalue (RK4's stability region
-/// reaches about 2.8 along both axes), so it is a conservative suggestion.
-pub fn stable_dt_s(servo: &Servo) -> f64 {
-    let p = &servo.params;
-    let l = &servo.load;
-    let stiff = 4.0 * p.bulk_modulus_pa / p.total_volume_m3;
-    let k_e = p.leakage_m5_per_n_s
-        + p.flow_gain * p.current_limit_ma / (2.0 * p.supply_pressure_pa.sqrt());
-    // The fastest the piston can go with the valve fully open and no load (m/s).
-    let v_free = p.flow_gain * p.current_limit_ma * p.supply_pressure_pa.sqrt() / p.piston_area_m2;
-    let load_damping = l.exponent * (l.coefficient + l.amplitude) * v_free.powf(l.exponent - 1.0);
-    let b = p.viscous_damping_n_s_per_m + load_damping;
-    let a0 = stiff / p.mass_kg * (p.piston_area_m2.powi(2) + k_e * b);
-    let a1 = b / p.mass_kg + stiff * k_e;
-    // Roots of s^2 + a1 s + a0; the larger magnitude.
-    let disc = a1 * a1 - 4.0 * a0;
-    let fastest = if disc >= 0.0 {
-        0.5 * (a1 + disc.sqrt())
-    } else {
-        a0.sqrt()
-    };
-    1.0 / fastest
 }
 
 #[cfg(test)]
 #[allow(clippy::float_cmp)] // exact results (0, limits, copies) are compared exactly
 mod tests {
     use super::*;
-    use crate::control::{Pid, PidGains};
     use crate::observe::MemoryRecorder;
-    use crate::plant::{LoadLaw, ServoParams};
+    use crate::plant::{LoadLaw, Servo, ServoParams, ServoPlant};
+    use amfc_control::{Pid, PidGains};
 
     #[test]
     fn timing_is_validated() {
@@ -508,15 +555,16 @@ mod tests {
             ..ServoParams::paper()
         };
         let servo = Servo::new(params, LoadLaw::quadratic(4.9e6)).unwrap();
+        let plant = ServoPlant::new(&servo);
         let model = ReferenceModel::second_order(165.44, 0.72).unwrap();
         let reference = Reference::step(0.015);
-        let sim = Simulation {
-            servo: &servo,
-            model: &model,
-            reference: &reference,
-            controller: Pid::new(PidGains::paper(), 15.0).unwrap(),
-            timing: Timing::new(1e-3, 0.2).unwrap(),
-        };
+        let sim = Simulation::new(
+            &plant,
+            &model,
+            &reference,
+            Pid::new(PidGains::paper(), 15.0).unwrap(),
+            Timing::new(1e-3, 0.2).unwrap(),
+        );
         let err = sim.run(&mut MemoryRecorder::new()).unwrap_err();
         match &err {
             Error::Diverged {

@@ -8,8 +8,10 @@ use std::cell::Cell;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use amfc_core::control::{AmfcLaw, ContinuousController};
 use amfc_core::metrics::MetricsObserver;
 use amfc_core::observe::{Every, MemoryRecorder};
+use amfc_core::plant::ServoPlant;
 use amfc_core::scenario::{ControllerKind, Scenario};
 use amfc_core::sim::Simulation;
 
@@ -62,34 +64,62 @@ fn a_whole_run_allocates_only_the_recorder_buffer() {
     let scenario = Scenario::parse(&text, "fig4a", &[]).unwrap();
     // The counter itself works: one Vec is one allocation.
     assert_eq!(allocations_in(|| drop(std::hint::black_box(vec![1u8]))), 1);
+    let plant = scenario.plant();
+    let continuous = (
+        scenario.amfc(AmfcLaw::Linear).unwrap(),
+        scenario.pid_law().unwrap(),
+    );
+    assert_no_allocation("amfc", &scenario, &plant, continuous.0);
+    assert_no_allocation("pid", &scenario, &plant, continuous.1);
+    // The discrete controllers, sampled: no allocation either.
     for kind in [ControllerKind::Amfc, ControllerKind::Pid] {
-        let controller = scenario.controller(kind).unwrap().unwrap();
-        let sim = Simulation {
-            servo: &scenario.servo,
-            model: &scenario.model,
-            reference: &scenario.reference,
-            controller,
-            timing: scenario.timing,
-        };
-        // Metrics alone: nothing at all.
+        let mut controller = scenario.controller(kind).unwrap().unwrap();
+        let mut sim = Simulation::new(
+            &plant,
+            &scenario.model,
+            &scenario.reference,
+            &mut controller,
+            scenario.timing,
+        );
         let mut metrics = MetricsObserver::new();
         let during = allocations_in(|| {
-            sim.run(&mut metrics).unwrap();
+            sim.run_sampled(&mut metrics).unwrap();
         });
-        assert_eq!(
-            during, 0,
-            "{kind}: {during} allocations in a run scored online"
-        );
-        assert!(metrics.metrics().is_some());
-        // A decimated recorder: exactly one allocation, its buffer reserved in on_start.
-        let mut recorder = (
-            MetricsObserver::new(),
-            Every::new(10, MemoryRecorder::new()),
-        );
-        let during = allocations_in(|| {
-            sim.run(&mut recorder).unwrap();
-        });
-        assert_eq!(during, 1, "{kind}: {during} allocations with a recorder");
-        assert_eq!(recorder.1.inner().samples.len(), 401);
+        assert_eq!(during, 0, "sampled {kind}: {during} allocations");
     }
+}
+
+fn assert_no_allocation<C: ContinuousController + Copy>(
+    kind: &str,
+    scenario: &Scenario,
+    plant: &ServoPlant,
+    controller: C,
+) {
+    let sim = Simulation::new(
+        plant,
+        &scenario.model,
+        &scenario.reference,
+        controller,
+        scenario.timing,
+    );
+    // Metrics alone: nothing at all.
+    let mut metrics = MetricsObserver::new();
+    let during = allocations_in(|| {
+        sim.run(&mut metrics).unwrap();
+    });
+    assert_eq!(
+        during, 0,
+        "{kind}: {during} allocations in a run scored online"
+    );
+    assert!(metrics.metrics().is_some());
+    // A decimated recorder: exactly one allocation, its buffer reserved in on_start.
+    let mut recorder = (
+        MetricsObserver::new(),
+        Every::new(10, MemoryRecorder::new()),
+    );
+    let during = allocations_in(|| {
+        sim.run(&mut recorder).unwrap();
+    });
+    assert_eq!(during, 1, "{kind}: {during} allocations with a recorder");
+    assert_eq!(recorder.1.inner().samples.len(), 401);
 }

@@ -1,5 +1,6 @@
 //! The valve-controlled cylinder of Yun & Cho (1988), eqns 1-4 and 45: [`ServoParams`], [`LoadLaw`]
-//! and the nonlinear right-hand side [`Servo::derivatives`].
+//! and the nonlinear right-hand side [`Servo::derivatives`], written once over [`Real`] in
+//! [`PlantCoefficients`] (f64 for one run, SIMD lanes for many).
 //!
 //! State (v, P_l): piston velocity v (m/s, the paper's "x dot") and load pressure P_l (Pa).
 //!
@@ -10,6 +11,8 @@
 //! F_l = C(t) sgn(v) |v|^n,  C(t) = C0 + C1 sin(2 pi f t)             (45)
 //! ```
 //! `ssqrt(x) = sgn(x) sqrt(|x|)`: when the valve's pressure drop reverses, so does the flow.
+
+use amfc_control::Real;
 
 use crate::error::{check_non_negative, check_positive, Result};
 
@@ -82,49 +85,37 @@ impl ServoParams {
     /// Valve load flow Q_l (m^3/s) of eqn 1 at current `i_ma` (clamped to +-i_max) and load pressure `p_l_pa`.
     #[inline]
     pub fn load_flow_m3_per_s(&self, i_ma: f64, p_l_pa: f64) -> f64 {
-        let i = i_ma.clamp(-self.current_limit_ma, self.current_limit_ma);
-        let drop = self.supply_pressure_pa - sign(i) * p_l_pa;
-        self.flow_gain * i * signed_sqrt(drop)
+        PlantCoefficients::new(self, &LoadLaw::quadratic(0.0)).load_flow_m3_per_s(i_ma, p_l_pa)
     }
 }
 
 /// `sgn(x)` with `sgn(0) = 0` (unlike `f64::signum`, which gives 1 at +0).
 #[inline]
 pub fn sign(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
+    Real::sign(x)
 }
 
 /// `sgn(x) sqrt(|x|)`: the orifice law's root that reverses the flow with the pressure drop.
 #[inline]
 pub fn signed_sqrt(x: f64) -> f64 {
-    if x >= 0.0 {
-        x.sqrt()
-    } else {
-        -(-x).sqrt()
-    }
+    Real::signed_sqrt(x)
 }
 
 /// The load force law of eqn 45: F_l = C(t) sgn(v) |v|^n, opposing the motion,
 /// with a coefficient C(t) = C0 + C1 sin(2 pi f t).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LoadLaw {
+pub struct LoadLaw<T = f64> {
     /// Mean coefficient C0 (N/(m/s)^n); the paper's 4.9e6 at n = 2 is N s^2/m^2. `>= 0`.
-    pub coefficient: f64,
+    pub coefficient: T,
     /// Exponent n of |v| (dimensionless); the paper's 2. `> 0`.
-    pub exponent: f64,
+    pub exponent: T,
     /// Amplitude C1 of the coefficient's sinusoidal part (N/(m/s)^n); `>= 0`, at most C0 keeps C(t) >= 0.
-    pub amplitude: f64,
+    pub amplitude: T,
     /// Frequency f of the coefficient's sinusoidal part (Hz); `>= 0`. The paper's Fig. 5 uses 20 Hz.
-    pub frequency_hz: f64,
+    pub frequency_hz: T,
 }
 
-impl LoadLaw {
+impl LoadLaw<f64> {
     /// A constant coefficient `coefficient` with the paper's exponent n = 2.
     pub const fn quadratic(coefficient: f64) -> Self {
         LoadLaw {
@@ -144,47 +135,65 @@ impl LoadLaw {
         Ok(())
     }
 
-    /// C(t) (N/(m/s)^n).
-    #[inline]
-    pub fn coefficient_at(&self, t_s: f64) -> f64 {
-        if self.amplitude == 0.0 {
-            self.coefficient
-        } else {
-            self.coefficient
-                + self.amplitude * (2.0 * std::f64::consts::PI * self.frequency_hz * t_s).sin()
+    /// The same law in every lane of `T`.
+    pub fn splat<T: Real>(&self) -> LoadLaw<T> {
+        LoadLaw {
+            coefficient: T::splat(self.coefficient),
+            exponent: T::splat(self.exponent),
+            amplitude: T::splat(self.amplitude),
+            frequency_hz: T::splat(self.frequency_hz),
         }
+    }
+}
+
+impl<T: Real> LoadLaw<T> {
+    /// C(t) (N/(m/s)^n).
+    #[inline(always)]
+    pub fn coefficient_at(&self, t_s: f64) -> T {
+        let two_pi = T::splat(2.0 * core::f64::consts::PI);
+        T::choose(
+            self.amplitude.eq(T::splat(0.0)),
+            || self.coefficient,
+            || {
+                self.coefficient
+                    + self.amplitude * (two_pi * self.frequency_hz * T::splat(t_s)).sin()
+            },
+        )
     }
 
     /// F_l (N) at velocity `v_m_per_s` for the coefficient `c` (from [`LoadLaw::coefficient_at`]).
-    #[inline]
-    pub fn force_with_coefficient_n(&self, c: f64, v_m_per_s: f64) -> f64 {
-        if v_m_per_s == 0.0 {
-            return 0.0;
-        }
-        // Exact match on purpose: n = 2 (the paper's) takes a multiply instead of powf.
-        #[allow(clippy::float_cmp)]
-        let magnitude = if self.exponent == 2.0 {
-            v_m_per_s * v_m_per_s
-        } else {
-            v_m_per_s.abs().powf(self.exponent)
-        };
-        c * sign(v_m_per_s) * magnitude
+    #[inline(always)]
+    pub fn force_with_coefficient_n(&self, c: T, v_m_per_s: T) -> T {
+        let zero = T::splat(0.0);
+        T::choose(
+            v_m_per_s.eq(zero),
+            || zero,
+            || {
+                // n = 2 (the paper's) takes a multiply instead of powf.
+                let magnitude = T::choose(
+                    self.exponent.eq(T::splat(2.0)),
+                    || v_m_per_s * v_m_per_s,
+                    || v_m_per_s.abs().powf(self.exponent),
+                );
+                c * v_m_per_s.sign() * magnitude
+            },
+        )
     }
 
     /// F_l (N) at time `t_s` and velocity `v_m_per_s`.
-    #[inline]
-    pub fn force_n(&self, t_s: f64, v_m_per_s: f64) -> f64 {
+    #[inline(always)]
+    pub fn force_n(&self, t_s: f64, v_m_per_s: T) -> T {
         self.force_with_coefficient_n(self.coefficient_at(t_s), v_m_per_s)
     }
 }
 
 /// Plant state: piston velocity and load pressure.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct PlantState {
+pub struct PlantState<T = f64> {
     /// Piston velocity v (m/s).
-    pub v_m_per_s: f64,
+    pub v_m_per_s: T,
     /// Load pressure P_l (Pa).
-    pub p_l_pa: f64,
+    pub p_l_pa: T,
 }
 
 /// The servo: its parameters and the load that acts on it.
@@ -226,13 +235,7 @@ impl Servo {
     /// The right-hand side's constants, folded once (1/M, 4 beta / V_t) for the step loop.
     #[inline]
     pub fn coefficients(&self) -> PlantCoefficients {
-        let p = &self.params;
-        PlantCoefficients {
-            params: *p,
-            load: self.load,
-            inv_mass_per_kg: 1.0 / p.mass_kg,
-            stiffness_pa_per_m3: 4.0 * p.bulk_modulus_pa / p.total_volume_m3,
-        }
+        PlantCoefficients::new(&self.params, &self.load)
     }
 
     /// Stored energy E = M v^2 / 2 + V_t P_l^2 / (8 beta) (J): kinetic plus compressed oil.
@@ -244,64 +247,107 @@ impl Servo {
     }
 }
 
-/// The plant's right-hand side with its constants folded: what [`Servo::derivatives`] computes,
-/// split so the simulation can reuse the load force between the measurement and the stages.
+/// The plant's right-hand side with its constants folded, over [`Real`]: what
+/// [`Servo::derivatives`] computes, split so the simulation can reuse the load force between the
+/// measurement and the stages. One value per lane for SIMD lanes ([`PlantCoefficients::gather`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PlantCoefficients {
-    /// The parameters.
-    pub params: ServoParams,
+pub struct PlantCoefficients<T = f64> {
+    /// Piston area A (m^2).
+    pub piston_area_m2: T,
+    /// Viscous damping B (N s/m).
+    pub viscous_damping_n_s_per_m: T,
+    /// Leakage C_t (m^5/(N s)).
+    pub leakage_m5_per_n_s: T,
+    /// Valve flow gain K_i (m^4/(s mA sqrt(N))).
+    pub flow_gain: T,
+    /// Current limit i_max (mA).
+    pub current_limit_ma: T,
+    /// Supply pressure Ps (Pa).
+    pub supply_pressure_pa: T,
     /// The load law.
-    pub load: LoadLaw,
+    pub load: LoadLaw<T>,
     /// 1 / M (1/kg).
-    pub inv_mass_per_kg: f64,
+    pub inv_mass_per_kg: T,
     /// 4 beta / V_t (Pa/m^3).
-    pub stiffness_pa_per_m3: f64,
+    pub stiffness_pa_per_m3: T,
 }
 
-impl PlantCoefficients {
+impl PlantCoefficients<f64> {
+    /// The folded constants of `params` and `load`.
+    pub fn new(params: &ServoParams, load: &LoadLaw) -> Self {
+        PlantCoefficients {
+            piston_area_m2: params.piston_area_m2,
+            viscous_damping_n_s_per_m: params.viscous_damping_n_s_per_m,
+            leakage_m5_per_n_s: params.leakage_m5_per_n_s,
+            flow_gain: params.flow_gain,
+            current_limit_ma: params.current_limit_ma,
+            supply_pressure_pa: params.supply_pressure_pa,
+            load: *load,
+            inv_mass_per_kg: 1.0 / params.mass_kg,
+            stiffness_pa_per_m3: 4.0 * params.bulk_modulus_pa / params.total_volume_m3,
+        }
+    }
+}
+
+impl<T: Real> PlantCoefficients<T> {
+    /// One lane type from one set of constants per lane: lane `i` of every field is `lane(i)`'s.
+    pub fn gather(lane: impl Fn(usize) -> PlantCoefficients<f64>) -> Self {
+        let field = |f: &dyn Fn(&PlantCoefficients<f64>) -> f64| T::from_fn(|i| f(&lane(i)));
+        PlantCoefficients {
+            piston_area_m2: field(&|k| k.piston_area_m2),
+            viscous_damping_n_s_per_m: field(&|k| k.viscous_damping_n_s_per_m),
+            leakage_m5_per_n_s: field(&|k| k.leakage_m5_per_n_s),
+            flow_gain: field(&|k| k.flow_gain),
+            current_limit_ma: field(&|k| k.current_limit_ma),
+            supply_pressure_pa: field(&|k| k.supply_pressure_pa),
+            load: LoadLaw {
+                coefficient: field(&|k| k.load.coefficient),
+                exponent: field(&|k| k.load.exponent),
+                amplitude: field(&|k| k.load.amplitude),
+                frequency_hz: field(&|k| k.load.frequency_hz),
+            },
+            inv_mass_per_kg: field(&|k| k.inv_mass_per_kg),
+            stiffness_pa_per_m3: field(&|k| k.stiffness_pa_per_m3),
+        }
+    }
+
     /// F_l(t, v) (N).
     #[inline(always)]
-    pub fn load_force_n(&self, t_s: f64, v_m_per_s: f64) -> f64 {
+    pub fn load_force_n(&self, t_s: f64, v_m_per_s: T) -> T {
         self.load.force_n(t_s, v_m_per_s)
     }
 
     /// dv/dt = (A P_l - B v - F_l) / M (m/s^2), for the load force `f_load_n`.
     #[inline(always)]
-    pub fn acceleration_m_per_s2(&self, x: PlantState, f_load_n: f64) -> f64 {
-        let p = &self.params;
-        (p.piston_area_m2 * x.p_l_pa - p.viscous_damping_n_s_per_m * x.v_m_per_s - f_load_n)
+    pub fn acceleration_m_per_s2(&self, x: PlantState<T>, f_load_n: T) -> T {
+        (self.piston_area_m2 * x.p_l_pa - self.viscous_damping_n_s_per_m * x.v_m_per_s - f_load_n)
             * self.inv_mass_per_kg
+    }
+
+    /// Valve load flow Q_l (m^3/s) of eqn 1 at current `i_ma` (clamped to +-i_max) and load
+    /// pressure `p_l_pa`.
+    #[inline(always)]
+    pub fn load_flow_m3_per_s(&self, i_ma: T, p_l_pa: T) -> T {
+        let i = i_ma.clamp(-self.current_limit_ma, self.current_limit_ma);
+        let drop = self.supply_pressure_pa - i.sign() * p_l_pa;
+        self.flow_gain * i * drop.signed_sqrt()
     }
 
     /// dP_l/dt = (4 beta / V_t) (Q_l(i, P_l) - A v - C_t P_l) (Pa/s).
     #[inline(always)]
-    pub fn pressure_rate_pa_per_s(&self, x: PlantState, i_ma: f64) -> f64 {
-        let p = &self.params;
-        let q_l = p.load_flow_m3_per_s(i_ma, x.p_l_pa);
+    pub fn pressure_rate_pa_per_s(&self, x: PlantState<T>, i_ma: T) -> T {
+        let q_l = self.load_flow_m3_per_s(i_ma, x.p_l_pa);
         self.stiffness_pa_per_m3
-            * (q_l - p.piston_area_m2 * x.v_m_per_s - p.leakage_m5_per_n_s * x.p_l_pa)
+            * (q_l - self.piston_area_m2 * x.v_m_per_s - self.leakage_m5_per_n_s * x.p_l_pa)
     }
-}
 
-/// The valve's terms while a current is held over a step: sgn(i) and (4 beta / V_t) K_i i, so a
-/// stage's dP_l/dt costs one square root and three multiply-adds.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct HeldValve {
-    /// sgn(i) of the clamped current.
-    pub sign_i: f64,
-    /// (4 beta / V_t) K_i i (Pa/(s sqrt(Pa))).
-    pub gain: f64,
-}
-
-impl PlantCoefficients {
     /// The valve terms of current `i_ma` (clamped to +-i_max).
     #[inline(always)]
-    pub fn held_valve(&self, i_ma: f64) -> HeldValve {
-        let p = &self.params;
-        let i = i_ma.clamp(-p.current_limit_ma, p.current_limit_ma);
+    pub fn held_valve(&self, i_ma: T) -> HeldValve<T> {
+        let i = i_ma.clamp(-self.current_limit_ma, self.current_limit_ma);
         HeldValve {
-            sign_i: sign(i),
-            gain: self.stiffness_pa_per_m3 * p.flow_gain * i,
+            sign_i: i.sign(),
+            gain: self.stiffness_pa_per_m3 * self.flow_gain * i,
         }
     }
 
@@ -309,12 +355,21 @@ impl PlantCoefficients {
     /// [`PlantCoefficients::pressure_rate_pa_per_s`], grouped so the square root is the only
     /// long operation on the pressure's dependency chain (rounding may differ in the last bit).
     #[inline(always)]
-    pub fn pressure_rate_held_pa_per_s(&self, x: PlantState, valve: &HeldValve) -> f64 {
-        let p = &self.params;
-        let root = signed_sqrt(p.supply_pressure_pa - valve.sign_i * x.p_l_pa);
-        let losses = p.piston_area_m2 * x.v_m_per_s + p.leakage_m5_per_n_s * x.p_l_pa;
+    pub fn pressure_rate_held_pa_per_s(&self, x: PlantState<T>, valve: &HeldValve<T>) -> T {
+        let root = (self.supply_pressure_pa - valve.sign_i * x.p_l_pa).signed_sqrt();
+        let losses = self.piston_area_m2 * x.v_m_per_s + self.leakage_m5_per_n_s * x.p_l_pa;
         valve.gain * root - self.stiffness_pa_per_m3 * losses
     }
+}
+
+/// The valve's terms while a current is held over a step: sgn(i) and (4 beta / V_t) K_i i, so a
+/// stage's dP_l/dt costs one square root and three multiply-adds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeldValve<T = f64> {
+    /// sgn(i) of the clamped current.
+    pub sign_i: T,
+    /// (4 beta / V_t) K_i i (Pa/(s sqrt(Pa))).
+    pub gain: T,
 }
 
 #[cfg(test)]

@@ -8,13 +8,18 @@ use amfc_core::metrics::Metrics;
 use amfc_core::observe::{MemoryRecorder, Sample};
 use amfc_core::scenario::{ControllerKind, Override, Scenario};
 
-fn repo() -> PathBuf {
+pub(crate) fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-fn load(name: &str, overrides: &[&str]) -> Scenario {
+/// The text of `scenarios/<name>.toml`.
+pub(crate) fn load_text(name: &str) -> String {
     let path = repo().join("scenarios").join(format!("{name}.toml"));
-    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::read_to_string(&path).unwrap()
+}
+
+fn load(name: &str, overrides: &[&str]) -> Scenario {
+    let text = load_text(name);
     let o: Vec<Override> = overrides
         .iter()
         .map(|s| Override::parse(s).unwrap())

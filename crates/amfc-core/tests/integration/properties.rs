@@ -6,13 +6,12 @@ use amfc_core::control::{Pid, PidGains};
 use amfc_core::linearize::linearize;
 use amfc_core::model::ReferenceModel;
 use amfc_core::observe::MemoryRecorder;
-use amfc_core::plant::{LoadLaw, PlantState, Servo, ServoParams};
+use amfc_core::plant::{LoadLaw, PlantState, Servo, ServoParams, ServoPlant};
 use amfc_core::reference::Reference;
 use amfc_core::rk4::rk4_step;
 use amfc_core::scenario::{ControllerKind, Override, Scenario};
 use amfc_core::sim::{Simulation, Timing};
 use amfc_core::Error;
-use nalgebra::Vector2;
 use proptest::prelude::*;
 
 /// Each parameter of the paper's servo scaled by a factor in [1/3, 3] (log-uniform).
@@ -127,15 +126,15 @@ proptest! {
         prop_assert!(de_dt <= 1e-9 * (params.mass_kg * v0 * dv.abs()).abs().max(1e-12));
         prop_assert!((de_dt - expected).abs() <= 1e-9 * expected.abs().max(1e-9), "{de_dt} vs {expected}");
 
-        let mut f = |t: f64, s: &Vector2<f64>| {
+        let mut f = |t: f64, s: &[f64; 2]| {
             let (a, b) = servo.derivatives(t, PlantState { v_m_per_s: s[0], p_l_pa: s[1] }, 0.0);
-            Vector2::new(a, b)
+            [a, b]
         };
         // The load's damping n C |v|^(n-1) at the largest speed the energy allows sets the step.
         let v_max = (2.0 * servo.stored_energy_j(x) / params.mass_kg).sqrt();
         let load_rate = load.exponent * (load.coefficient + load.amplitude) * v_max.powf(load.exponent - 1.0) / params.mass_kg;
         let dt = 0.25 * amfc_core::sim::stable_dt_s(&servo).min(1.0 / load_rate.max(1e-30));
-        let mut s = Vector2::new(v0, p0);
+        let mut s = [v0, p0];
         let mut energy = servo.stored_energy_j(x);
         for k in 0..2000 {
             s = rk4_step(&mut f, k as f64 * dt, &s, dt);
@@ -223,11 +222,12 @@ fn pressure_beyond_supply_reverses_the_flow() {
         amplitude_m_per_s: 0.04,
         frequency_hz: 1.0,
     };
-    let sim = Simulation {
-        servo: &servo,
-        model: &model,
-        reference: &reference,
-        controller: Pid::new(
+    let plant = ServoPlant::new(&servo);
+    let sim = Simulation::new(
+        &plant,
+        &model,
+        &reference,
+        Pid::new(
             PidGains {
                 kp: 1e5,
                 ki: 0.0,
@@ -236,8 +236,8 @@ fn pressure_beyond_supply_reverses_the_flow() {
             15.0,
         )
         .unwrap(),
-        timing: Timing::new(5e-5, 1.0).unwrap(),
-    };
+        Timing::new(5e-5, 1.0).unwrap(),
+    );
     let mut rec = MemoryRecorder::new();
     sim.run(&mut rec).unwrap();
     assert!(rec
