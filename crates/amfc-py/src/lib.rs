@@ -12,6 +12,7 @@
 //! | `amfc.design(scenario)` | [`report::design`] over [`amfc_core::design::AmfcDesign`] |
 //! | `amfc.linearize(scenario, velocity_m_per_s)` | [`report::linearize`] |
 //! | `amfc.lyap(A, Q)` | [`report::lyap`] over [`amfc_core::lyap::lyap`] |
+//! | `amfc.AmfcController`, `amfc.PidController` | [`controller::PyAmfcController`], [`controller::PyPidController`] over amfc-control's discrete controllers |
 //! | `amfc.Sweep`, `sweep.run_cases(indices)` | [`sweep::PySweep`] over [`amfc_core::sweep::Sweep`] |
 //! | `amfc.ScenarioError`, `amfc.SimulationError` | [`CoreError`], the one mapping of [`amfc_core::Error`] |
 //! | `amfc.DesignWarning` | [`DesignWarning`], each of [`amfc_core::design::AmfcDesign::warnings`] |
@@ -24,6 +25,7 @@ use amfc_core::Error;
 use pyo3::exceptions::{PyRuntimeError, PyUserWarning, PyValueError};
 use pyo3::prelude::*;
 
+pub mod controller;
 pub mod report;
 pub mod run;
 pub mod scenario;
@@ -70,7 +72,7 @@ pub struct CoreError {
     /// The scenario's origin, or None for an error about a plain argument.
     pub origin: Option<String>,
     /// The controller whose run failed, if it was a run.
-    pub controller: Option<&'static str>,
+    pub controller: Option<String>,
 }
 
 impl From<CoreError> for PyErr {
@@ -97,7 +99,7 @@ pub trait IntoPyResult<T> {
     /// An error about the scenario from `origin`.
     fn py_at(self, origin: &str) -> PyResult<T>;
     /// An error in the run of `controller` on the scenario from `origin`.
-    fn py_run(self, origin: &str, controller: &'static str) -> PyResult<T>;
+    fn py_run(self, origin: &str, controller: &str) -> PyResult<T>;
 }
 
 impl<T> IntoPyResult<T> for amfc_core::Result<T> {
@@ -119,12 +121,12 @@ impl<T> IntoPyResult<T> for amfc_core::Result<T> {
             })
         })
     }
-    fn py_run(self, origin: &str, controller: &'static str) -> PyResult<T> {
+    fn py_run(self, origin: &str, controller: &str) -> PyResult<T> {
         self.map_err(|error| {
             PyErr::from(CoreError {
                 error,
                 origin: Some(origin.to_string()),
-                controller: Some(controller),
+                controller: Some(controller.to_string()),
             })
         })
     }
@@ -155,6 +157,8 @@ fn _amfc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scenario::PyScenario>()?;
     m.add_class::<run::PyRun>()?;
     m.add_class::<sweep::PySweep>()?;
+    m.add_class::<controller::PyAmfcController>()?;
+    m.add_class::<controller::PyPidController>()?;
     m.add_function(wrap_pyfunction!(run::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(report::design, m)?)?;
     m.add_function(wrap_pyfunction!(report::linearize, m)?)?;
@@ -170,7 +174,7 @@ mod tests {
         let e = PyErr::from(CoreError {
             error: err,
             origin: origin.map(str::to_string),
-            controller: Some("pid"),
+            controller: Some("pid".into()),
         });
         let name = e.get_type(py).name().unwrap().to_string();
         (name, e.value(py).to_string())

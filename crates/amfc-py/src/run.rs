@@ -13,6 +13,7 @@ use pyo3::exceptions::{PyImportError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
+use crate::controller::PyControllerAdapter;
 use crate::scenario::{py_repr, PyScenario};
 use crate::{no_panic, DesignWarning, IntoPyResult};
 
@@ -36,7 +37,7 @@ const SIGNAL_CHECK_EVERY: usize = 1 << 14;
 #[pyclass(module = "amfc", name = "Run", frozen)]
 pub struct PyRun {
     scenario: String,
-    controller: ControllerKind,
+    controller: String,
     metrics: Metrics,
     columns: Vec<Py<PyArray1<f64>>>,
     len: usize,
@@ -63,10 +64,11 @@ impl PyRun {
         &self.scenario
     }
 
-    /// The controller that was run (``"amfc"``, ``"pid"``, ``"model"``, ...).
+    /// The controller that was run (``"amfc"``, ``"pid"``, ``"model"``, ...); for a Python
+    /// controller, its class name (a function's ``__name__``).
     #[getter]
-    fn controller(&self) -> &'static str {
-        self.controller.name()
+    fn controller(&self) -> &str {
+        &self.controller
     }
 
     /// The run's metrics, with the keys of the command line's ``--json``; a metric that does not
@@ -178,7 +180,7 @@ impl PyRun {
         Ok(format!(
             "Run(scenario={}, controller={}, samples={})",
             py_repr(py, &self.scenario)?,
-            py_repr(py, self.controller.name())?,
+            py_repr(py, &self.controller)?,
             self.len
         ))
     }
@@ -220,20 +222,27 @@ fn warn_design(py: Python<'_>, s: &PyScenario) -> PyResult<()> {
 /// Simulates one controller on a scenario.
 ///
 /// The run uses the scenario's plant, load, reference and time grid, exactly as
-/// ``amfc run`` does; the GIL is released while it runs, so runs in threads go in parallel.
+/// ``amfc run`` does. A built-in controller (a name) runs with the GIL released, so runs in
+/// threads go in parallel.
 ///
 /// Parameters
 /// ----------
 /// scenario : Scenario
 ///     The scenario to run.
-/// controller : str, default "amfc"
+/// controller : str or object, default "amfc"
 ///     One of ``"model"`` (the reference model's own response), ``"amfc"``, ``"hgmfc"``,
-///     ``"pid"`` or ``"open_loop"``; it need not be among ``scenario.controllers``.
+///     ``"pid"`` or ``"open_loop"`` (it need not be among ``scenario.controllers``); or your own
+///     controller: any object with a method ``update(t_s, r_m_per_s, v_m_per_s, a_m_per_s2)``
+///     returning the valve current in mA (an :class:`AmfcController` or :class:`PidController`
+///     among them), or a callable with those arguments. It is called once per controller
+///     period with the time, the command and the measured velocity and acceleration; its return
+///     value is limited to the valve's ``plant.current_limit_ma`` and held over the period.
 ///
 /// Returns
 /// -------
 /// Run
-///     The recorded arrays (``run.t_s``, ``run.v_m_per_s``, ...) and ``run.metrics``.
+///     The recorded arrays (``run.t_s``, ``run.v_m_per_s``, ...) and ``run.metrics``;
+///     ``run.controller`` is the name, or your controller's class name.
 ///
 /// Warns
 /// -----
@@ -245,9 +254,15 @@ fn warn_design(py: Python<'_>, s: &PyScenario) -> PyResult<()> {
 /// Raises
 /// ------
 /// ScenarioError
-///     For an unknown controller, or a design that the controller cannot use.
+///     For an unknown controller name, or a design that the controller cannot use.
 /// SimulationError
-///     When the run diverges or its state becomes non-finite.
+///     When the run diverges or its state becomes non-finite, or your controller returns NaN or
+///     an infinite current (the message names the time).
+/// TypeError
+///     When your controller returns something that is not a number (the message names the time
+///     and the value), or ``controller`` is neither a name nor a controller.
+/// Exception
+///     Whatever your controller raises comes out as itself; the run is abandoned.
 ///
 /// Examples
 /// --------
@@ -258,14 +273,24 @@ fn warn_design(py: Python<'_>, s: &PyScenario) -> PyResult<()> {
 /// 0.0145649
 /// >>> [amfc.simulate(s, c).controller for c in s.controllers]
 /// ['model', 'amfc', 'pid']
+/// >>> own = amfc.simulate(s, controller=amfc.AmfcController.from_scenario(s))
+/// >>> own.controller, round(own.metrics["final_velocity_m_per_s"], 7)
+/// ('AmfcController', 0.0145649)
 #[pyfunction]
-#[pyo3(signature = (scenario, controller = "amfc"))]
+#[pyo3(signature = (scenario, controller = None))]
 pub fn simulate(
     py: Python<'_>,
     scenario: &Bound<'_, PyScenario>,
-    controller: &str,
+    controller: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyRun> {
-    let kind: ControllerKind = controller.parse::<ControllerKind>().py()?;
+    let name = match controller {
+        None => "amfc".to_string(),
+        Some(obj) => match obj.extract::<String>() {
+            Ok(name) => name,
+            Err(_) => return simulate_python(py, scenario.get(), obj),
+        },
+    };
+    let kind: ControllerKind = name.parse::<ControllerKind>().py()?;
     let s = scenario.get();
     if matches!(kind, ControllerKind::Amfc | ControllerKind::Hgmfc) {
         warn_design(py, s)?;
@@ -285,17 +310,55 @@ pub fn simulate(
         return Err(interrupt);
     }
     let result = result.py_run(&s.origin, kind.name())?;
-    let columns = (0..Sample::COLUMNS.len())
-        .map(|i| {
-            let column: Vec<f64> = samples.iter().map(|x| x.values()[i]).collect();
-            PyArray1::from_vec(py, column).unbind()
-        })
-        .collect();
-    Ok(PyRun {
-        scenario: s.inner.name.clone(),
-        controller: kind,
-        metrics: result.metrics,
-        columns,
-        len: samples.len(),
-    })
+    Ok(PyRun::new(
+        py,
+        s,
+        kind.name().to_string(),
+        result.metrics,
+        &samples,
+    ))
+}
+
+/// `simulate` with a Python controller, sampled with the GIL held.
+fn simulate_python(py: Python<'_>, s: &PyScenario, obj: &Bound<'_, PyAny>) -> PyResult<PyRun> {
+    let (mut adapter, name) = PyControllerAdapter::new(obj)?;
+    let mut observer = (
+        Every::new(s.inner.record_every, MemoryRecorder::new()),
+        SignalCheck::default(),
+    );
+    let result = no_panic(|| Ok(s.inner.simulate_with(&mut adapter, &mut observer)))?;
+    if let Some(raised) = adapter.raised.take() {
+        return Err(raised);
+    }
+    let (every, signal) = observer;
+    if let Some(interrupt) = signal.pending {
+        return Err(interrupt);
+    }
+    let metrics = result.py_run(&s.origin, &name)?;
+    let samples = every.into_inner().samples;
+    Ok(PyRun::new(py, s, name, metrics, &samples))
+}
+
+impl PyRun {
+    fn new(
+        py: Python<'_>,
+        s: &PyScenario,
+        controller: String,
+        metrics: Metrics,
+        samples: &[Sample],
+    ) -> Self {
+        let columns = (0..Sample::COLUMNS.len())
+            .map(|i| {
+                let column: Vec<f64> = samples.iter().map(|x| x.values()[i]).collect();
+                PyArray1::from_vec(py, column).unbind()
+            })
+            .collect();
+        PyRun {
+            scenario: s.inner.name.clone(),
+            controller,
+            metrics,
+            columns,
+            len: samples.len(),
+        }
+    }
 }

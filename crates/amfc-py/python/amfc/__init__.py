@@ -5,7 +5,11 @@ The same engine as the ``amfc`` command line, with numpy arrays in and out:
 - :class:`Scenario`: a validated TOML scenario (``Scenario.from_toml(path)``,
   ``Scenario.from_toml_str(text)``, ``scenario.with_overrides({...})``, ``scenario.to_toml()``).
 - :func:`simulate`: one controller's run, a :class:`Run` with one array per CSV column
-  (``run.t_s``, ``run.v_m_per_s``, ...), ``run.metrics`` and ``run.to_pandas()``.
+  (``run.t_s``, ``run.v_m_per_s``, ...), ``run.metrics`` and ``run.to_pandas()``; the
+  controller is a built-in one by name, or your own (any object with an ``update`` method, or
+  a callable).
+- :class:`AmfcController` and :class:`PidController`: the discrete controllers of a scenario,
+  with ``update``, ``output``, ``advance`` and ``reset``, for your own loop.
 - :func:`design`: the AMFC design report as a dict of floats and arrays.
 - :func:`linearize`: A_p, B_p and the linearised coefficients at a steady velocity.
 - :func:`lyap`: ``A X + X A^T + Q = 0`` (python-control's convention).
@@ -25,7 +29,9 @@ Examples
 """
 
 from amfc._amfc import (
+    AmfcController,
     DesignWarning,
+    PidController,
     Run,
     Scenario,
     ScenarioError,
@@ -40,7 +46,9 @@ from amfc._amfc import (
 from amfc._sweep import sweep
 
 __all__ = [
+    "AmfcController",
     "DesignWarning",
+    "PidController",
     "Run",
     "Scenario",
     "ScenarioError",

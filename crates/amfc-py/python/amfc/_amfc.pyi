@@ -1,13 +1,28 @@
 """Type stubs of the native module amfc._amfc (re-exported by amfc)."""
 
 import os
-from typing import Any, ClassVar, Dict, List, Mapping, Optional, Sequence, Tuple, Union, final
+from typing import (
+    Any,
+    Callable,
+    ClassVar,
+    Dict,
+    List,
+    Mapping,
+    Optional,
+    Protocol,
+    Sequence,
+    Tuple,
+    Union,
+    final,
+)
 
 import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "AmfcController",
     "DesignWarning",
+    "PidController",
     "Run",
     "Scenario",
     "ScenarioError",
@@ -119,7 +134,48 @@ class Sweep:
     def run_cases(self, indices: Sequence[int], jobs: int = 0) -> Dict[str, npt.NDArray[Any]]: ...
     def __reduce__(self) -> Tuple[Any, Tuple[str, str, str, str]]: ...
 
-def simulate(scenario: Scenario, controller: str = "amfc") -> Run: ...
+class _UpdatingController(Protocol):
+    def update(self, t_s: float, r_m_per_s: float, v_m_per_s: float, a_m_per_s2: float) -> float: ...
+
+_ControllerArg = Union[
+    str, _UpdatingController, Callable[[float, float, float, float], float], None
+]
+
+@final
+class AmfcController:
+    """The discrete AMFC (or HGMFC relay) of a scenario, for a user's own loop."""
+
+    @staticmethod
+    def from_scenario(scenario: Scenario, law: str = "linear") -> "AmfcController": ...
+    def update(self, t_s: float, r_m_per_s: float, v_m_per_s: float, a_m_per_s2: float) -> float: ...
+    def output(self, t_s: float, r_m_per_s: float, v_m_per_s: float, a_m_per_s2: float) -> float: ...
+    def advance(
+        self, t_s: float, r_m_per_s: float, v_m_per_s: float, a_m_per_s2: float, u_ma: float
+    ) -> None: ...
+    def reset(self) -> None: ...
+    @property
+    def model_state(self) -> Tuple[float, float]: ...
+    @property
+    def period_s(self) -> float: ...
+    @property
+    def law(self) -> str: ...
+
+@final
+class PidController:
+    """The discrete PID of a scenario (trapezoidal integral), for a user's own loop."""
+
+    @staticmethod
+    def from_scenario(scenario: Scenario) -> "PidController": ...
+    def update(self, t_s: float, r_m_per_s: float, v_m_per_s: float, a_m_per_s2: float) -> float: ...
+    def output(self, t_s: float, r_m_per_s: float, v_m_per_s: float, a_m_per_s2: float) -> float: ...
+    def advance(
+        self, t_s: float, r_m_per_s: float, v_m_per_s: float, a_m_per_s2: float, u_ma: float
+    ) -> None: ...
+    def reset(self) -> None: ...
+    @property
+    def integral_m(self) -> float: ...
+
+def simulate(scenario: Scenario, controller: _ControllerArg = None) -> Run: ...
 def design(scenario: Scenario) -> Dict[str, Any]: ...
 def linearize(scenario: Scenario, velocity_m_per_s: float) -> Dict[str, Any]: ...
 def lyap(A: npt.ArrayLike, Q: npt.ArrayLike) -> _FloatArray: ...
