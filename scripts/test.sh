@@ -9,6 +9,13 @@ root=$(pwd)
 echo "== cargo test --workspace"
 cargo test --workspace
 
+echo "== amfc-control builds without std, and no dependency brings std in"
+cargo build -p amfc-control --no-default-features
+if cargo tree -p amfc-control --no-default-features -e features | grep -q 'feature "std"'; then
+    echo 'amfc-control: a dependency turns on feature "std"' >&2
+    exit 1
+fi
+
 echo "== building the amfc binary for the end-to-end tests"
 cargo build -p amfc-cli --release
 export AMFC_BIN="$root/target/release/amfc"
