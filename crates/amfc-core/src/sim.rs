@@ -355,7 +355,8 @@ impl<P: Plant, C: SampledController> Simulation<'_, P, C> {
     /// valve's +-u_max and held over the period's RK4 steps. Samples k = 0..=N go to `observer`.
     ///
     /// A controller error abandons the run with it; a non-finite output is an error naming the
-    /// time. Held sampling only (a discrete controller has no per-stage reading).
+    /// time. Held sampling only (a discrete controller has no per-stage reading). The plant is
+    /// stepped by [`PlantStepper`], as it is on a wall clock and in an FMU.
     pub fn run_sampled<O: Observer>(&mut self, observer: &mut O) -> Result<FinalState<P::State>> {
         if self.timing.sampling == Sampling::PerStage {
             return Err(Error::Inconsistent {
@@ -365,44 +366,159 @@ impl<P: Plant, C: SampledController> Simulation<'_, P, C> {
         }
         let meta = self.meta()?;
         observer.on_start(&meta)?;
-        let dt = self.timing.dt_s;
         let n = meta.n_steps;
         let substeps = self.timing.controller_substeps;
-        let limit = self.plant.current_limit_ma();
-        let mut x = self.initial_state;
-        let mut monitor = [0.0; 2];
+        let mut stepper = PlantStepper::new(
+            self.plant,
+            self.model,
+            self.reference,
+            self.timing.dt_s,
+            self.initial_state,
+        );
         let mut u = 0.0;
         let mut until_update = 0usize;
         for step in 0..=n {
-            let t = step as f64 * dt;
-            let out = self.plant.outputs(t, &x);
-            let m = Measurement::new(t, self.reference.at(t), out.v_m_per_s, out.a_m_per_s2);
+            let m = stepper.measurement();
             if until_update == 0 {
-                let raw = self.controller.sample(&m)?;
-                if !raw.is_finite() {
-                    return Err(Error::ControllerOutput { t_s: t, value: raw });
-                }
-                u = raw.clamp(-limit, limit);
+                u = stepper.limit(m.t_s, self.controller.sample(&m)?)?;
                 until_update = substeps;
             }
             until_update -= 1;
-            observer.on_sample(step, &sample(&m, &out, u, monitor))?;
+            observer.on_sample(step, &stepper.sample(&m, u))?;
             if step == n {
                 break;
             }
-            let mut rhs = PlantRhs {
-                plant: self.plant,
-                input: self.plant.input(u),
-            };
-            x = rk4_step(&mut rhs, t, &x, dt);
-            monitor = self.step_monitor(t, &monitor);
-            self.plant.check(t + dt, &x, dt)?;
+            stepper.step(u)?;
         }
         observer.on_finish()?;
         Ok(FinalState {
-            t_s: n as f64 * dt,
-            x,
+            t_s: stepper.t_s(),
+            x: *stepper.state(),
         })
+    }
+}
+
+/// A plant on the simulation's time grid, stepped one RK4 step of dt at a time with the current
+/// held, beside the scenario's reference model (for the recorded model velocity): the loop
+/// body of [`Simulation::run_sampled`], for loops that are driven from outside (a wall clock,
+/// an FMU's `doStep`). Time is kept as a step count, t_k = k dt, as in every run.
+#[derive(Debug, Clone)]
+pub struct PlantStepper<'a, P: Plant> {
+    plant: &'a P,
+    model: amfc_control::ReferenceModel,
+    reference: &'a Reference,
+    dt_s: f64,
+    step: u64,
+    x: P::State,
+    monitor: [f64; 2],
+}
+
+impl<'a, P: Plant> PlantStepper<'a, P> {
+    /// `plant` at t = 0 in state `x0`, stepped by `dt_s`, the command `reference` and the model
+    /// `model` (at rest) beside it.
+    pub fn new(
+        plant: &'a P,
+        model: &ReferenceModel,
+        reference: &'a Reference,
+        dt_s: f64,
+        x0: P::State,
+    ) -> Self {
+        PlantStepper {
+            plant,
+            model: model.dynamics(),
+            reference,
+            dt_s,
+            step: 0,
+            x: x0,
+            monitor: [0.0; 2],
+        }
+    }
+
+    /// The time t_k = k dt (s).
+    #[inline(always)]
+    pub fn t_s(&self) -> f64 {
+        self.step as f64 * self.dt_s
+    }
+
+    /// Steps taken, k.
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+
+    /// The plant's state.
+    pub fn state(&self) -> &P::State {
+        &self.x
+    }
+
+    /// The reference model's state [v_m (m/s), dv_m/dt (m/s^2)].
+    pub fn model_state(&self) -> [f64; 2] {
+        self.monitor
+    }
+
+    /// Back to t = 0 with the plant in state `x0` and the model at rest.
+    pub fn reset(&mut self, x0: P::State) {
+        self.step = 0;
+        self.x = x0;
+        self.monitor = [0.0; 2];
+    }
+
+    /// Puts back a state saved from this stepper: step count, plant and model state.
+    pub fn restore(&mut self, step: u64, x: P::State, model_state: [f64; 2]) {
+        self.step = step;
+        self.x = x;
+        self.monitor = model_state;
+    }
+
+    /// What the sensors read now.
+    #[inline(always)]
+    pub fn outputs(&self) -> PlantOutputs {
+        self.plant.outputs(self.t_s(), &self.x)
+    }
+
+    /// The ideal sensors' measurement now: t, r(t), v and dv/dt.
+    #[inline(always)]
+    pub fn measurement(&self) -> Measurement {
+        let t = self.t_s();
+        let out = self.outputs();
+        Measurement::new(t, self.reference.at(t), out.v_m_per_s, out.a_m_per_s2)
+    }
+
+    /// A controller's output `raw_ma` at time `t_s` limited to the valve's +-u_max, or the
+    /// error of a non-finite one.
+    #[inline(always)]
+    pub fn limit(&self, t_s: f64, raw_ma: f64) -> Result<f64> {
+        if !raw_ma.is_finite() {
+            return Err(Error::ControllerOutput { t_s, value: raw_ma });
+        }
+        let limit = self.plant.current_limit_ma();
+        Ok(raw_ma.clamp(-limit, limit))
+    }
+
+    /// The sample recorded now, for measurement `m` and the applied current `u_ma`.
+    #[inline(always)]
+    pub fn sample(&self, m: &Measurement, u_ma: f64) -> Sample {
+        sample(m, &self.outputs(), u_ma, self.monitor)
+    }
+
+    /// One RK4 step of dt with the current `u_ma` held; the model steps beside it. A state that
+    /// is non-finite or runs away is an error with the time.
+    #[inline(always)]
+    pub fn step(&mut self, u_ma: f64) -> Result<()> {
+        let t = self.t_s();
+        let mut rhs = PlantRhs {
+            plant: self.plant,
+            input: self.plant.input(u_ma),
+        };
+        let x = rk4_step(&mut rhs, t, &self.x, self.dt_s);
+        let mut model = ModelRhs {
+            model: self.model,
+            reference: self.reference,
+        };
+        self.monitor = rk4_step(&mut model, t, &self.monitor, self.dt_s);
+        self.step += 1;
+        self.plant.check(self.t_s(), &x, self.dt_s)?;
+        self.x = x;
+        Ok(())
     }
 }
 
