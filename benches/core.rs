@@ -30,7 +30,7 @@ fn plant(c: &mut Criterion) {
     };
     c.bench_function("plant_rhs_servo2", |b| {
         b.iter(|| {
-            s.servo
+            s.servo()
                 .derivatives(black_box(0.01), black_box(x), black_box(6.0))
         })
     });
@@ -50,14 +50,7 @@ fn step(c: &mut Criterion) {
         s.amfc(AmfcLaw::Linear).unwrap(),
         (p_mid, [0.0148, 0.35]),
     );
-    bench_step(
-        c,
-        "pid",
-        &s,
-        &plant,
-        s.pid_law().unwrap(),
-        (p_mid, [1.1e-3]),
-    );
+    bench_step(c, "pid", &s, &plant, s.pid().unwrap(), (p_mid, [1.1e-3]));
 }
 
 /// One closed-loop step as the run does it: measure, control, RK4 over dt. (The name keeps the
@@ -70,7 +63,7 @@ fn bench_step<P: Plant, C: ContinuousController + Copy>(
     controller: C,
     mid: LoopState<P, C>,
 ) {
-    let sim = Simulation::new(plant, &s.model, &s.reference, controller, s.timing);
+    let sim = Simulation::new(plant, s.model(), s.reference(), controller, s.timing());
     c.bench_function(&format!("closed_loop_rk4_step_{kind}_state5"), |b| {
         b.iter_batched(
             || mid,
@@ -103,13 +96,13 @@ fn design(c: &mut Criterion) {
     c.bench_function("amfc_design_report_fig4a", |b| {
         b.iter(|| {
             AmfcDesign::compute(
-                black_box(&s.servo),
-                &s.model,
-                &s.amfc,
-                &s.reference,
-                s.timing.dt_s,
-                s.timing.duration_s,
-                s.timing.controller_period_s(),
+                black_box(s.servo()),
+                s.model(),
+                s.amfc_settings(),
+                s.reference(),
+                s.timing().dt_s,
+                s.timing().duration_s,
+                s.timing().controller_period_s(),
             )
             .unwrap()
         })

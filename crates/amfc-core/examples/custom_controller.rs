@@ -66,7 +66,7 @@ impl Controller for PiFeedForward {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let text = include_str!("../../../scenarios/fig4a.toml");
     let scenario = Scenario::parse(text, "fig4a", &[])?;
-    let r = scenario.reference.nominal_m_per_s();
+    let r = scenario.reference().nominal_m_per_s();
 
     // The current that holds v = r against the load, from the linearisation at r.
     let point = scenario.linearize(r)?.point;
@@ -74,8 +74,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         feed_forward_ma_per_m_per_s: point.current_ma / r,
         kp: 2.0e4,
         ki: 2.0e6,
-        u_max_ma: scenario.servo.params.current_limit_ma,
-        period_s: scenario.timing.controller_period_s(),
+        u_max_ma: scenario.servo().params.current_limit_ma,
+        period_s: scenario.timing().controller_period_s(),
         integral_m: 0.0,
     };
 
@@ -86,7 +86,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     println!(
         "fig4a (C = {:.3e} N s^2/m^2, r = {r} m/s): the built-in AMFC and a PI with feed-forward",
-        scenario.servo.load.coefficient
+        scenario.servo().load.coefficient
     );
     println!(
         "(feed-forward {:.4} mA at r, Kp = {:e} mA/(m/s), Ki = {:e} mA/m)",

@@ -34,7 +34,7 @@ pub fn check_scenario_bytes(data: &[u8]) {
         Ok(s) => {
             let _ = s.to_toml();
             let _ = s.design().map(|d| d.warnings());
-            for &kind in &s.controllers {
+            for &kind in s.controllers() {
                 if let Err(e) = s.simulate(kind, &mut NoObserver) {
                     assert!(!describe_error("fuzz.toml", &e).is_empty());
                 }

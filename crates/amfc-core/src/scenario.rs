@@ -396,48 +396,28 @@ impl Override {
     }
 }
 
-/// A validated scenario: every value typed and checked, ready to run.
+/// A validated scenario: every value typed and checked, ready to run. Closed: its values are
+/// read through getters and changed only through validated setters ([`Scenario::with_overrides`],
+/// [`Scenario::with_pid_gains`]), so a changed scenario is always a valid one and its TOML
+/// ([`Scenario::to_toml`]) always says what it is.
 #[derive(Debug, Clone)]
 pub struct Scenario {
-    /// Name (from `name`, else the default given to [`Scenario::parse`]).
-    pub name: String,
-    /// Free text.
-    pub description: Option<String>,
-    /// Controllers to compare, in order.
-    pub controllers: Vec<ControllerKind>,
-    /// Plant and load.
-    pub servo: Servo,
-    /// r(t).
-    pub reference: Reference,
-    /// Reference model.
-    pub model: ReferenceModel,
-    /// AMFC design settings.
-    pub amfc: AmfcSettings,
-    /// PID gains.
-    pub pid: PidGains,
-    /// PID anti-windup by clamping.
-    pub pid_anti_windup: bool,
-    /// Open-loop current (mA).
-    pub open_loop_current_ma: f64,
-    /// Time grid and sampling.
-    pub timing: Timing,
-    /// Decimation of recorded output (>= 1).
-    pub record_every: usize,
-    /// The TOML table the scenario came from, with overrides applied.
-    table: toml::Table,
-    /// The AMFC design, computed once during validation when an AMFC controller is compared,
-    /// with the inputs it was computed from (the public fields may be changed afterwards).
-    design: Option<(DesignInputs, AmfcDesign)>,
-}
-
-/// Everything [`AmfcDesign::compute`] reads from a scenario.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct DesignInputs {
+    name: String,
+    description: Option<String>,
+    controllers: Vec<ControllerKind>,
     servo: Servo,
+    reference: Reference,
     model: ReferenceModel,
     amfc: AmfcSettings,
-    reference: Reference,
+    pid: PidGains,
+    pid_anti_windup: bool,
+    open_loop_current_ma: f64,
     timing: Timing,
+    record_every: usize,
+    /// The TOML table the scenario came from, with overrides applied.
+    table: toml::Table,
+    /// The AMFC design, computed once during validation when an AMFC controller is compared.
+    design: Option<AmfcDesign>,
 }
 
 impl Scenario {
@@ -658,7 +638,7 @@ impl Scenario {
             .iter()
             .any(|k| matches!(k, ControllerKind::Amfc | ControllerKind::Hgmfc))
         {
-            scenario.design = Some((scenario.design_inputs(), scenario.compute_design()?));
+            scenario.design = Some(scenario.compute_design()?);
         }
         Ok(scenario)
     }
@@ -672,21 +652,84 @@ impl Scenario {
         toml::to_string(&table).unwrap_or_default()
     }
 
-    /// The AMFC design report for this scenario (RECONSTRUCTION §3, §8).
-    pub fn design(&self) -> Result<AmfcDesign> {
-        match &self.design {
-            Some((inputs, d)) if *inputs == self.design_inputs() => Ok(d.clone()),
-            _ => self.compute_design(),
-        }
+    /// Name (from `name`, else the default given to [`Scenario::parse`]).
+    pub fn name(&self) -> &str {
+        &self.name
     }
 
-    fn design_inputs(&self) -> DesignInputs {
-        DesignInputs {
-            servo: self.servo,
-            model: self.model,
-            amfc: self.amfc,
-            reference: self.reference,
-            timing: self.timing,
+    /// Free text.
+    pub fn description(&self) -> Option<&str> {
+        self.description.as_deref()
+    }
+
+    /// Controllers to compare, in order.
+    pub fn controllers(&self) -> &[ControllerKind] {
+        &self.controllers
+    }
+
+    /// Plant and load.
+    pub fn servo(&self) -> &Servo {
+        &self.servo
+    }
+
+    /// r(t).
+    pub fn reference(&self) -> &Reference {
+        &self.reference
+    }
+
+    /// The reference model.
+    pub fn model(&self) -> &ReferenceModel {
+        &self.model
+    }
+
+    /// The AMFC design settings (`[amfc]`).
+    pub fn amfc_settings(&self) -> &AmfcSettings {
+        &self.amfc
+    }
+
+    /// The PID gains (`[pid]`).
+    pub fn pid_gains(&self) -> PidGains {
+        self.pid
+    }
+
+    /// PID anti-windup by clamping (`pid.anti_windup`).
+    pub fn pid_anti_windup(&self) -> bool {
+        self.pid_anti_windup
+    }
+
+    /// The open loop's current (mA, `open_loop.current_ma`).
+    pub fn open_loop_current_ma(&self) -> f64 {
+        self.open_loop_current_ma
+    }
+
+    /// Time grid and sampling.
+    pub fn timing(&self) -> Timing {
+        self.timing
+    }
+
+    /// Decimation of recorded output (>= 1).
+    pub fn record_every(&self) -> usize {
+        self.record_every
+    }
+
+    /// The same scenario with the PID gains `gains`, validated (as `--set pid.kp=...` would be).
+    pub fn with_pid_gains(&self, gains: PidGains) -> Result<Self> {
+        let set = |key: &str, x: f64| Override {
+            path: key.into(),
+            value: Value::Float(x),
+        };
+        self.with_overrides(&[
+            set("pid.kp", gains.kp),
+            set("pid.ki", gains.ki),
+            set("pid.kd", gains.kd),
+        ])
+    }
+
+    /// The AMFC design report for this scenario (docs/model.md §3, §8).
+    pub fn design(&self) -> Result<AmfcDesign> {
+        match &self.design {
+            Some(d) => Ok(d.clone()),
+            None => self.compute_design(),
         }
     }
 
@@ -723,8 +766,13 @@ impl Scenario {
     }
 
     /// The PID law (its gains, the valve limit and anti-windup).
-    pub fn pid_law(&self) -> Result<Pid> {
-        Ok(Pid::new(self.pid, self.servo.params.current_limit_ma)?
+    pub fn pid(&self) -> Result<Pid> {
+        self.pid_with(self.pid)
+    }
+
+    /// The scenario's PID law with the gains `gains` instead of its own (validated).
+    pub fn pid_with(&self, gains: PidGains) -> Result<Pid> {
+        Ok(Pid::new(gains, self.servo.params.current_limit_ma)?
             .with_anti_windup(self.pid_anti_windup))
     }
 
@@ -750,7 +798,7 @@ impl Scenario {
                 self.timing.period()?,
             ))),
             ControllerKind::Pid => Some(AnyController::Pid(PidController::new(
-                self.pid_law()?,
+                self.pid()?,
                 self.timing.controller_period_s(),
             )?)),
             ControllerKind::OpenLoop => Some(AnyController::Constant(self.constant_current()?)),
@@ -772,13 +820,25 @@ impl Scenario {
             }
             ControllerKind::Amfc => self.run_continuous(self.amfc(AmfcLaw::Linear)?, &mut both)?,
             ControllerKind::Hgmfc => self.run_continuous(self.amfc(AmfcLaw::Relay)?, &mut both)?,
-            ControllerKind::Pid => self.run_continuous(self.pid_law()?, &mut both)?,
+            ControllerKind::Pid => self.run_continuous(self.pid()?, &mut both)?,
             ControllerKind::OpenLoop => self.run_continuous(self.constant_current()?, &mut both)?,
         }
         Ok(RunResult {
             controller: kind,
             metrics: finished_metrics(&both.0)?,
         })
+    }
+
+    /// Simulates a controller in continuous form (a built-in one with other gains, say
+    /// [`Scenario::pid_with`], or a caller's own) in this scenario's loop; returns its metrics.
+    pub fn simulate_continuous<C: ContinuousController + Clone, O: Observer>(
+        &self,
+        controller: C,
+        observer: &mut O,
+    ) -> Result<Metrics> {
+        let mut both = (MetricsObserver::new(), observer);
+        self.run_continuous(controller, &mut both)?;
+        finished_metrics(&both.0)
     }
 
     fn run_continuous<C: ContinuousController + Clone, O: Observer>(
@@ -1114,12 +1174,22 @@ z1 = 1.1
     }
 
     #[test]
-    fn the_cached_design_follows_changes_to_the_public_fields() {
-        let mut s = Scenario::from_toml_str(FIG4A).unwrap();
-        let k100 = s.design().unwrap().effective_gain;
-        s.amfc.theta = 300.0;
-        let k300 = s.design().unwrap().effective_gain;
-        assert!((k300 / k100 - 3.0).abs() < 1e-12, "{k100} -> {k300}");
+    fn setters_are_validated_and_reach_the_toml() {
+        let s = Scenario::from_toml_str(FIG4A).unwrap();
+        let gains = PidGains {
+            kp: 1e4,
+            ki: 2e4,
+            kd: 0.5,
+        };
+        let t = s.with_pid_gains(gains).unwrap();
+        assert_eq!(t.pid_gains(), gains);
+        let again = Scenario::from_toml_str(&t.to_toml()).unwrap();
+        assert_eq!(again.pid_gains(), gains);
+        let bad = PidGains { kp: -1.0, ..gains };
+        assert_eq!(
+            s.with_pid_gains(bad).unwrap_err().to_string(),
+            "pid.kp must be finite and >= 0 (got -1)"
+        );
     }
 
     #[test]

@@ -265,7 +265,7 @@ impl Sweep {
                 ))
             }
             None => base
-                .controllers
+                .controllers()
                 .iter()
                 .copied()
                 .filter(|k| *k != ControllerKind::Model)
@@ -279,7 +279,7 @@ impl Sweep {
         // Every case is validated for the controllers that run, not the base's: a PID sweep of
         // an AMFC scenario neither computes the AMFC design per case nor fails where only that
         // design would.
-        let base = if base.controllers == controllers {
+        let base = if base.controllers() == controllers {
             base
         } else {
             let names = controllers
@@ -889,7 +889,7 @@ controllers = ["pid"]
         );
         // fig4a compares the model, the AMFC and the PID; this sweep runs only the PID, so a case
         // whose AMFC design would fail (Z2max below Z2min) is still a PID run.
-        assert_eq!(s.base.controllers, [ControllerKind::Pid]);
+        assert_eq!(s.base.controllers(), [ControllerKind::Pid]);
         let case = Case {
             index: 0,
             overrides: vec![

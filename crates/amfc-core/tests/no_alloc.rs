@@ -67,7 +67,7 @@ fn a_whole_run_allocates_only_the_recorder_buffer() {
     let plant = scenario.plant();
     let continuous = (
         scenario.amfc(AmfcLaw::Linear).unwrap(),
-        scenario.pid_law().unwrap(),
+        scenario.pid().unwrap(),
     );
     assert_no_allocation("amfc", &scenario, &plant, continuous.0);
     assert_no_allocation("pid", &scenario, &plant, continuous.1);
@@ -76,10 +76,10 @@ fn a_whole_run_allocates_only_the_recorder_buffer() {
         let mut controller = scenario.controller(kind).unwrap().unwrap();
         let mut sim = Simulation::new(
             &plant,
-            &scenario.model,
-            &scenario.reference,
+            scenario.model(),
+            scenario.reference(),
             &mut controller,
-            scenario.timing,
+            scenario.timing(),
         );
         let mut metrics = MetricsObserver::new();
         let during = allocations_in(|| {
@@ -97,10 +97,10 @@ fn assert_no_allocation<C: ContinuousController + Copy>(
 ) {
     let sim = Simulation::new(
         plant,
-        &scenario.model,
-        &scenario.reference,
+        scenario.model(),
+        scenario.reference(),
         controller,
-        scenario.timing,
+        scenario.timing(),
     );
     // Metrics alone: nothing at all.
     let mut metrics = MetricsObserver::new();

@@ -182,7 +182,7 @@ discrete_controller! { PyAmfcController, "AmfcController", {
         };
         let s = scenario.get();
         let amfc = s.inner.amfc(law).py_at(&s.origin)?;
-        let period = s.inner.timing.period().py_at(&s.origin)?;
+        let period = s.inner.timing().period().py_at(&s.origin)?;
         Ok(PyAmfcController {
             inner: AmfcController::new(amfc, period),
             law,
@@ -269,9 +269,9 @@ discrete_controller! { PyPidController, "PidController", {
     #[staticmethod]
     fn from_scenario(scenario: &Bound<'_, PyScenario>) -> PyResult<Self> {
         let s = scenario.get();
-        let pid = s.inner.pid_law().py_at(&s.origin)?;
+        let pid = s.inner.pid().py_at(&s.origin)?;
         let inner =
-            PidController::new(pid, s.inner.timing.controller_period_s()).map_err(Error::from);
+            PidController::new(pid, s.inner.timing().controller_period_s()).map_err(Error::from);
         Ok(PyPidController {
             inner: inner.py_at(&s.origin)?,
         })

@@ -298,7 +298,7 @@ pub fn simulate(
     let (result, samples, pending) = py.detach(|| {
         no_panic(|| {
             let mut observer = (
-                Every::new(s.inner.record_every, MemoryRecorder::new()),
+                Every::new(s.inner.record_every(), MemoryRecorder::new()),
                 SignalCheck::default(),
             );
             let result = s.inner.simulate(kind, &mut observer);
@@ -323,7 +323,7 @@ pub fn simulate(
 fn simulate_python(py: Python<'_>, s: &PyScenario, obj: &Bound<'_, PyAny>) -> PyResult<PyRun> {
     let (mut adapter, name) = PyControllerAdapter::new(obj)?;
     let mut observer = (
-        Every::new(s.inner.record_every, MemoryRecorder::new()),
+        Every::new(s.inner.record_every(), MemoryRecorder::new()),
         SignalCheck::default(),
     );
     let result = no_panic(|| Ok(s.inner.simulate_with(&mut adapter, &mut observer)))?;
@@ -354,7 +354,7 @@ impl PyRun {
             })
             .collect();
         PyRun {
-            scenario: s.inner.name.clone(),
+            scenario: s.inner.name().to_string(),
             controller,
             metrics,
             columns,

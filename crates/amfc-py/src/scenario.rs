@@ -184,20 +184,20 @@ impl PyScenario {
     /// The scenario's name (its ``name`` key, else the file's stem).
     #[getter]
     fn name(&self) -> &str {
-        &self.inner.name
+        self.inner.name()
     }
 
     /// The scenario's free-text description, or None.
     #[getter]
     fn description(&self) -> Option<&str> {
-        self.inner.description.as_deref()
+        self.inner.description()
     }
 
     /// The controllers the scenario compares, in order (``"model"``, ``"amfc"``, ``"hgmfc"``,
     /// ``"pid"``, ``"open_loop"``).
     #[getter]
     fn controllers(&self) -> Vec<&'static str> {
-        self.inner.controllers.iter().map(|k| k.name()).collect()
+        self.inner.controllers().iter().map(|k| k.name()).collect()
     }
 
     /// Where the scenario came from: the path as given, or ``"<string>"``.
@@ -209,7 +209,7 @@ impl PyScenario {
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
         Ok(format!(
             "Scenario(name={}, controllers={}, origin={})",
-            py_repr(py, &self.inner.name)?,
+            py_repr(py, self.inner.name())?,
             PyList::new(py, self.controllers())?.repr()?,
             py_repr(py, &self.origin)?
         ))
@@ -395,7 +395,7 @@ mod tests {
             let d = PyDict::new(py);
             d.set_item("plant.mass_kg", 60).unwrap();
             let heavy = s.with_overrides(&d).unwrap();
-            assert!((heavy.inner.servo.params.mass_kg - 60.0).abs() < 1e-12);
+            assert!((heavy.inner.servo().params.mass_kg - 60.0).abs() < 1e-12);
             assert_eq!(heavy.origin, "scenarios/fig4a.toml");
             let err = PyScenario::from_toml_str("name = ").unwrap_err();
             assert!(err.value(py).to_string().starts_with("<string>:1:"));

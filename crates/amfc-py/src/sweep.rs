@@ -519,7 +519,7 @@ impl PySweep {
             (
                 s.text.clone(),
                 s.inner.base.to_toml(),
-                s.inner.base.name.clone(),
+                s.inner.base.name().to_string(),
                 s.origin.clone(),
             ),
         ))
@@ -770,7 +770,7 @@ metrics = ["final_velocity_m_per_s", "rise_time_ms"]
         let again = PySweep::_from_texts(
             s.text.clone(),
             s.inner.base.to_toml(),
-            s.inner.base.name.clone(),
+            s.inner.base.name().to_string(),
             s.origin.clone(),
         )
         .unwrap();

@@ -20,5 +20,5 @@ pub struct CheckArgs {
 pub fn check(args: &CheckArgs, out: &mut dyn Write) -> Result<(), Failure> {
     let loaded = load(&args.scenario, &args.sets)?;
     let s = &loaded.scenario;
-    writeln!(out, "ok: {} ({})", s.name, controller_list(s)).map_err(Failure::stdout)
+    writeln!(out, "ok: {} ({})", s.name(), controller_list(s)).map_err(Failure::stdout)
 }

@@ -34,10 +34,10 @@ pub fn design(args: &DesignArgs, out: &mut dyn Write) -> Result<(), Failure> {
     let d = s.design().map_err(|e| Failure::core(&loaded.origin, &e))?;
     let text = if args.json {
         let mut v = design_json(&d);
-        v["scenario"] = json!(s.name);
+        v["scenario"] = json!(s.name());
         serde_json::to_string_pretty(&v).map_err(|e| Failure::Run(e.into()))? + "\n"
     } else {
-        report(&s.name, &d)
+        report(s.name(), &d)
     };
     out.write_all(text.as_bytes()).map_err(Failure::stdout)
 }

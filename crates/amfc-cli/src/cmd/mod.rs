@@ -105,7 +105,7 @@ pub fn load(path: &Path, sets: &[String]) -> Result<Loaded, Failure> {
 /// The scenario's controllers as `model, amfc, pid`.
 pub fn controller_list(scenario: &Scenario) -> String {
     scenario
-        .controllers
+        .controllers()
         .iter()
         .map(|k| k.name())
         .collect::<Vec<_>>()

@@ -141,14 +141,14 @@ fn design_reports(
     Ok(vec![
         (
             "`amfc design scenarios/fig4a.toml` (the design in use)".into(),
-            super::design::report(&s.name, &used),
+            super::design::report(s.name(), &used),
         ),
         (
             format!(
                 "The same with the printed P ({})",
                 printed_p_variant(settings).describe()
             ),
-            super::design::report(&s.name, &printed),
+            super::design::report(s.name(), &printed),
         ),
     ])
 }
@@ -183,7 +183,7 @@ fn current_panel(caption: String, series: Vec<Series>, limit: f64) -> Panel {
 }
 
 fn t_end_ms(s: &Scenario) -> f64 {
-    s.timing.duration_s * 1e3
+    s.timing().duration_s * 1e3
 }
 
 /// Every figure: (file name, caption, SVG text).
@@ -216,7 +216,7 @@ fn figures(
 
     // Fig. 4(d): the AMFC's current at C = 9.8e6.
     let c = scenarios.get(Fig::Fig4c);
-    let limit = c.servo.params.current_limit_ma;
+    let limit = c.servo().params.current_limit_ma;
     let amfc = trace(c, ControllerKind::Amfc)?;
     let caption = format!(
         "Fig. 4(d), {}: the AMFC's valve current",
@@ -357,8 +357,7 @@ fn figures(
             Series::new("amfc", PALETTE[1], trace(s, ControllerKind::Amfc)?.v).with_width(2),
         ];
         for (n, (label, gains)) in pids.iter().enumerate() {
-            let mut p = s.clone();
-            p.pid = *gains;
+            let p = s.with_pid_gains(*gains).map_err(|e| core(&e))?;
             v.push(Series::new(
                 label.clone(),
                 PALETTE[2 + n % (PALETTE.len() - 2)],

@@ -116,7 +116,7 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(
             d.check_target(&name).map_err(Failure::Input)?;
         }
     }
-    if s.controllers
+    if s.controllers()
         .iter()
         .any(|k| matches!(k, ControllerKind::Amfc | ControllerKind::Hgmfc))
     {
@@ -128,17 +128,17 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(
 
     let mut mcap = match (&dir, outputs.mcap) {
         (Some(d), true) => {
-            Some(McapWriter::create(d, &format!("{}.mcap", s.name), s).map_err(Failure::Input)?)
+            Some(McapWriter::create(d, &format!("{}.mcap", s.name()), s).map_err(Failure::Input)?)
         }
         _ => None,
     };
     let mut staged: Vec<(Staged, String)> = Vec::new();
-    let mut results: Vec<RunResult> = Vec::with_capacity(s.controllers.len());
+    let mut results: Vec<RunResult> = Vec::with_capacity(s.controllers().len());
     let mut traces = Vec::new();
-    for &kind in &s.controllers {
+    for &kind in s.controllers() {
         let csv = match (&dir, outputs.csv) {
             (Some(d), true) => Some(
-                CsvWriter::create(d, &format!("{}-{}.csv", s.name, kind.name()))
+                CsvWriter::create(d, &format!("{}-{}.csv", s.name(), kind.name()))
                     .map_err(Failure::Input)?,
             ),
             _ => None,
@@ -147,7 +147,7 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(
         let channel = mcap.as_mut().map(|m| m.channel(kind));
         let mut observer = (
             (
-                Every::new(s.record_every, (Opt(csv), Opt(channel))),
+                Every::new(s.record_every(), (Opt(csv), Opt(channel))),
                 Opt(plot),
             ),
             StopOnInterrupt(interrupted),
@@ -175,7 +175,7 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(
     if let Some(m) = mcap {
         let (file, messages) = m.finish().map_err(|e| Failure::core(&loaded.origin, &e))?;
         let topics: Vec<String> = s
-            .controllers
+            .controllers()
             .iter()
             .map(|k| format!("/{}", k.name()))
             .collect();
@@ -198,7 +198,7 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(
 
     if args.json {
         let json = serde_json::to_string_pretty(&RunReport {
-            scenario: &s.name,
+            scenario: s.name(),
             runs: results
                 .iter()
                 .map(|r| RunJson {
@@ -222,23 +222,23 @@ fn output_names(s: &Scenario, outputs: Outputs) -> Vec<String> {
     let mut names = Vec::new();
     if outputs.csv {
         names.extend(
-            s.controllers
+            s.controllers()
                 .iter()
-                .map(|k| format!("{}-{}.csv", s.name, k.name())),
+                .map(|k| format!("{}-{}.csv", s.name(), k.name())),
         );
     }
     if outputs.mcap {
-        names.push(format!("{}.mcap", s.name));
+        names.push(format!("{}.mcap", s.name()));
     }
     if outputs.svg {
-        names.push(format!("{}.svg", s.name));
+        names.push(format!("{}.svg", s.name()));
     }
     names
 }
 
 fn write_plot(dir: &OutDir, s: &Scenario, traces: &[svg::Trace]) -> anyhow::Result<Staged> {
     let text = svg::render(s, traces)?;
-    let (mut file, staged) = dir.temp_file(&format!("{}.svg", s.name))?;
+    let (mut file, staged) = dir.temp_file(&format!("{}.svg", s.name()))?;
     let target = staged.target().to_path_buf();
     file.write_all(text.as_bytes())
         .and_then(|()| crate::write::sync(&file, &target))
@@ -313,16 +313,16 @@ fn metric_row(name: &str) -> (&str, fn(f64) -> String) {
 /// The metrics table: one row per metric, one column per controller, `-` where a metric does
 /// not exist.
 fn print_table(out: &mut dyn Write, s: &Scenario, results: &[RunResult]) -> std::io::Result<()> {
-    match &s.description {
-        Some(d) => writeln!(out, "{}: {d}", s.name)?,
-        None => writeln!(out, "{}", s.name)?,
+    match &s.description() {
+        Some(d) => writeln!(out, "{}: {d}", s.name())?,
+        None => writeln!(out, "{}", s.name())?,
     }
     writeln!(
         out,
         "RK4 dt = {} s over {} s ({} samples)",
-        amfc_core::Num(s.timing.dt_s),
-        amfc_core::Num(s.timing.duration_s),
-        s.timing.n_steps() + 1
+        amfc_core::Num(s.timing().dt_s),
+        amfc_core::Num(s.timing().duration_s),
+        s.timing().n_steps() + 1
     )?;
     writeln!(out)?;
     let mut rows: Vec<Vec<String>> = Vec::new();

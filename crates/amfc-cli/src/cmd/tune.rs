@@ -55,11 +55,11 @@ pub fn tune(args: &TuneArgs, out: &mut impl Write) -> Result<(), Failure> {
     }
     .map_err(|e| Failure::core(&loaded.origin, &e))?;
     let text = if args.json {
-        serde_json::to_string_pretty(&tuning_json(&t, s.timing.duration_s))
+        serde_json::to_string_pretty(&tuning_json(&t, s.timing().duration_s))
             .map_err(|e| Failure::Run(e.into()))?
             + "\n"
     } else {
-        report(&t, s.timing.duration_s)
+        report(&t, s.timing().duration_s)
     };
     out.write_all(text.as_bytes()).map_err(Failure::stdout)
 }

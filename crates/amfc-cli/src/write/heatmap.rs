@@ -126,7 +126,7 @@ impl HeatMap {
         };
         let cases_per_cell = sweep.case_count() / (nx * ny).max(1);
         HeatMap {
-            title: format!("{}: {metric} of {controller}", sweep.base.name),
+            title: format!("{}: {metric} of {controller}", sweep.base.name()),
             metric: metric.to_string(),
             x: axis(x),
             y: axis(y),

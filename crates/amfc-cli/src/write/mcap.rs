@@ -101,7 +101,7 @@ impl McapWriter {
             .add_schema(SCHEMA_NAME, "jsonschema", &schema)
             .with_context(ctx)?;
         let mut channels = HashMap::new();
-        for &kind in &scenario.controllers {
+        for &kind in scenario.controllers() {
             let metadata = BTreeMap::from([("controller".to_string(), kind.name().to_string())]);
             let id = writer
                 .add_channel(schema_id, &format!("/{}", kind.name()), "json", &metadata)
@@ -109,7 +109,7 @@ impl McapWriter {
             channels.insert(kind, id);
         }
         let mut metadata = BTreeMap::from([
-            ("scenario".to_string(), scenario.name.clone()),
+            ("scenario".to_string(), scenario.name().to_string()),
             ("scenario_toml".to_string(), scenario.to_toml()),
             ("tool".to_string(), "amfc".to_string()),
             (
@@ -117,8 +117,8 @@ impl McapWriter {
                 env!("CARGO_PKG_VERSION").to_string(),
             ),
         ]);
-        if let Some(d) = &scenario.description {
-            metadata.insert("description".into(), d.clone());
+        if let Some(d) = scenario.description() {
+            metadata.insert("description".into(), d.to_string());
         }
         writer
             .write_metadata(&mcap::records::Metadata {

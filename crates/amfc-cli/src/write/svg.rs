@@ -217,7 +217,7 @@ fn plot_error(e: impl std::fmt::Display) -> anyhow::Error {
 }
 
 fn t_end_ms(scenario: &Scenario) -> f64 {
-    scenario.timing.duration_s * 1e3
+    scenario.timing().duration_s * 1e3
 }
 
 fn draw_velocity(
@@ -233,7 +233,7 @@ fn draw_velocity(
     );
     let mut chart = ChartBuilder::on(area)
         .caption(
-            format!("{}: piston velocity", scenario.name),
+            format!("{}: piston velocity", scenario.name()),
             ("sans-serif", 20),
         )
         .margin(12)
@@ -282,7 +282,7 @@ fn draw_current(
     scenario: &Scenario,
     traces: &[Trace],
 ) -> anyhow::Result<()> {
-    let limit = scenario.servo.params.current_limit_ma;
+    let limit = scenario.servo().params.current_limit_ma;
     let controlled: Vec<&Trace> = traces
         .iter()
         .filter(|t| t.controller != ControllerKind::Model)

@@ -202,8 +202,8 @@ fn mcap_has_a_topic_per_controller_json_schema_zstd_chunks_and_the_scenario() {
     assert_eq!(m.metadata["tool"], "amfc");
     assert_eq!(m.metadata["tool_version"], env!("CARGO_PKG_VERSION"));
     let again = Scenario::from_toml_str(&m.metadata["scenario_toml"]).unwrap();
-    assert_eq!(again.name, "fig5");
-    assert!((again.servo.load.amplitude - 0.98e6).abs() < 1e-6);
+    assert_eq!(again.name(), "fig5");
+    assert!((again.servo().load.amplitude - 0.98e6).abs() < 1e-6);
 
     // Every message equals its CSV row, field by field, in order; times in ns.
     let mut by_topic: BTreeMap<String, Vec<Received>> = BTreeMap::new();

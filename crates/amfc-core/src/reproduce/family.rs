@@ -163,11 +163,8 @@ pub struct PidFamily {
 }
 
 fn pid_run(s: &Scenario, gains: PidGains) -> Option<Metrics> {
-    let mut s = s.clone();
-    s.pid = gains;
-    s.simulate(ControllerKind::Pid, &mut NoObserver)
+    s.simulate_continuous(s.pid_with(gains).ok()?, &mut NoObserver)
         .ok()
-        .map(|r| r.metrics)
 }
 
 /// Runs the grid of `settings.family` (RECONSTRUCTION §5, "How flat").

@@ -118,13 +118,13 @@ impl PaperScenarios {
                 ControllerKind::Amfc,
                 ControllerKind::Pid,
             ] {
-                if !s.controllers.contains(&kind) {
+                if !s.controllers().contains(&kind) {
                     return Err(Error::Inconsistent {
                         field: "controllers".into(),
                         message: format!(
                             "the {} scenario {:?} must compare model, amfc and pid (it lacks {kind})",
                             fig.title(),
-                            s.name
+                            s.name()
                         ),
                     });
                 }
@@ -163,9 +163,9 @@ impl PaperScenarios {
 /// # let text = std::fs::read_to_string(path).unwrap();
 /// let fig4a = Scenario::parse(&text, "fig4a", &[])?;
 /// let eqn26 = Variant::none().without(&["amfc.xi_b"]).apply(&fig4a)?;
-/// assert_eq!(eqn26.amfc.xi_b, None);
+/// assert_eq!(eqn26.amfc_settings().xi_b, None);
 /// let relay = Variant::set(&["amfc.theta=inf"]).apply(&fig4a)?;
-/// assert!(relay.amfc.theta.is_infinite());
+/// assert!(relay.amfc_settings().theta.is_infinite());
 /// assert_eq!(Variant::set(&["amfc.theta=inf"]).without(&["amfc.z1"]).describe(),
 ///            "without `amfc.z1`; `amfc.theta=inf`");
 /// # Ok(())
@@ -203,9 +203,8 @@ impl Variant {
         self
     }
 
-    /// The scenario with this variant applied, validated again. Built from the scenario's TOML
-    /// table ([`Scenario::to_toml`]), so changes made to a scenario's public fields after parsing
-    /// are not carried over.
+    /// The scenario with this variant applied, validated again (built from its TOML,
+    /// [`Scenario::to_toml`]).
     pub fn apply(&self, scenario: &Scenario) -> Result<Scenario> {
         let overrides = self
             .set
@@ -223,7 +222,7 @@ impl Variant {
             remove_key(&mut table, key);
         }
         let text = toml::to_string(&table).map_err(|e| Error::parse(e.to_string()))?;
-        Scenario::parse(&text, &scenario.name, &overrides)
+        Scenario::parse(&text, scenario.name(), &overrides)
     }
 
     /// The variant as the report states it: "without `k`; `a=b`" (empty for no change).
@@ -515,10 +514,13 @@ pub(crate) mod tests {
             .unwrap();
         let d = printed.design().unwrap();
         assert!((d.p[(1, 1)] - 0.0024).abs() < 1e-15);
-        assert_eq!(printed.name, "fig4a");
+        assert_eq!(printed.name(), "fig4a");
         // Removing a key that is not there is no change.
         let same = Variant::none().without(&["amfc.nothing", "nothing.at.all"]);
-        assert_eq!(same.apply(fig4a).unwrap().amfc, fig4a.amfc);
+        assert_eq!(
+            same.apply(fig4a).unwrap().amfc_settings(),
+            fig4a.amfc_settings()
+        );
         assert_eq!(Variant::set(&["a=1", "b=2"]).describe(), "`a=1`; `b=2`");
         let err = Variant::set(&["plant.mass_kg=-1"])
             .apply(fig4a)

@@ -182,11 +182,11 @@ pub fn record_run_with_samples(
 ) -> Result<(RunRecord, Vec<Sample>)> {
     let mut recorder = MemoryRecorder::new();
     let run = scenario.simulate(kind, &mut recorder)?;
-    let limit = (kind != ControllerKind::Model).then_some(scenario.servo.params.current_limit_ma);
+    let limit = (kind != ControllerKind::Model).then_some(scenario.servo().params.current_limit_ma);
     let extras = RunExtras::from_samples(
         &recorder.samples,
-        scenario.timing.dt_s,
-        scenario.reference.nominal_m_per_s(),
+        scenario.timing().dt_s,
+        scenario.reference().nominal_m_per_s(),
         limit,
     )
     .ok_or_else(|| crate::Error::Observer("the run recorded no sample".into()))?;

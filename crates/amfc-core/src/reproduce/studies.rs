@@ -64,28 +64,28 @@ pub fn figures(scenarios: &PaperScenarios) -> Result<Vec<FigureRecord>> {
 /// e2 = 0, so u_ss = k p12 e1 must equal the current i* that holds v = r - e1 under the load C0;
 /// the fixed point of e = i*(r (1 - e)) / (k p12 r), iterated 100 times from e = 0.
 pub fn predicted_ss_error_pct(s: &Scenario) -> Result<f64> {
-    let r = s.reference.nominal_m_per_s();
+    let r = s.reference().nominal_m_per_s();
     let design = s.design()?;
     let k_p12 = design.effective_gain * design.p[(0, 1)];
     let mut e = 0.0;
     for _ in 0..100 {
-        e = operating_point(&s.servo, r * (1.0 - e))?.current_ma / (k_p12 * r);
+        e = operating_point(s.servo(), r * (1.0 - e))?.current_ma / (k_p12 * r);
     }
     Ok(e * 100.0)
 }
 
 fn figure_record(s: &Scenario, fig: Fig) -> Result<FigureRecord> {
-    let r = s.reference.nominal_m_per_s();
+    let r = s.reference().nominal_m_per_s();
     let lin = s.linearize(r)?;
     Ok(FigureRecord {
         fig,
-        scenario: s.name.clone(),
-        load_coefficient: s.servo.load.coefficient,
-        load_amplitude: s.servo.load.amplitude,
-        load_frequency_hz: s.servo.load.frequency_hz,
+        scenario: s.name().to_string(),
+        load_coefficient: s.servo().load.coefficient,
+        load_amplitude: s.servo().load.amplitude,
+        load_frequency_hz: s.servo().load.frequency_hz,
         reference_m_per_s: r,
-        dt_s: s.timing.dt_s,
-        duration_s: s.timing.duration_s,
+        dt_s: s.timing().dt_s,
+        duration_s: s.timing().duration_s,
         z_p: lin.z_p,
         load_damping_n_s_per_m: lin.d,
         steady_current_ma: lin.point.current_ma,
@@ -171,16 +171,16 @@ pub fn design_study(
     };
     for i in 0..points {
         let q22 = 10f64.powf(lo + (hi - lo) * i as f64 / (points - 1) as f64);
-        let mut amfc = s.amfc;
+        let mut amfc = *s.amfc_settings();
         amfc.weight = LyapunovWeight::Q(Matrix2::new(q[(0, 0)], q[(0, 1)], q[(1, 0)], q22));
         let d = AmfcDesign::compute(
-            &s.servo,
-            &s.model,
+            s.servo(),
+            s.model(),
             &amfc,
-            &s.reference,
-            s.timing.dt_s,
-            s.timing.duration_s,
-            s.timing.controller_period_s(),
+            s.reference(),
+            s.timing().dt_s,
+            s.timing().duration_s,
+            s.timing().controller_period_s(),
         )?;
         let min = d.qtilde[0].eigenvalues[0];
         if min > 0.0 {
@@ -256,11 +256,9 @@ fn pid_metric(
     gains: crate::control::PidGains,
     f: impl Fn(&crate::metrics::Metrics) -> Option<f64>,
 ) -> Option<f64> {
-    let mut s = s.clone();
-    s.pid = gains;
-    s.simulate(ControllerKind::Pid, &mut crate::observe::NoObserver)
+    s.simulate_continuous(s.pid_with(gains).ok()?, &mut crate::observe::NoObserver)
         .ok()
-        .and_then(|r| f(&r.metrics))
+        .and_then(|m| f(&m))
 }
 
 fn tune_record(label: &str, t: &PidTuning, scenarios: &PaperScenarios) -> TuneRecord {
@@ -309,9 +307,9 @@ pub fn tuning_study(
             scenarios,
         ),
         alternative_expansion: settings.alternative_expansion,
-        scenario_kp: s.pid.kp,
-        scenario_ki: s.pid.ki,
-        scenario_kd: s.pid.kd,
+        scenario_kp: s.pid_gains().kp,
+        scenario_ki: s.pid_gains().ki,
+        scenario_kd: s.pid_gains().kd,
     })
 }
 
@@ -440,7 +438,7 @@ impl Observer for VelocityEvery {
 fn velocities(s: &Scenario, kind: ControllerKind, every: usize) -> Result<Vec<f64>> {
     let mut o = VelocityEvery {
         every,
-        v: Vec::with_capacity(s.timing.n_steps() / every + 1),
+        v: Vec::with_capacity(s.timing().n_steps() / every + 1),
     };
     s.simulate(kind, &mut o)?;
     Ok(o.v)
@@ -476,8 +474,8 @@ pub fn accuracy_check(
     let mut rows = Vec::new();
     for fig in Fig::ALL {
         let s = scenarios.get(fig);
-        let dt = s.timing.dt_s;
-        let period = s.timing.controller_period_s();
+        let dt = s.timing().dt_s;
+        let period = s.timing().controller_period_s();
         let fine_dt = dt / n as f64;
         let substeps = Variant::set(&[
             format!("simulation.dt_s={}", Num(fine_dt)),
@@ -712,7 +710,7 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
             Evidence::new(
                 "r_used",
                 "r in use",
-                Some(s.reference.nominal_m_per_s()),
+                Some(s.reference().nominal_m_per_s()),
                 "m/s",
             ),
             Evidence::new("r_text", "r of the text", Some(v_alt), "m/s"),
@@ -737,7 +735,7 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
             Evidence::new(
                 "k_i_used",
                 "K_i in use",
-                Some(s.servo.params.flow_gain),
+                Some(s.servo().params.flow_gain),
                 "m^4/(s mA sqrt(N))",
             ),
             Evidence::new("k_i_alt", "K_i alternative", Some(ki), "m^4/(s mA sqrt(N))"),

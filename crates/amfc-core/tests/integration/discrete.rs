@@ -72,7 +72,7 @@ fn the_discrete_amfc_fed_the_simulators_measurements_gives_its_currents() {
         for kind in [ControllerKind::Amfc, ControllerKind::Hgmfc] {
             let samples = record_continuous(&s, kind);
             let mut c = s.controller(kind).unwrap().unwrap();
-            let substeps = s.timing.controller_substeps;
+            let substeps = s.timing().controller_substeps;
             let mut worst: f64 = 0.0;
             for (k, x) in samples.iter().enumerate().step_by(substeps) {
                 let m = Measurement::new(x.t_s, x.r_m_per_s, x.v_m_per_s, x.a_m_per_s2);
@@ -96,8 +96,8 @@ fn the_discrete_amfc_in_the_loop_reproduces_the_continuous_run() {
         let mut rec = MemoryRecorder::new();
         let metrics = s.simulate_with(&mut c, &mut rec).unwrap();
         assert_eq!(rec.samples.len(), continuous.len());
-        let r = s.reference.nominal_m_per_s().abs();
-        let p_s = s.servo.params.supply_pressure_pa;
+        let r = s.reference().nominal_m_per_s().abs();
+        let p_s = s.servo().params.supply_pressure_pa;
         for (a, b) in rec.samples.iter().zip(&continuous) {
             assert!(
                 relative_gap(a.v_m_per_s, b.v_m_per_s, r) <= 1e-9,
@@ -156,7 +156,7 @@ fn the_discrete_pid_stays_within_its_documented_bound_of_the_continuous_one() {
         let mut c = s.controller(ControllerKind::Pid).unwrap().unwrap();
         let mut rec = MemoryRecorder::new();
         s.simulate_with(&mut c, &mut rec).unwrap();
-        let r = s.reference.nominal_m_per_s().abs();
+        let r = s.reference().nominal_m_per_s().abs();
         let worst = rec
             .samples
             .iter()

@@ -338,7 +338,7 @@ fn every_bundled_scenario_loads_and_runs() {
         let stem = path.file_stem().unwrap().to_str().unwrap();
         let s =
             Scenario::parse(&text, stem, &[]).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        for &kind in &s.controllers {
+        for &kind in s.controllers() {
             let (m, _) = run(&s, kind);
             assert!(m.final_velocity_m_per_s.is_finite(), "{stem} {kind}");
         }

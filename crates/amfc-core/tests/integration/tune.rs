@@ -60,9 +60,9 @@ fn rosenbrock_reproduces_the_reference_tuning_and_its_block_pastes_back() {
     assert_eq!(t.stop, StopReason::StepsBelowTolerance);
     // The scenario file carries these gains to 5 digits.
     for (tuned, file) in [
-        (t.gains.kp, scenario.pid.kp),
-        (t.gains.ki, scenario.pid.ki),
-        (t.gains.kd, scenario.pid.kd),
+        (t.gains.kp, scenario.pid_gains().kp),
+        (t.gains.ki, scenario.pid_gains().ki),
+        (t.gains.kd, scenario.pid_gains().kd),
     ] {
         assert!((tuned - file).abs() <= 1e-4 * file, "{tuned} vs {file}");
     }
@@ -73,9 +73,9 @@ fn rosenbrock_reproduces_the_reference_tuning_and_its_block_pastes_back() {
     let end = text.find("[simulation]").unwrap();
     let pasted = format!("{}{}\n{}", &text[..start], t.to_toml(), &text[end..]);
     let again = Scenario::parse(&pasted, "fig4a", &[]).unwrap();
-    assert_eq!(again.pid.kp.to_bits(), t.gains.kp.to_bits());
-    assert_eq!(again.pid.ki.to_bits(), t.gains.ki.to_bits());
-    assert_eq!(again.pid.kd.to_bits(), t.gains.kd.to_bits());
+    assert_eq!(again.pid_gains().kp.to_bits(), t.gains.kp.to_bits());
+    assert_eq!(again.pid_gains().ki.to_bits(), t.gains.ki.to_bits());
+    assert_eq!(again.pid_gains().kd.to_bits(), t.gains.kd.to_bits());
     let run = again
         .simulate(ControllerKind::Pid, &mut NoObserver)
         .unwrap();
