@@ -414,7 +414,10 @@ pub struct Scenario {
     open_loop_current_ma: f64,
     timing: Timing,
     record_every: usize,
-    /// The TOML table the scenario came from, with overrides applied.
+    /// The scenario's file mirror with every default written out ([`Scenario::to_file`]).
+    file: ScenarioFile,
+    /// The TOML table the scenario came from, with overrides applied: further overrides apply
+    /// to the scenario as written (a key left out keeps meaning "the default").
     table: toml::Table,
     /// The AMFC design, computed once during validation when an AMFC controller is compared.
     design: Option<AmfcDesign>,
@@ -463,6 +466,33 @@ impl Scenario {
         let mut scenario = Self::validate(file, default_name)?;
         scenario.table = table;
         Ok(scenario)
+    }
+
+    /// `file` with the defaults that have a value written out, for [`Scenario::to_file`].
+    fn normalized(file: &ScenarioFile, scenario: &Scenario) -> ScenarioFile {
+        let mut f = file.clone();
+        f.name = Some(scenario.name.clone());
+        f.controllers = Some(
+            scenario
+                .controllers
+                .iter()
+                .map(|k| k.name().to_string())
+                .collect(),
+        );
+        if f.amfc.p.is_none() {
+            if let LyapunovWeight::Q(q) = scenario.amfc.weight {
+                f.amfc.q11 = Some(q[(0, 0)]);
+                f.amfc.q12 = Some(q[(0, 1)]);
+                f.amfc.q22 = Some(q[(1, 1)]);
+            }
+        }
+        if let Reference::Step { start_s, .. } = scenario.reference {
+            f.reference.start_s = Some(start_s);
+        }
+        if f.simulation.controller_period_s.is_none() {
+            f.simulation.controller_period_s = Some(scenario.timing.controller_period_s());
+        }
+        f
     }
 
     /// Validates a [`ScenarioFile`] into a [`Scenario`].
@@ -627,8 +657,14 @@ impl Scenario {
             open_loop_current_ma: file.open_loop.current_ma,
             timing,
             record_every: usize::try_from(s.record_every).unwrap_or(usize::MAX),
+            file: file.clone(),
             table: toml::Table::new(),
             design: None,
+        };
+        let normalized = Self::normalized(&file, &scenario);
+        let scenario = Scenario {
+            file: normalized,
+            ..scenario
         };
         // The design depends on the plant too (Z2max >= Z2min, a solvable Lyapunov equation):
         // check it now, so an AMFC scenario that validates also runs.
@@ -643,13 +679,43 @@ impl Scenario {
         Ok(scenario)
     }
 
-    /// The scenario as TOML text (with overrides applied); parsing it gives the same scenario.
+    /// The scenario as TOML text, every key at its effective value (defaults written out);
+    /// parsing it gives the same scenario.
     pub fn to_toml(&self) -> String {
-        let mut table = self.table.clone();
-        if !table.contains_key("name") {
-            table.insert("name".into(), Value::String(self.name.clone()));
+        toml::to_string(&self.file).unwrap_or_default()
+    }
+
+    /// The scenario's file mirror with every default written out: the name, the controllers,
+    /// Q (when P is not given), the step's start, the controller period. Keys whose absence
+    /// has a meaning of its own stay absent: `amfc.xi_b` (derived from eqn 26), `amfc.z1`
+    /// (w_p / w_m), `description`.
+    pub fn to_file(&self) -> ScenarioFile {
+        self.file.clone()
+    }
+
+    /// Every scalar key of [`Scenario::to_file`] with its value, dotted as in a file
+    /// (`plant.mass_kg`, `amfc.theta`, `reference.kind`, ...), in file order; arrays (the
+    /// controllers, `amfc.p`) are left out.
+    pub fn scalar_values(&self) -> Vec<(String, Value)> {
+        fn walk(prefix: &str, table: &toml::Table, out: &mut Vec<(String, Value)>) {
+            for (key, value) in table {
+                let path = if prefix.is_empty() {
+                    key.clone()
+                } else {
+                    format!("{prefix}.{key}")
+                };
+                match value {
+                    Value::Table(t) => walk(&path, t, out),
+                    Value::Array(_) => {}
+                    other => out.push((path, other.clone())),
+                }
+            }
         }
-        toml::to_string(&table).unwrap_or_default()
+        let mut out = Vec::new();
+        if let Ok(Value::Table(t)) = Value::try_from(&self.file) {
+            walk("", &t, &mut out);
+        }
+        out
     }
 
     /// Name (from `name`, else the default given to [`Scenario::parse`]).
@@ -1171,6 +1237,42 @@ z1 = 1.1
         assert_eq!(a.amfc.z1, None);
         let msg = err(FIG4A, &["name=\"a\\u0000b\""]);
         assert!(msg.contains("control characters"), "{msg}");
+    }
+
+    #[test]
+    fn the_toml_writes_every_default_out_and_round_trips() {
+        let s = Scenario::from_toml_str(FIG4A).unwrap();
+        let text = s.to_toml();
+        for line in [
+            "controllers = [\"model\", \"amfc\", \"pid\"]",
+            "q12 = 0.0",
+            "start_s = 0.0",
+            "record_every = 1",
+            "anti_windup = false",
+        ] {
+            assert!(text.contains(line), "{line} missing from\n{text}");
+        }
+        let again = Scenario::from_toml_str(&text).unwrap();
+        assert_eq!(again.to_toml(), text);
+        assert_eq!(again.to_file(), s.to_file());
+        let values = s.scalar_values();
+        let get = |k: &str| {
+            values
+                .iter()
+                .find(|(key, _)| key == k)
+                .map(|(_, v)| v.clone())
+        };
+        assert_eq!(get("plant.mass_kg"), Some(Value::Float(53.4)));
+        assert_eq!(
+            get("simulation.controller_period_s"),
+            Some(Value::Float(5e-5))
+        );
+        assert_eq!(get("reference.kind"), Some(Value::String("step".into())));
+        assert_eq!(get("amfc.xi_b"), Some(Value::Float(1946.1)));
+        assert!(get("controllers").is_none(), "arrays are not scalars");
+        // A derived key stays absent: z1 left out means w_p / w_m.
+        let derived = Scenario::from_toml_str(&FIG4A.replace("z1 = 1.1\n", "")).unwrap();
+        assert!(!derived.to_toml().contains("z1"));
     }
 
     #[test]
