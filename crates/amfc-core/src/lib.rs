@@ -44,7 +44,6 @@ pub mod observe;
 pub mod optimize;
 pub mod plant;
 pub mod reference;
-pub mod reproduce;
 pub mod rk4;
 pub mod scenario;
 pub mod sim;

@@ -1,7 +1,7 @@
 //! `amfc reproduce [--out-dir DIR]`: regenerates the reproduction of Yun & Cho (1988) in
 //! `DIR` (default `docs/reproduction`): `REPRODUCTION.md`, `numbers.json` and the SVG figures.
 //!
-//! The numbers come from [`amfc_core::reproduce::reproduce`] on the paper's four scenarios
+//! The numbers come from [`amfc_paper::reproduce`] on the paper's four scenarios
 //! (`scenarios/fig4a.toml`, ..., built into the binary, so the command works from any
 //! directory); this driver only records the traces for the figures, formats the report
 //! ([`crate::write::report`]) and writes the files. Every file goes to a temporary file first
@@ -13,11 +13,11 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use amfc_core::reproduce::{
+use amfc_core::scenario::{ControllerKind, Scenario};
+use amfc_paper::{
     eqn41_variant, printed_p_variant, reproduce as compute, theta_variant, Fig, PaperScenarios,
     ReproduceSettings, Reproduction,
 };
-use amfc_core::scenario::{ControllerKind, Scenario};
 use anyhow::anyhow;
 use clap::Args;
 use plotters::prelude::SeriesLabelPosition;

@@ -1,11 +1,11 @@
 //! `REPRODUCTION.md`: the reproduction report, formatted from a computed
-//! [`amfc_core::reproduce::Reproduction`]. Every number in it is a field of that value (which
+//! [`amfc_paper::Reproduction`]. Every number in it is a field of that value (which
 //! `numbers.json` holds in full); the only text typed here is prose, headings and the paper's own
 //! claims, quoted from the core.
 
 use std::fmt::Write as _;
 
-use amfc_core::reproduce::{
+use amfc_paper::{
     Choice, DesignRecord, Evidence, FigureRecord, MetricsRecord, Reproduction, RunRecord,
     TuneRecord, Verdict,
 };
@@ -194,7 +194,7 @@ fn claims(md: &mut String, r: &Reproduction) {
     md.push_str("## 1. The paper's claims\n\n");
     md.push_str(
         "Each claim as the paper makes it (paraphrased), the measured numbers that decide it, and a verdict \
-         computed from those numbers by `amfc_core::reproduce::claims`.\n\n",
+         computed from those numbers by `amfc_paper::claims`.\n\n",
     );
     md.push_str(
         "| id | source | the paper says | measured | verdict | why |\n|---|---|---|---|---|---|\n",
@@ -540,7 +540,7 @@ fn tuning(md: &mut String, r: &Reproduction) {
     .ok();
     let header = "| Kp | KI | Kd | ISE | ISE / best | fig4a ss err % | fig4b ripple % | fig4c ss err % | fig5 ripple % |\n\
                   |---|---|---|---|---|---|---|---|---|\n";
-    let member_row = |md: &mut String, m: &amfc_core::reproduce::FamilyMember| {
+    let member_row = |md: &mut String, m: &amfc_paper::FamilyMember| {
         writeln!(
             md,
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
@@ -567,7 +567,7 @@ fn tuning(md: &mut String, r: &Reproduction) {
     for m in f.members.iter().take(shown) {
         member_row(md, m);
     }
-    let above = |m: &&amfc_core::reproduce::FamilyMember| {
+    let above = |m: &&amfc_paper::FamilyMember| {
         let ripple =
             matches!((m.fig5_ripple_pct, f.amfc_fig5_ripple_pct), (Some(a), Some(b)) if a > b);
         let error = matches!((m.fig4c_ss_error_pct, f.amfc_fig4c_ss_error_pct), (Some(a), Some(b)) if a.abs() > b.abs());

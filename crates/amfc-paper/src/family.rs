@@ -8,11 +8,11 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::{Fig, PaperScenarios, ReproduceSettings};
-use crate::control::PidGains;
-use crate::error::{Error, Result};
-use crate::metrics::Metrics;
-use crate::observe::NoObserver;
-use crate::scenario::{ControllerKind, Scenario};
+use amfc_core::control::PidGains;
+use amfc_core::metrics::Metrics;
+use amfc_core::observe::NoObserver;
+use amfc_core::scenario::{ControllerKind, Scenario};
+use amfc_core::{Error, Result};
 
 /// A log10 grid of PID gains: for each gain `[first, last, step]` in decades.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

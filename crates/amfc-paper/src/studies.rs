@@ -8,13 +8,13 @@ use super::record::{
     max_abs_difference, record_run, record_run_with_samples, DesignRecord, RunRecord,
 };
 use super::{Evidence, Fig, PaperScenarios, ReproduceSettings, Variant};
-use crate::design::{AmfcDesign, LyapunovWeight};
-use crate::error::{Num, Result};
-use crate::linearize::operating_point;
-use crate::observe::{Observer, Sample};
-use crate::optimize::Rosenbrock;
-use crate::scenario::{ControllerKind, Scenario};
-use crate::tune::{tune_pid, tune_pid_nelder_mead, PidTuning, TuneSettings};
+use amfc_core::design::{AmfcDesign, LyapunovWeight};
+use amfc_core::linearize::operating_point;
+use amfc_core::observe::{Observer, Sample};
+use amfc_core::optimize::Rosenbrock;
+use amfc_core::scenario::{ControllerKind, Scenario};
+use amfc_core::tune::{tune_pid, tune_pid_nelder_mead, PidTuning, TuneSettings};
+use amfc_core::{Num, Result};
 
 /// One figure of the paper: its load and the runs of the model, the AMFC and the PID.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -253,10 +253,10 @@ pub struct TuningStudy {
 
 fn pid_metric(
     s: &Scenario,
-    gains: crate::control::PidGains,
-    f: impl Fn(&crate::metrics::Metrics) -> Option<f64>,
+    gains: amfc_core::control::PidGains,
+    f: impl Fn(&amfc_core::metrics::Metrics) -> Option<f64>,
 ) -> Option<f64> {
-    s.simulate_continuous(s.pid_with(gains).ok()?, &mut crate::observe::NoObserver)
+    s.simulate_continuous(s.pid_with(gains).ok()?, &mut amfc_core::observe::NoObserver)
         .ok()
         .and_then(|m| f(&m))
 }

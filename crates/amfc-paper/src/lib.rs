@@ -27,8 +27,8 @@ mod studies;
 
 use serde::Serialize;
 
-use crate::error::{Error, Result};
-use crate::scenario::{ControllerKind, Override, Scenario, Value};
+use amfc_core::scenario::{ControllerKind, Override, Scenario, Value};
+use amfc_core::{Error, Result};
 
 pub use claims::claims;
 pub use family::{pid_family, FamilyGrid, FamilyMember, PidFamily};
@@ -156,7 +156,7 @@ impl PaperScenarios {
 /// `amfc.p=[[76.62, 0.005], [0.005, 0.0024]]`.
 ///
 /// ```
-/// # use amfc_core::reproduce::Variant;
+/// # use amfc_paper::Variant;
 /// # use amfc_core::scenario::Scenario;
 /// # fn main() -> amfc_core::Result<()> {
 /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/fig4a.toml");
@@ -496,10 +496,10 @@ pub(crate) mod tests {
 
     pub(crate) fn paper() -> PaperScenarios {
         PaperScenarios::parse([
-            include_str!("../../../../scenarios/fig4a.toml"),
-            include_str!("../../../../scenarios/fig4b.toml"),
-            include_str!("../../../../scenarios/fig4c.toml"),
-            include_str!("../../../../scenarios/fig5.toml"),
+            include_str!("../../../scenarios/fig4a.toml"),
+            include_str!("../../../scenarios/fig4b.toml"),
+            include_str!("../../../scenarios/fig4c.toml"),
+            include_str!("../../../scenarios/fig5.toml"),
         ])
         .unwrap()
     }

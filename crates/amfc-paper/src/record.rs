@@ -5,11 +5,11 @@
 
 use serde::Serialize;
 
-use crate::design::{AmfcDesign, UltimateBound};
-use crate::error::Result;
-use crate::metrics::Metrics;
-use crate::observe::{MemoryRecorder, Sample};
-use crate::scenario::{ControllerKind, Scenario};
+use amfc_core::design::{AmfcDesign, UltimateBound};
+use amfc_core::metrics::Metrics;
+use amfc_core::observe::{MemoryRecorder, Sample};
+use amfc_core::scenario::{ControllerKind, Scenario};
+use amfc_core::Result;
 
 /// The metrics of RECONSTRUCTION §9 as the report keeps them: [`Metrics`] itself, which
 /// serialises with the names of [`Metrics::NAMES`].
