@@ -20,6 +20,11 @@
 //! comes from it. Deterministic: the same scenarios give the same numbers, bit for bit (the PID
 //! family runs in parallel, each case on its own).
 
+#![warn(missing_docs)]
+#![deny(clippy::float_cmp)]
+// `!(x > 0.0)` is deliberate throughout: it rejects NaN as well as the out-of-range values.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 mod claims;
 mod family;
 mod record;

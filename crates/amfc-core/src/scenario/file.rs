@@ -1,0 +1,280 @@
+//! [`ScenarioFile`]: the serde mirror of a scenario's TOML. Every table rejects unknown keys;
+//! every key has its meaning, unit, default and bound in its doc comment (and in
+//! `docs/scenario.md`).
+
+use serde::{Deserialize, Serialize};
+
+use crate::control::PidGains;
+
+/// The serde mirror of a scenario file. Every table rejects unknown keys.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Scenario name, used in output file names; default: the file's stem.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Free text shown in reports.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub description: Option<String>,
+    /// Controllers to compare, each on the same plant, load and reference: any of `model`, `amfc`,
+    /// `hgmfc`, `pid`, `open_loop`. Default `["model", "amfc", "pid"]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controllers: Option<Vec<String>>,
+    /// The servo (required).
+    pub plant: PlantFile,
+    /// The load law (required).
+    pub load: LoadFile,
+    /// The velocity reference (required).
+    pub reference: ReferenceFile,
+    /// The reference model (required).
+    pub model: ModelFile,
+    /// AMFC design settings; defaults are the paper's.
+    #[serde(default)]
+    pub amfc: AmfcFile,
+    /// PID gains; defaults are the paper's ISE-tuned gains.
+    #[serde(default)]
+    pub pid: PidFile,
+    /// Open-loop current.
+    #[serde(default)]
+    pub open_loop: OpenLoopFile,
+    /// Time grid; defaults are the paper's 50 us over 0.2 s.
+    #[serde(default)]
+    pub simulation: SimulationFile,
+}
+
+/// `[plant]`: Table 1 of the paper. All keys required.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantFile {
+    /// Piston area A (m^2), > 0. Paper 1.52e-3.
+    pub piston_area_m2: f64,
+    /// Viscous damping B (N s/m), >= 0. Paper 88.2.
+    pub viscous_damping_n_s_per_m: f64,
+    /// Leakage C_t (m^5/(N s)), >= 0. Paper 2.24e-13.
+    pub leakage_m5_per_n_s: f64,
+    /// Valve flow gain K_i (m^4/(s mA sqrt(N))), > 0. Paper 1.62e-9.
+    pub flow_gain: f64,
+    /// Current limit i_max (mA), > 0. Paper 15.
+    pub current_limit_ma: f64,
+    /// Moving mass M (kg), > 0. Paper 53.4.
+    pub mass_kg: f64,
+    /// Supply pressure Ps (Pa), > 0. Paper 6.86e6.
+    pub supply_pressure_pa: f64,
+    /// Total volume V_t (m^3), > 0. Paper 1.79e-3.
+    pub total_volume_m3: f64,
+    /// Bulk modulus beta (Pa), > 0. Paper 3.43e8.
+    pub bulk_modulus_pa: f64,
+}
+
+/// `[load]`: F_l = C(t) sgn(v) |v|^n, C(t) = coefficient + amplitude sin(2 pi frequency_hz t).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoadFile {
+    /// C0 (N/(m/s)^n), >= 0 (required). Paper 4.9e6, 0 or 9.8e6.
+    pub coefficient: f64,
+    /// n, > 0. Default 2.
+    #[serde(default = "two")]
+    pub exponent: f64,
+    /// C1 (N/(m/s)^n), >= 0. Default 0; Fig. 5 uses 0.98e6.
+    #[serde(default)]
+    pub amplitude: f64,
+    /// f (Hz), >= 0. Default 0; Fig. 5 uses 20.
+    #[serde(default)]
+    pub frequency_hz: f64,
+}
+
+/// `[reference]`: the velocity command.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceFile {
+    /// `step` (default), `ramp` or `sine`.
+    #[serde(default = "step_kind")]
+    pub kind: String,
+    /// Step height or ramp end (m/s), finite, not 0 (the metrics divide by it). Paper 0.015.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity_m_per_s: Option<f64>,
+    /// Step time (s), >= 0. Default 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start_s: Option<f64>,
+    /// Ramp slope (m/s^2), > 0 (ramp only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rate_m_per_s2: Option<f64>,
+    /// Sine mean (m/s), not 0 (sine only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset_m_per_s: Option<f64>,
+    /// Sine amplitude (m/s), >= 0 (sine only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub amplitude_m_per_s: Option<f64>,
+    /// Sine frequency (Hz), >= 0 (sine only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frequency_hz: Option<f64>,
+}
+
+/// `[model]`: the second-order reference model (eqn 12).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelFile {
+    /// w_m (rad/s), > 0. Paper 165.44.
+    pub natural_frequency_rad_per_s: f64,
+    /// z_m, > 0. Paper 0.72.
+    pub damping_ratio: f64,
+}
+
+/// `[amfc]`: the design settings of RECONSTRUCTION §8.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AmfcFile {
+    /// Slope of the law's linear portion, > 0; `inf` gives the relay. Default 100.
+    #[serde(default = "hundred")]
+    pub theta: f64,
+    /// xi_b (1/s^2), >= 0; omit to derive it from eqn 26. Paper 1946.1 (as printed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub xi_b: Option<f64>,
+    /// Q = [[q11, q12], [q12, q22]], positive definite. Default 274.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub q11: Option<f64>,
+    /// Default 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub q12: Option<f64>,
+    /// Default 0.00142439585654 (gives p22 = 2.4e-5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub q22: Option<f64>,
+    /// P given directly, `[[p11, p12], [p12, p22]]`, symmetric positive definite; excludes q11, q12, q22.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p: Option<[[f64; 2]; 2]>,
+    /// Z1 used by the design, > 0; omit for w_p / w_m. Paper 1.1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z1: Option<f64>,
+    /// Z2max of the design check, >= Z2min. Default 5.
+    #[serde(default = "five")]
+    pub z2_max: f64,
+    /// C_p of eqn 32, in (0, 1). Default 0.66666.
+    #[serde(default = "paper_c_p")]
+    pub pressure_ratio_bound: f64,
+}
+
+/// A missing `[amfc]` table means the same as an empty one: xi_b from eqn 26 and Z1 = w_p / w_m
+/// (the defaults for a user's own servo; the paper's scenarios give xi_b and z1 explicitly).
+impl Default for AmfcFile {
+    fn default() -> Self {
+        AmfcFile {
+            theta: hundred(),
+            xi_b: None,
+            q11: None,
+            q12: None,
+            q22: None,
+            p: None,
+            z1: None,
+            z2_max: five(),
+            pressure_ratio_bound: paper_c_p(),
+        }
+    }
+}
+
+/// `[pid]`: u = sat(kp e + ki ∫e dt - kd dv/dt).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PidFile {
+    /// Kp (mA/(m/s)), >= 0. Default 5.2175e5.
+    #[serde(default = "paper_kp")]
+    pub kp: f64,
+    /// KI (mA/m), >= 0. Default 5.4550e4.
+    #[serde(default = "paper_ki")]
+    pub ki: f64,
+    /// Kd (mA s^2/m), >= 0. Default 0.66736.
+    #[serde(default = "paper_kd")]
+    pub kd: f64,
+    /// Integrator clamping while saturated. Default false.
+    #[serde(default)]
+    pub anti_windup: bool,
+}
+
+impl Default for PidFile {
+    fn default() -> Self {
+        PidFile {
+            kp: paper_kp(),
+            ki: paper_ki(),
+            kd: paper_kd(),
+            anti_windup: false,
+        }
+    }
+}
+
+/// `[open_loop]`: a constant current.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpenLoopFile {
+    /// The current (mA), finite; limited to +-current_limit_ma. Default 0.
+    #[serde(default)]
+    pub current_ma: f64,
+}
+
+/// `[simulation]`: the time grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationFile {
+    /// RK4 step (s), > 0, <= duration_s, dividing it. Default 5e-5.
+    #[serde(default = "paper_dt")]
+    pub dt_s: f64,
+    /// Duration (s), > 0. Default 0.2.
+    #[serde(default = "paper_duration")]
+    pub duration_s: f64,
+    /// Controller period (s), a whole multiple of dt_s; default dt_s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller_period_s: Option<f64>,
+    /// `held` (default) or `per_stage`.
+    #[serde(default = "held")]
+    pub sampling: String,
+    /// Write every n-th sample to CSV/MCAP/arrays (metrics always use every sample), >= 1. Default 1.
+    #[serde(default = "one")]
+    pub record_every: u64,
+}
+
+impl Default for SimulationFile {
+    fn default() -> Self {
+        SimulationFile {
+            dt_s: paper_dt(),
+            duration_s: paper_duration(),
+            controller_period_s: None,
+            sampling: held(),
+            record_every: 1,
+        }
+    }
+}
+
+fn two() -> f64 {
+    2.0
+}
+fn five() -> f64 {
+    5.0
+}
+fn hundred() -> f64 {
+    100.0
+}
+fn one() -> u64 {
+    1
+}
+fn paper_c_p() -> f64 {
+    0.66666
+}
+fn paper_kp() -> f64 {
+    PidGains::paper().kp
+}
+fn paper_ki() -> f64 {
+    PidGains::paper().ki
+}
+fn paper_kd() -> f64 {
+    PidGains::paper().kd
+}
+fn paper_dt() -> f64 {
+    50e-6
+}
+fn paper_duration() -> f64 {
+    0.2
+}
+fn step_kind() -> String {
+    "step".into()
+}
+fn held() -> String {
+    "held".into()
+}

@@ -1,0 +1,662 @@
+//! Scenario files: [`ScenarioFile`] ([`file`]) is the serde mirror of the TOML (unknown keys rejected), and
+//! [`Scenario`] the validated, typed value the simulation runs. Dotted-path overrides
+//! (`plant.mass_kg=60`) are applied to the TOML table before validation, so they are type-checked
+//! and validated like the file itself.
+//!
+//! Core does no file I/O: the CLI and Python read the file and call [`Scenario::parse`], then
+//! format an error with [`describe_error`], so both print the same message. Every key, its unit,
+//! default and bound is listed in `docs/scenario.md`.
+
+//!
+//! | module | what |
+//! |---|---|
+//! | [`file`] | [`ScenarioFile`]: the serde mirror of the TOML, every key with its default |
+//! | [`validate`] | the one validation, [`ScenarioFile`] -> [`Scenario`] |
+//! | [`overrides`] | [`Override`] (`plant.mass_kg=60`), TOML parsing with line and column, [`describe_error`] |
+//! | this module | [`Scenario`]: getters, setters, the controllers it builds and its runs |
+
+mod file;
+mod overrides;
+mod validate;
+
+use std::str::FromStr;
+
+use crate::control::{
+    Amfc, AmfcController, AmfcLaw, AnyController, ConstantCurrent, ContinuousController, Pid,
+    PidController, PidGains,
+};
+use crate::design::{AmfcDesign, AmfcSettings};
+use crate::error::{Error, Result};
+use crate::linearize::{linearize, Linearization};
+use crate::metrics::{Metrics, MetricsObserver};
+use crate::model::ReferenceModel;
+use crate::observe::Observer;
+use crate::plant::{Servo, ServoPlant};
+use crate::reference::Reference;
+use crate::sim::{simulate_model, SampledController, Simulation, Timing};
+
+pub use file::{
+    AmfcFile, LoadFile, ModelFile, OpenLoopFile, PidFile, PlantFile, ReferenceFile, ScenarioFile,
+    SimulationFile,
+};
+pub(crate) use overrides::line_column;
+use overrides::{apply_override, parse_table};
+pub use overrides::{describe_error, Override};
+pub use toml::Value;
+
+/// A controller a scenario can compare.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ControllerKind {
+    /// The reference model's own response.
+    Model,
+    /// The AMFC of eqn 28.
+    Amfc,
+    /// The HGMFC relay of eqn 27.
+    Hgmfc,
+    /// The PID of eqn 46.
+    Pid,
+    /// A constant current.
+    OpenLoop,
+}
+
+impl ControllerKind {
+    /// All kinds, in the order they are listed in messages.
+    pub const ALL: [ControllerKind; 5] = [
+        ControllerKind::Model,
+        ControllerKind::Amfc,
+        ControllerKind::Hgmfc,
+        ControllerKind::Pid,
+        ControllerKind::OpenLoop,
+    ];
+
+    /// The name used in scenario files, output names and MCAP topics.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ControllerKind::Model => "model",
+            ControllerKind::Amfc => "amfc",
+            ControllerKind::Hgmfc => "hgmfc",
+            ControllerKind::Pid => "pid",
+            ControllerKind::OpenLoop => "open_loop",
+        }
+    }
+}
+
+impl std::fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for ControllerKind {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        ControllerKind::ALL
+            .iter()
+            .copied()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| {
+                Error::parse(format!(
+                    "unknown controller {s:?}; expected one of {}",
+                    ControllerKind::ALL.map(|k| k.name()).join(", ")
+                ))
+            })
+    }
+}
+
+/// A validated scenario: every value typed and checked, ready to run. Closed: its values are
+/// read through getters and changed only through validated setters ([`Scenario::with_overrides`],
+/// [`Scenario::with_pid_gains`]), so a changed scenario is always a valid one and its TOML
+/// ([`Scenario::to_toml`]) always says what it is.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    name: String,
+    description: Option<String>,
+    controllers: Vec<ControllerKind>,
+    servo: Servo,
+    reference: Reference,
+    model: ReferenceModel,
+    amfc: AmfcSettings,
+    pid: PidGains,
+    pid_anti_windup: bool,
+    open_loop_current_ma: f64,
+    timing: Timing,
+    record_every: usize,
+    /// The scenario's file mirror with every default written out ([`Scenario::to_file`]).
+    file: ScenarioFile,
+    /// The TOML table the scenario came from, with overrides applied: further overrides apply
+    /// to the scenario as written (a key left out keeps meaning "the default").
+    table: toml::Table,
+    /// The AMFC design, computed once during validation when an AMFC controller is compared.
+    design: Option<AmfcDesign>,
+}
+
+impl Scenario {
+    /// Parses and validates a scenario text with no overrides; its name defaults to "scenario".
+    pub fn from_toml_str(text: &str) -> Result<Self> {
+        Self::parse(text, "scenario", &[])
+    }
+
+    /// Parses `text`, applies `overrides` in order, and validates. `default_name` is used when
+    /// the file has no `name` key (the CLI passes the file's stem).
+    pub fn parse(text: &str, default_name: &str, overrides: &[Override]) -> Result<Self> {
+        let table = parse_table(text)?;
+        Self::from_table(table, default_name, overrides)
+    }
+
+    /// The same scenario with `overrides` applied, validated again.
+    pub fn with_overrides(&self, overrides: &[Override]) -> Result<Self> {
+        let mut table = self.table.clone();
+        if !table.contains_key("name") {
+            table.insert("name".into(), Value::String(self.name.clone()));
+        }
+        Self::from_table(table, &self.name, overrides)
+    }
+
+    fn from_table(
+        mut table: toml::Table,
+        default_name: &str,
+        overrides: &[Override],
+    ) -> Result<Self> {
+        for o in overrides {
+            apply_override(&mut table, o)?;
+        }
+        let file: ScenarioFile = serde_path_to_error::deserialize(Value::Table(table.clone()))
+            .map_err(|e| {
+                let path = e.path().to_string();
+                let inner = e.into_inner().message().to_string();
+                if path.is_empty() || path == "." {
+                    Error::parse(inner)
+                } else {
+                    Error::parse(format!("{path}: {inner}"))
+                }
+            })?;
+        let mut scenario = Self::validate(file, default_name)?;
+        scenario.table = table;
+        Ok(scenario)
+    }
+
+    /// The scenario as TOML text, every key at its effective value (defaults written out);
+    /// parsing it gives the same scenario.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(&self.file).unwrap_or_default()
+    }
+
+    /// The scenario's file mirror with every default written out: the name, the controllers,
+    /// Q (when P is not given), the step's start, the controller period. Keys whose absence
+    /// has a meaning of its own stay absent: `amfc.xi_b` (derived from eqn 26), `amfc.z1`
+    /// (w_p / w_m), `description`.
+    pub fn to_file(&self) -> ScenarioFile {
+        self.file.clone()
+    }
+
+    /// Every scalar key of [`Scenario::to_file`] with its value, dotted as in a file
+    /// (`plant.mass_kg`, `amfc.theta`, `reference.kind`, ...), in file order; arrays (the
+    /// controllers, `amfc.p`) are left out.
+    pub fn scalar_values(&self) -> Vec<(String, Value)> {
+        fn walk(prefix: &str, table: &toml::Table, out: &mut Vec<(String, Value)>) {
+            for (key, value) in table {
+                let path = if prefix.is_empty() {
+                    key.clone()
+                } else {
+                    format!("{prefix}.{key}")
+                };
+                match value {
+                    Value::Table(t) => walk(&path, t, out),
+                    Value::Array(_) => {}
+                    other => out.push((path, other.clone())),
+                }
+            }
+        }
+        let mut out = Vec::new();
+        if let Ok(Value::Table(t)) = Value::try_from(&self.file) {
+            walk("", &t, &mut out);
+        }
+        out
+    }
+
+    /// Name (from `name`, else the default given to [`Scenario::parse`]).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Free text.
+    pub fn description(&self) -> Option<&str> {
+        self.description.as_deref()
+    }
+
+    /// Controllers to compare, in order.
+    pub fn controllers(&self) -> &[ControllerKind] {
+        &self.controllers
+    }
+
+    /// Plant and load.
+    pub fn servo(&self) -> &Servo {
+        &self.servo
+    }
+
+    /// r(t).
+    pub fn reference(&self) -> &Reference {
+        &self.reference
+    }
+
+    /// The reference model.
+    pub fn model(&self) -> &ReferenceModel {
+        &self.model
+    }
+
+    /// The AMFC design settings (`[amfc]`).
+    pub fn amfc_settings(&self) -> &AmfcSettings {
+        &self.amfc
+    }
+
+    /// The PID gains (`[pid]`).
+    pub fn pid_gains(&self) -> PidGains {
+        self.pid
+    }
+
+    /// PID anti-windup by clamping (`pid.anti_windup`).
+    pub fn pid_anti_windup(&self) -> bool {
+        self.pid_anti_windup
+    }
+
+    /// The open loop's current (mA, `open_loop.current_ma`).
+    pub fn open_loop_current_ma(&self) -> f64 {
+        self.open_loop_current_ma
+    }
+
+    /// Time grid and sampling.
+    pub fn timing(&self) -> Timing {
+        self.timing
+    }
+
+    /// Decimation of recorded output (>= 1).
+    pub fn record_every(&self) -> usize {
+        self.record_every
+    }
+
+    /// The same scenario with the PID gains `gains`, validated (as `--set pid.kp=...` would be).
+    pub fn with_pid_gains(&self, gains: PidGains) -> Result<Self> {
+        let set = |key: &str, x: f64| Override {
+            path: key.into(),
+            value: Value::Float(x),
+        };
+        self.with_overrides(&[
+            set("pid.kp", gains.kp),
+            set("pid.ki", gains.ki),
+            set("pid.kd", gains.kd),
+        ])
+    }
+
+    /// The AMFC design report for this scenario (docs/model.md §3, §8).
+    pub fn design(&self) -> Result<AmfcDesign> {
+        match &self.design {
+            Some(d) => Ok(d.clone()),
+            None => self.compute_design(),
+        }
+    }
+
+    fn compute_design(&self) -> Result<AmfcDesign> {
+        AmfcDesign::compute(
+            &self.servo,
+            &self.model,
+            &self.amfc,
+            &self.reference,
+            self.timing.dt_s,
+            self.timing.duration_s,
+            self.timing.controller_period_s(),
+        )
+    }
+
+    /// Linearises the scenario's plant at velocity `v_m_per_s` (eqns 5-7).
+    pub fn linearize(&self, v_m_per_s: f64) -> Result<Linearization> {
+        linearize(&self.servo, v_m_per_s)
+    }
+
+    /// The paper's servo of this scenario as the simulation's plant.
+    pub fn plant(&self) -> ServoPlant {
+        ServoPlant::new(&self.servo)
+    }
+
+    /// The AMFC (`AmfcLaw::Linear`) or HGMFC (`AmfcLaw::Relay`) in continuous form: the design's
+    /// gains with the scenario's reference model.
+    pub fn amfc(&self, law: AmfcLaw) -> Result<Amfc> {
+        Ok(Amfc::new(
+            self.design()?.gains()?,
+            law,
+            self.model.dynamics(),
+        ))
+    }
+
+    /// The PID law (its gains, the valve limit and anti-windup).
+    pub fn pid(&self) -> Result<Pid> {
+        self.pid_with(self.pid)
+    }
+
+    /// The scenario's PID law with the gains `gains` instead of its own (validated).
+    pub fn pid_with(&self, gains: PidGains) -> Result<Pid> {
+        Ok(Pid::new(gains, self.servo.params.current_limit_ma)?
+            .with_anti_windup(self.pid_anti_windup))
+    }
+
+    /// The open loop's constant current.
+    pub fn constant_current(&self) -> Result<ConstantCurrent> {
+        Ok(ConstantCurrent::new(
+            self.open_loop_current_ma,
+            self.servo.params.current_limit_ma,
+        )?)
+    }
+
+    /// The discrete controller of `kind` at the scenario's controller period, from its initial
+    /// state (None for the model): what runs on a target, in a user's loop, in an FMU.
+    pub fn controller(&self, kind: ControllerKind) -> Result<Option<AnyController>> {
+        Ok(match kind {
+            ControllerKind::Model => None,
+            ControllerKind::Amfc => Some(AnyController::Amfc(AmfcController::new(
+                self.amfc(AmfcLaw::Linear)?,
+                self.timing.period()?,
+            ))),
+            ControllerKind::Hgmfc => Some(AnyController::Amfc(AmfcController::new(
+                self.amfc(AmfcLaw::Relay)?,
+                self.timing.period()?,
+            ))),
+            ControllerKind::Pid => Some(AnyController::Pid(PidController::new(
+                self.pid()?,
+                self.timing.controller_period_s(),
+            )?)),
+            ControllerKind::OpenLoop => Some(AnyController::Constant(self.constant_current()?)),
+        })
+    }
+
+    /// Simulates one built-in controller in the paper's loop (its states integrated with the
+    /// plant), giving every sample to `observer`, and returns its metrics. Errors from a failed
+    /// run carry the time; the observer has then seen a partial run.
+    pub fn simulate<O: Observer>(
+        &self,
+        kind: ControllerKind,
+        observer: &mut O,
+    ) -> Result<RunResult> {
+        let mut both = (MetricsObserver::new(), observer);
+        match kind {
+            ControllerKind::Model => {
+                simulate_model(&self.model, &self.reference, &self.timing, &mut both)?;
+            }
+            ControllerKind::Amfc => self.run_continuous(self.amfc(AmfcLaw::Linear)?, &mut both)?,
+            ControllerKind::Hgmfc => self.run_continuous(self.amfc(AmfcLaw::Relay)?, &mut both)?,
+            ControllerKind::Pid => self.run_continuous(self.pid()?, &mut both)?,
+            ControllerKind::OpenLoop => self.run_continuous(self.constant_current()?, &mut both)?,
+        }
+        Ok(RunResult {
+            controller: kind,
+            metrics: finished_metrics(&both.0)?,
+        })
+    }
+
+    /// Simulates a controller in continuous form (a built-in one with other gains, say
+    /// [`Scenario::pid_with`], or a caller's own) in this scenario's loop; returns its metrics.
+    pub fn simulate_continuous<C: ContinuousController + Clone, O: Observer>(
+        &self,
+        controller: C,
+        observer: &mut O,
+    ) -> Result<Metrics> {
+        let mut both = (MetricsObserver::new(), observer);
+        self.run_continuous(controller, &mut both)?;
+        finished_metrics(&both.0)
+    }
+
+    fn run_continuous<C: ContinuousController + Clone, O: Observer>(
+        &self,
+        controller: C,
+        observer: &mut O,
+    ) -> Result<()> {
+        let plant = self.plant();
+        Simulation::new(
+            &plant,
+            &self.model,
+            &self.reference,
+            controller,
+            self.timing,
+        )
+        .run(observer)?;
+        Ok(())
+    }
+
+    /// Simulates a discrete controller of the caller's (a user's own, or a built-in one from
+    /// [`Scenario::controller`]) on the scenario's plant, sampled once per controller period, its
+    /// output limited to the valve's range; returns the run's metrics.
+    pub fn simulate_with<C: SampledController, O: Observer>(
+        &self,
+        controller: &mut C,
+        observer: &mut O,
+    ) -> Result<crate::metrics::Metrics> {
+        /// The caller's controller, borrowed for the run.
+        struct Borrowed<'c, C>(&'c mut C);
+        impl<C: SampledController> SampledController for Borrowed<'_, C> {
+            #[inline(always)]
+            fn sample(&mut self, m: &crate::control::Measurement) -> Result<f64> {
+                self.0.sample(m)
+            }
+        }
+        let mut both = (MetricsObserver::new(), observer);
+        let plant = self.plant();
+        Simulation::new(
+            &plant,
+            &self.model,
+            &self.reference,
+            Borrowed(controller),
+            self.timing,
+        )
+        .run_sampled(&mut both)?;
+        finished_metrics(&both.0)
+    }
+}
+
+fn finished_metrics(m: &MetricsObserver) -> Result<Metrics> {
+    m.metrics()
+        .ok_or_else(|| Error::Observer("the run recorded no sample".into()))
+}
+
+/// What a run returns besides its samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunResult {
+    /// Which controller.
+    pub controller: ControllerKind,
+    /// Its metrics (docs/model.md §9).
+    pub metrics: Metrics,
+}
+
+#[cfg(test)]
+#[allow(clippy::float_cmp)] // exact results (0, limits, copies) are compared exactly
+mod tests {
+    use super::*;
+    use crate::plant::ServoParams;
+
+    pub(crate) const FIG4A: &str = r#"
+name = "fig4a"
+controllers = ["model", "amfc", "pid"]
+[plant]
+piston_area_m2 = 1.52e-3
+viscous_damping_n_s_per_m = 88.2
+leakage_m5_per_n_s = 2.24e-13
+flow_gain = 1.62e-9
+current_limit_ma = 15.0
+mass_kg = 53.4
+supply_pressure_pa = 6.86e6
+total_volume_m3 = 1.79e-3
+bulk_modulus_pa = 3.43e8
+[load]
+coefficient = 4.9e6
+[reference]
+velocity_m_per_s = 0.015
+[model]
+natural_frequency_rad_per_s = 165.44
+damping_ratio = 0.72
+[amfc]
+xi_b = 1946.1
+z1 = 1.1
+"#;
+
+    fn err(text: &str, overrides: &[&str]) -> String {
+        let o: Vec<Override> = overrides
+            .iter()
+            .map(|s| Override::parse(s).unwrap())
+            .collect();
+        describe_error("s.toml", &Scenario::parse(text, "s", &o).unwrap_err())
+    }
+
+    #[test]
+    fn paper_scenario_parses_with_paper_defaults() {
+        let s = Scenario::from_toml_str(FIG4A).unwrap();
+        assert_eq!(s.name, "fig4a");
+        assert_eq!(s.servo.params, ServoParams::paper());
+        assert_eq!(s.amfc, AmfcSettings::paper());
+        assert_eq!(s.pid, PidGains::paper());
+        assert_eq!(s.timing, Timing::paper());
+        assert_eq!(s.controllers.len(), 3);
+    }
+
+    #[test]
+    fn overrides_are_type_checked_and_validated() {
+        let s =
+            Scenario::parse(FIG4A, "s", &[Override::parse("plant.mass_kg=60").unwrap()]).unwrap();
+        assert_eq!(s.servo.params.mass_kg, 60.0);
+        let again = s
+            .with_overrides(&[Override::parse("amfc.theta = inf").unwrap()])
+            .unwrap();
+        assert!(again.amfc.theta.is_infinite());
+        assert_eq!(again.servo.params.mass_kg, 60.0);
+        let round = Scenario::from_toml_str(&again.to_toml()).unwrap();
+        assert_eq!(round.servo, again.servo);
+        assert_eq!(round.amfc, again.amfc);
+        assert_eq!(
+            err(FIG4A, &["plant.mass_kg=-1"]),
+            "s.toml: plant.mass_kg must be finite and > 0 (got -1)"
+        );
+        assert_eq!(
+            err(FIG4A, &["plant.mass_kg=abc"]),
+            "s.toml: plant.mass_kg: invalid type: string \"abc\", expected f64"
+        );
+        let unknown = err(FIG4A, &["plant.mas_kg=3"]);
+        assert!(unknown.starts_with("s.toml: plant"), "{unknown}");
+        assert!(unknown.contains("unknown field `mas_kg`"), "{unknown}");
+        assert_eq!(
+            err(FIG4A, &["plant.mass_kg.x=1"]),
+            "s.toml: override plant.mass_kg.x: plant.mass_kg is a value, not a table"
+        );
+    }
+
+    #[test]
+    fn syntax_errors_give_line_and_column() {
+        let text = FIG4A.replace("mass_kg = 53.4", "mass_kg = = 53.4");
+        let msg = err(&text, &[]);
+        assert!(msg.starts_with("s.toml:10:"), "{msg}");
+    }
+
+    #[test]
+    fn missing_and_inconsistent_keys_are_named() {
+        let text = FIG4A.replace("mass_kg = 53.4\n", "");
+        assert_eq!(err(&text, &[]), "s.toml: plant: missing field `mass_kg`");
+        let msg = err(FIG4A, &["simulation.dt_s=3e-5"]);
+        assert!(msg.contains("simulation.dt_s: duration_s / dt_s"), "{msg}");
+        let msg = err(FIG4A, &["controllers=[\"amfc\", \"lqr\"]"]);
+        assert!(msg.contains("unknown controller \"lqr\""), "{msg}");
+        let msg = err(FIG4A, &["model.damping_ratio=-0.5"]);
+        assert_eq!(
+            msg,
+            "s.toml: model.damping_ratio must be finite and > 0 (got -0.5)"
+        );
+        let msg = err(
+            FIG4A,
+            &["amfc.p=[[76.62, 0.005], [0.005, 0.0024]]", "amfc.q11=3"],
+        );
+        assert!(msg.contains("give either P"), "{msg}");
+        let msg = err(FIG4A, &["reference.velocity_m_per_s=0"]);
+        assert!(
+            msg.contains("reference.velocity_m_per_s must be at least 1e-9 m/s in magnitude"),
+            "{msg}"
+        );
+        let msg = err(FIG4A, &["simulation.controller_period_s=7e-5"]);
+        assert!(msg.contains("whole multiple of dt_s"), "{msg}");
+    }
+
+    #[test]
+    fn a_missing_amfc_table_equals_an_empty_one() {
+        let without = FIG4A.replace("[amfc]\nxi_b = 1946.1\nz1 = 1.1\n", "");
+        let empty = FIG4A.replace("[amfc]\nxi_b = 1946.1\nz1 = 1.1\n", "[amfc]\n");
+        let a = Scenario::from_toml_str(&without).unwrap();
+        let b = Scenario::from_toml_str(&empty).unwrap();
+        assert_eq!(a.amfc, b.amfc);
+        assert_eq!(a.amfc.xi_b, None);
+        assert_eq!(a.amfc.z1, None);
+        let msg = err(FIG4A, &["name=\"a\\u0000b\""]);
+        assert!(msg.contains("control characters"), "{msg}");
+    }
+
+    #[test]
+    fn the_toml_writes_every_default_out_and_round_trips() {
+        let s = Scenario::from_toml_str(FIG4A).unwrap();
+        let text = s.to_toml();
+        for line in [
+            "controllers = [\"model\", \"amfc\", \"pid\"]",
+            "q12 = 0.0",
+            "start_s = 0.0",
+            "record_every = 1",
+            "anti_windup = false",
+        ] {
+            assert!(text.contains(line), "{line} missing from\n{text}");
+        }
+        let again = Scenario::from_toml_str(&text).unwrap();
+        assert_eq!(again.to_toml(), text);
+        assert_eq!(again.to_file(), s.to_file());
+        let values = s.scalar_values();
+        let get = |k: &str| {
+            values
+                .iter()
+                .find(|(key, _)| key == k)
+                .map(|(_, v)| v.clone())
+        };
+        assert_eq!(get("plant.mass_kg"), Some(Value::Float(53.4)));
+        assert_eq!(
+            get("simulation.controller_period_s"),
+            Some(Value::Float(5e-5))
+        );
+        assert_eq!(get("reference.kind"), Some(Value::String("step".into())));
+        assert_eq!(get("amfc.xi_b"), Some(Value::Float(1946.1)));
+        assert!(get("controllers").is_none(), "arrays are not scalars");
+        // A derived key stays absent: z1 left out means w_p / w_m.
+        let derived = Scenario::from_toml_str(&FIG4A.replace("z1 = 1.1\n", "")).unwrap();
+        assert!(!derived.to_toml().contains("z1"));
+    }
+
+    #[test]
+    fn setters_are_validated_and_reach_the_toml() {
+        let s = Scenario::from_toml_str(FIG4A).unwrap();
+        let gains = PidGains {
+            kp: 1e4,
+            ki: 2e4,
+            kd: 0.5,
+        };
+        let t = s.with_pid_gains(gains).unwrap();
+        assert_eq!(t.pid_gains(), gains);
+        let again = Scenario::from_toml_str(&t.to_toml()).unwrap();
+        assert_eq!(again.pid_gains(), gains);
+        let bad = PidGains { kp: -1.0, ..gains };
+        assert_eq!(
+            s.with_pid_gains(bad).unwrap_err().to_string(),
+            "pid.kp must be finite and >= 0 (got -1)"
+        );
+    }
+
+    #[test]
+    fn controller_period_sets_the_substeps() {
+        let s = Scenario::parse(
+            FIG4A,
+            "s",
+            &[
+                Override::parse("simulation.dt_s=3.125e-6").unwrap(),
+                Override::parse("simulation.controller_period_s=5e-5").unwrap(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(s.timing.controller_substeps, 16);
+    }
+}
