@@ -178,25 +178,7 @@ fn location(line: Option<usize>, column: Option<usize>) -> String {
     }
 }
 
-/// Displays an f64 the way a scenario file would write it: plain for 1e-4 <= |x| < 1e15, with an
-/// exponent otherwise (`2.24e-13`, not `0.000000000000224`), and the shortest digits that round-trip.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Num(pub f64);
-
-impl std::fmt::Display for Num {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let x = self.0;
-        if x.is_nan() {
-            write!(f, "NaN")
-        } else if x.is_infinite() {
-            write!(f, "{}", if x > 0.0 { "inf" } else { "-inf" })
-        } else if x == 0.0 || (1e-4..1e15).contains(&x.abs()) {
-            write!(f, "{x}")
-        } else {
-            write!(f, "{x:e}")
-        }
-    }
-}
+pub use crate::format::Num;
 
 /// `Result` with [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;

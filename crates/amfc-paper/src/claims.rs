@@ -525,20 +525,20 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
         "Table 2",
         "P = [[76.62, 0.005], [0.005, 0.0024]], chosen so that Q and Qtilde are positive definite (eqns 31, 32, 41).",
         vec![
-            ev("q12_printed", "q12 that the printed P implies", Some(d.printed_p.q[0][1]), ""),
+            ev("q12_printed", "q12 that the printed P implies", Some(d.printed_p.design.q[(0, 1)]), ""),
             ev("p11_for_q12_zero", "p11 that q12 = 0 would force", Some(d.printed_p.p11_for_q12_zero), ""),
-            ev("printed_qtilde_min_eig", "smallest eigenvalue of Qtilde at Z2min, printed P", Some(d.printed_p.qtilde[0].eigenvalues[0]), ""),
-            ev("printed_g", "fast-loop gain G, printed P", d.printed_p.fast_loop_gain, ""),
+            ev("printed_qtilde_min_eig", "smallest eigenvalue of Qtilde at Z2min, printed P", Some(d.printed_p.design.qtilde[0].eigenvalues[0]), ""),
+            ev("printed_g", "fast-loop gain G, printed P", d.printed_p.fast_loop_gain(), ""),
             ev("printed_ss_error_pct", "AMFC steady-state error with the printed P (Fig. 4(a))", pa.and_then(|p| p.printed.metrics.ss_error_pct), "%"),
             ev("printed_sign_change", "its current's sign-change fraction, last 50 ms", pa.and_then(|p| p.printed.extras.current_sign_change_fraction_last_50ms), ""),
             ev("printed_chatter_period", "its current's period, last 50 ms", pa.and_then(|p| p.printed.extras.chatter_period_samples.map(|n| n as f64)), "samples"),
-            ev("eqn41_p11", "p11 of the eqn-41 P", Some(d.eqn41.p[0][0]), ""),
-            ev("eqn41_qtilde_min_eig", "smallest eigenvalue of Qtilde at Z2min, eqn-41 P", Some(d.eqn41.qtilde[0].eigenvalues[0]), ""),
+            ev("eqn41_p11", "p11 of the eqn-41 P", Some(d.eqn41.design.p[(0, 0)]), ""),
+            ev("eqn41_qtilde_min_eig", "smallest eigenvalue of Qtilde at Z2min, eqn-41 P", Some(d.eqn41.design.qtilde[0].eigenvalues[0]), ""),
             ev("q22_scan_best_min_eig", "best smallest eigenvalue at Z2min over the q22 scan", Some(d.q22_scan.best_min_eigenvalue), ""),
-            ev("used_g", "fast-loop gain G, P in use", d.paper.fast_loop_gain, ""),
+            ev("used_g", "fast-loop gain G, P in use", d.paper.fast_loop_gain(), ""),
         ],
-        d.printed_p.qtilde_positive_definite
-                && d.printed_p.fast_loop_gain.is_some_and(|g| g < 2.0),
+        d.printed_p.design.qtilde_positive_definite()
+                && d.printed_p.fast_loop_gain().is_some_and(|g| g < 2.0),
         "The printed P makes Qtilde positive definite and the sampled loop smooth.",
         "The printed P is not the solution of any Q with q12 = 0, its Qtilde is not positive definite, and at 50 us its sampled fast loop (G >> 2) chatters: the current jumps between its limits with a short fixed period, and the error is large. Eqn 41 drops the Qtilde12 term, so no q22 makes Qtilde positive definite at Z2min for this plant. The simulation uses the P of the design report instead, with a much smaller p22.",
     ));
@@ -548,11 +548,11 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
         "Table 2, eqn 26",
         "xi_b = 1946.1, from eqn 26.",
         vec![
-            ev("xi_b_printed", "xi_b printed", Some(d.paper.xi_b), "1/s^2"),
-            ev("xi_b_eqn26", "xi_b from eqn 26", Some(d.paper.xi_b_eqn26), "1/s^2"),
+            ev("xi_b_printed", "xi_b printed", Some(d.paper.design.xi_b), "1/s^2"),
+            ev("xi_b_eqn26", "xi_b from eqn 26", Some(d.paper.design.xi_b_eqn26), "1/s^2"),
             ev("xi_b_floor", "smallest xi_b eqn 26 gives for any K_i or unit of u", Some(d.paper.xi_b_floor), "1/s^2"),
         ],
-        d.paper.xi_b >= d.paper.xi_b_floor,
+        d.paper.design.xi_b >= d.paper.xi_b_floor,
         "Eqn 26 can give the printed value.",
         "The K_q range of eqn 33 has the ratio sqrt((1 + C_p)/(1 - C_p)), so eqn 26 cannot give less than the floor, whatever the valve gain or the unit of u. The printed value is used as a design parameter.",
     ));

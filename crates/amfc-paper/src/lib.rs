@@ -38,8 +38,8 @@ use amfc_core::{Error, Result};
 pub use claims::claims;
 pub use family::{pid_family, FamilyGrid, FamilyMember, PidFamily};
 pub use record::{
-    max_abs_difference, oscillation_hz, record_run, record_run_with_samples, DesignRecord,
-    MetricsRecord, QtildeRecord, RunExtras, RunRecord,
+    matrix_rows, max_abs_difference, oscillation_hz, record_run, record_run_with_samples,
+    DesignRecord, MetricsRecord, QtildeRecord, RunExtras, RunRecord,
 };
 pub use studies::{
     accuracy_check, choices, design_study, eqn41_variant, figures, predicted_ss_error_pct,

@@ -5,7 +5,7 @@
 
 use serde::Serialize;
 
-use amfc_core::design::{AmfcDesign, UltimateBound};
+use amfc_core::design::AmfcDesign;
 use amfc_core::metrics::Metrics;
 use amfc_core::observe::{MemoryRecorder, Sample};
 use amfc_core::scenario::{ControllerKind, Scenario};
@@ -228,73 +228,41 @@ pub struct QtildeRecord {
     pub positive_definite: bool,
 }
 
-/// Every number of an [`AmfcDesign`] (RECONSTRUCTION §3), and three derived ones the report uses.
+/// A design report in its one schema ([`AmfcDesign`]'s serialisation, flattened) and three
+/// derived numbers the report uses.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DesignRecord {
-    /// w_p (rad/s).
-    pub w_p_rad_per_s: f64,
-    /// w_m (rad/s).
-    pub w_m_rad_per_s: f64,
-    /// z_m.
-    pub z_m: f64,
-    /// w_p / w_m computed from the plant.
-    pub z1_computed: f64,
-    /// Z1 used by the design.
-    pub z1: f64,
-    /// Eqn 31's limit sqrt(A / K_q,max).
-    pub z1_limit: f64,
-    /// K_q,min of eqn 33 (m^3/(s mA)).
-    pub k_q_min: f64,
-    /// K_q,max of eqn 33 (m^3/(s mA)).
-    pub k_q_max: f64,
-    /// xi_b from eqn 26 (1/s^2).
-    pub xi_b_eqn26: f64,
+    /// The design.
+    #[serde(flatten)]
+    pub design: AmfcDesign,
     /// The smallest xi_b eqn 26 can give for any flow gain or unit of u (1/s^2):
     /// w_m^2 (rho - 1) / (rho + 1), rho = K_q,max / K_q,min.
     pub xi_b_floor: f64,
-    /// xi_b in use (1/s^2).
-    pub xi_b: f64,
-    /// z_p,min of eqn 43.
-    pub z_p_min: f64,
-    /// Z2min.
-    pub z2_min: f64,
-    /// Z2max.
-    pub z2_max: f64,
-    /// Eqn 41's lower bound on q22.
-    pub q22_bound: f64,
-    /// Q, row by row.
-    pub q: [[f64; 2]; 2],
-    /// P, row by row.
-    pub p: [[f64; 2]; 2],
     /// The p11 that q12 = 0 forces with this P's p12 and p22: K_b p12 + K_a p22.
     pub p11_for_q12_zero: f64,
-    /// Qtilde at Z2min, Z2 = 1 and Z2max.
-    pub qtilde: [QtildeRecord; 3],
-    /// Qtilde positive definite over the whole Z2 range.
-    pub qtilde_positive_definite: bool,
-    /// theta (None for the relay, theta = inf).
-    pub theta: Option<f64>,
-    /// k = theta (w_m^2 - xi_b) (mA per unit f_e; None for the relay).
-    pub effective_gain: Option<f64>,
-    /// b = w_p^2 K_i sqrt(Ps) / A (m/(s^3 mA)).
-    pub b_nominal: f64,
-    /// Controller period used for G (s).
-    pub controller_period_s: f64,
-    /// G = b k p22 dt (None for the relay).
-    pub fast_loop_gain: Option<f64>,
-    /// RECONSTRUCTION §4.3's invariant G (e1/v) = w_p^2 dt p22 / p12.
+    /// docs/model.md §4.3's invariant G (e1/v) = w_p^2 dt p22 / p12.
     pub invariant_g_times_error: f64,
-    /// Whether eqn 29's bound exists.
-    pub ultimate_bound_exists: bool,
-    /// Its radius rho (when it exists).
-    pub ultimate_bound_rho: Option<f64>,
-    /// Its level e^T P e (when it exists).
-    pub ultimate_bound_v_level: Option<f64>,
-    /// The design's warnings.
-    pub warnings: Vec<String>,
 }
 
-fn rows(m: &nalgebra::Matrix2<f64>) -> [[f64; 2]; 2] {
+impl DesignRecord {
+    /// theta, or None for the relay (theta = inf).
+    pub fn theta(&self) -> Option<f64> {
+        finite(self.design.theta)
+    }
+
+    /// k = theta (w_m^2 - xi_b) (mA per unit f_e), or None for the relay.
+    pub fn effective_gain(&self) -> Option<f64> {
+        finite(self.design.effective_gain)
+    }
+
+    /// G = b k p22 dt, or None for the relay.
+    pub fn fast_loop_gain(&self) -> Option<f64> {
+        finite(self.design.fast_loop_gain)
+    }
+}
+
+/// A 2x2 matrix as rows, `[[a11, a12], [a21, a22]]`.
+pub fn matrix_rows(m: &nalgebra::Matrix2<f64>) -> [[f64; 2]; 2] {
     [[m[(0, 0)], m[(0, 1)]], [m[(1, 0)], m[(1, 1)]]]
 }
 
@@ -308,46 +276,11 @@ impl From<&AmfcDesign> for DesignRecord {
         let k_b = 2.0 * d.z_m * d.w_m_rad_per_s;
         let ratio = d.k_q_max / d.k_q_min;
         let (p12, p22) = (d.p[(0, 1)], d.p[(1, 1)]);
-        let (exists, rho, v_level) = match &d.ultimate_bound {
-            UltimateBound::Exists { rho, v_level, .. } => (true, Some(*rho), Some(*v_level)),
-            UltimateBound::None { .. } => (false, None, None),
-        };
         DesignRecord {
-            w_p_rad_per_s: d.w_p_rad_per_s,
-            w_m_rad_per_s: d.w_m_rad_per_s,
-            z_m: d.z_m,
-            z1_computed: d.z1_computed,
-            z1: d.z1,
-            z1_limit: d.z1_limit,
-            k_q_min: d.k_q_min,
-            k_q_max: d.k_q_max,
-            xi_b_eqn26: d.xi_b_eqn26,
+            design: d.clone(),
             xi_b_floor: k_a * (ratio - 1.0) / (ratio + 1.0),
-            xi_b: d.xi_b,
-            z_p_min: d.z_p_min,
-            z2_min: d.z2_min,
-            z2_max: d.z2_max,
-            q22_bound: d.q22_bound,
-            q: rows(&d.q),
-            p: rows(&d.p),
             p11_for_q12_zero: k_b * p12 + k_a * p22,
-            qtilde: d.qtilde.map(|q| QtildeRecord {
-                z2: q.z2,
-                qtilde: rows(&q.qtilde),
-                eigenvalues: q.eigenvalues,
-                positive_definite: q.is_positive_definite(),
-            }),
-            qtilde_positive_definite: d.qtilde_positive_definite(),
-            theta: finite(d.theta),
-            effective_gain: finite(d.effective_gain),
-            b_nominal: d.b_nominal,
-            controller_period_s: d.controller_period_s,
-            fast_loop_gain: finite(d.fast_loop_gain),
             invariant_g_times_error: d.w_p_rad_per_s.powi(2) * d.controller_period_s * p22 / p12,
-            ultimate_bound_exists: exists,
-            ultimate_bound_rho: rho,
-            ultimate_bound_v_level: v_level,
-            warnings: d.warnings(),
         }
     }
 }

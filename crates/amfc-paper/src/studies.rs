@@ -353,8 +353,8 @@ pub fn theta_study(
                 theta: theta.is_finite().then_some(theta),
                 theta_label: Num(theta).to_string(),
                 variant: v.describe(),
-                effective_gain: d.effective_gain,
-                fast_loop_gain: d.fast_loop_gain,
+                effective_gain: d.effective_gain(),
+                fast_loop_gain: d.fast_loop_gain(),
                 amfc: record_run(&s, ControllerKind::Amfc)?,
             });
         }
@@ -597,8 +597,18 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
             kinds: &[(Amfc, Amfc)],
         },
         vec![
-            Evidence::new("xi_b_printed", "xi_b as printed", Some(d.xi_b), "1/s^2"),
-            Evidence::new("xi_b_eqn26", "xi_b from eqn 26", Some(alt.xi_b), "1/s^2"),
+            Evidence::new(
+                "xi_b_printed",
+                "xi_b as printed",
+                Some(d.design.xi_b),
+                "1/s^2",
+            ),
+            Evidence::new(
+                "xi_b_eqn26",
+                "xi_b from eqn 26",
+                Some(alt.design.xi_b),
+                "1/s^2",
+            ),
             Evidence::new(
                 "xi_b_floor",
                 "smallest xi_b eqn 26 gives for any K_i or unit of u",
@@ -608,13 +618,13 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
             Evidence::new(
                 "k_printed",
                 "effective gain k, printed xi_b",
-                d.effective_gain,
+                d.effective_gain(),
                 "mA",
             ),
             Evidence::new(
                 "k_eqn26",
                 "effective gain k, eqn-26 xi_b",
-                alt.effective_gain,
+                alt.effective_gain(),
                 "mA",
             ),
         ],
@@ -633,19 +643,24 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
             kinds: &[(Amfc, Amfc)],
         },
         vec![
-            Evidence::new("p22_used", "p22 in use", Some(d.p[1][1]), ""),
-            Evidence::new("p22_printed", "p22 printed", Some(alt.p[1][1]), ""),
-            Evidence::new("g_used", "fast-loop gain G, P in use", d.fast_loop_gain, ""),
+            Evidence::new("p22_used", "p22 in use", Some(d.design.p[(1, 1)]), ""),
+            Evidence::new("p22_printed", "p22 printed", Some(alt.design.p[(1, 1)]), ""),
+            Evidence::new(
+                "g_used",
+                "fast-loop gain G, P in use",
+                d.fast_loop_gain(),
+                "",
+            ),
             Evidence::new(
                 "g_printed",
                 "fast-loop gain G, printed P",
-                alt.fast_loop_gain,
+                alt.fast_loop_gain(),
                 "",
             ),
             Evidence::new(
                 "q12_printed",
                 "q12 implied by the printed P",
-                Some(alt.q[0][1]),
+                Some(alt.design.q[(0, 1)]),
                 "",
             ),
         ],
@@ -664,18 +679,18 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
             kinds: &[(Amfc, Amfc)],
         },
         vec![
-            Evidence::new("z1_printed", "Z1 printed", Some(d.z1), ""),
-            Evidence::new("z1_computed", "Z1 computed", Some(alt.z1), ""),
+            Evidence::new("z1_printed", "Z1 printed", Some(d.design.z1), ""),
+            Evidence::new("z1_computed", "Z1 computed", Some(alt.design.z1), ""),
             Evidence::new(
                 "qtilde_min_eig_printed",
                 "smallest eigenvalue of Qtilde at Z2min, printed Z1",
-                Some(d.qtilde[0].eigenvalues[0]),
+                Some(d.design.qtilde[0].eigenvalues[0]),
                 "",
             ),
             Evidence::new(
                 "qtilde_min_eig_computed",
                 "smallest eigenvalue of Qtilde at Z2min, computed Z1",
-                Some(alt.qtilde[0].eigenvalues[0]),
+                Some(alt.design.qtilde[0].eigenvalues[0]),
                 "",
             ),
         ],
@@ -742,13 +757,13 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
             Evidence::new(
                 "g_used",
                 "fast-loop gain G, K_i in use",
-                d.fast_loop_gain,
+                d.fast_loop_gain(),
                 "",
             ),
             Evidence::new(
                 "g_alt",
                 "fast-loop gain G, alternative K_i",
-                alt.fast_loop_gain,
+                alt.fast_loop_gain(),
                 "",
             ),
             Evidence::new(
@@ -863,13 +878,17 @@ mod tests {
     #[test]
     fn the_design_study_reports_the_section_3_numbers() {
         let d = design_study(&paper(), &ReproduceSettings::paper()).unwrap();
-        assert_relative_eq!(d.paper.xi_b_eqn26, 27317.0, epsilon = 1.0);
+        assert_relative_eq!(d.paper.design.xi_b_eqn26, 27317.0, epsilon = 1.0);
         assert_relative_eq!(d.paper.xi_b_floor, 10456.0, epsilon = 3.0);
-        assert_relative_eq!(d.paper.fast_loop_gain.unwrap(), 0.282, epsilon = 1e-3);
-        assert_relative_eq!(d.eqn41.p[0][0], 76.38, epsilon = 0.01);
-        assert_relative_eq!(d.eqn41.qtilde[0].eigenvalues[0], -0.64, epsilon = 0.01);
+        assert_relative_eq!(d.paper.fast_loop_gain().unwrap(), 0.282, epsilon = 1e-3);
+        assert_relative_eq!(d.eqn41.design.p[(0, 0)], 76.38, epsilon = 0.01);
+        assert_relative_eq!(
+            d.eqn41.design.qtilde[0].eigenvalues[0],
+            -0.64,
+            epsilon = 0.01
+        );
         assert_relative_eq!(d.printed_p.p11_for_q12_zero, 66.9, epsilon = 0.05);
-        assert!(!d.printed_p.qtilde_positive_definite);
+        assert!(!d.printed_p.design.qtilde_positive_definite());
         assert_eq!(d.q22_scan.positive_definite_count, 0);
         assert!(d.q22_scan.best_min_eigenvalue < 0.0);
     }

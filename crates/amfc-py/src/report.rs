@@ -4,11 +4,11 @@
 //! The dict keys are core's field names ([`AmfcDesign`], [`Linearization`]), so one name serves
 //! Rust, the command line's reports and Python.
 
-use amfc_core::design::{AmfcDesign, UltimateBound};
+use amfc_core::design::AmfcDesign;
 use amfc_core::linearize::Linearization;
 use amfc_core::Error;
 use nalgebra::{DMatrix, Dim, Matrix, RawStorage};
-use numpy::ndarray::{Array2, Array3};
+use numpy::ndarray::Array2;
 use numpy::{
     AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayDescrMethods, PyArrayLikeDyn,
     PyUntypedArray, PyUntypedArrayMethods,
@@ -170,8 +170,70 @@ pub fn linearize<'py>(
     Ok(d)
 }
 
+/// A core value in its one serialisation (`serde::Serialize`, the schema of the command line's
+/// `--json`) as Python objects, keys in the schema's order: null -> None, numbers -> float or
+/// int, maps -> dict, lists of numbers -> 1-D numpy arrays, lists of such lists of one length ->
+/// 2-D numpy arrays, other lists -> list. (Non-finite numbers are null, as in the JSON.)
+pub fn serialized_to_py<'py, T: serde::Serialize>(
+    py: Python<'py>,
+    value: &T,
+) -> PyResult<Bound<'py, PyAny>> {
+    let text = serde_json::to_string(value)
+        .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+    let parsed = py.import("json")?.call_method1("loads", (text,))?;
+    numpyify(py, parsed)
+}
+
+/// The numbers of `obj` (parsed JSON) as numpy arrays, as [`serialized_to_py`] describes.
+fn numpyify<'py>(py: Python<'py>, obj: Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    use pyo3::types::{PyBool, PyFloat, PyInt, PyList};
+    let number = |x: &Bound<'py, PyAny>| -> Option<f64> {
+        let is_number = (x.is_instance_of::<PyFloat>() || x.is_instance_of::<PyInt>())
+            && !x.is_instance_of::<PyBool>();
+        is_number.then(|| x.extract::<f64>().ok()).flatten()
+    };
+    if let Ok(dict) = obj.cast::<PyDict>() {
+        for (k, v) in dict.iter() {
+            dict.set_item(k, numpyify(py, v)?)?;
+        }
+        return Ok(obj);
+    }
+    let Ok(list) = obj.cast::<PyList>() else {
+        return Ok(obj);
+    };
+    if list.is_empty() {
+        return Ok(obj);
+    }
+    let items: Vec<Bound<'py, PyAny>> = list.iter().collect();
+    if let Some(xs) = items.iter().map(number).collect::<Option<Vec<f64>>>() {
+        return Ok(PyArray1::from_vec(py, xs).into_any());
+    }
+    let rows: Option<Vec<Vec<f64>>> = items
+        .iter()
+        .map(|r| {
+            r.cast::<PyList>()
+                .ok()
+                .and_then(|r| r.iter().map(|x| number(&x)).collect::<Option<Vec<f64>>>())
+        })
+        .collect();
+    if let Some(rows) = rows {
+        let n = rows[0].len();
+        if n > 0 && rows.iter().all(|r| r.len() == n) {
+            return Ok(Array2::from_shape_fn((rows.len(), n), |(i, j)| rows[i][j])
+                .into_pyarray(py)
+                .into_any());
+        }
+    }
+    let out = PyList::empty(py);
+    for item in items {
+        out.append(numpyify(py, item)?)?;
+    }
+    Ok(out.into_any())
+}
+
 /// The AMFC design report of a scenario (eqns 26-43 and 29 of the paper), computed from its
-/// parameters, as ``amfc design`` prints it.
+/// parameters: the keys and values of ``amfc design --json`` (one schema, core's), matrices as
+/// numpy arrays.
 ///
 /// A design whose Qtilde is not positive definite (the paper's own) is reported, not rejected:
 /// look at ``warnings``.
@@ -184,16 +246,15 @@ pub fn linearize<'py>(
 /// -------
 /// dict
 ///     Floats: ``w_p_rad_per_s``, ``w_m_rad_per_s``, ``z_m``, ``z1_computed`` (w_p / w_m),
-///     ``z1`` (used), ``k_q_min``, ``k_q_max`` (m^3/(s mA)), ``z1_limit``, ``xi_b_eqn26``,
+///     ``z1`` (used), ``z1_limit``, ``k_q_min``, ``k_q_max`` (m^3/(s mA)), ``xi_b_eqn26``,
 ///     ``xi_b`` (1/s^2), ``z_p_min``, ``z2_min``, ``z2_max``, ``q22_bound`` (eqn 41), ``theta``,
 ///     ``effective_gain`` (theta (w_m^2 - xi_b), mA), ``b_nominal``, ``controller_period_s``,
-///     ``fast_loop_gain`` (G = b k p22 dt), ``u_max_ma``.
-///     Arrays: ``q`` and ``p`` (2, 2); ``qtilde_z2`` (3,), the Z2 values checked (Z2min, 1,
-///     Z2max); ``qtilde`` (3, 2, 2) and ``qtilde_eigenvalues`` (3, 2, ascending) at those Z2.
+///     ``fast_loop_gain`` (G = b k p22 dt), ``u_max_ma``. Arrays (2, 2): ``q``, ``p``.
+///     ``qtilde``: a list of three dicts, at Z2min, Z2 = 1 and Z2max, each with ``z2``,
+///     ``qtilde`` (2, 2), ``eigenvalues`` (2,, ascending) and ``positive_definite``;
 ///     ``qtilde_positive_definite`` (bool, over the whole Z2 range); ``ultimate_bound``, a dict
-///     (``xi_r``, ``xi_x``, ``xi_a``, ``c``, ``b_min``, ``lambda_min_qtilde``, ``rho``,
-///     ``v_level``, ``vacuous``) or None, and then ``ultimate_bound_reason`` (str, else None);
-///     ``warnings`` (list of str).
+///     with ``exists`` and either ``reason`` or ``xi_r``, ``xi_x``, ``xi_a``, ``c``, ``b_min``,
+///     ``lambda_min_qtilde``, ``rho``, ``v_level``, ``vacuous``; ``warnings`` (list of str).
 ///
 /// Raises
 /// ------
@@ -206,8 +267,8 @@ pub fn linearize<'py>(
 /// >>> d = amfc.design(amfc.Scenario.from_toml("scenarios/fig4a.toml"))
 /// >>> round(d["w_p_rad_per_s"], 2), round(d["q22_bound"], 4), round(d["fast_loop_gain"], 2)
 /// (182.11, 1.2988, 0.28)
-/// >>> d["qtilde_positive_definite"], d["ultimate_bound"] is None
-/// (False, True)
+/// >>> d["qtilde_positive_definite"], d["ultimate_bound"]["exists"]
+/// (False, False)
 #[pyfunction]
 pub fn design<'py>(
     py: Python<'py>,
@@ -215,85 +276,5 @@ pub fn design<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let s = scenario.get();
     let report: AmfcDesign = py.detach(|| no_panic(|| s.inner.design().py_at(&s.origin)))?;
-    let d = PyDict::new(py);
-    let floats = [
-        ("w_p_rad_per_s", report.w_p_rad_per_s),
-        ("w_m_rad_per_s", report.w_m_rad_per_s),
-        ("z_m", report.z_m),
-        ("z1_computed", report.z1_computed),
-        ("z1", report.z1),
-        ("k_q_min", report.k_q_min),
-        ("k_q_max", report.k_q_max),
-        ("z1_limit", report.z1_limit),
-        ("xi_b_eqn26", report.xi_b_eqn26),
-        ("xi_b", report.xi_b),
-        ("z_p_min", report.z_p_min),
-        ("z2_min", report.z2_min),
-        ("z2_max", report.z2_max),
-        ("q22_bound", report.q22_bound),
-    ];
-    for (k, v) in floats {
-        d.set_item(k, v)?;
-    }
-    d.set_item("q", matrix_to_py(py, &report.q))?;
-    d.set_item("p", matrix_to_py(py, &report.p))?;
-    let z2: Vec<f64> = report.qtilde.iter().map(|at| at.z2).collect();
-    d.set_item("qtilde_z2", PyArray1::from_vec(py, z2))?;
-    let qtilde = Array3::from_shape_fn((3, 2, 2), |(k, i, j)| report.qtilde[k].qtilde[(i, j)]);
-    d.set_item("qtilde", qtilde.into_pyarray(py))?;
-    let eig = Array2::from_shape_fn((3, 2), |(k, i)| report.qtilde[k].eigenvalues[i]);
-    d.set_item("qtilde_eigenvalues", eig.into_pyarray(py))?;
-    d.set_item(
-        "qtilde_positive_definite",
-        report.qtilde_positive_definite(),
-    )?;
-    let floats = [
-        ("theta", report.theta),
-        ("effective_gain", report.effective_gain),
-        ("b_nominal", report.b_nominal),
-        ("controller_period_s", report.controller_period_s),
-        ("fast_loop_gain", report.fast_loop_gain),
-        ("u_max_ma", report.u_max_ma),
-    ];
-    for (k, v) in floats {
-        d.set_item(k, v)?;
-    }
-    match &report.ultimate_bound {
-        UltimateBound::None { reason } => {
-            d.set_item("ultimate_bound", py.None())?;
-            d.set_item("ultimate_bound_reason", reason)?;
-        }
-        UltimateBound::Exists {
-            xi_r,
-            xi_x,
-            xi_a,
-            c,
-            b_min,
-            lambda_min_qtilde,
-            rho,
-            v_level,
-            vacuous,
-        } => {
-            let b = PyDict::new(py);
-            b.set_item("xi_r", xi_r)?;
-            b.set_item("xi_x", xi_x)?;
-            b.set_item("xi_a", xi_a)?;
-            b.set_item("c", c)?;
-            b.set_item("b_min", b_min)?;
-            b.set_item("lambda_min_qtilde", lambda_min_qtilde)?;
-            b.set_item("rho", rho)?;
-            b.set_item("v_level", v_level)?;
-            b.set_item("vacuous", vacuous)?;
-            d.set_item("ultimate_bound", b)?;
-            d.set_item("ultimate_bound_reason", py.None())?;
-        }
-    }
-    d.set_item("warnings", report.warnings())?;
-    Ok(d)
-}
-
-#[cfg(test)]
-mod tests {
-    // The numpy conversions need numpy, which the interpreter that `cargo test` embeds may not
-    // have: they are tested from pytest (crates/amfc-py/tests/test_linalg.py).
+    Ok(serialized_to_py(py, &report)?.cast_into::<PyDict>()?)
 }

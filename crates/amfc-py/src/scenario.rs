@@ -215,10 +215,11 @@ impl PyScenario {
         ))
     }
 
-    /// Pickles as its TOML text, so a scenario can be sent to worker processes.
+    /// Pickles as its text as written (with its overrides), so a scenario can be sent to worker
+    /// processes and further overrides mean the same there.
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
         let from_str = slf.get_type().getattr("from_toml_str")?;
-        Ok((from_str, (slf.get().inner.to_toml(),)))
+        Ok((from_str, (slf.get().inner.source_toml(),)))
     }
 }
 

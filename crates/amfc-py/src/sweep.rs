@@ -518,7 +518,7 @@ impl PySweep {
             rebuild,
             (
                 s.text.clone(),
-                s.inner.base.to_toml(),
+                s.inner.base.source_toml(),
                 s.inner.base.name().to_string(),
                 s.origin.clone(),
             ),
@@ -769,7 +769,7 @@ metrics = ["final_velocity_m_per_s", "rise_time_ms"]
         .unwrap();
         let again = PySweep::_from_texts(
             s.text.clone(),
-            s.inner.base.to_toml(),
+            s.inner.base.source_toml(),
             s.inner.base.name().to_string(),
             s.origin.clone(),
         )

@@ -125,14 +125,16 @@ def test_design_gives_the_papers_numbers(fig4a):
     a_m = np.array([[0.0, 1.0], [-w_m**2, -2 * z_m * w_m]])
     assert np.allclose(amfc.lyap(a_m.T, d["q"]), d["p"], rtol=1e-12, atol=0)
     # Qtilde at Z2min, 1 and Z2max: (-0.0132, 331.54), (0.00237, 331.54), (-0.0385, 331.63).
-    assert d["qtilde_z2"].shape == (3,) and d["qtilde_z2"][1] == 1.0
-    assert d["qtilde"].shape == (3, 2, 2)
+    assert [q["z2"] for q in d["qtilde"]][1] == 1.0
+    assert all(q["qtilde"].shape == (2, 2) for q in d["qtilde"])
     expected = np.array([[-0.0132, 331.54], [0.00237, 331.54], [-0.0385, 331.63]])
-    assert np.allclose(d["qtilde_eigenvalues"], expected, rtol=5e-3, atol=0)
-    assert np.allclose(np.linalg.eigvalsh(d["qtilde"]), d["qtilde_eigenvalues"], rtol=1e-9)
+    eigenvalues = np.array([q["eigenvalues"] for q in d["qtilde"]])
+    assert np.allclose(eigenvalues, expected, rtol=5e-3, atol=0)
+    assert np.allclose([np.linalg.eigvalsh(q["qtilde"]) for q in d["qtilde"]], eigenvalues, rtol=1e-9)
+    assert [q["positive_definite"] for q in d["qtilde"]] == [False, True, False]
     assert d["qtilde_positive_definite"] is False
-    assert d["ultimate_bound"] is None
-    assert d["ultimate_bound_reason"].startswith("Qtilde is not positive definite over Z2")
+    assert d["ultimate_bound"]["exists"] is False
+    assert d["ultimate_bound"]["reason"].startswith("Qtilde is not positive definite over Z2")
     assert len(d["warnings"]) == 2 and all("not positive definite" in w for w in d["warnings"])
     assert d["u_max_ma"] == 15.0 and d["controller_period_s"] == 5e-5
 
@@ -147,8 +149,10 @@ def test_design_reports_an_ultimate_bound_when_one_exists(fig4a):
     d = amfc.design(damped.with_overrides({"amfc.q22": 1.5 * probe["q22_bound"]}))
     assert d["qtilde_positive_definite"] is True
     bound = d["ultimate_bound"]
-    assert d["ultimate_bound_reason"] is None
-    assert set(bound) == {"xi_r", "xi_x", "xi_a", "c", "b_min", "lambda_min_qtilde", "rho", "v_level", "vacuous"}
+    assert set(bound) == {
+        "exists", "xi_r", "xi_x", "xi_a", "c", "b_min", "lambda_min_qtilde", "rho", "v_level", "vacuous"
+    }
+    assert bound["exists"] is True
     assert bound["rho"] > 0 and math.isfinite(bound["rho"])
     assert bound["xi_r"] == 0.015
     assert isinstance(bound["vacuous"], bool)
@@ -191,22 +195,23 @@ def test_linearize_errors():
 
 
 def test_design_equals_the_cli_design_json(fig4a, cli):
+    """One schema: the dict has the keys and values of `amfc design --json` (matrices as arrays)."""
     import json
 
     result = cli.run("design", str(FIG4A), "--json")
     assert result.returncode == 0, result.stderr
     expected = json.loads(result.stdout)
+    assert expected.pop("scenario") == "fig4a"
     d = amfc.design(fig4a)
-    # Arrays in Python, nested lists in JSON; the Z2 checks as arrays rather than a list of dicts;
-    # no bound is None (with its reason beside it) rather than {"exists": false, "reason": ...}.
-    qtilde = expected.pop("qtilde")
-    assert np.array_equal(d.pop("qtilde_z2"), [q["z2"] for q in qtilde])
-    assert np.array_equal(d.pop("qtilde"), [q["qtilde"] for q in qtilde])
-    assert np.array_equal(d.pop("qtilde_eigenvalues"), [q["eigenvalues"] for q in qtilde])
-    bound = expected.pop("ultimate_bound")
-    assert bound == {"exists": False, "reason": d.pop("ultimate_bound_reason")}
-    assert d.pop("ultimate_bound") is None
-    for key in ("p", "q"):
-        assert np.array_equal(d.pop(key), expected.pop(key)), key
-    expected.pop("scenario", None)
-    assert d == expected
+
+    def plain(x):
+        if isinstance(x, np.ndarray):
+            return x.tolist()
+        if isinstance(x, dict):
+            return {k: plain(v) for k, v in x.items()}
+        if isinstance(x, list):
+            return [plain(v) for v in x]
+        return x
+
+    assert list(d) == list(expected)
+    assert plain(d) == expected

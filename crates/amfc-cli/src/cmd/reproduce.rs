@@ -141,14 +141,14 @@ fn design_reports(
     Ok(vec![
         (
             "`amfc design scenarios/fig4a.toml` (the design in use)".into(),
-            super::design::report(s.name(), &used),
+            used.report_text(s.name()),
         ),
         (
             format!(
                 "The same with the printed P ({})",
                 printed_p_variant(settings).describe()
             ),
-            super::design::report(s.name(), &printed),
+            printed.report_text(s.name()),
         ),
     ])
 }

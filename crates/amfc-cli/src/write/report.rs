@@ -6,8 +6,8 @@
 use std::fmt::Write as _;
 
 use amfc_paper::{
-    Choice, DesignRecord, Evidence, FigureRecord, MetricsRecord, Reproduction, RunRecord,
-    TuneRecord, Verdict,
+    matrix_rows, Choice, DesignRecord, Evidence, FigureRecord, MetricsRecord, Reproduction,
+    RunRecord, TuneRecord, Verdict,
 };
 
 /// What the report needs besides the numbers: the design reports (title, text) and the figures
@@ -341,17 +341,17 @@ fn design(md: &mut String, r: &Reproduction, inputs: &ReportInputs) {
         d.printed_p_variant, d.eqn41_variant
     )
     .ok();
-    row(md, "Q", &|x| p_cell(&x.q));
-    row(md, "P", &|x| p_cell(&x.p));
+    row(md, "Q", &|x| p_cell(&matrix_rows(&x.design.q)));
+    row(md, "P", &|x| p_cell(&matrix_rows(&x.design.p)));
     row(md, "p11 that q12 = 0 forces", &|x| s4(x.p11_for_q12_zero));
     for (i, at) in ["Z2min", "Z2 = 1", "Z2max"].iter().enumerate() {
         row(md, &format!("Qtilde eigenvalues at {at}"), &|x| {
-            let q = &x.qtilde[i];
+            let q = &x.design.qtilde[i];
             format!(
                 "{}, {} ({})",
                 s4(q.eigenvalues[0]),
                 s4(q.eigenvalues[1]),
-                if q.positive_definite {
+                if q.is_positive_definite() {
                     "positive definite"
                 } else {
                     "not positive definite"
@@ -360,7 +360,7 @@ fn design(md: &mut String, r: &Reproduction, inputs: &ReportInputs) {
         });
     }
     row(md, "fast-loop gain G = b k p22 dt", &|x| {
-        opt(x.fast_loop_gain, s4)
+        opt(x.fast_loop_gain(), s4)
     });
     row(md, "invariant G (e1/v) = w_p^2 dt p22/p12", &|x| {
         s4(x.invariant_g_times_error)
@@ -378,9 +378,9 @@ fn design(md: &mut String, r: &Reproduction, inputs: &ReportInputs) {
         s4(s.best_min_eigenvalue),
         s4(s.best_q22),
         s.positive_definite_count,
-        s4(d.paper.xi_b_eqn26),
+        s4(d.paper.design.xi_b_eqn26),
         s4(d.paper.xi_b_floor),
-        s4(d.paper.xi_b),
+        s4(d.paper.design.xi_b),
     )
     .ok();
 }
@@ -397,9 +397,9 @@ fn printed_p(md: &mut String, r: &Reproduction) {
          a smooth loop would need an error above {} %; with the P in use, G = {} and the bound is {} %. \
          Variant: {}.\n",
         dt_us(r),
-        opt(d.printed_p.fast_loop_gain, s4),
+        opt(d.printed_p.fast_loop_gain(), s4),
         s4(p.smooth_loop_error_needed_pct),
-        opt(d.paper.fast_loop_gain, s4),
+        opt(d.paper.fast_loop_gain(), s4),
         s4(p.smooth_loop_error_needed_used_pct),
         p.variant,
     )

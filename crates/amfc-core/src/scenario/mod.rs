@@ -181,10 +181,22 @@ impl Scenario {
         toml::to_string(&self.file).unwrap_or_default()
     }
 
+    /// The scenario as it was written, with the overrides applied so far (and its name): the
+    /// text from which [`Scenario::with_overrides`] gives the same results as on this scenario
+    /// (a key left out still means its default). What a copy sent elsewhere (a pickle, a Dask
+    /// worker) is rebuilt from.
+    pub fn source_toml(&self) -> String {
+        let mut table = self.table.clone();
+        if !table.contains_key("name") {
+            table.insert("name".into(), Value::String(self.name.clone()));
+        }
+        toml::to_string(&table).unwrap_or_default()
+    }
+
     /// The scenario's file mirror with every default written out: the name, the controllers,
-    /// Q (when P is not given), the step's start, the controller period. Keys whose absence
+    /// Q (when P is not given), the step's start, every table's defaults. Keys whose absence
     /// has a meaning of its own stay absent: `amfc.xi_b` (derived from eqn 26), `amfc.z1`
-    /// (w_p / w_m), `description`.
+    /// (w_p / w_m), `simulation.controller_period_s` (dt), `description`.
     pub fn to_file(&self) -> ScenarioFile {
         self.file.clone()
     }

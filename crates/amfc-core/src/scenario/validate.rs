@@ -14,7 +14,9 @@ use crate::reference::Reference;
 use crate::sim::{Sampling, Timing};
 
 impl Scenario {
-    /// `file` with the defaults that have a value written out, for [`Scenario::to_file`].
+    /// `file` with the defaults that have a value written out, for [`Scenario::to_file`]. The
+    /// controller period stays absent when it is dt: that default is a relation, which an
+    /// override of dt must keep.
     fn normalized(file: &ScenarioFile, scenario: &Scenario) -> ScenarioFile {
         let mut f = file.clone();
         f.name = Some(scenario.name.clone());
@@ -34,9 +36,6 @@ impl Scenario {
         }
         if let Reference::Step { start_s, .. } = scenario.reference {
             f.reference.start_s = Some(start_s);
-        }
-        if f.simulation.controller_period_s.is_none() {
-            f.simulation.controller_period_s = Some(scenario.timing.controller_period_s());
         }
         f
     }

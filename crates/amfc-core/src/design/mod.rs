@@ -14,6 +14,8 @@
 //! k = theta (w_m^2 - xi_b),  G = b k p22 dt,  b = w_p^2 K_i sqrt(Ps) / A                  (4.2)
 //! ```
 
+mod report;
+
 use nalgebra::{DMatrix, Matrix2, Vector2};
 
 use crate::control::AmfcGains;
