@@ -34,6 +34,7 @@
 pub mod control;
 pub mod design;
 mod error;
+pub mod files;
 pub mod format;
 #[doc(hidden)]
 pub mod fuzzing;

@@ -21,6 +21,12 @@
 //! Draws come from SplitMix64 seeded by `seed`, generated in case order before any run, so the
 //! rows are the same for any number of jobs. A case that fails is a row with its error.
 
+mod marginal;
+mod table;
+
+pub use marginal::{Marginal, MarginalAxis, MarginalCell};
+pub use table::{Cell, ColumnKind};
+
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use rayon::prelude::*;
@@ -512,6 +518,40 @@ impl Sweep {
         Ok(rows.into_iter().flatten().collect())
     }
 
+    /// [`Sweep::run`] on a worker thread while the calling thread watches: `watch(done)` is
+    /// called every `every` with the number of cases finished, and when it returns true no
+    /// further case starts (the running ones finish, and their rows come back). The command
+    /// line draws its progress bar and polls Ctrl-C this way; Python checks its signals.
+    pub fn run_watched(
+        &self,
+        cases: &[Case],
+        jobs: usize,
+        every: std::time::Duration,
+        mut watch: impl FnMut(usize) -> bool,
+    ) -> Result<Vec<Row>> {
+        let cancel = AtomicBool::new(false);
+        let done = AtomicUsize::new(0);
+        let waiter = std::thread::current();
+        std::thread::scope(|s| {
+            let worker = s.spawn(|| {
+                let rows = self.run(cases, jobs, &cancel, &|_, _| {
+                    done.fetch_add(1, Ordering::Relaxed);
+                });
+                waiter.unpark();
+                rows
+            });
+            while !worker.is_finished() {
+                if !cancel.load(Ordering::Relaxed) && watch(done.load(Ordering::Relaxed)) {
+                    cancel.store(true, Ordering::Relaxed);
+                }
+                std::thread::park_timeout(every);
+            }
+            worker
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+        })
+    }
+
     /// The value of every swept key in `case`, in [`Sweep::swept_keys`] order.
     pub fn case_values<'c>(&self, case: &'c Case) -> Vec<&'c Value> {
         case.overrides.iter().map(|o| &o.value).collect()
@@ -645,6 +685,29 @@ fn check_key(base: &Scenario, path: &str, value: &Value, field: &str) -> Result<
         Err(Error::Parse { message, .. }) => Err(Error::parse(format!("{field}: {message}"))),
         _ => Ok(()),
     }
+}
+
+/// Reads the base scenario a sweep file names, relative to the sweep file's directory `dir`:
+/// its text and its file stem (the scenario's name when it has no `name`). The one reader of
+/// bases, for the command line and Python alike.
+pub fn read_base(dir: &std::path::Path, base: &str) -> Result<(String, String)> {
+    let path = dir.join(base);
+    let text = crate::files::read_text(&path, "scenario").map_err(|e| match e {
+        Error::Parse { message, .. } => {
+            let why = message
+                .strip_prefix("cannot read scenario: ")
+                .unwrap_or(&message);
+            Error::parse(format!(
+                "base: cannot read scenario {}: {why}",
+                path.display()
+            ))
+        }
+        other => other,
+    })?;
+    let stem = path
+        .file_stem()
+        .map_or_else(|| "scenario".into(), |s| s.to_string_lossy().into_owned());
+    Ok((text, stem))
 }
 
 #[cfg(test)]

@@ -172,8 +172,8 @@ pub fn linearize<'py>(
 
 /// A core value in its one serialisation (`serde::Serialize`, the schema of the command line's
 /// `--json`) as Python objects, keys in the schema's order: null -> None, numbers -> float or
-/// int, maps -> dict, lists of numbers -> 1-D numpy arrays, lists of such lists of one length ->
-/// 2-D numpy arrays, other lists -> list. (Non-finite numbers are null, as in the JSON.)
+/// int, maps -> dict, lists of numbers -> 1-D numpy arrays (a null among numbers, a non-finite
+/// value, is NaN), lists of such lists of one length -> 2-D numpy arrays, other lists -> list.
 pub fn serialized_to_py<'py, T: serde::Serialize>(
     py: Python<'py>,
     value: &T,
@@ -204,8 +204,20 @@ fn numpyify<'py>(py: Python<'py>, obj: Bound<'py, PyAny>) -> PyResult<Bound<'py,
     if list.is_empty() {
         return Ok(obj);
     }
+    // A number, or None (a non-finite value, null in the JSON) as NaN among numbers.
+    let number_or_nan = |x: &Bound<'py, PyAny>| {
+        if x.is_none() {
+            Some(f64::NAN)
+        } else {
+            number(x)
+        }
+    };
+    let numbers = |xs: &[Bound<'py, PyAny>]| -> Option<Vec<f64>> {
+        let v = xs.iter().map(number_or_nan).collect::<Option<Vec<f64>>>()?;
+        xs.iter().any(|x| !x.is_none()).then_some(v)
+    };
     let items: Vec<Bound<'py, PyAny>> = list.iter().collect();
-    if let Some(xs) = items.iter().map(number).collect::<Option<Vec<f64>>>() {
+    if let Some(xs) = numbers(&items) {
         return Ok(PyArray1::from_vec(py, xs).into_any());
     }
     let rows: Option<Vec<Vec<f64>>> = items
@@ -213,7 +225,7 @@ fn numpyify<'py>(py: Python<'py>, obj: Bound<'py, PyAny>) -> PyResult<Bound<'py,
         .map(|r| {
             r.cast::<PyList>()
                 .ok()
-                .and_then(|r| r.iter().map(|x| number(&x)).collect::<Option<Vec<f64>>>())
+                .and_then(|r| numbers(&r.iter().collect::<Vec<_>>()))
         })
         .collect();
     if let Some(rows) = rows {

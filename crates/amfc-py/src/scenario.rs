@@ -11,7 +11,7 @@ use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
-use crate::{no_panic, IntoPyResult, ScenarioError};
+use crate::{no_panic, IntoPyResult};
 
 /// The origin of a scenario parsed from a string, as it appears in messages.
 pub const STRING_ORIGIN: &str = "<string>";
@@ -72,8 +72,7 @@ impl PyScenario {
     #[staticmethod]
     fn from_toml(path: PathBuf) -> PyResult<Self> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| ScenarioError::new_err(format!("{origin}: cannot read scenario: {e}")))?;
+        let text = amfc_core::files::read_text(&path, "scenario").py_at(&origin)?;
         let stem = path
             .file_stem()
             .and_then(|s| s.to_str())
@@ -320,6 +319,7 @@ fn convert(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ScenarioError;
 
     const FIG4A: &str = include_str!("../../../scenarios/fig4a.toml");
 

@@ -8,21 +8,18 @@
 //! columns, locally or in chunks on Dask workers.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::OnceLock;
 use std::time::Duration;
 
-use amfc_core::metrics::Metrics;
 use amfc_core::scenario::{Override, Value};
-use amfc_core::sweep::{Case, Row, Sweep};
-use amfc_core::Error;
+use amfc_core::sweep::{read_base, Case, Cell, ColumnKind, Marginal, Row, Sweep};
 use numpy::PyArray1;
 use pyo3::exceptions::{PyIndexError, PyOverflowError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
 use crate::scenario::{py_repr, to_toml_value, PyScenario, STRING_ORIGIN};
-use crate::{no_panic, IntoPyResult, ScenarioError, SimulationError};
+use crate::{no_panic, IntoPyResult, SimulationError};
 
 /// What `Sweep.__reduce__` returns: `Sweep._from_texts` and its arguments.
 type Reduced<'py> = (Bound<'py, PyAny>, (String, String, String, String));
@@ -96,22 +93,6 @@ impl PySweep {
     }
 }
 
-/// Reads the base scenario named by a sweep file, relative to the sweep file's directory, with
-/// the command line's message when it cannot.
-fn read_base(dir: &Path, base: &str) -> amfc_core::Result<(String, String)> {
-    let path = dir.join(base);
-    let text = std::fs::read_to_string(&path).map_err(|e| {
-        Error::parse(format!(
-            "base: cannot read scenario {}: {e}",
-            path.display()
-        ))
-    })?;
-    let stem = path
-        .file_stem()
-        .map_or_else(|| "scenario".into(), |s| s.to_string_lossy().into_owned());
-    Ok((text, stem))
-}
-
 /// The largest number of worker threads, as for the command line's `--jobs` (a u16).
 pub const MAX_JOBS: u16 = u16::MAX;
 
@@ -169,70 +150,26 @@ fn value_to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
     })
 }
 
-/// How a swept key's column is typed: by all the values its axis can take, so that every chunk
-/// of a sweep gives the same dtype.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum ColumnKind {
-    /// Every value an integer: int64.
-    Int,
-    /// Numbers, some of them floats (Monte Carlo draws are floats): float64.
-    Float,
-    /// Anything else (strings, booleans, arrays): an object array of Python values.
-    Object,
-}
-
-fn column_kinds(sweep: &Sweep) -> Vec<ColumnKind> {
-    let axes = sweep.axes.iter().map(|axis| {
-        if axis.values.iter().all(|v| matches!(v, Value::Integer(_))) {
-            ColumnKind::Int
-        } else if axis
-            .values
-            .iter()
-            .all(|v| matches!(v, Value::Integer(_) | Value::Float(_)))
-        {
-            ColumnKind::Float
-        } else {
-            ColumnKind::Object
-        }
-    });
-    axes.chain(sweep.vary.iter().map(|_| ColumnKind::Float))
-        .collect()
-}
-
 /// Runs `cases` on core's thread pool with the GIL released, while this thread checks for
-/// Ctrl-C every [`SIGNAL_CHECK_PERIOD`]. On Ctrl-C no further case starts; the running ones
-/// finish, and the signal's exception (KeyboardInterrupt) is returned.
+/// Ctrl-C every [`SIGNAL_CHECK_PERIOD`] (core's [`Sweep::run_watched`]). On Ctrl-C no further
+/// case starts; the running ones finish, and the signal's exception (KeyboardInterrupt) is
+/// returned.
 fn run_interruptibly(
     py: Python<'_>,
     sweep: &Sweep,
     cases: &[Case],
     jobs: usize,
 ) -> PyResult<Vec<Row>> {
-    let cancel = AtomicBool::new(false);
     let (rows, pending) = py.detach(|| {
         no_panic(|| {
-            let waiter = std::thread::current();
-            std::thread::scope(|s| {
-                let worker = s.spawn(|| {
-                    let rows = sweep.run(cases, jobs, &cancel, &|_, _| {});
-                    waiter.unpark();
-                    rows
-                });
-                let mut pending = None;
-                while !worker.is_finished() {
-                    std::thread::park_timeout(SIGNAL_CHECK_PERIOD);
-                    if pending.is_none() {
-                        if let Err(e) = Python::attach(|py| py.check_signals()) {
-                            cancel.store(true, Ordering::Relaxed);
-                            pending = Some(e);
-                        }
-                    }
+            let mut pending = None;
+            let rows = sweep.run_watched(cases, jobs, SIGNAL_CHECK_PERIOD, |_| {
+                if let Err(e) = Python::attach(|py| py.check_signals()) {
+                    pending = Some(e);
                 }
-                let rows = worker
-                    .join()
-                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-                Ok((rows, pending))
-            })
+                pending.is_some()
+            });
+            Ok((rows, pending))
         })
     })?;
     if let Some(interrupt) = pending {
@@ -282,9 +219,7 @@ impl PySweep {
     fn from_toml(path: PathBuf, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let origin = path.display().to_string();
         let overrides = overrides_arg(&origin, overrides)?;
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            ScenarioError::new_err(format!("{origin}: cannot read sweep file: {e}"))
-        })?;
+        let text = amfc_core::files::read_text(&path, "sweep file").py_at(&origin)?;
         let dir = match path.parent() {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
             _ => PathBuf::from("."),
@@ -499,6 +434,84 @@ impl PySweep {
         Ok(out)
     }
 
+    /// Runs every case and returns the heat map's data: one metric of one controller over two
+    /// grid axes, each cell the mean over the cases at its two grid values (the other axes and
+    /// the Monte Carlo draws), as ``amfc sweep --plot`` draws it (core's ``Marginal``). Only one
+    /// accumulator per cell is kept, not the rows.
+    ///
+    /// Parameters
+    /// ----------
+    /// x, y : str, optional
+    ///     Grid axes (swept keys of ``[grid]``); default the first two.
+    /// metric : str, default "ss_error_pct"
+    ///     One of :attr:`metrics`.
+    /// controller : str, optional
+    ///     One of :attr:`controllers`; default the first.
+    /// jobs : int, default 0
+    ///     Worker threads, as for :meth:`run_cases`.
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     ``metric``, ``controller``, ``x`` and ``y`` (dicts: ``key``, ``values``),
+    ///     ``cases_per_cell``, ``cells`` (an array of shape (len(y values), len(x values)), NaN
+    ///     where a cell has no value) and ``status`` (the same shape: ``"value"``,
+    ///     ``"no_value"``, ``"failed"`` or ``"not_run"``).
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     When the sweep has fewer than two grid axes, or an argument names something it does
+    ///     not sweep or keep.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import amfc
+    /// >>> sw = amfc.Sweep.from_toml("scenarios/sweep_load_theta.toml")
+    /// >>> m = sw.marginal(metric="ss_error_pct", controller="amfc", jobs=2)
+    /// >>> m["cells"].shape == (len(m["y"]["values"]), len(m["x"]["values"]))
+    /// True
+    #[pyo3(
+        signature = (x = None, y = None, metric = "ss_error_pct", controller = None, jobs = None),
+        text_signature = "(self, x=None, y=None, metric='ss_error_pct', controller=None, jobs=0)"
+    )]
+    fn marginal<'py>(
+        &self,
+        py: Python<'py>,
+        x: Option<&str>,
+        y: Option<&str>,
+        metric: &str,
+        controller: Option<&str>,
+        jobs: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let jobs = jobs.map_or(Ok(0), jobs_arg)?;
+        let sweep = &self.inner;
+        let axis = |name: Option<&str>, default: usize| -> amfc_core::Result<usize> {
+            match name {
+                None => Ok(default),
+                Some(key) => sweep
+                    .axes
+                    .iter()
+                    .position(|a| a.path == key)
+                    .ok_or_else(|| {
+                        amfc_core::Error::parse(format!("{key}: not a [grid] axis of the sweep"))
+                    }),
+            }
+        };
+        let ix = axis(x, 0).py_at(&self.origin)?;
+        let iy = axis(y, if ix == 1 { 0 } else { 1 }).py_at(&self.origin)?;
+        let kind = match controller {
+            None => sweep.controllers[0],
+            Some(name) => name.parse().py_at(&self.origin)?,
+        };
+        let mut map = Marginal::new(sweep, ix, iy, metric, kind).py_at(&self.origin)?;
+        let rows = run_interruptibly(py, sweep, self.all_cases(), jobs)?;
+        for row in &rows {
+            map.add(row);
+        }
+        crate::report::serialized_to_py(py, &map)
+    }
+
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
         Ok(format!(
             "Sweep(origin={}, cases={}, controllers={}, swept_keys={})",
@@ -536,7 +549,7 @@ pub enum Column<'a> {
     /// object, str or None: the controllers and the errors.
     Text(Vec<Option<&'a str>>),
     /// object, the Python value of each: swept keys with strings, booleans or arrays.
-    Values(Vec<&'a Value>),
+    Cells(Vec<Cell<'a>>),
 }
 
 impl Column<'_> {
@@ -553,83 +566,82 @@ impl Column<'_> {
                     })
                     .collect(),
             ),
-            Column::Values(v) => objects(
+            Column::Cells(v) => objects(
                 v.into_iter()
-                    .map(|x| value_to_py(py, x).map(Bound::unbind))
+                    .map(|c| {
+                        Ok(match c {
+                            Cell::Value(x) => value_to_py(py, x)?.unbind(),
+                            Cell::Text(t) => pyo3::types::PyString::new(py, t).into_any().unbind(),
+                            Cell::Int(i) => i.into_pyobject(py)?.into_any().unbind(),
+                            Cell::Float(x) => x.into_pyobject(py)?.into_any().unbind(),
+                            Cell::Empty => py.None(),
+                        })
+                    })
                     .collect::<PyResult<_>>()?,
             ),
         })
     }
 }
 
-/// The rows as columns named and ordered like the command line's sweep CSV
-/// (`case,controller,<swept keys...>,<metrics...>,error`); `cases` is every case of the sweep,
-/// indexed by [`Row::case`].
+/// The rows as columns, from core's sweep table: named and ordered like the command line's
+/// sweep CSV (`case,controller,<swept keys...>,<metrics...>,error`) and typed by
+/// [`Sweep::column_kinds`], so every chunk of a sweep gives the same dtypes; an empty cell is
+/// NaN in a float column and None elsewhere. `cases` is every case of the sweep, indexed by
+/// [`Row::case`].
 pub fn columns<'a>(
     sweep: &'a Sweep,
     cases: &'a [Case],
     rows: &'a [Row],
 ) -> Vec<(&'a str, Column<'a>)> {
-    let mut out = Vec::new();
-    out.push((
-        "case",
-        Column::Int(
-            rows.iter()
-                .map(|r| i64::try_from(r.case).unwrap_or(i64::MAX))
-                .collect(),
-        ),
-    ));
-    out.push((
-        "controller",
-        Column::Text(rows.iter().map(|r| Some(r.controller.name())).collect()),
-    ));
-    let kinds = column_kinds(sweep);
-    for (k, (key, kind)) in sweep.swept_keys().into_iter().zip(kinds).enumerate() {
-        let values = rows.iter().map(|r| &cases[r.case].overrides[k].value);
-        let column = match kind {
-            ColumnKind::Int => Column::Int(values.map(|v| v.as_integer().unwrap_or(0)).collect()),
-            ColumnKind::Float => Column::Float(
-                values
-                    .map(|v| match v {
-                        Value::Integer(i) => *i as f64,
-                        other => other.as_float().unwrap_or(f64::NAN),
-                    })
-                    .collect(),
-            ),
-            ColumnKind::Object => Column::Values(values.collect()),
-        };
-        out.push((key, column));
-    }
-    for name in &sweep.metrics {
-        let i = Metrics::NAMES
-            .iter()
-            .position(|m| m == name)
-            .expect("the sweep keeps known metrics");
-        // Like the CSV's empty cells: a metric that does not exist or is not finite, and every
-        // metric of a failed case, is NaN.
-        let v = rows
-            .iter()
-            .map(|r| match &r.outcome {
-                Ok(m) => m.values()[i].filter(|x| x.is_finite()).unwrap_or(f64::NAN),
-                Err(_) => f64::NAN,
-            })
-            .collect();
-        out.push((*name, Column::Float(v)));
-    }
-    out.push((
-        "error",
-        Column::Text(
-            rows.iter()
-                .map(|r| r.outcome.as_ref().err().map(String::as_str))
-                .collect(),
-        ),
-    ));
-    out
+    let cells: Vec<Vec<Cell<'a>>> = rows
+        .iter()
+        .map(|r| sweep.cells(&cases[r.case], r))
+        .collect();
+    sweep
+        .columns()
+        .into_iter()
+        .zip(sweep.column_kinds())
+        .enumerate()
+        .map(|(j, (name, kind))| {
+            let column = cells.iter().map(|row| row[j]);
+            let column = match kind {
+                ColumnKind::Int => Column::Int(
+                    column
+                        .map(|c| match c {
+                            Cell::Int(i) => i,
+                            _ => 0,
+                        })
+                        .collect(),
+                ),
+                ColumnKind::Float => Column::Float(
+                    column
+                        .map(|c| match c {
+                            Cell::Float(x) => x,
+                            Cell::Int(i) => i as f64,
+                            _ => f64::NAN,
+                        })
+                        .collect(),
+                ),
+                ColumnKind::Text => Column::Text(
+                    column
+                        .map(|c| match c {
+                            Cell::Text(t) => Some(t),
+                            _ => None,
+                        })
+                        .collect(),
+                ),
+                ColumnKind::Value => Column::Cells(column.collect()),
+            };
+            (name, column)
+        })
+        .collect()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ScenarioError;
+    use std::sync::atomic::AtomicBool;
 
     fn scenarios() -> PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
@@ -662,7 +674,7 @@ metrics = ["final_velocity_m_per_s", "rise_time_ms"]
             ]
         );
         assert_eq!(
-            column_kinds(&s.inner),
+            s.inner.column_kinds()[2..5],
             [ColumnKind::Float, ColumnKind::Int, ColumnKind::Float]
         );
         let all = s.all_cases();
@@ -703,7 +715,7 @@ metrics = ["final_velocity_m_per_s", "rise_time_ms"]
             &[],
         )
         .unwrap();
-        assert_eq!(column_kinds(&strings.inner)[2], ColumnKind::Object);
+        assert_eq!(strings.inner.column_kinds()[2], ColumnKind::Value);
     }
 
     #[test]

@@ -87,9 +87,8 @@ pub struct Loaded {
 /// scenario's name defaults to the file's stem.
 pub fn load(path: &Path, sets: &[String]) -> Result<Loaded, Failure> {
     let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        Failure::Input(anyhow::Error::new(e).context(format!("{origin}: cannot read scenario")))
-    })?;
+    let text =
+        amfc_core::files::read_text(path, "scenario").map_err(|e| Failure::core(&origin, &e))?;
     let overrides = sets
         .iter()
         .map(|s| Override::parse(s).map_err(|e| Failure::Input(anyhow!("--set: {e}"))))

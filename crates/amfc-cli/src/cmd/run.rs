@@ -11,11 +11,11 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use amfc_core::format::fixed;
 use amfc_core::metrics::Metrics;
 use amfc_core::observe::Every;
 use amfc_core::scenario::{ControllerKind, RunResult, Scenario};
 use anyhow::anyhow;
-use serde::ser::SerializeMap;
 use serde::Serialize;
 
 use super::interrupt::{self, StopOnInterrupt};
@@ -203,7 +203,7 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(
                 .iter()
                 .map(|r| RunJson {
                     controller: r.controller.name(),
-                    metrics: MetricsJson(&r.metrics),
+                    metrics: &r.metrics,
                 })
                 .collect(),
         })
@@ -256,38 +256,23 @@ struct RunReport<'a> {
 #[derive(Serialize)]
 struct RunJson<'a> {
     controller: &'a str,
-    metrics: MetricsJson<'a>,
-}
-
-/// The metrics as a JSON object keyed by [`Metrics::NAMES`], in that order; a metric that does
-/// not exist is `null`.
-struct MetricsJson<'a>(&'a Metrics);
-
-impl Serialize for MetricsJson<'_> {
-    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let values = self.0.values();
-        let mut map = serializer.serialize_map(Some(values.len()))?;
-        for (name, value) in Metrics::NAMES.iter().zip(values) {
-            // serde_json writes a non-finite f64 as null too, so JSON never holds NaN.
-            map.serialize_entry(name, &value.filter(|v| v.is_finite()))?;
-        }
-        map.end()
-    }
+    /// Core's one serialisation of the metrics (a metric that does not exist is `null`).
+    metrics: &'a Metrics,
 }
 
 /// How the table shows a metric: its label with the unit, and its number format.
 fn metric_row(name: &str) -> (&str, fn(f64) -> String) {
     fn fixed2(x: f64) -> String {
-        format!("{x:.2}")
+        fixed(x, 2)
     }
     fn fixed4(x: f64) -> String {
-        format!("{x:.4}")
+        fixed(x, 4)
     }
     fn fixed5(x: f64) -> String {
-        format!("{x:.5}")
+        fixed(x, 5)
     }
     fn fixed7(x: f64) -> String {
-        format!("{x:.7}")
+        fixed(x, 7)
     }
     fn sci4(x: f64) -> String {
         format!("{x:.4e}")

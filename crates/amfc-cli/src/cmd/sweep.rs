@@ -20,18 +20,18 @@
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use amfc_core::metrics::Metrics;
-use amfc_core::scenario::{describe_error, ControllerKind, Override, Value};
-use amfc_core::sweep::{Case, Row, Sweep};
+use amfc_core::scenario::{describe_error, ControllerKind, Override};
+use amfc_core::sweep::{read_base, Case, Cell, Marginal, Row, Sweep};
 use anyhow::{anyhow, Context};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
 use serde::Serialize;
 
 use super::{interrupt, Failure};
-use crate::write::heatmap::{self, HeatMap};
+use crate::write::heatmap;
 use crate::write::{persist_all, OutDir, Staged};
 
 /// Arguments of `amfc sweep`.
@@ -82,9 +82,8 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
         .iter()
         .map(|s| Override::parse(s).map_err(|e| Failure::Input(anyhow!("--set: {e}"))))
         .collect::<Result<Vec<_>, _>>()?;
-    let text = std::fs::read_to_string(&args.sweep).map_err(|e| {
-        Failure::Input(anyhow::Error::new(e).context(format!("{origin}: cannot read sweep file")))
-    })?;
+    let text = amfc_core::files::read_text(&args.sweep, "sweep file")
+        .map_err(|e| Failure::Input(anyhow!(describe_error(&origin, &e))))?;
     let dir = match args.sweep.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
@@ -143,8 +142,18 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
         None => write_csv(out, &sweep, &cases, &rows).map_err(Failure::stdout)?,
     }
     if let (Some(spec), Some(t)) = (&plot, &plot_target) {
-        let map = HeatMap::from_sweep(&sweep, &rows, spec.x, spec.y, spec.metric, spec.controller);
-        let svg = heatmap::render(&map).map_err(Failure::Run)?;
+        let mut map = Marginal::new(&sweep, spec.x, spec.y, spec.metric, spec.controller)
+            .map_err(|e| Failure::Input(anyhow!("--plot: {e}")))?;
+        for row in &rows {
+            map.add(row);
+        }
+        let title = format!(
+            "{}: {} of {}",
+            sweep.base.name(),
+            spec.metric,
+            spec.controller
+        );
+        let svg = heatmap::render(&title, &map).map_err(Failure::Run)?;
         let (mut file, st) = t.dir.temp_file(&t.file_name).map_err(Failure::Run)?;
         let target = st.target().to_path_buf();
         file.write_all(svg.as_bytes())
@@ -203,23 +212,8 @@ fn plural(n: usize) -> &'static str {
     }
 }
 
-/// Reads the base scenario named by the sweep file, relative to the sweep file's directory.
-fn read_base(dir: &Path, base: &str) -> amfc_core::Result<(String, String)> {
-    let path = dir.join(base);
-    let text = std::fs::read_to_string(&path).map_err(|e| {
-        amfc_core::Error::parse(format!(
-            "base: cannot read scenario {}: {e}",
-            path.display()
-        ))
-    })?;
-    let stem = path
-        .file_stem()
-        .map_or_else(|| "scenario".into(), |s| s.to_string_lossy().into_owned());
-    Ok((text, stem))
-}
-
-/// Runs the cases on a helper thread while this thread, which holds stderr's lock, draws the
-/// progress bar (only on a terminal).
+/// Runs the cases on a worker thread while this thread, which holds stderr's lock, draws the
+/// progress bar (only on a terminal) and polls Ctrl-C (`cancel`).
 fn run_with_progress(
     sweep: &Sweep,
     cases: &[Case],
@@ -243,26 +237,13 @@ fn run_with_progress(
     } else {
         ProgressBar::hidden()
     };
-    let done = AtomicUsize::new(0);
-    let main_thread = std::thread::current();
-    let result = std::thread::scope(|s| {
-        let worker = s.spawn(|| {
-            let rows = sweep.run(cases, jobs, cancel, &|_, _| {
-                done.fetch_add(1, Ordering::Relaxed);
-            });
-            main_thread.unpark();
-            rows
-        });
-        while !worker.is_finished() {
-            bar.set_position(done.load(Ordering::Relaxed) as u64);
-            if cancel.load(Ordering::Relaxed) {
-                bar.set_message("interrupted: finishing the running cases");
-            }
-            std::thread::park_timeout(Duration::from_millis(100));
+    let result = sweep.run_watched(cases, jobs, Duration::from_millis(100), |done| {
+        bar.set_position(done as u64);
+        let stop = cancel.load(Ordering::Relaxed);
+        if stop {
+            bar.set_message("interrupted: finishing the running cases");
         }
-        worker
-            .join()
-            .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+        stop
     });
     bar.finish_and_clear();
     result.map_err(|e| Failure::Run(anyhow!("{e}")))
@@ -419,36 +400,24 @@ impl PlotSpec {
     }
 }
 
-/// One CSV cell.
-enum Field<'a> {
-    Float(f64),
-    Int(i64),
-    Text(std::borrow::Cow<'a, str>),
-    Empty,
-}
+/// One CSV cell, from core's [`Cell`].
+struct Field<'a>(Cell<'a>);
 
 impl Serialize for Field<'_> {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        match self {
+        match self.0 {
             // The csv crate writes f64 with ryu: the shortest text that parses back to the value.
-            Field::Float(x) => s.serialize_f64(*x),
-            Field::Int(i) => s.serialize_i64(*i),
-            Field::Text(t) => s.serialize_str(t),
-            Field::Empty => s.serialize_none(),
+            Cell::Float(x) => s.serialize_f64(x),
+            Cell::Int(i) => s.serialize_i64(i),
+            Cell::Text(t) => s.serialize_str(t),
+            Cell::Value(v) => s.serialize_str(&v.to_string()),
+            Cell::Empty => s.serialize_none(),
         }
     }
 }
 
-fn value_field(v: &Value) -> Field<'_> {
-    match v {
-        Value::Float(x) => Field::Float(*x),
-        Value::Integer(i) => Field::Int(*i),
-        Value::String(s) => Field::Text(s.as_str().into()),
-        other => Field::Text(other.to_string().into()),
-    }
-}
-
-/// Writes the header and one row per [`Row`]: `case,controller,<swept keys>,<metrics>,error`.
+/// Writes the header and one row per [`Row`]: core's sweep table, `case,controller,<swept
+/// keys>,<metrics>,error`.
 fn write_csv(
     out: &mut impl Write,
     sweep: &Sweep,
@@ -458,48 +427,13 @@ fn write_csv(
     let mut w = csv::WriterBuilder::new()
         .has_headers(false)
         .from_writer(out);
-    let keys = sweep.swept_keys();
-    let mut header: Vec<&str> = vec!["case", "controller"];
-    header.extend(&keys);
-    header.extend(&sweep.metrics);
-    header.push("error");
-    w.write_record(&header)?;
-    let metric_index: Vec<usize> = sweep
-        .metrics
-        .iter()
-        .map(|m| {
-            Metrics::NAMES
-                .iter()
-                .position(|n| n == m)
-                .expect("the sweep keeps known metrics")
-        })
-        .collect();
-    let mut fields: Vec<Field> = Vec::with_capacity(header.len());
+    w.write_record(sweep.columns())?;
     for row in rows {
-        fields.clear();
-        fields.push(Field::Int(row.case as i64));
-        fields.push(Field::Text(row.controller.name().into()));
-        fields.extend(
-            sweep
-                .case_values(&cases[row.case])
-                .into_iter()
-                .map(value_field),
-        );
-        match &row.outcome {
-            Ok(m) => {
-                let values = m.values();
-                fields.extend(metric_index.iter().map(|&i| {
-                    values[i]
-                        .filter(|v| v.is_finite())
-                        .map_or(Field::Empty, Field::Float)
-                }));
-                fields.push(Field::Empty);
-            }
-            Err(e) => {
-                fields.extend(metric_index.iter().map(|_| Field::Empty));
-                fields.push(Field::Text(e.as_str().into()));
-            }
-        }
+        let fields: Vec<Field> = sweep
+            .cells(&cases[row.case], row)
+            .into_iter()
+            .map(Field)
+            .collect();
         w.serialize(&fields)?;
     }
     w.flush()

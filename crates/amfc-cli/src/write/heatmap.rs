@@ -1,15 +1,15 @@
 //! The `amfc sweep --plot` figure: a heat map of one metric of one controller over two grid axes
 //! of a sweep, with a colour bar named after the metric.
 //!
-//! [`HeatMap::from_sweep`] collects the cells: when the sweep has more axes or Monte Carlo draws,
+//! The cells come from core's [`Marginal`]: when the sweep has more axes or Monte Carlo draws,
 //! a cell is the mean over the cases at its two grid values. A cell with a failed case is grey, a
 //! cell whose metric does not exist (no rise, never settles) light grey, and a cell no case of
 //! which ran (an interrupted sweep) white. [`render`] draws it with plotters' SVG backend, like
 //! [`super::svg`]. Each axis is drawn the way it was written: a `linspace` on a linear scale, a
 //! `logspace` on a log scale (decade labels), a `values` list as categories in its order.
 
-use amfc_core::scenario::{ControllerKind, Value};
-use amfc_core::sweep::{AxisScale, Row, Sweep};
+use amfc_core::scenario::Value;
+use amfc_core::sweep::{AxisScale, Marginal, MarginalAxis, MarginalCell as Cell};
 use anyhow::anyhow;
 use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
 use plotters::coord::types::RangedCoordf64;
@@ -25,130 +25,6 @@ const BAR_WIDTH: u32 = 190;
 const FAILED_COLOR: RGBColor = RGBColor(140, 140, 140);
 /// A metric that does not exist.
 const NO_VALUE_COLOR: RGBColor = RGBColor(215, 215, 215);
-
-/// What one cell of the map holds.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Cell {
-    /// No case of the cell ran (the sweep was interrupted).
-    NotRun,
-    /// At least one case of the cell failed.
-    Failed,
-    /// Every case ran, and none has the metric.
-    NoValue,
-    /// The metric, averaged over the cell's cases that have it.
-    Value(f64),
-}
-
-/// One axis of the map: a grid axis of the sweep.
-#[derive(Debug, Clone)]
-pub struct MapAxis {
-    /// The dotted scenario key.
-    pub key: String,
-    /// How the axis was written.
-    pub scale: AxisScale,
-    /// Its values, in grid order.
-    pub values: Vec<Value>,
-}
-
-/// A heat map's data.
-#[derive(Debug, Clone)]
-pub struct HeatMap {
-    /// The figure's title.
-    pub title: String,
-    /// The metric's name, for the colour bar.
-    pub metric: String,
-    /// The horizontal axis.
-    pub x: MapAxis,
-    /// The vertical axis.
-    pub y: MapAxis,
-    /// `cells[iy * nx + ix]`.
-    pub cells: Vec<Cell>,
-    /// Cases averaged in each cell (1 for a two-axis grid without Monte Carlo).
-    pub cases_per_cell: usize,
-}
-
-impl HeatMap {
-    /// Collects `metric` of `controller` from the rows of `sweep` over its grid axes `x` and `y`
-    /// (indices into [`Sweep::axes`]).
-    pub fn from_sweep(
-        sweep: &Sweep,
-        rows: &[Row],
-        x: usize,
-        y: usize,
-        metric: &str,
-        controller: ControllerKind,
-    ) -> Self {
-        let lens: Vec<usize> = sweep.axes.iter().map(|a| a.values.len()).collect();
-        // Grid point g has index (g / stride[i]) % lens[i] on axis i (row-major, first slowest).
-        let stride = |i: usize| lens[i + 1..].iter().product::<usize>();
-        let (nx, ny) = (lens[x], lens[y]);
-        let (sx, sy) = (stride(x), stride(y));
-        #[derive(Clone, Copy, Default)]
-        struct Acc {
-            ran: usize,
-            failed: usize,
-            sum: f64,
-            n: usize,
-        }
-        let mut acc = vec![Acc::default(); nx * ny];
-        for row in rows.iter().filter(|r| r.controller == controller) {
-            let g = row.case / sweep.draws;
-            let cell = &mut acc[((g / sy) % ny) * nx + (g / sx) % nx];
-            cell.ran += 1;
-            match &row.outcome {
-                Err(_) => cell.failed += 1,
-                Ok(m) => {
-                    if let Some(v) = m.get(metric).flatten().filter(|v| v.is_finite()) {
-                        cell.sum += v;
-                        cell.n += 1;
-                    }
-                }
-            }
-        }
-        let cells = acc
-            .iter()
-            .map(|a| {
-                if a.ran == 0 {
-                    Cell::NotRun
-                } else if a.failed > 0 {
-                    Cell::Failed
-                } else if a.n == 0 {
-                    Cell::NoValue
-                } else {
-                    Cell::Value(a.sum / a.n as f64)
-                }
-            })
-            .collect();
-        let axis = |i: usize| MapAxis {
-            key: sweep.axes[i].path.clone(),
-            scale: sweep.axes[i].scale,
-            values: sweep.axes[i].values.clone(),
-        };
-        let cases_per_cell = sweep.case_count() / (nx * ny).max(1);
-        HeatMap {
-            title: format!("{}: {metric} of {controller}", sweep.base.name()),
-            metric: metric.to_string(),
-            x: axis(x),
-            y: axis(y),
-            cells,
-            cases_per_cell,
-        }
-    }
-
-    /// The smallest and largest value among the cells, if any has one.
-    fn value_range(&self) -> Option<(f64, f64)> {
-        self.cells
-            .iter()
-            .filter_map(|c| match c {
-                Cell::Value(v) => Some(*v),
-                _ => None,
-            })
-            .fold(None, |r, v| match r {
-                None => Some((v, v)),
-                Some((lo, hi)) => Some((f64::min(lo, v), f64::max(hi, v))),
-            })
-    }
-}
 
 /// Viridis, sampled at nine points (matplotlib's colour map: perceptually uniform, readable in
 /// grey and by colour-blind readers, and holding no grey itself).
@@ -181,28 +57,7 @@ fn viridis(f: f64) -> RGBColor {
 
 /// A short label: 3 significant digits at most, with an exponent outside [1e-3, 1e4).
 fn short(x: f64) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return if x == 0.0 {
-            "0".into()
-        } else {
-            amfc_core::Num(x).to_string()
-        };
-    }
-    let trim = |s: String| {
-        if s.contains('.') {
-            s.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            s
-        }
-    };
-    if (1e-3..1e4).contains(&x.abs()) {
-        let decimals = (2 - x.abs().log10().floor() as i32).max(0) as usize;
-        trim(format!("{x:.decimals$}"))
-    } else {
-        let s = format!("{x:.2e}");
-        let (mantissa, exp) = s.split_once('e').unwrap_or((&s, "0"));
-        format!("{}e{exp}", trim(mantissa.to_string()))
-    }
+    amfc_core::format::significant(x, 3, -3..4)
 }
 
 /// A tick label of a log axis at log10 value `t`: `1e6` at a decade, `2e6` between.
@@ -275,7 +130,7 @@ struct Layout {
 }
 
 impl Layout {
-    fn new(axis: &MapAxis) -> Self {
+    fn new(axis: &MarginalAxis) -> Self {
         let n = axis.values.len();
         let numeric = |v: &Value| {
             v.as_float()
@@ -429,7 +284,7 @@ fn plot_error(e: impl std::fmt::Display) -> anyhow::Error {
 }
 
 /// Draws the heat map and returns the SVG text.
-pub fn render(map: &HeatMap) -> anyhow::Result<String> {
+pub fn render(title: &str, map: &Marginal) -> anyhow::Result<String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
@@ -444,7 +299,7 @@ pub fn render(map: &HeatMap) -> anyhow::Result<String> {
             }
             None => (0.0, 1.0),
         };
-        draw_cells(&main, map, vmin, vmax)?;
+        draw_cells(&main, title, map, vmin, vmax)?;
         draw_colour_bar(&side, map, vmin, vmax, range.is_some())?;
         root.present().map_err(plot_error)?;
     }
@@ -453,18 +308,16 @@ pub fn render(map: &HeatMap) -> anyhow::Result<String> {
 
 fn draw_cells(
     area: &DrawingArea<SVGBackend<'_>, Shift>,
-    map: &HeatMap,
+    title: &str,
+    map: &Marginal,
     vmin: f64,
     vmax: f64,
 ) -> anyhow::Result<()> {
     let (lx, ly) = (Layout::new(&map.x), Layout::new(&map.y));
     let caption = if map.cases_per_cell > 1 {
-        format!(
-            "{} (mean of {} cases per cell)",
-            map.title, map.cases_per_cell
-        )
+        format!("{title} (mean of {} cases per cell)", map.cases_per_cell)
     } else {
-        map.title.clone()
+        title.to_string()
     };
     let mut chart = ChartBuilder::on(area)
         .caption(caption, ("sans-serif", 24))
@@ -489,7 +342,8 @@ fn draw_cells(
         .map_err(plot_error)?;
     let nx = lx.edges.len();
     let span = vmax - vmin;
-    let rects = map.cells.iter().enumerate().map(|(k, cell)| {
+    let cells = map.cells();
+    let rects = cells.iter().enumerate().map(|(k, cell)| {
         let (x0, x1) = lx.edges[k % nx];
         let (y0, y1) = ly.edges[k / nx];
         let style = match cell {
@@ -506,7 +360,7 @@ fn draw_cells(
 
 fn draw_colour_bar(
     area: &DrawingArea<SVGBackend<'_>, Shift>,
-    map: &HeatMap,
+    map: &Marginal,
     vmin: f64,
     vmax: f64,
     has_values: bool,
@@ -542,8 +396,9 @@ fn draw_colour_bar(
             Rectangle::new([(0.0, lo), (1.0, lo + h)], color.filled())
         }))
         .map_err(plot_error)?;
+    let cells = map.cells();
     let present = |want: Cell| {
-        map.cells
+        cells
             .iter()
             .any(|c| std::mem::discriminant(c) == std::mem::discriminant(&want))
     };

@@ -5,6 +5,8 @@
 
 use std::fmt::Write as _;
 
+use amfc_core::format::fixed;
+
 use amfc_paper::{
     matrix_rows, Choice, DesignRecord, Evidence, FigureRecord, MetricsRecord, Reproduction,
     RunRecord, TuneRecord, Verdict,
@@ -26,34 +28,7 @@ pub struct ReportInputs {
 /// wherever the integer part has more than `n` digits (so no digit printed is a padding zero):
 /// `1946`, `2.732e4`, `2.4e-5`, `0.005005`.
 pub fn sig(x: f64, n: usize) -> String {
-    if x == 0.0 {
-        return "0".into();
-    }
-    if !x.is_finite() {
-        return amfc_core::Num(x).to_string();
-    }
-    let trim = |s: String| {
-        if s.contains('.') {
-            s.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            s
-        }
-    };
-    // Round first, so 99999.7 becomes 1e5 and takes the exponent form.
-    let rounded: f64 = format!("{x:.prec$e}", prec = n.saturating_sub(1))
-        .parse()
-        .unwrap_or(x);
-    let exp = rounded.abs().log10().floor() as i32;
-    if (-3..(n as i32).min(5)).contains(&exp) {
-        let decimals = (n as i32 - 1 - exp).max(0) as usize;
-        trim(format!("{rounded:.decimals$}"))
-    } else {
-        let s = format!("{rounded:.prec$e}", prec = n.saturating_sub(1));
-        match s.split_once('e') {
-            Some((m, e)) => format!("{}e{e}", trim(m.to_string())),
-            None => s,
-        }
-    }
+    amfc_core::format::significant(x, n, -3..(n as i32).min(5))
 }
 
 /// 4 significant digits.
@@ -63,15 +38,6 @@ fn s4(x: f64) -> String {
 
 fn opt(x: Option<f64>, f: impl Fn(f64) -> String) -> String {
     x.filter(|v| v.is_finite()).map_or_else(|| "-".into(), f)
-}
-
-/// Fixed decimals, with `-0.0000` written `0.0000`.
-fn fixed(x: f64, decimals: usize) -> String {
-    let s = format!("{x:.decimals$}");
-    match s.strip_prefix('-') {
-        Some(rest) if rest.chars().all(|c| matches!(c, '0' | '.')) => rest.to_string(),
-        _ => s,
-    }
 }
 
 fn sci(x: f64) -> String {

@@ -627,9 +627,10 @@ z1 = 1.1
                 .map(|(_, v)| v.clone())
         };
         assert_eq!(get("plant.mass_kg"), Some(Value::Float(53.4)));
-        assert_eq!(
-            get("simulation.controller_period_s"),
-            Some(Value::Float(5e-5))
+        assert_eq!(get("simulation.dt_s"), Some(Value::Float(5e-5)));
+        assert!(
+            get("simulation.controller_period_s").is_none(),
+            "the period defaults to dt"
         );
         assert_eq!(get("reference.kind"), Some(Value::String("step".into())));
         assert_eq!(get("amfc.xi_b"), Some(Value::Float(1946.1)));
