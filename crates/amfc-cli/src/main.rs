@@ -11,12 +11,15 @@
 //! | `amfc tune` | [`cmd::tune`]: ISE-tune the PID by Rosenbrock's method |
 //! | `amfc reproduce` | [`cmd::reproduce`]: regenerate the paper reproduction report |
 //! | `amfc sweep` | [`cmd::sweep`]: grid and Monte Carlo sweeps in parallel |
+//! | `amfc realtime` | [`cmd::realtime`]: a discrete controller on the wall clock, its timing measured |
 //!
 //! Exit codes: 0 success; 2 bad input (a missing, unreadable or invalid scenario, a bad `--set`,
-//! an output directory that cannot be created or written); 1 a run that fails while running. An
-//! error is printed once, as `error: <message>`, on stderr. A broken stdout pipe exits 0.
+//! an output directory that cannot be created or written); 1 a run that fails while running; 130
+//! stopped by Ctrl-C (`amfc sweep`, `amfc realtime`). An error is printed once, as `error:
+//! <message>`, on stderr. A broken stdout pipe exits 0.
 
 mod cmd;
+mod realtime;
 mod write;
 
 use std::io::{self, Write};
@@ -52,6 +55,8 @@ enum Command {
     Reproduce(cmd::reproduce::ReproduceArgs),
     /// Run a grid and/or Monte Carlo sweep of a scenario in parallel; one CSV row per case.
     Sweep(cmd::sweep::SweepArgs),
+    /// Run a discrete controller on the wall clock against the simulated servo; report its timing.
+    Realtime(cmd::realtime::RealtimeArgs),
 }
 
 fn main() -> ExitCode {
@@ -67,6 +72,7 @@ fn main() -> ExitCode {
         Command::Tune(args) => cmd::tune::tune(&args, &mut out),
         Command::Reproduce(args) => cmd::reproduce::reproduce(&args, &mut out, &mut err),
         Command::Sweep(args) => cmd::sweep::sweep(&args, &mut out, &mut err),
+        Command::Realtime(args) => cmd::realtime::realtime(&args, &mut out, &mut err),
     };
     let result = result.and_then(|()| out.flush().map_err(Failure::stdout));
     match result {

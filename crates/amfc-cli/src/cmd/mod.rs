@@ -4,6 +4,7 @@
 pub mod check;
 pub mod design;
 pub mod interrupt;
+pub mod realtime;
 pub mod reproduce;
 pub mod run;
 pub mod sweep;

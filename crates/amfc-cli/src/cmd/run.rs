@@ -95,9 +95,11 @@ impl Outputs {
 }
 
 /// A file written, for the closing list.
-struct Written {
-    path: PathBuf,
-    what: String,
+pub(crate) struct Written {
+    /// Where it is.
+    pub path: PathBuf,
+    /// What it holds, in a few words.
+    pub what: String,
 }
 
 /// Runs `amfc run`.
@@ -345,7 +347,8 @@ fn without_negative_zero(s: String) -> String {
     }
 }
 
-fn print_written(out: &mut dyn Write, written: &[Written]) -> std::io::Result<()> {
+/// The closing list of files written (nothing when there is none).
+pub(crate) fn print_written(out: &mut dyn Write, written: &[Written]) -> std::io::Result<()> {
     if written.is_empty() {
         return Ok(());
     }

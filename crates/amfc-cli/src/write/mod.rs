@@ -1,13 +1,15 @@
 //! Writers at the edge: [`csv::CsvWriter`], [`mcap::McapWriter`] and the plot of [`svg`], all
-//! [`Observer`]s that stream a run while it is simulated.
+//! [`Observer`]s that stream a run while it is simulated; the output-size bound of [`budget`].
 //!
 //! Every output goes to a temporary file in the output directory ([`OutDir::temp_file`]) and is
 //! renamed into place ([`Staged::persist`]) only after the whole scenario succeeded, so a failed
 //! run leaves no partial file: dropping a [`Staged`] (or a writer) removes its temporary file.
 
+pub mod budget;
 pub mod csv;
 pub mod figure;
 pub mod heatmap;
+pub mod lateness;
 pub mod mcap;
 pub mod report;
 pub mod svg;

@@ -7,6 +7,7 @@ mod docs;
 mod faults;
 mod files;
 mod paper;
+mod realtime;
 mod snapshots;
 mod sweep;
 mod tune;

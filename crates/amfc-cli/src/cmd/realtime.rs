@@ -1,0 +1,350 @@
+//! `amfc realtime SCENARIO --controller amfc|hgmfc|pid [--duration-s S] [--no-rt] [--json]
+//! [--out-dir DIR] [--set KEY=VALUE]... [--max-output-bytes N]`
+//!
+//! Runs the scenario's discrete controller ([`Scenario::controller`]) on the wall clock at the
+//! scenario's controller period for `--duration-s` seconds (`round(S / T)` periods), closing the
+//! loop around the simulated servo stepped in lockstep ([`crate::realtime::cycle`]), and reports
+//! the timing it measured: wake-up lateness, the controller's compute time, the period's work
+//! (p50, p99, p99.9, max) and the missed deadlines, as a table or, with `--json`, as
+//! [`Report`]. Unless `--no-rt`, the loop's thread asks for locked memory, one CPU of its own
+//! and `SCHED_FIFO` ([`crate::realtime::os`]); a refusal is a warning, not an error.
+//!
+//! With `--out-dir`: `<scenario>-realtime-<controller>.csv`, the trajectory with the columns of
+//! `amfc run` (equal to the offline run of the same discrete controller), and
+//! `<scenario>-realtime-lateness.svg`, both streamed into temporary files and renamed into place
+//! only when the loop finished; a failure or Ctrl-C leaves neither. The CSV's size is estimated
+//! before anything runs and refused past `--max-output-bytes` ([`crate::write::budget`]).
+//! Ctrl-C stops the loop, prints what was measured so far and exits 130.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::mpsc;
+
+use amfc_core::observe::{Every, Sample};
+use amfc_core::plant::Plant;
+use amfc_core::scenario::{ControllerKind, Scenario};
+use amfc_core::sim::{PlantStepper, Sampling};
+use anyhow::anyhow;
+
+use super::run::{print_written, Written};
+use super::{interrupt, load, Failure};
+use crate::realtime::clock;
+use crate::realtime::cycle::{self, Ended, Plan};
+use crate::realtime::os;
+use crate::realtime::stats::{Report, Timings};
+use crate::write::budget::{self, DEFAULT_MAX_OUTPUT_BYTES};
+use crate::write::csv::CsvWriter;
+use crate::write::lateness::LatenessRecorder;
+use crate::write::{persist_all, Opt, OutDir, Staged};
+
+/// The longest run `--duration-s` allows (s).
+pub const MAX_DURATION_S: f64 = 3600.0;
+
+/// A controller `amfc realtime` can run: the discrete ones with a feedback law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RealtimeController {
+    /// The AMFC of eqn 28.
+    Amfc,
+    /// The HGMFC relay of eqn 27.
+    Hgmfc,
+    /// The PID of eqn 46.
+    Pid,
+}
+
+impl RealtimeController {
+    /// The scenario's controller of this kind.
+    pub fn kind(self) -> ControllerKind {
+        match self {
+            RealtimeController::Amfc => ControllerKind::Amfc,
+            RealtimeController::Hgmfc => ControllerKind::Hgmfc,
+            RealtimeController::Pid => ControllerKind::Pid,
+        }
+    }
+}
+
+/// Arguments of `amfc realtime`.
+#[derive(Debug, clap::Args)]
+#[command(
+    after_help = "The table (or, with --json, the JSON) goes to stdout; with --json the list of \
+files written goes to stderr. Timing figures and how to run on a PREEMPT_RT machine: \
+docs/realtime.md."
+)]
+pub struct RealtimeArgs {
+    /// Scenario file (TOML; every key is described in docs/scenario.md).
+    pub scenario: PathBuf,
+    /// The discrete controller to run on the wall clock.
+    #[arg(long, value_enum)]
+    pub controller: RealtimeController,
+    /// Wall-clock time to run (s): round(S / controller period) periods; finite, > 0, <= 3600.
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 1.0,
+        allow_negative_numbers = true
+    )]
+    pub duration_s: f64,
+    /// Skip locking memory, pinning to a CPU and real-time priority (for shared machines, tests).
+    #[arg(long)]
+    pub no_rt: bool,
+    /// Print the report as JSON: period_s, periods, missed_deadlines, lateness_us, compute_ns,
+    /// work_ns (each {p50, p99, p999, max}) and settings.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the trajectory CSV and the lateness SVG into this directory (created if needed).
+    #[arg(long, value_name = "DIR")]
+    pub out_dir: Option<PathBuf>,
+    /// Override a scenario key, e.g. `--set plant.mass_kg=60` (repeatable; validated like the file).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Refuse to start when the trajectory CSV could exceed this many bytes.
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_MAX_OUTPUT_BYTES)]
+    pub max_output_bytes: u64,
+}
+
+/// Checks `--duration-s`: finite, > 0 and at most [`MAX_DURATION_S`].
+pub fn check_duration(duration_s: f64) -> Result<f64, Failure> {
+    if duration_s.is_finite() && duration_s > 0.0 && duration_s <= MAX_DURATION_S {
+        Ok(duration_s)
+    } else {
+        Err(Failure::Input(anyhow!(
+            "--duration-s must be finite, > 0 and <= {MAX_DURATION_S} s (got {})",
+            amfc_core::Num(duration_s)
+        )))
+    }
+}
+
+/// The output file names.
+fn csv_name(s: &Scenario, kind: ControllerKind) -> String {
+    format!("{}-realtime-{}.csv", s.name(), kind.name())
+}
+
+fn svg_name(s: &Scenario) -> String {
+    format!("{}-realtime-lateness.svg", s.name())
+}
+
+/// Runs `amfc realtime`.
+pub fn realtime(
+    args: &RealtimeArgs,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> Result<(), Failure> {
+    // Before any temporary file exists, so Ctrl-C always finds the handler that removes them.
+    let interrupted = interrupt::flag();
+    let duration_s = check_duration(args.duration_s)?;
+    let loaded = load(&args.scenario, &args.sets)?;
+    let s = &loaded.scenario;
+    let origin = &loaded.origin;
+    let kind = args.controller.kind();
+    let timing = s.timing();
+    if timing.sampling == Sampling::PerStage {
+        return Err(Failure::Input(anyhow!(
+            "{origin}: simulation.sampling = \"per_stage\" needs a controller in continuous form; \
+amfc realtime runs the discrete controller, held over its period (use \"held\")"
+        )));
+    }
+    let period_s = timing.controller_period_s();
+    let periods = (duration_s / period_s).round();
+    if periods < 1.0 {
+        return Err(Failure::Input(anyhow!(
+            "--duration-s {} is less than half the controller period of {origin} ({} s): no \
+period to run",
+            amfc_core::Num(duration_s),
+            amfc_core::Num(period_s)
+        )));
+    }
+    // Finite and >= 1; past u64::MAX (a period below ~1e-16 s) it saturates, and Ctrl-C ends it.
+    let periods = periods as u64;
+    let plan = Plan {
+        period_s,
+        substeps: timing.controller_substeps,
+        periods,
+        reference_m_per_s: s.reference().nominal_m_per_s(),
+        current_limit_ma: s.servo().params.current_limit_ma,
+        // Set once the loop's thread knows its policy.
+        spin_margin_ns: 0,
+    };
+    let mut controller = s
+        .controller(kind)
+        .map_err(|e| Failure::core(origin, &e))?
+        .ok_or_else(|| Failure::Input(anyhow!("{kind} has no discrete controller")))?;
+    if matches!(kind, ControllerKind::Amfc | ControllerKind::Hgmfc) {
+        let design = s.design().map_err(|e| Failure::core(origin, &e))?;
+        for w in design.warnings() {
+            writeln!(err, "warning: amfc design: {w} (see `amfc design`)").ok();
+        }
+    }
+
+    let dir = match &args.out_dir {
+        Some(d) => Some(OutDir::prepare(d).map_err(Failure::Input)?),
+        None => None,
+    };
+    let csv = match &dir {
+        Some(d) => {
+            let name = csv_name(s, kind);
+            d.check_target(&name).map_err(Failure::Input)?;
+            d.check_target(&svg_name(s)).map_err(Failure::Input)?;
+            let rows = budget::decimated_rows(plan.n_steps(), s.record_every() as u64);
+            budget::check(
+                &format!("the trajectory CSV {}", d.join(&name).display()),
+                budget::csv_estimate_bytes(rows, &Sample::COLUMNS),
+                args.max_output_bytes,
+            )
+            .map_err(Failure::Input)?;
+            Some(CsvWriter::create(d, &name).map_err(Failure::Input)?)
+        }
+        None => None,
+    };
+
+    // Everything the loop touches is allocated here, before memory is locked.
+    let timings = Timings::new().map_err(Failure::Run)?;
+    let mut lateness = dir
+        .as_ref()
+        .map(|_| LatenessRecorder::new(periods, period_s));
+    let mut observer = Every::new(s.record_every(), Opt(csv));
+    let plant = s.plant();
+    let rt = !args.no_rt;
+
+    let (result, settings) = std::thread::scope(|scope| {
+        let (warned, warnings) = mpsc::channel::<Vec<u8>>();
+        let observer = &mut observer;
+        let lateness = &mut lateness;
+        let controller = &mut controller;
+        let plant = &plant;
+        let handle = std::thread::Builder::new()
+            .name("amfc-realtime".into())
+            .spawn_scoped(scope, move || {
+                let mut warn = Vec::new();
+                // The thread's own: its policy and CPU end with it; memory is unlocked on drop.
+                let granted = os::request(rt, &mut warn);
+                warned.send(warn).ok();
+                let plan = Plan {
+                    spin_margin_ns: clock::spin_margin_ns(granted.settings().policy.is_some()),
+                    ..plan
+                };
+                let mut stepper = PlantStepper::new(
+                    plant,
+                    s.model(),
+                    s.reference(),
+                    timing.dt_s,
+                    plant.initial_state(),
+                );
+                let mut on_period = |t: cycle::PeriodTiming| {
+                    if let Some(l) = lateness.as_mut() {
+                        l.add(t.k, t.lateness_ns);
+                    }
+                };
+                let result = cycle::run(
+                    &mut stepper,
+                    controller,
+                    plan,
+                    observer,
+                    timings,
+                    &mut on_period,
+                    interrupted,
+                );
+                (result, granted.settings())
+            })
+            .map_err(|e| Failure::Run(anyhow!("cannot start the realtime loop's thread: {e}")))?;
+        if let Ok(w) = warnings.recv() {
+            err.write_all(&w).ok();
+        }
+        handle
+            .join()
+            .map_err(|_| Failure::Run(anyhow!("the realtime loop panicked")))
+    })?;
+    let outcome = result.map_err(|e| match Failure::core(origin, &e) {
+        Failure::Run(e) => Failure::Run(e.context(format!("realtime {kind} run failed"))),
+        other => other,
+    })?;
+    let report = outcome.timings.report(
+        period_s,
+        outcome.periods,
+        outcome.missed_deadlines,
+        settings,
+    );
+
+    if outcome.ended == Ended::Interrupted {
+        // What was measured so far; the temporary files go with `observer` and `lateness`.
+        print_report(out, s, kind, &report, args.json)?;
+        return Err(Failure::Interrupted(anyhow!(
+            "interrupted after {} of {periods} periods; no file was written",
+            outcome.periods
+        )));
+    }
+
+    let mut staged: Vec<(Staged, String)> = Vec::new();
+    let Opt(csv) = observer.into_inner();
+    if let Some(csv) = csv {
+        let (file, rows) = csv.finish().map_err(|e| Failure::core(origin, &e))?;
+        staged.push((file, format!("CSV, {rows} rows")));
+    }
+    if let (Some(d), Some(l)) = (&dir, lateness) {
+        let svg = l
+            .render(
+                &format!("{} {kind}", s.name()),
+                report.lateness_us.map(|p| p.p99),
+                periods as f64 * period_s * 1e3,
+            )
+            .map_err(Failure::Run)?;
+        let (mut file, file_staged) = d.temp_file(&svg_name(s)).map_err(Failure::Run)?;
+        let target = file_staged.target().to_path_buf();
+        file.write_all(svg.as_bytes())
+            .and_then(|()| crate::write::sync(&file, &target))
+            .map_err(|e| Failure::Run(anyhow!("writing {}: {e}", target.display())))?;
+        staged.push((file_staged, "plot of wake-up lateness per period".into()));
+    }
+    let written: Vec<Written> = persist_all(staged)
+        .map_err(Failure::Run)?
+        .into_iter()
+        .map(|(path, what)| Written { path, what })
+        .collect();
+    print_report(out, s, kind, &report, args.json)?;
+    if args.json {
+        print_written(err, &written).ok();
+    } else {
+        print_written(out, &written).map_err(Failure::stdout)?;
+    }
+    Ok(())
+}
+
+/// The report as a table (with a title line) or as JSON.
+fn print_report(
+    out: &mut dyn Write,
+    s: &Scenario,
+    kind: ControllerKind,
+    report: &Report,
+    json: bool,
+) -> Result<(), Failure> {
+    if json {
+        let text = serde_json::to_string_pretty(report).map_err(|e| Failure::Run(e.into()))?;
+        writeln!(out, "{text}").map_err(Failure::stdout)
+    } else {
+        writeln!(out, "{}: {kind} on the wall clock", s.name()).map_err(Failure::stdout)?;
+        report.print_table(out).map_err(Failure::stdout)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_duration_is_finite_positive_and_bounded() {
+        assert!(check_duration(1.0).is_ok());
+        assert!(check_duration(3600.0).is_ok());
+        for (bad, shown) in [
+            (0.0, "0"),
+            (-1.0, "-1"),
+            (f64::NAN, "NaN"),
+            (f64::INFINITY, "inf"),
+            (1e9, "1000000000"),
+            (3600.5, "3600.5"),
+        ] {
+            let msg = check_duration(bad).unwrap_err().error().to_string();
+            assert_eq!(
+                msg,
+                format!("--duration-s must be finite, > 0 and <= 3600 s (got {shown})")
+            );
+        }
+    }
+}
