@@ -2,7 +2,7 @@
 
     python benches/python_peers.py [--repeat N]
 
-Peers, on the paper's parameters and RECONSTRUCTION §1's semantics:
+Peers, on the paper's parameters and docs/model.md §1's semantics:
 
 * ``amfc.simulate`` (Rust, held sampling, 4000 RK4 steps of 50 us);
 * a plain-Python RK4 loop of the same closed loop (floats, no numpy in the loop); it must give

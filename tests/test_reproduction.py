@@ -3,7 +3,7 @@
 ``amfc reproduce`` is run into a temporary directory and compared with the committed copy: the same
 files, the same numbers in ``numbers.json`` (to a relative 1e-9: rounding is deterministic on one
 machine but may move an ulp elsewhere), the same report text once its numbers are masked, and
-SVG figures that parse as XML. Then the numbers are checked against RECONSTRUCTION.md §6 (to 3
+SVG figures that parse as XML. Then the numbers are checked against docs/model.md §6 (to 3
 significant digits), the claims' verdicts against §7, and every number printed in
 ``REPRODUCTION.md`` against ``numbers.json``, so the report holds nothing the command did not
 compute.
@@ -142,7 +142,7 @@ def test_the_figures_are_svg(fresh):
         assert f"]({path.name})" in report, f"{path.name} is not linked from the report"
 
 
-# RECONSTRUCTION.md §6: v(0.2), ss err %, rise ms, OS %, ISE(r-v), ISE(vm-v), sat, ripple %.
+# docs/model.md §6: v(0.2), ss err %, rise ms, OS %, ISE(r-v), ISE(vm-v), sat, ripple %.
 SECTION_6 = {
     ("fig4a", "model"): (0.0150000, 0.0000, 13.20, 3.8411, 1.4571e-06, None, None, None),
     ("fig4a", "amfc"): (0.0145649, 2.9008, 17.55, 0.0000, 1.6403e-06, 7.1941e-08, 0.05374, 0.0000),
@@ -223,7 +223,7 @@ def test_the_section_5_family_and_the_accuracy_check(numbers):
 
 
 # Numbers the prose states that are not results: the paper's step and the metric windows of
-# RECONSTRUCTION §9, and references (eqns, sections, figures, tables).
+# docs/model.md §9, and references (eqns, sections, figures, tables).
 PROSE = [
     r"\b[Ee]qns? \d+(?:-\d+)?(?:, \d+)*(?: and \d+)?",
     r"[Ee]qn-\d+",
@@ -231,7 +231,7 @@ PROSE = [
     r"Fig\. \d(?:\(\w\))?(?:-\(\w\))?(?:, \d\(\w\))?",
     r"\b4\(d\)",
     r"Table \d",
-    r"RECONSTRUCTION §\d",
+    r"docs/model\.md §\d",
     r"\b50 us\b",
     r"last (?:20|50|100) ms",
     r"10-90 %",

@@ -113,7 +113,7 @@ mod tests {
     use approx::assert_relative_eq;
     use proptest::prelude::*;
 
-    /// RECONSTRUCTION §1 closed form of `A_mᵀ P + P A_m = -Q`, A_m = [[0,1],[-K_a,-K_b]], Q = diag(q11, q22).
+    /// docs/model.md §1 closed form of `A_mᵀ P + P A_m = -Q`, A_m = [[0,1],[-K_a,-K_b]], Q = diag(q11, q22).
     fn closed_form(k_a: f64, k_b: f64, q11: f64, q22: f64) -> [f64; 3] {
         let p12 = q11 / (2.0 * k_a);
         let p22 = (q11 / k_a + q22) / (2.0 * k_b);
@@ -135,7 +135,7 @@ mod tests {
             assert_relative_eq!(p[(1, 0)], p12, max_relative = 1e-12);
             assert_relative_eq!(p[(1, 1)], p22, max_relative = 1e-12);
         }
-        // The paper scenarios' q22 gives p22 = 2.4e-5 to 12 digits (RECONSTRUCTION §8).
+        // The paper scenarios' q22 gives p22 = 2.4e-5 to 12 digits (docs/model.md §8).
         let q = DMatrix::from_row_slice(2, 2, &[274.0, 0.0, 0.0, 0.001_424_395_856_54]);
         let p = lyap(&a_m.transpose(), &q).unwrap();
         assert_relative_eq!(p[(1, 1)], 2.4e-5, max_relative = 1e-11);

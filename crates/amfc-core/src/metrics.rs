@@ -1,4 +1,4 @@
-//! Step-response metrics exactly as RECONSTRUCTION §9 defines them, computed online by
+//! Step-response metrics exactly as docs/model.md §9 defines them, computed online by
 //! [`MetricsObserver`] (constant memory, so a run of any length can be scored while it streams).
 //!
 //! Samples are k = 0..=N at t_k = k dt, all metrics on y = v / r (r the nominal reference):

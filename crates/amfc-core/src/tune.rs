@@ -1,11 +1,11 @@
-//! ISE tuning of the PID (RECONSTRUCTION §5): [`tune_pid`] minimises the ISE of r - v over the
-//! scenario's horizon (the rectangle sum of RECONSTRUCTION §9, [`Metrics::ise`]) with
+//! ISE tuning of the PID (docs/model.md §5): [`tune_pid`] minimises the ISE of r - v over the
+//! scenario's horizon (the rectangle sum of docs/model.md §9, [`Metrics::ise`]) with
 //! [`Rosenbrock`]'s rotating-coordinates search, as the paper did; [`tune_pid_nelder_mead`] does
 //! the same with [`NelderMead`] as a cross-check.
 //!
 //! Both search over log10(Kp, KI, Kd), which keeps the gains positive, from (1e3, 1e4, 1):
 //! Rosenbrock with first steps of 0.1 decade, Nelder-Mead with SciPy's default simplex
-//! ([`TuneSettings::paper`]). On `scenarios/fig4a.toml` these reproduce RECONSTRUCTION §5 to
+//! ([`TuneSettings::paper`]). On `scenarios/fig4a.toml` these reproduce docs/model.md §5 to
 //! every printed digit, evaluation and stage counts included. Every evaluation runs the scenario's
 //! PID (its plant, load, reference, time grid, sampling and anti-windup setting) with the trial
 //! gains; a run that fails (diverges, or becomes non-finite) costs +inf. The result,
@@ -69,7 +69,7 @@ impl Default for TuneSettings {
 }
 
 impl TuneSettings {
-    /// RECONSTRUCTION §5: start at Kp = 1e3 mA/(m/s), KI = 1e4 mA/m, Kd = 1 mA s^2/m, i.e.
+    /// docs/model.md §5: start at Kp = 1e3 mA/(m/s), KI = 1e4 mA/m, Kd = 1 mA s^2/m, i.e.
     /// log10 gains (3, 4, 0).
     /// - Rosenbrock: first steps 0.1 decade, expansion 2, contraction -0.5, tolerances 1e-6
     ///   (decade), at most 1500 evaluations ([`Rosenbrock::new`]).
@@ -285,7 +285,7 @@ fn tune_with(
     })
 }
 
-/// Tunes the scenario's PID for least ISE of r - v with Rosenbrock's method (RECONSTRUCTION §5).
+/// Tunes the scenario's PID for least ISE of r - v with Rosenbrock's method (docs/model.md §5).
 ///
 /// On `scenarios/fig4a.toml` with [`TuneSettings::paper`] it reaches Kp = 5.2175e5 mA/(m/s),
 /// KI = 5.4550e4 mA/m, Kd = 0.66736 mA s^2/m, ISE = 9.0111e-7 (m/s)^2 s in 259 evaluations and
@@ -304,7 +304,7 @@ pub fn tune_pid(scenario: &Scenario, settings: &TuneSettings) -> Result<PidTunin
 /// On `scenarios/fig4a.toml` with [`TuneSettings::paper`] (SciPy's defaults) it reaches SciPy's
 /// Kp = 5.2264e5, KI = 5.4546e4, Kd = 0.998 and the same ISE as Rosenbrock, 9.0111e-7
 /// (m/s)^2 s, in 150 evaluations: different gains, the same ISE, because the ISE surface is
-/// flat (RECONSTRUCTION §5).
+/// flat (docs/model.md §5).
 pub fn tune_pid_nelder_mead(scenario: &Scenario, settings: &TuneSettings) -> Result<PidTuning> {
     let x0 = log10_gains(&settings.start);
     tune_with(scenario, TuneMethod::NelderMead, |cost| {

@@ -1,4 +1,4 @@
-//! The paper's claims (RECONSTRUCTION §7 and the paper's §4.2, Table 2 and conclusions), each
+//! The paper's claims (docs/model.md §7 and the paper's §4.2, Table 2 and conclusions), each
 //! with the measured numbers that decide it and a verdict computed from them.
 
 use super::{Claim, Evidence, Fig, Reproduction, Verdict};
@@ -119,7 +119,7 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
         if ratio.is_some_and(|q| q > 1.0) { "larger than" } else { "smaller than" },
         if g_alt.is_some_and(|g| g >= 2.0) {
             "but with the same P it raises the fast-loop gain G to 2 or more (G times the error is \
-             fixed, RECONSTRUCTION §4.3), so at 50 us the current chatters and the simulated error is \
+             fixed, docs/model.md §4.3), so at 50 us the current chatters and the simulated error is \
              not the predicted one."
         } else {
             "and keeps the sampled loop stable; it does not saturate as claim fig4c_saturation needs \
@@ -135,7 +135,7 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
             ev("measured_pct", "AMFC steady-state error", measured, "%"),
             ev(
                 "predicted_pct",
-                "predicted by RECONSTRUCTION §4.1 (u_ss = k p12 e1)",
+                "predicted by docs/model.md §4.1 (u_ss = k p12 e1)",
                 Some(a.predicted_ss_error_pct),
                 "%",
             ),
@@ -313,11 +313,11 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
     let f = &r.pid_family;
     let pid_err_no = if f.fig4c_error_above_amfc == 0 {
         "The ISE-optimal PID has a high integral gain, so no steady-state error at any constant load. \
-         The PID is ill-determined (RECONSTRUCTION §5), but no gain set within the narrow ISE tolerance \
+         The PID is ill-determined (docs/model.md §5), but no gain set within the narrow ISE tolerance \
          shows the larger error either."
     } else {
         "The ISE-optimal PID has a high integral gain, so no steady-state error at any constant load. \
-         The PID is ill-determined (RECONSTRUCTION §5): some gain sets within the narrow ISE tolerance \
+         The PID is ill-determined (docs/model.md §5): some gain sets within the narrow ISE tolerance \
          do show the larger error (the count above)."
     };
     let fig5_no = if f.fig5_ripple_above_amfc > 0 {

@@ -1,4 +1,4 @@
-//! How flat the PID's ISE is (RECONSTRUCTION §5): every gain set of a log grid is run at
+//! How flat the PID's ISE is (docs/model.md §5): every gain set of a log grid is run at
 //! Fig. 4(a); those within a wide tolerance of the best ISE are run at C = 0 (Fig. 4(b)) to see
 //! how many oscillate, and those within a narrow tolerance at Fig. 4(c) and Fig. 5 too, to see
 //! whether any reproduces the paper's PID claims. The runs are parallel (rayon), each case on
@@ -26,7 +26,7 @@ pub struct FamilyGrid {
 }
 
 impl FamilyGrid {
-    /// RECONSTRUCTION §5: Kp 1e3..1e7 and KI 1e2..1e6 in half decades, Kd 1e-2..1e2 in decades
+    /// docs/model.md §5: Kp 1e3..1e7 and KI 1e2..1e6 in half decades, Kd 1e-2..1e2 in decades
     /// (9 x 9 x 5 = 405 gain sets).
     pub fn paper() -> Self {
         FamilyGrid {
@@ -167,7 +167,7 @@ fn pid_run(s: &Scenario, gains: PidGains) -> Option<Metrics> {
         .ok()
 }
 
-/// Runs the grid of `settings.family` (RECONSTRUCTION §5, "How flat").
+/// Runs the grid of `settings.family` (docs/model.md §5, "How flat").
 pub fn pid_family(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Result<PidFamily> {
     settings.family.validate()?;
     let grid = settings.family.gains();

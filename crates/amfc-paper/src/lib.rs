@@ -3,7 +3,7 @@
 //!
 //! The parts, each with its own function so that a caller can compute one alone:
 //! - [`figures`]: Fig. 4(a)-(c) and Fig. 5, the model, the AMFC and the PID on each
-//!   ([`FigureRecord`]: the metrics of RECONSTRUCTION §6 and the extras of [`RunExtras`]);
+//!   ([`FigureRecord`]: the metrics of docs/model.md §6 and the extras of [`RunExtras`]);
 //! - [`design_study`]: the design report of eqns 26-43 for the P in use, for the printed P and
 //!   for the P of eqn 41, and a scan over q22 for a positive definite Qtilde;
 //! - [`tuning_study`]: the PID's ISE tuning (Rosenbrock, Nelder-Mead, Rosenbrock with expansion 3);
@@ -11,7 +11,7 @@
 //! - [`printed_p_study`]: the AMFC with the P printed in Table 2, and with the P of eqn 41;
 //! - [`accuracy_check`]: RK4 with 1 and 16 substeps under a 50 us controller, and held dt/16;
 //! - [`pid_family`]: the grid of PID gains whose ISE is within 30 % / 1 % of the best;
-//! - [`choices`]: each reconstruction choice of RECONSTRUCTION §8 against its alternative;
+//! - [`choices`]: each reconstruction choice of docs/model.md §8 against its alternative;
 //! - [`claims`]: each claim of the paper, its evidence and a verdict computed from it.
 //!
 //! Variants of a scenario are written as a [`Variant`] (keys to remove, dotted overrides to set),
@@ -343,14 +343,14 @@ pub struct ReproduceSettings {
     pub paper_ss_error_pct: f64,
     /// The reference velocity the paper's text states (m/s).
     pub paper_text_reference_m_per_s: f64,
-    /// The alternative valve flow gain K_i of RECONSTRUCTION §2 (m^4/(s mA sqrt(N))).
+    /// The alternative valve flow gain K_i of docs/model.md §2 (m^4/(s mA sqrt(N))).
     pub alternative_flow_gain: f64,
-    /// The Rosenbrock expansion of the alternative tuning (RECONSTRUCTION §5: 3).
+    /// The Rosenbrock expansion of the alternative tuning (docs/model.md §5: 3).
     pub alternative_expansion: f64,
 }
 
 impl ReproduceSettings {
-    /// RECONSTRUCTION §5-§8: theta in {100, 300, 1e3, 1e4, inf}; the PID grid Kp 1e3..1e7 and
+    /// docs/model.md §5-§8: theta in {100, 300, 1e3, 1e4, inf}; the PID grid Kp 1e3..1e7 and
     /// KI 1e2..1e6 in half decades, Kd 1e-2..1e2 in decades; tolerances 30 % and 1 %; oscillation
     /// above 20 % ripple; 16 substeps; P = [[76.62, 0.005], [0.005, 0.0024]]; the paper's 0.8 %
     /// error and 0.0015 m/s reference; K_i = 1.62e-8; expansion 3.

@@ -1,4 +1,4 @@
-//! What the reproduction keeps of one run ([`RunRecord`]: the metrics of RECONSTRUCTION §9 and a
+//! What the reproduction keeps of one run ([`RunRecord`]: the metrics of docs/model.md §9 and a
 //! few numbers the paper's claims need, [`RunExtras`]) and of one AMFC design ([`DesignRecord`]).
 //! All of them serialise (serde) with the metric names of [`Metrics::NAMES`]; a metric that does
 //! not exist is `None` (JSON null).
@@ -11,12 +11,12 @@ use amfc_core::observe::{MemoryRecorder, Sample};
 use amfc_core::scenario::{ControllerKind, Scenario};
 use amfc_core::Result;
 
-/// The metrics of RECONSTRUCTION §9 as the report keeps them: [`Metrics`] itself, which
+/// The metrics of docs/model.md §9 as the report keeps them: [`Metrics`] itself, which
 /// serialises with the names of [`Metrics::NAMES`].
 pub type MetricsRecord = Metrics;
 
 /// Numbers of a run beyond the metrics, which the paper's claims are about. Windows are by
-/// sample index, as in RECONSTRUCTION §9 (the last 50 ms are k >= N - round(0.050/dt)).
+/// sample index, as in docs/model.md §9 (the last 50 ms are k >= N - round(0.050/dt)).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct RunExtras {
     /// Smallest v over the last 50 ms (m/s).
@@ -169,7 +169,7 @@ pub fn oscillation_hz(window: &[Sample], r_m_per_s: f64) -> Option<f64> {
 pub struct RunRecord {
     /// The controller's name (`model`, `amfc`, `hgmfc`, `pid`).
     pub controller: String,
-    /// The metrics of RECONSTRUCTION §9.
+    /// The metrics of docs/model.md §9.
     pub metrics: MetricsRecord,
     /// The numbers the claims need.
     pub extras: RunExtras,

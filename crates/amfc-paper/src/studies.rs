@@ -1,5 +1,5 @@
 //! The studies of the reproduction: the figures, the design report, the tuning, theta, the
-//! printed P, RK4 accuracy and the reconstruction choices (RECONSTRUCTION §3-§8).
+//! printed P, RK4 accuracy and the reconstruction choices (docs/model.md §3-§8).
 
 use nalgebra::Matrix2;
 use serde::Serialize;
@@ -41,7 +41,7 @@ pub struct FigureRecord {
     pub load_damping_n_s_per_m: f64,
     /// Steady current i* that holds v* = r (mA).
     pub steady_current_ma: f64,
-    /// The AMFC's steady-state error predicted by RECONSTRUCTION §4.1 (% of r): the fixed point
+    /// The AMFC's steady-state error predicted by docs/model.md §4.1 (% of r): the fixed point
     /// of e = i*(r (1 - e)) / (k p12 r), from u_ss = k p12 e1 at e2 = 0.
     pub predicted_ss_error_pct: f64,
     /// The reference model's run.
@@ -60,7 +60,7 @@ pub fn figures(scenarios: &PaperScenarios) -> Result<Vec<FigureRecord>> {
         .collect()
 }
 
-/// The AMFC's steady-state error predicted by RECONSTRUCTION §4.1 (% of r): at steady state
+/// The AMFC's steady-state error predicted by docs/model.md §4.1 (% of r): at steady state
 /// e2 = 0, so u_ss = k p12 e1 must equal the current i* that holds v = r - e1 under the load C0;
 /// the fixed point of e = i*(r (1 - e)) / (k p12 r), iterated 100 times from e = 0.
 pub fn predicted_ss_error_pct(s: &Scenario) -> Result<f64> {
@@ -232,7 +232,7 @@ pub struct TuneRecord {
     pub fig5_ripple_pct: Option<f64>,
 }
 
-/// The ISE tuning of the PID (RECONSTRUCTION §5) and the gains of the scenarios.
+/// The ISE tuning of the PID (docs/model.md §5) and the gains of the scenarios.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TuningStudy {
     /// Rosenbrock with the paper's settings.
@@ -375,7 +375,7 @@ pub struct PrintedPRow {
     pub eqn41: RunRecord,
 }
 
-/// Why the printed P chatters at 50 us (RECONSTRUCTION §4.3).
+/// Why the printed P chatters at 50 us (docs/model.md §4.3).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PrintedPStudy {
     /// The printed-P variant.
@@ -444,7 +444,7 @@ fn velocities(s: &Scenario, kind: ControllerKind, every: usize) -> Result<Vec<f6
     Ok(o.v)
 }
 
-/// RK4 accuracy of one run (CLARIFICATIONS, "the dt/16 accuracy checks").
+/// RK4 accuracy of one run (docs/model.md §10).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AccuracyRow {
     /// Which figure.
@@ -515,7 +515,7 @@ pub struct ChoiceRow {
     pub max_velocity_difference_m_per_s: Option<f64>,
 }
 
-/// A reconstruction choice of RECONSTRUCTION §8 against its alternative.
+/// A reconstruction choice of docs/model.md §8 against its alternative.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Choice {
     /// A stable key (`xi_b`).
@@ -576,7 +576,7 @@ fn run_choice(
     })
 }
 
-/// Each reconstruction choice of RECONSTRUCTION §8 with its alternative, at every figure.
+/// Each reconstruction choice of docs/model.md §8 with its alternative, at every figure.
 pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Result<Vec<Choice>> {
     use ControllerKind::{Amfc, Hgmfc, Pid};
     let s = scenarios.get(Fig::Fig4a);
@@ -742,7 +742,7 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
             key: "flow_gain",
             setting: "valve flow gain K_i",
             default: "the reconstructed value",
-            alternative: "the larger valve of RECONSTRUCTION §2",
+            alternative: "the larger valve of docs/model.md §2",
             variant: v,
             kinds: &[(Amfc, Amfc)],
         },

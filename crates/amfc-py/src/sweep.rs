@@ -715,7 +715,7 @@ metrics = ["final_velocity_m_per_s", "rise_time_ms"]
             &[],
         )
         .unwrap();
-        assert_eq!(strings.inner.column_kinds()[2], ColumnKind::Value);
+        assert_eq!(strings.inner.column_kinds()[4], ColumnKind::Value);
     }
 
     #[test]

@@ -140,7 +140,7 @@ def test_design_gives_the_papers_numbers(fig4a):
 
 
 def test_design_reports_an_ultimate_bound_when_one_exists(fig4a):
-    # RECONSTRUCTION §3: more damping opens the window of eqn 40; Z1 from the plant, Z2 up to 1.
+    # docs/model.md §3: more damping opens the window of eqn 40; Z1 from the plant, Z2 up to 1.
     text = fig4a.to_toml().replace("z1 = 1.1\n", "")
     damped = amfc.Scenario.from_toml_str(text).with_overrides(
         {"plant.viscous_damping_n_s_per_m": 5000.0, "load.coefficient": 0.0, "amfc.z2_max": 1.0}

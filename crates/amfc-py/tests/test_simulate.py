@@ -1,5 +1,5 @@
 """amfc.simulate and amfc.Run: the arrays equal the CLI's CSV, the metrics its --json, and the
-fig4a numbers those of RECONSTRUCTION.md §6."""
+fig4a numbers those of docs/model.md §6."""
 
 import csv
 import json
@@ -134,7 +134,7 @@ def test_metrics_equal_the_cli_json(runs, cli_fig4a):
         assert runs[r["controller"]].metrics == r["metrics"], r["controller"]
 
 
-# RECONSTRUCTION.md §6, fig4a, to the digits printed there.
+# docs/model.md §6, fig4a, to the digits printed there.
 SECTION_6 = {
     "model": {
         "final_velocity_m_per_s": (0.0150000, 1e-7),
@@ -177,7 +177,7 @@ def test_fig4a_metrics_match_reconstruction_section_6(runs, controller):
 
 
 def test_amfc_final_velocity_matches_the_c_implementation(runs):
-    # RECONSTRUCTION §6: an independent C implementation gives 0.014564872744 at fig4a.
+    # docs/model.md §6: an independent C implementation gives 0.014564872744 at fig4a.
     assert abs(runs["amfc"].v_m_per_s[-1] - 0.014564872744) <= 5e-13
 
 

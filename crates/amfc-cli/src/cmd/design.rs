@@ -1,5 +1,5 @@
 //! `amfc design SCENARIO [--set KEY=VALUE]... [--json]`: the AMFC design report of
-//! [`amfc_core::design::AmfcDesign`] (RECONSTRUCTION §3, §8), readable, with its warnings marked
+//! [`amfc_core::design::AmfcDesign`] (docs/model.md §3, §8), readable, with its warnings marked
 //! `warning:`; or, with `--json`, every number of it (matrices as nested arrays).
 
 use std::io::Write;

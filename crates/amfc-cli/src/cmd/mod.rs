@@ -16,7 +16,7 @@ use std::path::Path;
 use amfc_core::scenario::{describe_error, Override, Scenario};
 use anyhow::anyhow;
 
-/// Why a command failed, which decides the exit code (CLARIFICATIONS.md, Interfaces).
+/// Why a command failed, which decides the exit code (the exit codes `amfc --help` lists).
 #[derive(Debug)]
 pub enum Failure {
     /// Bad input: a missing, unreadable or invalid scenario, a bad `--set`, an output directory

@@ -1,6 +1,6 @@
 //! `amfc tune SCENARIO [--set KEY=VALUE]... [--method rosenbrock|nelder-mead] [--json]`: tunes
 //! the scenario's PID for least ISE of r - v over its horizon ([`amfc_core::tune`],
-//! RECONSTRUCTION §5) and prints the gains, the ISE, the evaluations and stages, why the search
+//! docs/model.md §5) and prints the gains, the ISE, the evaluations and stages, why the search
 //! stopped, and the `[pid]` block to paste into a scenario file; with `--json`, the same as JSON.
 
 use std::io::Write;
@@ -27,7 +27,7 @@ pub enum Method {
 #[command(
     after_help = "Both searches work on log10(Kp, KI, Kd) from (1e3, 1e4, 1), running the scenario's \
 PID (its plant, load, reference, time grid, sampling and anti-windup) for every trial; a trial that \
-diverges costs +inf. The ISE surface is flat (RECONSTRUCTION §5): different searches reach the same \
+diverges costs +inf. The ISE surface is flat (docs/model.md §5): different searches reach the same \
 ISE at different gains."
 )]
 pub struct TuneArgs {

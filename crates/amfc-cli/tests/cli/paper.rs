@@ -1,11 +1,11 @@
-//! `amfc run scenarios/<fig>.toml --json` against the metrics table of RECONSTRUCTION §6, with
+//! `amfc run scenarios/<fig>.toml --json` against the metrics table of docs/model.md §6, with
 //! the agreement rule of §9: |a - b| <= 1e-3 |b| + tol per metric.
 
 use serde_json::Value;
 
 use crate::run;
 
-/// One row of RECONSTRUCTION §6: v(0.2), ss err %, rise ms, OS %, ISE(r-v), ISE(vm-v), sat, ripple %.
+/// One row of docs/model.md §6: v(0.2), ss err %, rise ms, OS %, ISE(r-v), ISE(vm-v), sat, ripple %.
 struct Row {
     fig: &'static str,
     controller: &'static str,
@@ -157,7 +157,7 @@ fn json_carries_full_precision_and_nulls_for_missing_metrics() {
     let json = run_json("fig4a");
     // The AMFC never enters the 2 % band (2.9 % steady-state error): no settling time.
     assert!(metrics(&json, "amfc")["settling_time_ms"].is_null());
-    // The C implementation of RECONSTRUCTION §6 gives v(0.2) = 0.014564872744.
+    // The C implementation of docs/model.md §6 gives v(0.2) = 0.014564872744.
     let v = metrics(&json, "amfc")["final_velocity_m_per_s"]
         .as_f64()
         .unwrap();

@@ -2,7 +2,7 @@
 //! messages (insta + insta-cmd; the `.snap` files are in `snapshots/` and are checked in).
 //!
 //! Temporary paths are replaced by `[TMP]`, and full-precision floats are cut to a few significant
-//! digits (4 for metrics, as many as RECONSTRUCTION §6 prints; 6 for the design), so that a
+//! digits (4 for metrics, as many as docs/model.md §6 prints; 6 for the design), so that a
 //! harmless change in the last bits of a result (a reordered sum, another platform's libm) does
 //! not break a snapshot: some metrics are rounding noise (the model's steady-state error of
 //! -3e-9 %). The numbers themselves are checked elsewhere: `paper.rs` against §6, `files.rs` bit

@@ -1,5 +1,5 @@
 //! `amfc tune` and `amfc reproduce` from the outside: the tuned ISE of Fig. 4(a) against
-//! RECONSTRUCTION §5, the `[pid]` block run back through `amfc run`, and snapshots of the output
+//! docs/model.md §5, the `[pid]` block run back through `amfc run`, and snapshots of the output
 //! and the errors. Full-precision numbers in the snapshots are cut to 6 significant digits, so a
 //! last-bit change in the core does not break them (the numbers are checked here and in
 //! amfc-core's own tests). The full `amfc reproduce` takes minutes in a debug build; it is run,

@@ -1,6 +1,6 @@
 //! The AMFC design of eqns 26-43 and the ultimate bound of eqn 29: [`AmfcDesign::compute`].
 //!
-//! Everything in the report is computed from the parameters, never typed in (RECONSTRUCTION §3, §8).
+//! Everything in the report is computed from the parameters, never typed in (docs/model.md §3, §8).
 //! A design whose Qtilde is not positive definite is reported as such, with its eigenvalues; it is
 //! not an error (the paper's own design is in that state), but it is never hidden: see
 //! [`AmfcDesign::warnings`].
@@ -26,7 +26,7 @@ use crate::plant::Servo;
 use crate::reference::Reference;
 use crate::rk4::rk4_step;
 
-/// The paper's q22 (RECONSTRUCTION §8): gives p22 = 2.4e-5 to 12 digits with q11 = 274.
+/// The paper's q22 (docs/model.md §8): gives p22 = 2.4e-5 to 12 digits with q11 = 274.
 pub const PAPER_Q22: f64 = 0.001_424_395_856_54;
 
 /// How the Lyapunov matrix P is chosen.
@@ -38,7 +38,7 @@ pub enum LyapunovWeight {
     P(Matrix2<f64>),
 }
 
-/// The AMFC design settings of RECONSTRUCTION §8.
+/// The AMFC design settings of docs/model.md §8.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AmfcSettings {
     /// Slope theta of the law's linear portion (mA per unit of s); `> 0`, infinity gives the relay.
@@ -56,7 +56,7 @@ pub struct AmfcSettings {
 }
 
 impl AmfcSettings {
-    /// The paper's design (RECONSTRUCTION §2, §8).
+    /// The paper's design (docs/model.md §2, §8).
     pub fn paper() -> Self {
         AmfcSettings {
             theta: 100.0,
@@ -145,7 +145,7 @@ impl QtildeAt {
     }
 }
 
-/// The ultimate bound of eqn 29 (RECONSTRUCTION §1), when it exists.
+/// The ultimate bound of eqn 29 (docs/model.md §1), when it exists.
 #[derive(Debug, Clone, PartialEq)]
 pub enum UltimateBound {
     /// Qtilde is not positive definite over the Z2 range, so the Lyapunov argument gives no bound.
@@ -324,7 +324,7 @@ impl AmfcDesign {
         let fast_loop_gain = b_nominal * effective_gain * p[(1, 1)] * controller_period_s;
         let u_max = sp.current_limit_ma;
 
-        // Ultimate bound (eqns 29-30 as re-derived in RECONSTRUCTION §1). Qtilde is affine in Z2,
+        // Ultimate bound (eqns 29-30 as re-derived in docs/model.md §1). Qtilde is affine in Z2,
         // so its ends decide definiteness over the range.
         let ends = [qtilde[0], qtilde[2]];
         let worst = if ends[0].eigenvalues[0] <= ends[1].eigenvalues[0] {
@@ -570,7 +570,7 @@ mod tests {
 
     #[test]
     fn a_well_damped_servo_has_a_bound() {
-        // More damping opens the window of eqn 40 (RECONSTRUCTION §3: B ~ 950+ with C_t = 2.24e-13).
+        // More damping opens the window of eqn 40 (docs/model.md §3: B ~ 950+ with C_t = 2.24e-13).
         let params = ServoParams {
             viscous_damping_n_s_per_m: 5000.0,
             ..ServoParams::paper()

@@ -3,7 +3,7 @@
 //!
 //! - [`Rosenbrock`]: Rosenbrock's rotating-coordinates direct search (Rosenbrock 1960, "An
 //!   automatic method for finding the greatest or least value of a function", Comput. J. 3(3)),
-//!   the method the paper tunes its PID with (RECONSTRUCTION §5);
+//!   the method the paper tunes its PID with (docs/model.md §5);
 //! - [`NelderMead`]: the downhill simplex with the standard coefficients (1, 2, 0.5, 0.5), as in
 //!   SciPy's `minimize(method="Nelder-Mead")`, for a cross-check.
 //!

@@ -29,7 +29,7 @@ use crate::error::{Error, Result};
 /// lambda); or after `max_evaluations` (1500) costs, possibly in the middle of a sweep.
 /// [`Minimum::stages`] counts the completed stages.
 ///
-/// These details (tests after whole sweeps, either order, `<=`) are those of RECONSTRUCTION §5:
+/// These details (tests after whole sweeps, either order, `<=`) are those of docs/model.md §5:
 /// with them the PID tuning of the paper's Fig. 4(a) reproduces its 259 evaluations and 7
 /// stages exactly; testing after every trial instead ends on a different, equally flat, optimum
 /// of the ISE.

@@ -16,7 +16,7 @@ use amfc_control::Real;
 
 use crate::error::{check_non_negative, check_positive, Result};
 
-/// Physical parameters of the servo (RECONSTRUCTION §2, Table 1 of the paper). SI units, current in mA.
+/// Physical parameters of the servo (docs/model.md §2, Table 1 of the paper). SI units, current in mA.
 ///
 /// Build with [`ServoParams::new`] (validates) or take [`ServoParams::paper`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,7 +42,7 @@ pub struct ServoParams {
 }
 
 impl ServoParams {
-    /// The paper's servo (RECONSTRUCTION §2; B, C_t and K_i reconstructed).
+    /// The paper's servo (docs/model.md §2; B, C_t and K_i reconstructed).
     pub const fn paper() -> Self {
         ServoParams {
             piston_area_m2: 1.52e-3,
@@ -382,7 +382,7 @@ mod tests {
     fn paper_params_validate_and_give_the_printed_hydraulic_frequency() {
         let p = ServoParams::paper();
         p.validate().unwrap();
-        // RECONSTRUCTION §3: w_p = 182.11 rad/s.
+        // docs/model.md §3: w_p = 182.11 rad/s.
         assert_relative_eq!(
             p.hydraulic_natural_frequency_rad_per_s(),
             182.11,

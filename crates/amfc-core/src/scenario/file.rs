@@ -120,7 +120,7 @@ pub struct ModelFile {
     pub damping_ratio: f64,
 }
 
-/// `[amfc]`: the design settings of RECONSTRUCTION §8.
+/// `[amfc]`: the design settings of docs/model.md §8.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AmfcFile {

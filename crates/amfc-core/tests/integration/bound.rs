@@ -1,4 +1,4 @@
-//! Where the design's ultimate bound exists (RECONSTRUCTION §1, eqn 29), a closed-loop AMFC run
+//! Where the design's ultimate bound exists (docs/model.md §1, eqn 29), a closed-loop AMFC run
 //! ends with V(e) = e^T P e inside the level set the bound gives. On these well-damped variants of
 //! the paper's servo the bound exists (Qtilde positive definite over Z2 in [Z2min, 1]) but is loose,
 //! and flagged vacuous.

@@ -1,4 +1,4 @@
-//! Integration tests of amfc-core on the paper's scenarios (RECONSTRUCTION §6, §9).
+//! Integration tests of amfc-core on the paper's scenarios (docs/model.md §6, §9).
 
 mod bound;
 mod discrete;

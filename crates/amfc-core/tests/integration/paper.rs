@@ -1,6 +1,6 @@
-//! The paper's four scenarios against RECONSTRUCTION §6 (metrics) and the reference trajectories
+//! The paper's four scenarios against docs/model.md §6 (metrics) and the reference trajectories
 //! of the independent implementation (every 50 us sample), plus the mirror symmetry and the RK4
-//! accuracy checks of CLARIFICATIONS.md.
+//! accuracy checks of docs/model.md §10.
 
 use std::path::PathBuf;
 
@@ -33,7 +33,7 @@ fn run(s: &Scenario, kind: ControllerKind) -> (Metrics, Vec<Sample>) {
     (result.metrics, rec.samples)
 }
 
-/// One row of RECONSTRUCTION §6: v(0.2), ss err %, rise ms, OS %, ISE(r-v), ISE(vm-v), sat, ripple %.
+/// One row of docs/model.md §6: v(0.2), ss err %, rise ms, OS %, ISE(r-v), ISE(vm-v), sat, ripple %.
 struct Row {
     fig: &'static str,
     kind: ControllerKind,
@@ -103,7 +103,7 @@ const TABLE: [Row; 8] = [
     ),
 ];
 
-/// RECONSTRUCTION §9's agreement: |a - b| <= 1e-3 |b| + tol. The table prints 4-5 digits, so the
+/// docs/model.md §9's agreement: |a - b| <= 1e-3 |b| + tol. The table prints 4-5 digits, so the
 /// ISE tolerance also allows half a unit in the last printed digit.
 fn agree(what: &str, a: f64, b: f64, tol: f64) {
     assert!(
@@ -293,7 +293,7 @@ fn max_velocity_difference(coarse: &[Sample], fine: &[Sample], ratio: usize) -> 
 
 #[test]
 fn rk4_integration_error_at_50_us_is_negligible() {
-    // CLARIFICATIONS: hold the controller period at 50 us and compare 1 and 16 RK4 substeps.
+    // docs/model.md §10: hold the controller period at 50 us and compare 1 and 16 RK4 substeps.
     let (_, coarse) = run(&load("fig4a", &[]), Amfc);
     let fine = load(
         "fig4a",
@@ -310,10 +310,10 @@ fn rk4_integration_error_at_50_us_is_negligible() {
     );
     assert!(
         substeps < 1e-9,
-        "RECONSTRUCTION §1 expects about 1e-10 m/s, got {substeps:e}"
+        "docs/model.md §1 expects about 1e-10 m/s, got {substeps:e}"
     );
     // With held sampling, dividing dt also divides the controller period, changing the loop itself:
-    // RECONSTRUCTION §1 reports 2.3e-6 m/s.
+    // docs/model.md §1 reports 2.3e-6 m/s.
     let (_, held) = run(&load("fig4a", &["simulation.dt_s=3.125e-6"]), Amfc);
     let held_diff = max_velocity_difference(&coarse, &held, 16);
     assert!(

@@ -1,4 +1,4 @@
-//! Property tests over random valid parameters (RECONSTRUCTION §1; CLARIFICATIONS "Hardening"):
+//! Property tests over random valid parameters (docs/model.md §1, §10):
 //! a run either finishes finite or fails with a clear error; with zero current the stored energy
 //! never increases; the linearisation matches finite differences everywhere in the valid box.
 
@@ -107,7 +107,7 @@ proptest! {
         }
     }
 
-    /// With zero current, dE/dt = -B v^2 - C_t P_l^2 - F_l v <= 0 (CLARIFICATIONS): exactly, from
+    /// With zero current, dE/dt = -B v^2 - C_t P_l^2 - F_l v <= 0 (docs/model.md §10): exactly, from
     /// the right-hand side, and along an RK4 trajectory from a charged, moving state.
     #[test]
     fn zero_current_never_adds_energy(
@@ -191,7 +191,7 @@ fn velocity_reversal_under_the_power_law_load_is_smooth() {
     .map(|s| Override::parse(s).unwrap())
     .collect();
     let mut text = fig4a_text();
-    text = text.replace("kind = \"step\"\nvelocity_m_per_s = 0.015            # the text's 0.0015 does not fit the figures (RECONSTRUCTION §2)\n", "");
+    text = text.replace("kind = \"step\"\nvelocity_m_per_s = 0.015            # the text's 0.0015 does not fit the figures (docs/model.md §2)\n", "");
     let scenario = Scenario::parse(&text, "reversal", &overrides).unwrap();
     for kind in [ControllerKind::Amfc, ControllerKind::Pid] {
         let mut rec = MemoryRecorder::new();

@@ -1,4 +1,4 @@
-//! The PID ISE tuning of RECONSTRUCTION §5 on the paper's Fig. 4(a) scenario: Rosenbrock's
+//! The PID ISE tuning of docs/model.md §5 on the paper's Fig. 4(a) scenario: Rosenbrock's
 //! method reproduces the reference run exactly (gains, evaluations, stages), Nelder-Mead with
 //! SciPy's defaults reproduces SciPy's cross-check, and the `[pid]` block pastes back into the
 //! scenario with the same ISE.
@@ -10,7 +10,7 @@ use amfc_core::optimize::StopReason;
 use amfc_core::scenario::{ControllerKind, Scenario};
 use amfc_core::tune::{tune_pid, tune_pid_nelder_mead, PidTuning, TuneMethod, TuneSettings};
 
-/// RECONSTRUCTION §5, §6: the optimal ISE of r - v at C = 4.9e6 ((m/s)^2 s).
+/// docs/model.md §5, §6: the optimal ISE of r - v at C = 4.9e6 ((m/s)^2 s).
 const ISE_REFERENCE: f64 = 9.011e-7;
 
 fn fig4a_text() -> String {
@@ -22,7 +22,7 @@ fn fig4a() -> Scenario {
     Scenario::parse(&fig4a_text(), "fig4a", &[]).unwrap()
 }
 
-/// `x` rounded to 5 significant digits, as RECONSTRUCTION prints it.
+/// `x` rounded to 5 significant digits, as docs/model.md prints it.
 fn sig5(x: f64) -> String {
     format!("{x:.4e}")
 }
@@ -86,7 +86,7 @@ fn rosenbrock_reproduces_the_reference_tuning_and_its_block_pastes_back() {
 fn nelder_mead_reaches_the_same_ise_at_scipys_gains() {
     let t = tune_pid_nelder_mead(&fig4a(), &TuneSettings::paper()).unwrap();
     assert_ise_near_reference(&t);
-    // SciPy's cross-check (RECONSTRUCTION §5): Kp = 5.2264e5, KI = 5.4546e4, Kd = 0.998,
+    // SciPy's cross-check (docs/model.md §5): Kp = 5.2264e5, KI = 5.4546e4, Kd = 0.998,
     // ISE = 9.0111e-7; the flat ISE surface lets the two methods agree on the ISE only.
     assert_eq!(t.method, TuneMethod::NelderMead);
     assert_eq!(
