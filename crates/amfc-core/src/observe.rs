@@ -169,7 +169,7 @@ impl<O: Observer> Observer for Every<O> {
     }
     #[inline(always)]
     fn on_sample(&mut self, k: usize, sample: &Sample) -> Result<()> {
-        if k % self.n == 0 || k == self.last {
+        if k.is_multiple_of(self.n) || k == self.last {
             self.inner.on_sample(k, sample)
         } else {
             Ok(())

@@ -27,7 +27,9 @@
 
 mod claims;
 mod family;
+pub mod figures;
 mod record;
+pub mod report;
 mod studies;
 
 use serde::Serialize;
@@ -493,6 +495,67 @@ pub fn reproduce(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Re
     r.claims = claims(&r);
     r.summary = ClaimSummary::of(&r.claims);
     Ok(r)
+}
+
+/// The paper's scenarios as built into the crate: (file name, text).
+pub const SCENARIO_FILES: [(&str, &str); 4] = [
+    (
+        "scenarios/fig4a.toml",
+        include_str!("../../../scenarios/fig4a.toml"),
+    ),
+    (
+        "scenarios/fig4b.toml",
+        include_str!("../../../scenarios/fig4b.toml"),
+    ),
+    (
+        "scenarios/fig4c.toml",
+        include_str!("../../../scenarios/fig4c.toml"),
+    ),
+    (
+        "scenarios/fig5.toml",
+        include_str!("../../../scenarios/fig5.toml"),
+    ),
+];
+
+/// Why the report could not be made: the scenarios or a run ([`Error`]), a figure, or the JSON.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// A scenario is invalid, or a run failed.
+    #[error(transparent)]
+    Core(#[from] Error),
+    /// A figure could not be drawn.
+    #[error(transparent)]
+    Plot(#[from] amfc_plot::PlotError),
+    /// numbers.json could not be written.
+    #[error("writing numbers.json: {0}")]
+    Json(#[from] serde_json::Error),
+}
+
+/// The reproduction and the files of its report, computed from the built-in scenarios
+/// ([`SCENARIO_FILES`]): `(file name, text)` for every figure (SVG), `numbers.json` and
+/// `REPRODUCTION.md`, in that order. Nothing is written: the caller does.
+pub fn report_files(
+    settings: &ReproduceSettings,
+) -> std::result::Result<(Reproduction, Vec<(String, String)>), ReportError> {
+    let scenarios = PaperScenarios::parse(SCENARIO_FILES.map(|(_, text)| text))?;
+    let r = reproduce(&scenarios, settings)?;
+    let mut files: Vec<(String, String)> = Vec::new();
+    let mut captions: Vec<(String, String)> = Vec::new();
+    for (name, caption, svg) in figures::figures(&scenarios, settings, &r)? {
+        captions.push((name.clone(), caption));
+        files.push((name, svg));
+    }
+    let inputs = report::ReportInputs {
+        design_reports: figures::design_reports(&scenarios, settings)?,
+        figures: captions,
+        scenario_files: SCENARIO_FILES.iter().map(|(f, _)| f.to_string()).collect(),
+    };
+    files.push((
+        "numbers.json".into(),
+        serde_json::to_string_pretty(&r)? + "\n",
+    ));
+    files.push(("REPRODUCTION.md".into(), report::markdown(&r, &inputs)));
+    Ok((r, files))
 }
 
 #[cfg(test)]

@@ -428,7 +428,7 @@ struct VelocityEvery {
 
 impl Observer for VelocityEvery {
     fn on_sample(&mut self, k: usize, sample: &Sample) -> Result<()> {
-        if k % self.every == 0 {
+        if k.is_multiple_of(self.every) {
             self.v.push(sample.v_m_per_s);
         }
         Ok(())

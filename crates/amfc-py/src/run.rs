@@ -195,7 +195,7 @@ struct SignalCheck {
 
 impl Observer for SignalCheck {
     fn on_sample(&mut self, k: usize, sample: &Sample) -> amfc_core::Result<()> {
-        if k > 0 && k % SIGNAL_CHECK_EVERY == 0 {
+        if k > 0 && k.is_multiple_of(SIGNAL_CHECK_EVERY) {
             if let Err(e) = Python::attach(|py| py.check_signals()) {
                 self.pending = Some(e);
                 return Err(Error::Interrupted { t_s: sample.t_s });

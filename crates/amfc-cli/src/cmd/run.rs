@@ -22,8 +22,8 @@ use super::interrupt::{self, StopOnInterrupt};
 use super::{load, Failure};
 use crate::write::csv::CsvWriter;
 use crate::write::mcap::McapWriter;
-use crate::write::svg::{self, PlotRecorder};
 use crate::write::{persist_all, Opt, OutDir, Staged};
+use amfc_plot::run_figure::{self as svg, PlotRecorder};
 
 /// An output format of `--format`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

@@ -10,7 +10,7 @@
 //!
 //! Everything that can be checked before the run is (the sweep file, its base scenario, `--set`,
 //! the `--plot` axes, the output directories): bad input exits 2 before any case runs. The CSV
-//! (to `--out`, else stdout) and the heat map ([`crate::write::heatmap`]) go to temporary files
+//! (to `--out`, else stdout) and the heat map ([`amfc_plot::heatmap`]) go to temporary files
 //! renamed into place once written.
 //!
 //! A progress bar with rate and ETA is drawn on stderr only when stderr is a terminal. Ctrl-C
@@ -31,8 +31,8 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
 use serde::Serialize;
 
 use super::{interrupt, Failure};
-use crate::write::heatmap;
 use crate::write::{persist_all, OutDir, Staged};
+use amfc_plot::heatmap;
 
 /// Arguments of `amfc sweep`.
 #[derive(Debug, clap::Args)]
@@ -153,7 +153,7 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
             spec.metric,
             spec.controller
         );
-        let svg = heatmap::render(&title, &map).map_err(Failure::Run)?;
+        let svg = heatmap::render(&title, &map).map_err(|e| Failure::Run(e.into()))?;
         let (mut file, st) = t.dir.temp_file(&t.file_name).map_err(Failure::Run)?;
         let target = st.target().to_path_buf();
         file.write_all(svg.as_bytes())

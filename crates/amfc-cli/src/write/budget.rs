@@ -20,7 +20,7 @@ pub const NUMBER_WIDTH_BYTES: u64 = 24;
 pub fn decimated_rows(n_steps: u64, every: u64) -> u64 {
     let every = every.max(1);
     let kept = n_steps / every + 1;
-    if n_steps % every == 0 {
+    if n_steps.is_multiple_of(every) {
         kept
     } else {
         kept + 1

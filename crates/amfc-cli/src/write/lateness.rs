@@ -5,7 +5,7 @@
 //! lateness (about [`MAX_BUCKETS`] buckets per run, allocated before the loop starts, so
 //! recording never allocates), so a single late period stays visible however long the run.
 
-use super::figure::{self, Panel, Series, PALETTE, PANEL_HEIGHT};
+use amfc_plot::panels::{self as figure, Panel, Series, PALETTE, PANEL_HEIGHT};
 use plotters::prelude::SeriesLabelPosition;
 
 /// At most this many buckets of periods per run.
@@ -102,6 +102,7 @@ impl LatenessRecorder {
             }],
             t_end_ms,
         )
+        .map_err(anyhow::Error::from)
     }
 }
 

@@ -7,12 +7,8 @@
 
 pub mod budget;
 pub mod csv;
-pub mod figure;
-pub mod heatmap;
 pub mod lateness;
 pub mod mcap;
-pub mod report;
-pub mod svg;
 
 use std::fs::File;
 use std::io;

@@ -5,12 +5,12 @@
 //! a cell is the mean over the cases at its two grid values. A cell with a failed case is grey, a
 //! cell whose metric does not exist (no rise, never settles) light grey, and a cell no case of
 //! which ran (an interrupted sweep) white. [`render`] draws it with plotters' SVG backend, like
-//! [`super::svg`]. Each axis is drawn the way it was written: a `linspace` on a linear scale, a
+//! [`crate::run_figure`]. Each axis is drawn the way it was written: a `linspace` on a linear scale, a
 //! `logspace` on a log scale (decade labels), a `values` list as categories in its order.
 
 use amfc_core::scenario::Value;
 use amfc_core::sweep::{AxisScale, Marginal, MarginalAxis, MarginalCell as Cell};
-use anyhow::anyhow;
+
 use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
@@ -279,12 +279,15 @@ impl Ranged for Ticked {
     }
 }
 
-fn plot_error(e: impl std::fmt::Display) -> anyhow::Error {
-    anyhow!("drawing the heat map: {e}")
+fn plot_error(e: impl std::fmt::Display) -> crate::PlotError {
+    crate::PlotError {
+        what: "heat map",
+        message: e.to_string(),
+    }
 }
 
 /// Draws the heat map and returns the SVG text.
-pub fn render(title: &str, map: &Marginal) -> anyhow::Result<String> {
+pub fn render(title: &str, map: &Marginal) -> crate::Result<String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
@@ -312,7 +315,7 @@ fn draw_cells(
     map: &Marginal,
     vmin: f64,
     vmax: f64,
-) -> anyhow::Result<()> {
+) -> crate::Result<()> {
     let (lx, ly) = (Layout::new(&map.x), Layout::new(&map.y));
     let caption = if map.cases_per_cell > 1 {
         format!("{title} (mean of {} cases per cell)", map.cases_per_cell)
@@ -364,7 +367,7 @@ fn draw_colour_bar(
     vmin: f64,
     vmax: f64,
     has_values: bool,
-) -> anyhow::Result<()> {
+) -> crate::Result<()> {
     let (bar, legend) = area.split_vertically(SIZE.1 * 3 / 4);
     let mut chart = ChartBuilder::on(&bar)
         .margin_top(50)

@@ -1,5 +1,5 @@
 //! `REPRODUCTION.md`: the reproduction report, formatted from a computed
-//! [`amfc_paper::Reproduction`]. Every number in it is a field of that value (which
+//! [`crate::Reproduction`]. Every number in it is a field of that value (which
 //! `numbers.json` holds in full); the only text typed here is prose, headings and the paper's own
 //! claims, quoted from the core.
 
@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 
 use amfc_core::format::fixed;
 
-use amfc_paper::{
+use crate::{
     matrix_rows, Choice, DesignRecord, Evidence, FigureRecord, MetricsRecord, Reproduction,
     RunRecord, TuneRecord, Verdict,
 };
@@ -506,7 +506,7 @@ fn tuning(md: &mut String, r: &Reproduction) {
     .ok();
     let header = "| Kp | KI | Kd | ISE | ISE / best | fig4a ss err % | fig4b ripple % | fig4c ss err % | fig5 ripple % |\n\
                   |---|---|---|---|---|---|---|---|---|\n";
-    let member_row = |md: &mut String, m: &amfc_paper::FamilyMember| {
+    let member_row = |md: &mut String, m: &crate::FamilyMember| {
         writeln!(
             md,
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
@@ -533,7 +533,7 @@ fn tuning(md: &mut String, r: &Reproduction) {
     for m in f.members.iter().take(shown) {
         member_row(md, m);
     }
-    let above = |m: &&amfc_paper::FamilyMember| {
+    let above = |m: &&crate::FamilyMember| {
         let ripple =
             matches!((m.fig5_ripple_pct, f.amfc_fig5_ripple_pct), (Some(a), Some(b)) if a > b);
         let error = matches!((m.fig4c_ss_error_pct, f.amfc_fig4c_ss_error_pct), (Some(a), Some(b)) if a.abs() > b.abs());

@@ -9,7 +9,7 @@
 
 use amfc_core::observe::{Observer, RunMeta, Sample};
 use amfc_core::scenario::{ControllerKind, Scenario};
-use anyhow::anyhow;
+
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -159,7 +159,7 @@ pub(crate) fn draw_current_limits(
     >,
     limit_ma: f64,
     t_end_ms: f64,
-) -> anyhow::Result<()> {
+) -> crate::Result<()> {
     for (n, sign) in [1.0, -1.0].into_iter().enumerate() {
         let series = chart
             .draw_series(DashedLineSeries::new(
@@ -199,7 +199,7 @@ pub(crate) fn range(points: impl Iterator<Item = f64>, extra: &[f64]) -> (f64, f
 }
 
 /// Draws the figure of a scenario's traces and returns the SVG text.
-pub fn render(scenario: &Scenario, traces: &[Trace]) -> anyhow::Result<String> {
+pub fn render(scenario: &Scenario, traces: &[Trace]) -> crate::Result<String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
@@ -212,8 +212,11 @@ pub fn render(scenario: &Scenario, traces: &[Trace]) -> anyhow::Result<String> {
     Ok(svg)
 }
 
-fn plot_error(e: impl std::fmt::Display) -> anyhow::Error {
-    anyhow!("drawing the plot: {e}")
+fn plot_error(e: impl std::fmt::Display) -> crate::PlotError {
+    crate::PlotError {
+        what: "plot",
+        message: e.to_string(),
+    }
 }
 
 fn t_end_ms(scenario: &Scenario) -> f64 {
@@ -224,7 +227,7 @@ fn draw_velocity(
     area: &DrawingArea<SVGBackend<'_>, Shift>,
     scenario: &Scenario,
     traces: &[Trace],
-) -> anyhow::Result<()> {
+) -> crate::Result<()> {
     let (lo, hi) = range(
         traces
             .iter()
@@ -281,7 +284,7 @@ fn draw_current(
     area: &DrawingArea<SVGBackend<'_>, Shift>,
     scenario: &Scenario,
     traces: &[Trace],
-) -> anyhow::Result<()> {
+) -> crate::Result<()> {
     let limit = scenario.servo().params.current_limit_ma;
     let controlled: Vec<&Trace> = traces
         .iter()

@@ -1,11 +1,11 @@
 //! Figures of several labelled series over time, stacked in panels (the theta study, the printed
 //! P, the PID family, Fig. 4(d)): [`render`] draws [`Panel`]s of [`Series`] with plotters' SVG
-//! backend, the same way as the `--plot` figure of [`super::svg`] (text as SVG `<text>`, no
-//! fonts or system libraries needed). The series are recorded with [`super::svg::PlotRecorder`],
+//! backend, the same way as the `--plot` figure of [`crate::run_figure`] (text as SVG `<text>`, no
+//! fonts or system libraries needed). The series are recorded with [`crate::run_figure::PlotRecorder`],
 //! whose min/max buckets keep a chattering current visible as a band.
 
-use super::svg::{draw_current_limits, range};
-use anyhow::anyhow;
+use crate::run_figure::{draw_current_limits, range};
+
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -84,12 +84,15 @@ impl Panel {
     }
 }
 
-fn plot_error(e: impl std::fmt::Display) -> anyhow::Error {
-    anyhow!("drawing the figure: {e}")
+fn plot_error(e: impl std::fmt::Display) -> crate::PlotError {
+    crate::PlotError {
+        what: "figure",
+        message: e.to_string(),
+    }
 }
 
 /// Draws `panels` one above the other over t in [0, `t_end_ms`] and returns the SVG text.
-pub fn render(panels: &[Panel], t_end_ms: f64) -> anyhow::Result<String> {
+pub fn render(panels: &[Panel], t_end_ms: f64) -> crate::Result<String> {
     let mut svg = String::new();
     {
         let height: u32 = panels.iter().map(|p| p.height).sum::<u32>().max(1);
@@ -110,7 +113,7 @@ fn draw(
     area: &DrawingArea<SVGBackend<'_>, Shift>,
     panel: &Panel,
     t_end_ms: f64,
-) -> anyhow::Result<()> {
+) -> crate::Result<()> {
     let extra: Vec<f64> = panel.limit.map_or_else(Vec::new, |l| vec![-l, l]);
     let (lo, hi) = range(
         panel

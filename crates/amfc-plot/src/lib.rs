@@ -1,0 +1,30 @@
+//! # amfc-plot
+//!
+//! amfc's figures as SVG text, drawn with plotters' SVG backend (text as SVG `<text>`, so no
+//! fonts or system libraries are needed): the command line writes them, the reproduction
+//! report embeds them.
+//!
+//! | module | what |
+//! |---|---|
+//! | [`run_figure`] | one scenario's runs like the paper's Fig. 4: velocities, then currents with their limits; [`run_figure::PlotRecorder`] keeps min/max buckets so a chattering current shows as a band |
+//! | [`panels`] | stacked panels of labelled series over time (the theta study, the printed P, ...) |
+//! | [`heatmap`] | one metric of a sweep over two grid axes, from core's [`amfc_core::sweep::Marginal`] |
+#![warn(missing_docs)]
+#![deny(clippy::float_cmp)]
+
+pub mod heatmap;
+pub mod panels;
+pub mod run_figure;
+
+/// A figure could not be drawn.
+#[derive(Debug, thiserror::Error)]
+#[error("drawing the {what}: {message}")]
+pub struct PlotError {
+    /// Which figure (`plot`, `figure`, `heat map`).
+    pub what: &'static str,
+    /// What plotters said.
+    pub message: String,
+}
+
+/// `Result` with [`PlotError`].
+pub type Result<T> = std::result::Result<T, PlotError>;
