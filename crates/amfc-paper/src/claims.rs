@@ -1,7 +1,7 @@
 //! The paper's claims (docs/model.md §7 and the paper's §4.2, Table 2 and conclusions), each
 //! with the measured numbers that decide it and a verdict computed from them.
 
-use super::{Claim, Evidence, Fig, Reproduction, Verdict};
+use super::{ChoiceKey, Claim, ClaimId, Evidence, EvidenceKey, Fig, Reproduction, Verdict};
 
 fn verdict(ok: bool) -> Verdict {
     if ok {
@@ -11,14 +11,14 @@ fn verdict(ok: bool) -> Verdict {
     }
 }
 
-fn ev(key: &str, label: &str, value: Option<f64>, unit: &str) -> Evidence {
+fn ev(key: EvidenceKey, label: &str, value: Option<f64>, unit: &str) -> Evidence {
     Evidence::new(key, label, value, unit)
 }
 
 /// A claim whose verdict is `ok`; the reason is `yes` when it holds and `no` when it does not,
 /// so the prose always matches the numbers.
 fn claim(
-    id: &str,
+    id: ClaimId,
     source: &str,
     paper: &str,
     evidence: Vec<Evidence>,
@@ -27,7 +27,7 @@ fn claim(
     no: &str,
 ) -> Claim {
     Claim {
-        id: id.into(),
+        id,
         source: source.into(),
         paper: paper.into(),
         evidence,
@@ -38,7 +38,7 @@ fn claim(
 
 /// A claim with a verdict and reason of its own (a partly reproduced one).
 fn claim_with(
-    id: &str,
+    id: ClaimId,
     source: &str,
     paper: &str,
     evidence: Vec<Evidence>,
@@ -46,7 +46,7 @@ fn claim_with(
     reason: &str,
 ) -> Claim {
     Claim {
-        id: id.into(),
+        id,
         source: source.into(),
         paper: paper.into(),
         evidence,
@@ -72,23 +72,17 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
 
     // Fig. 4(a).
     let lag_ratio = m(&a.amfc).ise_model.map(|x| x / m(&a.model).ise);
-    out.push(claim(
-        "fig4a_lag",
-        "Fig. 4(a)",
+    out.push(claim(ClaimId::Fig4aLag, "Fig. 4(a)",
         "At C = 4.9e6 the AMFC's velocity lags slightly behind the model's.",
         vec![
-            ev("amfc_rise_ms", "AMFC rise time", m(&a.amfc).rise_time_ms, "ms"),
-            ev("model_rise_ms", "model rise time", m(&a.model).rise_time_ms, "ms"),
-            ev("amfc_ise_model", "AMFC ISE(v_m - v)", m(&a.amfc).ise_model, "(m/s)^2 s"),
-            ev(
-                "ise_model_over_model_ise",
-                "AMFC ISE(v_m - v) / model ISE(r - v_m)",
+            ev(EvidenceKey::AmfcRiseMs, "AMFC rise time", m(&a.amfc).rise_time_ms, "ms"),
+            ev(EvidenceKey::ModelRiseMs, "model rise time", m(&a.model).rise_time_ms, "ms"),
+            ev(EvidenceKey::AmfcIseModel, "AMFC ISE(v_m - v)", m(&a.amfc).ise_model, "(m/s)^2 s"),
+            ev(EvidenceKey::IseModelOverModelIse, "AMFC ISE(v_m - v) / model ISE(r - v_m)",
                 lag_ratio,
                 "",
             ),
-            ev(
-                "amfc_max_model_error",
-                "AMFC max abs(v_m - v)",
+            ev(EvidenceKey::AmfcMaxModelError, "AMFC max abs(v_m - v)",
                 Some(a.amfc.extras.max_model_error_m_per_s),
                 "m/s",
             ),
@@ -101,16 +95,16 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
     let measured = m(&a.amfc).ss_error_pct;
     let paper_ss = r.settings.paper_ss_error_pct;
     let ratio = measured.map(|x| x / paper_ss);
-    let k_i = r.choices.iter().find(|ch| ch.key == "flow_gain");
+    let k_i = r.choices.iter().find(|ch| ch.key == ChoiceKey::FlowGain);
     let ki_used = k_i
-        .and_then(|ch| ch.evidence.iter().find(|e| e.key == "k_i_used"))
+        .and_then(|ch| ch.evidence.iter().find(|e| e.key == EvidenceKey::KIUsed))
         .and_then(|e| e.value);
     let ki_row = |fig: Fig| k_i.and_then(|ch| ch.rows.iter().find(|row| row.fig == fig));
-    let ki_evidence = |key: &str| {
+    let ki_evidence = |key: EvidenceKey| {
         k_i.and_then(|ch| ch.evidence.iter().find(|e| e.key == key))
             .and_then(|e| e.value)
     };
-    let g_alt = ki_evidence("g_alt");
+    let g_alt = ki_evidence(EvidenceKey::GAlt);
     let ss_no = format!(
         "An error persists, but {} the stated one (the ratio above). It is set by K_i, theta, xi_b \
          and q11, as the prediction of §4.1, which agrees with the simulation, shows: the stated \
@@ -127,21 +121,31 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
         }
     );
     out.push(claim(
-        "fig4a_ss_error",
+        ClaimId::Fig4aSsError,
         "Fig. 4(a)",
         "A small steady-state error, about 0.8 % of the desired value, persists.",
         vec![
-            ev("paper_pct", "the paper's value", Some(paper_ss), "%"),
-            ev("measured_pct", "AMFC steady-state error", measured, "%"),
             ev(
-                "predicted_pct",
+                EvidenceKey::PaperPct,
+                "the paper's value",
+                Some(paper_ss),
+                "%",
+            ),
+            ev(
+                EvidenceKey::MeasuredPct,
+                "AMFC steady-state error",
+                measured,
+                "%",
+            ),
+            ev(
+                EvidenceKey::PredictedPct,
                 "predicted by docs/model.md §4.1 (u_ss = k p12 e1)",
                 Some(a.predicted_ss_error_pct),
                 "%",
             ),
-            ev("ratio", "measured / paper", ratio, ""),
+            ev(EvidenceKey::Ratio, "measured / paper", ratio, ""),
             ev(
-                "k_i_for_paper_value",
+                EvidenceKey::KIForPaperValue,
                 "K_i that would give the paper's value (the error goes as 1/K_i)",
                 match (ki_used, ratio) {
                     (Some(k), Some(q)) => Some(k * q),
@@ -150,25 +154,25 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
                 "m^4/(s mA sqrt(N))",
             ),
             ev(
-                "alt_k_i_predicted_pct",
+                EvidenceKey::AltKIPredictedPct,
                 "predicted by §4.1 with the alternative K_i",
-                ki_evidence("predicted_ss_error_alt_pct"),
+                ki_evidence(EvidenceKey::PredictedSsErrorAltPct),
                 "%",
             ),
             ev(
-                "alt_k_i_g",
+                EvidenceKey::AltKIG,
                 "fast-loop gain G with the alternative K_i",
                 g_alt,
                 "",
             ),
             ev(
-                "alt_k_i_error_pct",
+                EvidenceKey::AltKIErrorPct,
                 "simulated AMFC steady-state error with the alternative K_i",
                 ki_row(Fig::Fig4a).and_then(|row| row.alternative.metrics.ss_error_pct),
                 "%",
             ),
             ev(
-                "alt_k_i_sign_change",
+                EvidenceKey::AltKISignChange,
                 "its current's sign-change fraction, last 50 ms",
                 ki_row(Fig::Fig4a).and_then(|row| {
                     row.alternative
@@ -183,16 +187,14 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
         &ss_no,
     ));
 
-    out.push(claim(
-        "fig4a_pid",
-        "Fig. 4(a)",
+    out.push(claim(ClaimId::Fig4aPid, "Fig. 4(a)",
         "The PID is slightly faster than the AMFC, shows no steady-state error, and performs better at the disturbance it was tuned for.",
         vec![
-            ev("pid_rise_ms", "PID rise time", m(&a.pid).rise_time_ms, "ms"),
-            ev("amfc_rise_ms", "AMFC rise time", m(&a.amfc).rise_time_ms, "ms"),
-            ev("pid_ss_error_pct", "PID steady-state error", m(&a.pid).ss_error_pct, "%"),
-            ev("pid_ise", "PID ISE(r - v)", Some(m(&a.pid).ise), "(m/s)^2 s"),
-            ev("amfc_ise", "AMFC ISE(r - v)", Some(m(&a.amfc).ise), "(m/s)^2 s"),
+            ev(EvidenceKey::PidRiseMs, "PID rise time", m(&a.pid).rise_time_ms, "ms"),
+            ev(EvidenceKey::AmfcRiseMs, "AMFC rise time", m(&a.amfc).rise_time_ms, "ms"),
+            ev(EvidenceKey::PidSsErrorPct, "PID steady-state error", m(&a.pid).ss_error_pct, "%"),
+            ev(EvidenceKey::PidIse, "PID ISE(r - v)", Some(m(&a.pid).ise), "(m/s)^2 s"),
+            ev(EvidenceKey::AmfcIse, "AMFC ISE(r - v)", Some(m(&a.amfc).ise), "(m/s)^2 s"),
         ],
         lt(m(&a.pid).rise_time_ms, m(&a.amfc).rise_time_ms)
                 && m(&a.pid).ss_error_pct.is_some_and(|e| e.abs() < 0.1)
@@ -203,54 +205,40 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
 
     // Fig. 4(b).
     let b_ratio = m(&b.amfc).ise_model.map(|x| x / m(&b.model).ise);
-    out.push(claim(
-        "fig4b_amfc",
-        "Fig. 4(b)",
+    out.push(claim(ClaimId::Fig4bAmfc, "Fig. 4(b)",
         "At C = 0 the AMFC's velocity is almost identical to the model's, apart from a small steady-state error.",
         vec![
-            ev("amfc_ise_model", "AMFC ISE(v_m - v)", m(&b.amfc).ise_model, "(m/s)^2 s"),
-            ev(
-                "ise_model_over_model_ise",
-                "AMFC ISE(v_m - v) / model ISE(r - v_m)",
+            ev(EvidenceKey::AmfcIseModel, "AMFC ISE(v_m - v)", m(&b.amfc).ise_model, "(m/s)^2 s"),
+            ev(EvidenceKey::IseModelOverModelIse, "AMFC ISE(v_m - v) / model ISE(r - v_m)",
                 b_ratio,
                 "",
             ),
-            ev("amfc_ss_error_pct", "AMFC steady-state error", m(&b.amfc).ss_error_pct, "%"),
-            ev("amfc_rise_ms", "AMFC rise time", m(&b.amfc).rise_time_ms, "ms"),
-            ev("model_rise_ms", "model rise time", m(&b.model).rise_time_ms, "ms"),
+            ev(EvidenceKey::AmfcSsErrorPct, "AMFC steady-state error", m(&b.amfc).ss_error_pct, "%"),
+            ev(EvidenceKey::AmfcRiseMs, "AMFC rise time", m(&b.amfc).rise_time_ms, "ms"),
+            ev(EvidenceKey::ModelRiseMs, "model rise time", m(&b.model).rise_time_ms, "ms"),
         ],
         lt(b_ratio, Some(0.05)) && lt(m(&b.amfc).ss_error_pct, Some(5.0)),
         "The AMFC follows the model closely (its squared error against the model is a few percent of the model's own against the step); the steady-state error of §4.1 remains.",
         "The AMFC departs from the model at C = 0 more than \"almost identical\": see the numbers.",
     ));
 
-    out.push(claim(
-        "fig4b_pid",
-        "Fig. 4(b)",
+    out.push(claim(ClaimId::Fig4bPid, "Fig. 4(b)",
         "The PID tuned at C = 4.9e6 oscillates strongly at C = 0.",
         vec![
-            ev("pid_ripple_pct", "PID ripple, last 50 ms", m(&b.pid).ripple_pct, "%"),
-            ev(
-                "pid_saturated_fraction",
-                "PID saturated fraction",
+            ev(EvidenceKey::PidRipplePct, "PID ripple, last 50 ms", m(&b.pid).ripple_pct, "%"),
+            ev(EvidenceKey::PidSaturatedFraction, "PID saturated fraction",
                 m(&b.pid).saturated_fraction,
                 "",
             ),
-            ev(
-                "pid_v_min",
-                "PID min v, last 50 ms",
+            ev(EvidenceKey::PidVMin, "PID min v, last 50 ms",
                 Some(b.pid.extras.v_min_last_50ms_m_per_s),
                 "m/s",
             ),
-            ev(
-                "pid_v_max",
-                "PID max v, last 50 ms",
+            ev(EvidenceKey::PidVMax, "PID max v, last 50 ms",
                 Some(b.pid.extras.v_max_last_50ms_m_per_s),
                 "m/s",
             ),
-            ev(
-                "pid_oscillation_hz",
-                "PID oscillation frequency",
+            ev(EvidenceKey::PidOscillationHz, "PID oscillation frequency",
                 b.pid.extras.oscillation_hz,
                 "Hz",
             ),
@@ -260,22 +248,16 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
         "The PID does not oscillate at C = 0 here.",
     ));
 
-    out.push(claim(
-        "fig4b_cause",
-        "Fig. 4(b)",
+    out.push(claim(ClaimId::Fig4bCause, "Fig. 4(b)",
         "The oscillation is caused by the small damping ratio z_p of the hydraulic system.",
         vec![
-            ev("z_p_c0", "z_p at C = 0 (v* = r)", Some(b.z_p), ""),
-            ev("z_p_fig4a", "z_p at C = 4.9e6 (v* = r)", Some(a.z_p), ""),
-            ev(
-                "family_within_wide",
-                "PID gain sets within the wide ISE tolerance",
+            ev(EvidenceKey::ZPC0, "z_p at C = 0 (v* = r)", Some(b.z_p), ""),
+            ev(EvidenceKey::ZPFig4a, "z_p at C = 4.9e6 (v* = r)", Some(a.z_p), ""),
+            ev(EvidenceKey::FamilyWithinWide, "PID gain sets within the wide ISE tolerance",
                 Some(r.pid_family.within_wide as f64),
                 "",
             ),
-            ev(
-                "family_within_wide_oscillating",
-                "of them, oscillating at C = 0",
+            ev(EvidenceKey::FamilyWithinWideOscillating, "of them, oscillating at C = 0",
                 Some(r.pid_family.within_wide_oscillating as f64),
                 "",
             ),
@@ -289,19 +271,17 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
     let sat_c = m(&c.amfc).saturated_fraction;
     let sat_a = m(&a.amfc).saturated_fraction;
     let sat_last = c.amfc.extras.saturation_last_ms;
-    out.push(claim(
-        "fig4c_saturation",
-        "Fig. 4(c), 4(d)",
+    out.push(claim(ClaimId::Fig4cSaturation, "Fig. 4(c), 4(d)",
         "At C = 9.8e6 the AMFC lags further behind the model in the transient, because the control input saturates.",
         vec![
-            ev("amfc_rise_ms", "AMFC rise time at C = 9.8e6", m(&c.amfc).rise_time_ms, "ms"),
-            ev("amfc_rise_fig4a_ms", "AMFC rise time at C = 4.9e6", m(&a.amfc).rise_time_ms, "ms"),
-            ev("amfc_ise_model", "AMFC ISE(v_m - v) at C = 9.8e6", m(&c.amfc).ise_model, "(m/s)^2 s"),
-            ev("amfc_ise_model_fig4a", "AMFC ISE(v_m - v) at C = 4.9e6", m(&a.amfc).ise_model, "(m/s)^2 s"),
-            ev("saturation_first_ms", "first sample at 15 mA", c.amfc.extras.saturation_first_ms, "ms"),
-            ev("saturation_last_ms", "last sample at 15 mA", sat_last, "ms"),
-            ev("saturated_fraction", "saturated fraction at C = 9.8e6", sat_c, ""),
-            ev("saturated_fraction_fig4a", "saturated fraction at C = 4.9e6", sat_a, ""),
+            ev(EvidenceKey::AmfcRiseMs, "AMFC rise time at C = 9.8e6", m(&c.amfc).rise_time_ms, "ms"),
+            ev(EvidenceKey::AmfcRiseFig4aMs, "AMFC rise time at C = 4.9e6", m(&a.amfc).rise_time_ms, "ms"),
+            ev(EvidenceKey::AmfcIseModel, "AMFC ISE(v_m - v) at C = 9.8e6", m(&c.amfc).ise_model, "(m/s)^2 s"),
+            ev(EvidenceKey::AmfcIseModelFig4a, "AMFC ISE(v_m - v) at C = 4.9e6", m(&a.amfc).ise_model, "(m/s)^2 s"),
+            ev(EvidenceKey::SaturationFirstMs, "first sample at 15 mA", c.amfc.extras.saturation_first_ms, "ms"),
+            ev(EvidenceKey::SaturationLastMs, "last sample at 15 mA", sat_last, "ms"),
+            ev(EvidenceKey::SaturatedFraction, "saturated fraction at C = 9.8e6", sat_c, ""),
+            ev(EvidenceKey::SaturatedFractionFig4a, "saturated fraction at C = 4.9e6", sat_a, ""),
         ],
         lt(m(&a.amfc).rise_time_ms, m(&c.amfc).rise_time_ms)
                 && lt(sat_a, sat_c)
@@ -328,30 +308,30 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
         "The ISE-optimal PID has less ripple than the AMFC, and so does every PID with nearly the same ISE."
     };
     out.push(claim(
-        "fig4c_pid_error",
+        ClaimId::Fig4cPidError,
         "Fig. 4(c)",
         "Compared with the AMFC, the PID shows a larger steady-state error at C = 9.8e6.",
         vec![
             ev(
-                "pid_ss_error_pct",
+                EvidenceKey::PidSsErrorPct,
                 "PID steady-state error",
                 m(&c.pid).ss_error_pct,
                 "%",
             ),
             ev(
-                "amfc_ss_error_pct",
+                EvidenceKey::AmfcSsErrorPct,
                 "AMFC steady-state error",
                 m(&c.amfc).ss_error_pct,
                 "%",
             ),
             ev(
-                "family_within_narrow",
+                EvidenceKey::FamilyWithinNarrow,
                 "PID gain sets within the narrow ISE tolerance",
                 Some(f.within_narrow as f64),
                 "",
             ),
             ev(
-                "family_error_above_amfc",
+                EvidenceKey::FamilyErrorAboveAmfc,
                 "of them, with the larger error at C = 9.8e6",
                 Some(f.fig4c_error_above_amfc as f64),
                 "",
@@ -371,13 +351,28 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
         m(&c.amfc).rise_time_ms,
     ];
     out.push(claim(
-        "slower_with_load",
+        ClaimId::SlowerWithLoad,
         "Fig. 4",
         "The AMFC responds more slowly as the disturbance C grows.",
         vec![
-            ev("rise_c0_ms", "AMFC rise time, C = 0", rises[0], "ms"),
-            ev("rise_c49_ms", "AMFC rise time, C = 4.9e6", rises[1], "ms"),
-            ev("rise_c98_ms", "AMFC rise time, C = 9.8e6", rises[2], "ms"),
+            ev(
+                EvidenceKey::RiseC0Ms,
+                "AMFC rise time, C = 0",
+                rises[0],
+                "ms",
+            ),
+            ev(
+                EvidenceKey::RiseC49Ms,
+                "AMFC rise time, C = 4.9e6",
+                rises[1],
+                "ms",
+            ),
+            ev(
+                EvidenceKey::RiseC98Ms,
+                "AMFC rise time, C = 9.8e6",
+                rises[2],
+                "ms",
+            ),
         ],
         lt(rises[0], rises[1]) && lt(rises[1], rises[2]),
         "The rise time grows with C.",
@@ -389,17 +384,15 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
         m(&a.amfc).ise_model,
         m(&c.amfc).ise_model,
     ];
-    out.push(claim(
-        "damping_with_load",
-        "text, §4.2",
+    out.push(claim(ClaimId::DampingWithLoad, "text, §4.2",
         "As C grows, the plant damping ratio z_p grows, so the plant moves away from the model and the error grows.",
         vec![
-            ev("z_p_c0", "z_p, C = 0", Some(b.z_p), ""),
-            ev("z_p_c49", "z_p, C = 4.9e6", Some(a.z_p), ""),
-            ev("z_p_c98", "z_p, C = 9.8e6", Some(c.z_p), ""),
-            ev("ise_model_c0", "AMFC ISE(v_m - v), C = 0", ise_models[0], "(m/s)^2 s"),
-            ev("ise_model_c49", "AMFC ISE(v_m - v), C = 4.9e6", ise_models[1], "(m/s)^2 s"),
-            ev("ise_model_c98", "AMFC ISE(v_m - v), C = 9.8e6", ise_models[2], "(m/s)^2 s"),
+            ev(EvidenceKey::ZPC0, "z_p, C = 0", Some(b.z_p), ""),
+            ev(EvidenceKey::ZPC49, "z_p, C = 4.9e6", Some(a.z_p), ""),
+            ev(EvidenceKey::ZPC98, "z_p, C = 9.8e6", Some(c.z_p), ""),
+            ev(EvidenceKey::IseModelC0, "AMFC ISE(v_m - v), C = 0", ise_models[0], "(m/s)^2 s"),
+            ev(EvidenceKey::IseModelC49, "AMFC ISE(v_m - v), C = 4.9e6", ise_models[1], "(m/s)^2 s"),
+            ev(EvidenceKey::IseModelC98, "AMFC ISE(v_m - v), C = 9.8e6", ise_models[2], "(m/s)^2 s"),
         ],
         b.z_p < a.z_p
                 && a.z_p < c.z_p
@@ -412,16 +405,14 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
     // Fig. 5.
     let hz = f5.amfc.extras.oscillation_hz;
     let f_load = f5.load_frequency_hz;
-    out.push(claim(
-        "fig5_amfc",
-        "Fig. 5",
+    out.push(claim(ClaimId::Fig5Amfc, "Fig. 5",
         "Under the time-varying load the AMFC lags slightly in the transient and shows a small steady oscillation due to the high-frequency disturbance.",
         vec![
-            ev("amfc_ripple_pct", "AMFC ripple, last 50 ms", m(&f5.amfc).ripple_pct, "%"),
-            ev("amfc_oscillation_hz", "AMFC oscillation frequency", hz, "Hz"),
-            ev("load_frequency_hz", "load frequency", Some(f_load), "Hz"),
-            ev("amfc_rise_ms", "AMFC rise time", m(&f5.amfc).rise_time_ms, "ms"),
-            ev("model_rise_ms", "model rise time", m(&f5.model).rise_time_ms, "ms"),
+            ev(EvidenceKey::AmfcRipplePct, "AMFC ripple, last 50 ms", m(&f5.amfc).ripple_pct, "%"),
+            ev(EvidenceKey::AmfcOscillationHz, "AMFC oscillation frequency", hz, "Hz"),
+            ev(EvidenceKey::LoadFrequencyHz, "load frequency", Some(f_load), "Hz"),
+            ev(EvidenceKey::AmfcRiseMs, "AMFC rise time", m(&f5.amfc).rise_time_ms, "ms"),
+            ev(EvidenceKey::ModelRiseMs, "model rise time", m(&f5.model).rise_time_ms, "ms"),
         ],
         m(&f5.amfc).ripple_pct.is_some_and(|x| x > 0.1 && x < 20.0)
                 && hz.is_some_and(|h| (h - f_load).abs() < 0.1 * f_load)
@@ -430,28 +421,20 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
         "The AMFC's steady oscillation is not small or not at the load's frequency, or it does not lag the model: see the numbers.",
     ));
 
-    out.push(claim(
-        "fig5_pid",
-        "Fig. 5",
+    out.push(claim(ClaimId::Fig5Pid, "Fig. 5",
         "The PID oscillates very strongly under the time-varying load.",
         vec![
-            ev("pid_ripple_pct", "PID ripple, last 50 ms", m(&f5.pid).ripple_pct, "%"),
-            ev("amfc_ripple_pct", "AMFC ripple, last 50 ms", m(&f5.amfc).ripple_pct, "%"),
-            ev(
-                "family_ripple_above_amfc",
-                "PID gain sets within the narrow ISE tolerance with a larger Fig. 5 ripple than the AMFC",
+            ev(EvidenceKey::PidRipplePct, "PID ripple, last 50 ms", m(&f5.pid).ripple_pct, "%"),
+            ev(EvidenceKey::AmfcRipplePct, "AMFC ripple, last 50 ms", m(&f5.amfc).ripple_pct, "%"),
+            ev(EvidenceKey::FamilyRippleAboveAmfc, "PID gain sets within the narrow ISE tolerance with a larger Fig. 5 ripple than the AMFC",
                 Some(f.fig5_ripple_above_amfc as f64),
                 "",
             ),
-            ev(
-                "example_fig5_ripple_pct",
-                "the family member with the largest Fig. 5 ripple: its ripple",
+            ev(EvidenceKey::ExampleFig5RipplePct, "the family member with the largest Fig. 5 ripple: its ripple",
                 f.example.and_then(|e| e.fig5_ripple_pct),
                 "%",
             ),
-            ev(
-                "example_fig4a_ss_error_pct",
-                "its steady-state error at C = 4.9e6",
+            ev(EvidenceKey::ExampleFig4aSsErrorPct, "its steady-state error at C = 4.9e6",
                 f.example.and_then(|e| e.fig4a_ss_error_pct),
                 "%",
             ),
@@ -472,15 +455,13 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
     let ss_min = fold(&|m| m.ss_error_pct, false);
     let ss_max = fold(&|m| m.ss_error_pct, true);
     let ripple_max = fold(&|m| m.ripple_pct, true);
-    out.push(claim(
-        "robust",
-        "conclusions",
+    out.push(claim(ClaimId::Robust, "conclusions",
         "The AMFC gives satisfactory responses for unknown and time-varying disturbances alike.",
         vec![
-            ev("ss_error_min_pct", "smallest AMFC steady-state error over the four figures", ss_min, "%"),
-            ev("ss_error_max_pct", "largest", ss_max, "%"),
-            ev("ripple_max_pct", "largest AMFC ripple", ripple_max, "%"),
-            ev("pid_fig4b_ripple_pct", "the PID's ripple at C = 0, for contrast", m(&b.pid).ripple_pct, "%"),
+            ev(EvidenceKey::SsErrorMinPct, "smallest AMFC steady-state error over the four figures", ss_min, "%"),
+            ev(EvidenceKey::SsErrorMaxPct, "largest", ss_max, "%"),
+            ev(EvidenceKey::RippleMaxPct, "largest AMFC ripple", ripple_max, "%"),
+            ev(EvidenceKey::PidFig4bRipplePct, "the PID's ripple at C = 0, for contrast", m(&b.pid).ripple_pct, "%"),
         ],
         lt(ss_max, Some(5.0)) && lt(ripple_max, Some(10.0)),
         "Across the four loads the AMFC's error stays within a few percent and it never oscillates beyond the load's own ripple, where the fixed-gain PID breaks into a limit cycle at C = 0. The size of the error is claim fig4a_ss_error's.",
@@ -495,19 +476,17 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
     let sign = |t: Option<&&super::ThetaRow>| {
         t.and_then(|t| t.amfc.extras.current_sign_change_fraction_last_50ms)
     };
-    out.push(claim(
-        "theta",
-        "text, §4.1",
+    out.push(claim(ClaimId::Theta, "text, §4.1",
         "theta was varied from 100 to infinity; it changes the stability and the error of the response.",
         vec![
-            ev("theta_first", "smallest theta", first.and_then(|t| t.theta), ""),
-            ev("ss_error_first_pct", "its steady-state error (Fig. 4(a))", first.and_then(|t| t.amfc.metrics.ss_error_pct), "%"),
-            ev("g_first", "its fast-loop gain G", first.and_then(|t| t.fast_loop_gain), ""),
-            ev("theta_last", "largest finite theta", last_finite.and_then(|t| t.theta), ""),
-            ev("ss_error_last_pct", "its steady-state error", last_finite.and_then(|t| t.amfc.metrics.ss_error_pct), "%"),
-            ev("g_last", "its fast-loop gain G", last_finite.and_then(|t| t.fast_loop_gain), ""),
-            ev("sign_change_last", "its current's sign-change fraction, last 50 ms", sign(last_finite), ""),
-            ev("sign_change_relay", "the relay's current sign-change fraction", sign(relay), ""),
+            ev(EvidenceKey::ThetaFirst, "smallest theta", first.and_then(|t| t.theta), ""),
+            ev(EvidenceKey::SsErrorFirstPct, "its steady-state error (Fig. 4(a))", first.and_then(|t| t.amfc.metrics.ss_error_pct), "%"),
+            ev(EvidenceKey::GFirst, "its fast-loop gain G", first.and_then(|t| t.fast_loop_gain), ""),
+            ev(EvidenceKey::ThetaLast, "largest finite theta", last_finite.and_then(|t| t.theta), ""),
+            ev(EvidenceKey::SsErrorLastPct, "its steady-state error", last_finite.and_then(|t| t.amfc.metrics.ss_error_pct), "%"),
+            ev(EvidenceKey::GLast, "its fast-loop gain G", last_finite.and_then(|t| t.fast_loop_gain), ""),
+            ev(EvidenceKey::SignChangeLast, "its current's sign-change fraction, last 50 ms", sign(last_finite), ""),
+            ev(EvidenceKey::SignChangeRelay, "the relay's current sign-change fraction", sign(relay), ""),
         ],
         lt(
                 last_finite.and_then(|t| t.amfc.metrics.ss_error_pct.map(f64::abs)),
@@ -520,22 +499,20 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
     // Table 2.
     let d = &r.design;
     let pa = r.printed_p.rows.iter().find(|row| row.fig == Fig::Fig4a);
-    out.push(claim(
-        "table2_p",
-        "Table 2",
+    out.push(claim(ClaimId::Table2P, "Table 2",
         "P = [[76.62, 0.005], [0.005, 0.0024]], chosen so that Q and Qtilde are positive definite (eqns 31, 32, 41).",
         vec![
-            ev("q12_printed", "q12 that the printed P implies", Some(d.printed_p.design.q[(0, 1)]), ""),
-            ev("p11_for_q12_zero", "p11 that q12 = 0 would force", Some(d.printed_p.p11_for_q12_zero), ""),
-            ev("printed_qtilde_min_eig", "smallest eigenvalue of Qtilde at Z2min, printed P", Some(d.printed_p.design.qtilde[0].eigenvalues[0]), ""),
-            ev("printed_g", "fast-loop gain G, printed P", d.printed_p.fast_loop_gain(), ""),
-            ev("printed_ss_error_pct", "AMFC steady-state error with the printed P (Fig. 4(a))", pa.and_then(|p| p.printed.metrics.ss_error_pct), "%"),
-            ev("printed_sign_change", "its current's sign-change fraction, last 50 ms", pa.and_then(|p| p.printed.extras.current_sign_change_fraction_last_50ms), ""),
-            ev("printed_chatter_period", "its current's period, last 50 ms", pa.and_then(|p| p.printed.extras.chatter_period_samples.map(|n| n as f64)), "samples"),
-            ev("eqn41_p11", "p11 of the eqn-41 P", Some(d.eqn41.design.p[(0, 0)]), ""),
-            ev("eqn41_qtilde_min_eig", "smallest eigenvalue of Qtilde at Z2min, eqn-41 P", Some(d.eqn41.design.qtilde[0].eigenvalues[0]), ""),
-            ev("q22_scan_best_min_eig", "best smallest eigenvalue at Z2min over the q22 scan", Some(d.q22_scan.best_min_eigenvalue), ""),
-            ev("used_g", "fast-loop gain G, P in use", d.paper.fast_loop_gain(), ""),
+            ev(EvidenceKey::Q12Printed, "q12 that the printed P implies", Some(d.printed_p.design.q[(0, 1)]), ""),
+            ev(EvidenceKey::P11ForQ12Zero, "p11 that q12 = 0 would force", Some(d.printed_p.p11_for_q12_zero), ""),
+            ev(EvidenceKey::PrintedQtildeMinEig, "smallest eigenvalue of Qtilde at Z2min, printed P", Some(d.printed_p.design.qtilde[0].eigenvalues[0]), ""),
+            ev(EvidenceKey::PrintedG, "fast-loop gain G, printed P", d.printed_p.fast_loop_gain(), ""),
+            ev(EvidenceKey::PrintedSsErrorPct, "AMFC steady-state error with the printed P (Fig. 4(a))", pa.and_then(|p| p.printed.metrics.ss_error_pct), "%"),
+            ev(EvidenceKey::PrintedSignChange, "its current's sign-change fraction, last 50 ms", pa.and_then(|p| p.printed.extras.current_sign_change_fraction_last_50ms), ""),
+            ev(EvidenceKey::PrintedChatterPeriod, "its current's period, last 50 ms", pa.and_then(|p| p.printed.extras.chatter_period_samples.map(|n| n as f64)), "samples"),
+            ev(EvidenceKey::Eqn41P11, "p11 of the eqn-41 P", Some(d.eqn41.design.p[(0, 0)]), ""),
+            ev(EvidenceKey::Eqn41QtildeMinEig, "smallest eigenvalue of Qtilde at Z2min, eqn-41 P", Some(d.eqn41.design.qtilde[0].eigenvalues[0]), ""),
+            ev(EvidenceKey::Q22ScanBestMinEig, "best smallest eigenvalue at Z2min over the q22 scan", Some(d.q22_scan.best_min_eigenvalue), ""),
+            ev(EvidenceKey::UsedG, "fast-loop gain G, P in use", d.paper.fast_loop_gain(), ""),
         ],
         d.printed_p.design.qtilde_positive_definite()
                 && d.printed_p.fast_loop_gain().is_some_and(|g| g < 2.0),
@@ -543,21 +520,19 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
         "The printed P is not the solution of any Q with q12 = 0, its Qtilde is not positive definite, and at 50 us its sampled fast loop (G >> 2) chatters: the current jumps between its limits with a short fixed period, and the error is large. Eqn 41 drops the Qtilde12 term, so no q22 makes Qtilde positive definite at Z2min for this plant. The simulation uses the P of the design report instead, with a much smaller p22.",
     ));
 
-    out.push(claim(
-        "table2_xi_b",
-        "Table 2, eqn 26",
+    out.push(claim(ClaimId::Table2XiB, "Table 2, eqn 26",
         "xi_b = 1946.1, from eqn 26.",
         vec![
-            ev("xi_b_printed", "xi_b printed", Some(d.paper.design.xi_b), "1/s^2"),
-            ev("xi_b_eqn26", "xi_b from eqn 26", Some(d.paper.design.xi_b_eqn26), "1/s^2"),
-            ev("xi_b_floor", "smallest xi_b eqn 26 gives for any K_i or unit of u", Some(d.paper.xi_b_floor), "1/s^2"),
+            ev(EvidenceKey::XiBPrinted, "xi_b printed", Some(d.paper.design.xi_b), "1/s^2"),
+            ev(EvidenceKey::XiBEqn26, "xi_b from eqn 26", Some(d.paper.design.xi_b_eqn26), "1/s^2"),
+            ev(EvidenceKey::XiBFloor, "smallest xi_b eqn 26 gives for any K_i or unit of u", Some(d.paper.xi_b_floor), "1/s^2"),
         ],
         d.paper.design.xi_b >= d.paper.xi_b_floor,
         "Eqn 26 can give the printed value.",
         "The K_q range of eqn 33 has the ratio sqrt((1 + C_p)/(1 - C_p)), so eqn 26 cannot give less than the floor, whatever the valve gain or the unit of u. The printed value is used as a design parameter.",
     ));
 
-    let reference = r.choices.iter().find(|ch| ch.key == "reference");
+    let reference = r.choices.iter().find(|ch| ch.key == ChoiceKey::Reference);
     let ref_row = |fig: Fig| {
         reference.and_then(|ch| {
             ch.rows
@@ -566,17 +541,15 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
         })
     };
     let sat_text = ref_row(Fig::Fig4c).and_then(|row| row.alternative.metrics.saturated_fraction);
-    out.push(claim(
-        "reference",
-        "text, §4.1, §4.2",
+    out.push(claim(ClaimId::Reference, "text, §4.1, §4.2",
         "The reference velocity was kept at 0.0015 m/s.",
         vec![
-            ev("r_text", "r of the text", Some(r.settings.paper_text_reference_m_per_s), "m/s"),
-            ev("r_used", "r in use", Some(a.reference_m_per_s), "m/s"),
-            ev("fig4c_saturated_fraction_text", "AMFC saturated fraction at C = 9.8e6, r of the text", sat_text, ""),
-            ev("fig4c_saturated_fraction_used", "the same, r in use", m(&c.amfc).saturated_fraction, ""),
-            ev("fig4c_peak_load_text", "peak load force at C = 9.8e6, r of the text", ref_row(Fig::Fig4c).map(|row| row.alternative.extras.peak_load_force_n), "N"),
-            ev("fig4c_peak_load_used", "the same, r in use", Some(c.amfc.extras.peak_load_force_n), "N"),
+            ev(EvidenceKey::RText, "r of the text", Some(r.settings.paper_text_reference_m_per_s), "m/s"),
+            ev(EvidenceKey::RUsed, "r in use", Some(a.reference_m_per_s), "m/s"),
+            ev(EvidenceKey::Fig4cSaturatedFractionText, "AMFC saturated fraction at C = 9.8e6, r of the text", sat_text, ""),
+            ev(EvidenceKey::Fig4cSaturatedFractionUsed, "the same, r in use", m(&c.amfc).saturated_fraction, ""),
+            ev(EvidenceKey::Fig4cPeakLoadText, "peak load force at C = 9.8e6, r of the text", ref_row(Fig::Fig4c).map(|row| row.alternative.extras.peak_load_force_n), "N"),
+            ev(EvidenceKey::Fig4cPeakLoadUsed, "the same, r in use", Some(c.amfc.extras.peak_load_force_n), "N"),
         ],
         sat_text.is_some_and(|s| s > 0.0),
         "The text's reference reproduces the saturation of Fig. 4(d).",
@@ -590,20 +563,18 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
         .map(|x| (x - t.rosenbrock.ise).abs() / t.rosenbrock.ise)
         .fold(0.0, f64::max);
     let kd_ratio = t.nelder_mead.kd.max(t.rosenbrock_alternative.kd) / t.rosenbrock.kd;
-    out.push(claim_with(
-        "pid_tuning",
-        "text, §4.2",
+    out.push(claim_with(ClaimId::PidTuning, "text, §4.2",
         "The PID's gains were optimised for least ISE at C = 4.9e6 with Rosenbrock's direct search (the gains are illegible in the copy).",
         vec![
-            ev("rosenbrock_ise", "Rosenbrock ISE", Some(t.rosenbrock.ise), "(m/s)^2 s"),
-            ev("rosenbrock_evaluations", "its evaluations", Some(t.rosenbrock.evaluations as f64), ""),
-            ev("rosenbrock_kd", "its Kd", Some(t.rosenbrock.kd), "mA s^2/m"),
-            ev("nelder_mead_ise", "Nelder-Mead ISE", Some(t.nelder_mead.ise), "(m/s)^2 s"),
-            ev("nelder_mead_kd", "its Kd", Some(t.nelder_mead.kd), "mA s^2/m"),
-            ev("alternative_ise", "Rosenbrock (alternative expansion) ISE", Some(t.rosenbrock_alternative.ise), "(m/s)^2 s"),
-            ev("alternative_kd", "its Kd", Some(t.rosenbrock_alternative.kd), "mA s^2/m"),
-            ev("ise_spread", "largest relative ISE difference between the three", Some(ise_spread), ""),
-            ev("family_within_wide", "grid gain sets within the wide ISE tolerance", Some(f.within_wide as f64), ""),
+            ev(EvidenceKey::RosenbrockIse, "Rosenbrock ISE", Some(t.rosenbrock.ise), "(m/s)^2 s"),
+            ev(EvidenceKey::RosenbrockEvaluations, "its evaluations", Some(t.rosenbrock.evaluations as f64), ""),
+            ev(EvidenceKey::RosenbrockKd, "its Kd", Some(t.rosenbrock.kd), "mA s^2/m"),
+            ev(EvidenceKey::NelderMeadIse, "Nelder-Mead ISE", Some(t.nelder_mead.ise), "(m/s)^2 s"),
+            ev(EvidenceKey::NelderMeadKd, "its Kd", Some(t.nelder_mead.kd), "mA s^2/m"),
+            ev(EvidenceKey::AlternativeIse, "Rosenbrock (alternative expansion) ISE", Some(t.rosenbrock_alternative.ise), "(m/s)^2 s"),
+            ev(EvidenceKey::AlternativeKd, "its Kd", Some(t.rosenbrock_alternative.kd), "mA s^2/m"),
+            ev(EvidenceKey::IseSpread, "largest relative ISE difference between the three", Some(ise_spread), ""),
+            ev(EvidenceKey::FamilyWithinWide, "grid gain sets within the wide ISE tolerance", Some(f.within_wide as f64), ""),
         ],
         if ise_spread < 0.01 && kd_ratio > 1.1 {
             Verdict::Partly
@@ -625,13 +596,11 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
         .map(|a| a.held_max_dv_m_per_s)
         .fold(0.0, f64::max);
     let n = r.settings.fine_substeps;
-    out.push(claim(
-        "rk4",
-        "text, §4.1",
+    out.push(claim(ClaimId::Rk4, "text, §4.1",
         "The equations were solved by 4th-order Runge-Kutta with a 50 us step.",
         vec![
-            ev("substeps_max_dv", &format!("largest abs(v) change from {n} RK4 substeps under the same controller period"), Some(worst_sub), "m/s"),
-            ev("held_amfc_max_dv", &format!("largest AMFC abs(v) change at dt / {n} held (controller period shortened too)"), Some(worst_held_amfc), "m/s"),
+            ev(EvidenceKey::SubstepsMaxDv, &format!("largest abs(v) change from {n} RK4 substeps under the same controller period"), Some(worst_sub), "m/s"),
+            ev(EvidenceKey::HeldAmfcMaxDv, &format!("largest AMFC abs(v) change at dt / {n} held (controller period shortened too)"), Some(worst_held_amfc), "m/s"),
         ],
         worst_sub < 1e-6,
         "At 50 us RK4 is accurate for this plant: the integration error is far below anything visible in the figures. Shortening the step with the controller held per step changes the controller's period, hence the loop itself.",

@@ -28,6 +28,7 @@
 mod claims;
 mod family;
 pub mod figures;
+pub mod keys;
 mod record;
 pub mod report;
 mod studies;
@@ -39,6 +40,7 @@ use amfc_core::{Error, Result};
 
 pub use claims::claims;
 pub use family::{pid_family, FamilyGrid, FamilyMember, PidFamily};
+pub use keys::{ChoiceKey, ClaimId, EvidenceKey};
 pub use record::{
     matrix_rows, max_abs_difference, oscillation_hz, record_run, record_run_with_samples,
     DesignRecord, MetricsRecord, QtildeRecord, RunExtras, RunRecord,
@@ -264,7 +266,7 @@ fn remove_key(table: &mut toml::Table, dotted: &str) {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Evidence {
     /// A stable snake_case key.
-    pub key: String,
+    pub key: EvidenceKey,
     /// What it is, for a reader.
     pub label: String,
     /// The value; None when it does not exist (no rise, relay gain).
@@ -275,9 +277,9 @@ pub struct Evidence {
 
 impl Evidence {
     /// Evidence `key` = `value` `unit`, described by `label`.
-    pub fn new(key: &str, label: &str, value: Option<f64>, unit: &str) -> Self {
+    pub fn new(key: EvidenceKey, label: &str, value: Option<f64>, unit: &str) -> Self {
         Evidence {
-            key: key.into(),
+            key,
             label: label.into(),
             value,
             unit: unit.into(),
@@ -312,7 +314,7 @@ impl Verdict {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Claim {
     /// A short stable id (`fig4a_lag`).
-    pub id: String,
+    pub id: ClaimId,
     /// Where the paper makes it (`Fig. 4(a)`, `Table 2`, `text`).
     pub source: String,
     /// What the paper says, paraphrased.

@@ -7,7 +7,7 @@ use serde::Serialize;
 use super::record::{
     max_abs_difference, record_run, record_run_with_samples, DesignRecord, RunRecord,
 };
-use super::{Evidence, Fig, PaperScenarios, ReproduceSettings, Variant};
+use super::{ChoiceKey, Evidence, EvidenceKey, Fig, PaperScenarios, ReproduceSettings, Variant};
 use amfc_core::design::{AmfcDesign, LyapunovWeight};
 use amfc_core::linearize::operating_point;
 use amfc_core::observe::{Observer, Sample};
@@ -519,7 +519,7 @@ pub struct ChoiceRow {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Choice {
     /// A stable key (`xi_b`).
-    pub key: String,
+    pub key: ChoiceKey,
     /// The setting, in words.
     pub setting: String,
     /// The default (the paper scenarios'), in words.
@@ -535,7 +535,7 @@ pub struct Choice {
 }
 
 struct ChoiceSpec<'a> {
-    key: &'a str,
+    key: ChoiceKey,
     setting: &'a str,
     default: &'a str,
     alternative: &'a str,
@@ -589,7 +589,7 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
     out.push(run_choice(
         scenarios,
         ChoiceSpec {
-            key: "xi_b",
+            key: ChoiceKey::XiB,
             setting: "xi_b, the bound of eqn 26",
             default: "as printed in Table 2",
             alternative: "from eqn 26 over the K_q range of eqn 33 (u in mA)",
@@ -598,31 +598,31 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
         },
         vec![
             Evidence::new(
-                "xi_b_printed",
+                EvidenceKey::XiBPrinted,
                 "xi_b as printed",
                 Some(d.design.xi_b),
                 "1/s^2",
             ),
             Evidence::new(
-                "xi_b_eqn26",
+                EvidenceKey::XiBEqn26,
                 "xi_b from eqn 26",
                 Some(alt.design.xi_b),
                 "1/s^2",
             ),
             Evidence::new(
-                "xi_b_floor",
+                EvidenceKey::XiBFloor,
                 "smallest xi_b eqn 26 gives for any K_i or unit of u",
                 Some(d.xi_b_floor),
                 "1/s^2",
             ),
             Evidence::new(
-                "k_printed",
+                EvidenceKey::KPrinted,
                 "effective gain k, printed xi_b",
                 d.effective_gain(),
                 "mA",
             ),
             Evidence::new(
-                "k_eqn26",
+                EvidenceKey::KEqn26,
                 "effective gain k, eqn-26 xi_b",
                 alt.effective_gain(),
                 "mA",
@@ -635,7 +635,7 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
     out.push(run_choice(
         scenarios,
         ChoiceSpec {
-            key: "p",
+            key: ChoiceKey::P,
             setting: "P, the Lyapunov matrix",
             default: "solved from Q = diag(q11, q22) with the scenarios' q11 and q22",
             alternative: "as printed in Table 2",
@@ -643,22 +643,32 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
             kinds: &[(Amfc, Amfc)],
         },
         vec![
-            Evidence::new("p22_used", "p22 in use", Some(d.design.p[(1, 1)]), ""),
-            Evidence::new("p22_printed", "p22 printed", Some(alt.design.p[(1, 1)]), ""),
             Evidence::new(
-                "g_used",
+                EvidenceKey::P22Used,
+                "p22 in use",
+                Some(d.design.p[(1, 1)]),
+                "",
+            ),
+            Evidence::new(
+                EvidenceKey::P22Printed,
+                "p22 printed",
+                Some(alt.design.p[(1, 1)]),
+                "",
+            ),
+            Evidence::new(
+                EvidenceKey::GUsed,
                 "fast-loop gain G, P in use",
                 d.fast_loop_gain(),
                 "",
             ),
             Evidence::new(
-                "g_printed",
+                EvidenceKey::GPrinted,
                 "fast-loop gain G, printed P",
                 alt.fast_loop_gain(),
                 "",
             ),
             Evidence::new(
-                "q12_printed",
+                EvidenceKey::Q12Printed,
                 "q12 implied by the printed P",
                 Some(alt.design.q[(0, 1)]),
                 "",
@@ -671,7 +681,7 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
     out.push(run_choice(
         scenarios,
         ChoiceSpec {
-            key: "z1",
+            key: ChoiceKey::Z1,
             setting: "Z1 used by the design",
             default: "as printed in Table 2",
             alternative: "w_p / w_m computed from the plant",
@@ -679,16 +689,21 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
             kinds: &[(Amfc, Amfc)],
         },
         vec![
-            Evidence::new("z1_printed", "Z1 printed", Some(d.design.z1), ""),
-            Evidence::new("z1_computed", "Z1 computed", Some(alt.design.z1), ""),
+            Evidence::new(EvidenceKey::Z1Printed, "Z1 printed", Some(d.design.z1), ""),
             Evidence::new(
-                "qtilde_min_eig_printed",
+                EvidenceKey::Z1Computed,
+                "Z1 computed",
+                Some(alt.design.z1),
+                "",
+            ),
+            Evidence::new(
+                EvidenceKey::QtildeMinEigPrinted,
                 "smallest eigenvalue of Qtilde at Z2min, printed Z1",
                 Some(d.design.qtilde[0].eigenvalues[0]),
                 "",
             ),
             Evidence::new(
-                "qtilde_min_eig_computed",
+                EvidenceKey::QtildeMinEigComputed,
                 "smallest eigenvalue of Qtilde at Z2min, computed Z1",
                 Some(alt.design.qtilde[0].eigenvalues[0]),
                 "",
@@ -699,7 +714,7 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
     out.push(run_choice(
         scenarios,
         ChoiceSpec {
-            key: "sampling",
+            key: ChoiceKey::Sampling,
             setting: "controller sampling",
             default: "held: u computed at the start of each step, held over the RK4 stages",
             alternative:
@@ -714,7 +729,7 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
     out.push(run_choice(
         scenarios,
         ChoiceSpec {
-            key: "reference",
+            key: ChoiceKey::Reference,
             setting: "reference velocity r",
             default: "the value that fits the axes of Fig. 4 and 5",
             alternative: "the value of the paper's text",
@@ -723,12 +738,12 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
         },
         vec![
             Evidence::new(
-                "r_used",
+                EvidenceKey::RUsed,
                 "r in use",
                 Some(s.reference().nominal_m_per_s()),
                 "m/s",
             ),
-            Evidence::new("r_text", "r of the text", Some(v_alt), "m/s"),
+            Evidence::new(EvidenceKey::RText, "r of the text", Some(v_alt), "m/s"),
         ],
     )?);
 
@@ -739,7 +754,7 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
     out.push(run_choice(
         scenarios,
         ChoiceSpec {
-            key: "flow_gain",
+            key: ChoiceKey::FlowGain,
             setting: "valve flow gain K_i",
             default: "the reconstructed value",
             alternative: "the larger valve of docs/model.md §2",
@@ -748,32 +763,37 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
         },
         vec![
             Evidence::new(
-                "k_i_used",
+                EvidenceKey::KIUsed,
                 "K_i in use",
                 Some(s.servo().params.flow_gain),
                 "m^4/(s mA sqrt(N))",
             ),
-            Evidence::new("k_i_alt", "K_i alternative", Some(ki), "m^4/(s mA sqrt(N))"),
             Evidence::new(
-                "g_used",
+                EvidenceKey::KIAlt,
+                "K_i alternative",
+                Some(ki),
+                "m^4/(s mA sqrt(N))",
+            ),
+            Evidence::new(
+                EvidenceKey::GUsed,
                 "fast-loop gain G, K_i in use",
                 d.fast_loop_gain(),
                 "",
             ),
             Evidence::new(
-                "g_alt",
+                EvidenceKey::GAlt,
                 "fast-loop gain G, alternative K_i",
                 alt.fast_loop_gain(),
                 "",
             ),
             Evidence::new(
-                "predicted_ss_error_used_pct",
+                EvidenceKey::PredictedSsErrorUsedPct,
                 "AMFC steady-state error at Fig. 4(a) predicted by §4.1, K_i in use",
                 Some(predicted_ss_error_pct(s)?),
                 "%",
             ),
             Evidence::new(
-                "predicted_ss_error_alt_pct",
+                EvidenceKey::PredictedSsErrorAltPct,
                 "the same, alternative K_i",
                 Some(predicted_alt),
                 "%",
@@ -784,7 +804,7 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
     out.push(run_choice(
         scenarios,
         ChoiceSpec {
-            key: "law",
+            key: ChoiceKey::Law,
             setting: "control law",
             default: "eqn 28: the min-max relay with a linear portion of slope theta",
             alternative: "eqn 27: the HGMFC relay u = u_max sgn(f_e)",
@@ -797,7 +817,7 @@ pub fn choices(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Resu
     out.push(run_choice(
         scenarios,
         ChoiceSpec {
-            key: "anti_windup",
+            key: ChoiceKey::AntiWindup,
             setting: "PID integrator",
             default: "no anti-windup",
             alternative: "clamping while saturated",
