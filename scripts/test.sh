@@ -16,15 +16,15 @@ if cargo tree -p amfc-control --no-default-features -e features | grep -q 'featu
     exit 1
 fi
 
-echo "== building the amfc binary for the end-to-end tests"
-cargo build -p amfc-cli --release
+echo "== building the amfc binary and the FMU library beside it for the end-to-end tests"
+cargo build -p amfc-cli -p amfc-fmi --release
 export AMFC_BIN="$root/target/release/amfc"
 
 echo "== Python: venv, module from the checkout, test packages"
 python3 -m venv .venv
 .venv/bin/python -m pip install --quiet --upgrade pip
 .venv/bin/python -m pip install --quiet ./crates/amfc-py
-.venv/bin/python -m pip install --quiet pytest scipy pandas mcap mypy "dask[distributed]"
+.venv/bin/python -m pip install --quiet pytest scipy pandas mcap mypy "dask[distributed]" fmpy==0.3.32
 
 echo "== pytest"
 # --rootdir: without it pytest takes crates/amfc-py (its pyproject.toml) as the root and names the

@@ -12,6 +12,7 @@
 //! | `amfc reproduce` | [`cmd::reproduce`]: regenerate the paper reproduction report |
 //! | `amfc sweep` | [`cmd::sweep`]: grid and Monte Carlo sweeps in parallel |
 //! | `amfc realtime` | [`cmd::realtime`]: a discrete controller on the wall clock, its timing measured |
+//! | `amfc fmu` | [`cmd::fmu`]: an FMI 2.0 co-simulation FMU of the plant, a controller or the loop |
 //!
 //! Exit codes: 0 success; 2 bad input (a missing, unreadable or invalid scenario, a bad `--set`,
 //! an output directory that cannot be created or written); 1 a run that fails while running; 130
@@ -57,6 +58,8 @@ enum Command {
     Sweep(cmd::sweep::SweepArgs),
     /// Run a discrete controller on the wall clock against the simulated servo; report its timing.
     Realtime(cmd::realtime::RealtimeArgs),
+    /// Write an FMI 2.0 co-simulation FMU of the scenario's plant, a controller or the closed loop.
+    Fmu(cmd::fmu::FmuArgs),
 }
 
 fn main() -> ExitCode {
@@ -73,6 +76,7 @@ fn main() -> ExitCode {
         Command::Reproduce(args) => cmd::reproduce::reproduce(&args, &mut out, &mut err),
         Command::Sweep(args) => cmd::sweep::sweep(&args, &mut out, &mut err),
         Command::Realtime(args) => cmd::realtime::realtime(&args, &mut out, &mut err),
+        Command::Fmu(args) => cmd::fmu::fmu(&args, &mut out),
     };
     let result = result.and_then(|()| out.flush().map_err(Failure::stdout));
     match result {

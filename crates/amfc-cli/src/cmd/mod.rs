@@ -3,6 +3,7 @@
 
 pub mod check;
 pub mod design;
+pub mod fmu;
 pub mod interrupt;
 pub mod realtime;
 pub mod reproduce;

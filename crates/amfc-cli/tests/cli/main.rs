@@ -6,6 +6,7 @@ mod bad_input;
 mod docs;
 mod faults;
 mod files;
+mod fmu;
 mod paper;
 mod realtime;
 mod snapshots;

@@ -1,0 +1,197 @@
+//! `amfc fmu SCENARIO --part loop|plant|controller --out FILE.fmu [--controller amfc|hgmfc|pid]
+//! [--library PATH] [--set KEY=VALUE]...`
+//!
+//! Writes an FMI 2.0 co-simulation FMU of one part of the scenario: a zip of
+//! `modelDescription.xml`, `binaries/<platform>/<modelIdentifier>.<so|dylib|dll>` (a copy of the
+//! amfc-fmi library) and `resources/` (the scenario with every default written out, and the
+//! part). The model description and the resources come from amfc-fmi's [`Export`]; this command
+//! only finds the library and writes the archive, into a temporary file beside the target that
+//! is renamed on success (nothing is left behind on failure). docs/fmi.md has the semantics.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use amfc_core::scenario::ControllerKind;
+use amfc_fmi::{Export, Part, PLATFORM};
+use anyhow::{anyhow, Context};
+use zip::write::SimpleFileOptions;
+use zip::CompressionMethod;
+
+use super::{load, Failure};
+use crate::write::OutDir;
+
+/// A part of `--part`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PartArg {
+    /// The closed loop: the scenario's sampled run, outputs with the CSV's column names.
+    Loop,
+    /// The servo alone: input i_ma, outputs v, a, P_l, F_l and the measured v and a.
+    Plant,
+    /// The discrete controller alone: inputs r, v, a; output i_ma and its model's v and a.
+    Controller,
+}
+
+/// A controller of `--controller`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ControllerArg {
+    /// The AMFC of eqn 28.
+    Amfc,
+    /// The HGMFC relay of eqn 27.
+    Hgmfc,
+    /// The PID of eqn 46.
+    Pid,
+}
+
+/// Arguments of `amfc fmu`.
+#[derive(Debug, clap::Args)]
+#[command(
+    after_help = "The library is libamfc_fmi.so beside the amfc binary (`cargo build --release -p amfc-fmi -p amfc-cli` \
+puts both in target/release), or the one given with --library. Semantics, parameters and the \
+master algorithm that reproduces `amfc run`: docs/fmi.md."
+)]
+pub struct FmuArgs {
+    /// Scenario file (TOML; every key is described in docs/scenario.md).
+    pub scenario: PathBuf,
+    /// Which part of the scenario the FMU is.
+    #[arg(long, value_enum)]
+    pub part: PartArg,
+    /// The FMU to write (its directory is created if needed).
+    #[arg(long, value_name = "FILE.fmu")]
+    pub out: PathBuf,
+    /// The controller of the loop or controller part [default: amfc].
+    #[arg(long, value_enum)]
+    pub controller: Option<ControllerArg>,
+    /// The amfc-fmi shared library to put in the FMU [default: beside the amfc binary].
+    #[arg(long, value_name = "PATH")]
+    pub library: Option<PathBuf>,
+    /// Override a scenario key, e.g. `--set plant.mass_kg=60` (repeatable; validated like the
+    /// file); the FMU's parameters start from the values so set.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+}
+
+/// Runs `amfc fmu`.
+pub fn fmu(args: &FmuArgs, out: &mut dyn Write) -> Result<(), Failure> {
+    let loaded = load(&args.scenario, &args.sets)?;
+    let part = match args.part {
+        PartArg::Loop => Part::Loop,
+        PartArg::Plant => Part::Plant,
+        PartArg::Controller => Part::Controller,
+    };
+    let controller = match (part.holds_controller(), args.controller) {
+        (true, c) => Some(match c.unwrap_or(ControllerArg::Amfc) {
+            ControllerArg::Amfc => ControllerKind::Amfc,
+            ControllerArg::Hgmfc => ControllerKind::Hgmfc,
+            ControllerArg::Pid => ControllerKind::Pid,
+        }),
+        (false, None) => None,
+        (false, Some(_)) => {
+            return Err(Failure::Input(anyhow!(
+                "--controller: the plant part holds no controller"
+            )))
+        }
+    };
+    let origin = loaded.origin;
+    let export = Export::new(loaded.scenario, part, controller).map_err(|e| match e {
+        amfc_fmi::Error::Core(core) => Failure::core(&origin, &core),
+        other => Failure::Input(anyhow!("{origin}: {other}")),
+    })?;
+    let library = find_library(args.library.as_deref())?;
+    let binary = std::fs::read(&library)
+        .with_context(|| format!("cannot read the FMU library {}", library.display()))
+        .map_err(Failure::Input)?;
+
+    let Some(file_name) = args.out.file_name().and_then(|n| n.to_str()) else {
+        return Err(Failure::Input(anyhow!(
+            "--out {}: must name a file",
+            args.out.display()
+        )));
+    };
+    let parent = match args.out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let dir = OutDir::prepare(parent).map_err(Failure::Input)?;
+    dir.check_target(file_name).map_err(Failure::Input)?;
+    let (file, staged) = dir.temp_file(file_name).map_err(Failure::Input)?;
+    write_archive(file, &export, &binary)
+        .with_context(|| format!("writing {}", staged.target().display()))
+        .map_err(Failure::Run)?;
+    let path = staged.persist().map_err(Failure::Run)?;
+
+    let controller = controller.map_or(String::new(), |k| format!(", controller {k}"));
+    writeln!(
+        out,
+        "wrote {} (FMI 2.0 co-simulation: scenario {}, part {part}{controller}; modelIdentifier {}, {} variables, GUID {})",
+        path.display(),
+        export.scenario().name(),
+        export.model_identifier(),
+        export.variables().len(),
+        export.guid()
+    )
+    .map_err(Failure::stdout)
+}
+
+/// The library to ship: `--library`, or `libamfc_fmi.so` (the platform's name for it) beside
+/// the running `amfc` binary. Missing: bad input (exit 2), with how to build it.
+fn find_library(given: Option<&Path>) -> Result<PathBuf, Failure> {
+    if let Some(path) = given {
+        if path.is_file() {
+            return Ok(path.to_path_buf());
+        }
+        return Err(Failure::Input(anyhow!(
+            "--library {}: no such file",
+            path.display()
+        )));
+    }
+    let name = format!(
+        "{}amfc_fmi{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    );
+    let beside = std::env::current_exe()
+        .ok()
+        .and_then(|exe| exe.parent().map(|d| d.join(&name)));
+    match beside {
+        Some(path) if path.is_file() => Ok(path),
+        Some(path) => Err(Failure::Input(anyhow!(
+            "no FMU library at {}: build it with `cargo build --release -p amfc-fmi` (it goes beside the amfc binary in target/release), or give one with --library PATH",
+            path.display()
+        ))),
+        None => Err(Failure::Input(anyhow!(
+            "cannot find the amfc binary's directory to look for {name}: give the library with --library PATH (build it with `cargo build --release -p amfc-fmi`)"
+        ))),
+    }
+}
+
+/// Writes the FMU archive into `file`: the model description, the library under
+/// `binaries/<platform>/`, and the resources. Entries are deflated, dated 1980-01-01 (the zip
+/// format's epoch, so the same inputs give the same bytes), and the library is executable.
+fn write_archive(file: std::fs::File, export: &Export, binary: &[u8]) -> anyhow::Result<()> {
+    let (platform, extension) = PLATFORM;
+    let text = SimpleFileOptions::default()
+        .compression_method(CompressionMethod::Deflated)
+        .unix_permissions(0o644);
+    let dirs = SimpleFileOptions::default().unix_permissions(0o755);
+    let mut zip = zip::ZipWriter::new(file);
+    zip.start_file("modelDescription.xml", text)?;
+    zip.write_all(export.model_description().as_bytes())?;
+    zip.add_directory("binaries/", dirs)?;
+    zip.add_directory(format!("binaries/{platform}/"), dirs)?;
+    zip.start_file(
+        format!(
+            "binaries/{platform}/{}.{extension}",
+            export.model_identifier()
+        ),
+        text.unix_permissions(0o755),
+    )?;
+    zip.write_all(binary)?;
+    zip.add_directory("resources/", dirs)?;
+    for (name, contents) in export.resources() {
+        zip.start_file(format!("resources/{name}"), text)?;
+        zip.write_all(contents.as_bytes())?;
+    }
+    let file = zip.finish()?;
+    file.sync_all()?;
+    Ok(())
+}

@@ -1,0 +1,109 @@
+//! The controller part: the scenario's discrete controller (`Scenario::controller`, an
+//! `amfc_control::AnyController`) driven by its two halves. At a communication point its current
+//! is `output` of the inputs set there and its state (direct feedthrough); `fmi2DoStep` calls
+//! `advance` with that current, once per controller period of the step (a whole number of
+//! periods), the inputs held.
+//!
+//! The model outputs are those of the reference model the controller follows: the AMFC's own
+//! (`AmfcController::model_state`); for the PID, which has none, the scenario's reference model
+//! advanced beside it the way the AMFC advances its own (RK4 over the period, r held).
+
+use amfc_control::{AnyController, Controller, Measurement, Period};
+use amfc_core::scenario::{ControllerKind, Scenario};
+
+use super::{whole_steps, Inputs, StepError};
+use crate::variables::Signal;
+
+/// A discrete controller alone.
+#[derive(Debug, Clone)]
+pub struct ControllerPart {
+    controller: AnyController,
+    /// The reference model beside a controller that has none of its own, and its state.
+    model: Option<(amfc_control::ReferenceModel, [f64; 2])>,
+    period: Period,
+    dt_s: f64,
+    /// RK4 steps of dt per controller period.
+    substeps: u64,
+    /// RK4 steps of dt since t = 0.
+    step: u64,
+}
+
+impl ControllerPart {
+    /// The `kind` controller of `scenario` (amfc, hgmfc or pid) in its initial state.
+    pub fn new(scenario: &Scenario, kind: ControllerKind) -> amfc_core::Result<Self> {
+        let timing = scenario.timing();
+        let controller = scenario.controller(kind)?.ok_or_else(|| {
+            amfc_core::Error::parse(format!("{kind} is not a controller an FMU can hold"))
+        })?;
+        let model = match controller {
+            AnyController::Amfc(_) => None,
+            _ => Some((scenario.model().dynamics(), [0.0; 2])),
+        };
+        Ok(ControllerPart {
+            controller,
+            model,
+            period: timing.period()?,
+            dt_s: timing.dt_s,
+            substeps: timing.controller_substeps as u64,
+            step: 0,
+        })
+    }
+
+    /// t_k = k dt (s).
+    pub fn t_s(&self) -> f64 {
+        self.step as f64 * self.dt_s
+    }
+
+    /// dt (s).
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    fn measurement(&self, step: u64, inputs: &Inputs) -> Measurement {
+        Measurement::new(
+            step as f64 * self.dt_s,
+            inputs.r_m_per_s,
+            inputs.v_m_per_s,
+            inputs.a_m_per_s2,
+        )
+    }
+
+    /// The reference model's state [v_m, dv_m/dt].
+    fn model_state(&self) -> [f64; 2] {
+        match (&self.controller, &self.model) {
+            (AnyController::Amfc(c), _) => c.model_state(),
+            (_, Some((_, x))) => *x,
+            _ => [0.0; 2],
+        }
+    }
+
+    /// Output `signal` now for `inputs` (None for a signal that is no output of the controller).
+    pub fn output(&self, signal: Signal, inputs: &Inputs) -> Option<f64> {
+        match signal {
+            Signal::IMa => Some(self.controller.output(&self.measurement(self.step, inputs))),
+            Signal::VModelMPerS => Some(self.model_state()[0]),
+            Signal::AModelMPerS2 => Some(self.model_state()[1]),
+            _ => None,
+        }
+    }
+
+    /// Advances over `h_s` (a whole number of controller periods), the inputs held.
+    pub fn do_step(&mut self, h_s: f64, inputs: &Inputs) -> Result<(), StepError> {
+        let n = whole_steps(h_s, self.period.period_s(), "controller periods")?;
+        for _ in 0..n {
+            let m = self.measurement(self.step, inputs);
+            let u = self.controller.output(&m);
+            self.controller.advance(&m, u);
+            if let Some((model, x)) = &mut self.model {
+                *x = model.advance_held(
+                    x,
+                    m.r_m_per_s,
+                    self.period.step_s(),
+                    self.period.substeps(),
+                );
+            }
+            self.step += self.substeps;
+        }
+        Ok(())
+    }
+}

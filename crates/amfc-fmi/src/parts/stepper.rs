@@ -1,0 +1,76 @@
+//! amfc-core's `PlantStepper` with what it borrows owned beside it ([`OwnedStepper`]), so an
+//! instance can keep it between calls and copy it for `fmi2GetFMUstate`.
+//!
+//! `PlantStepper` borrows its plant and reference; an instance cannot hold both a value and a
+//! borrow of it, so it keeps the plant, the reference, the model and the stepper's position
+//! (step count, plant state, model state), and puts a stepper together for each call
+//! (`PlantStepper::new` then `restore`: a few copies, no arithmetic, so the numbers are those
+//! of one stepper kept across the calls). Whatever else a `PlantStepper` comes to carry between
+//! steps (a sensor's delay line or noise generator) must be kept here too, or it is lost between
+//! two calls.
+
+use amfc_core::model::ReferenceModel;
+use amfc_core::plant::{Plant, ServoPlant};
+use amfc_core::reference::Reference;
+use amfc_core::scenario::Scenario;
+use amfc_core::sim::PlantStepper;
+
+/// The scenario's plant on its grid, stepped as `Simulation::run_sampled` steps it.
+#[derive(Debug, Clone)]
+pub struct OwnedStepper {
+    plant: ServoPlant,
+    model: ReferenceModel,
+    reference: Reference,
+    dt_s: f64,
+    /// Steps taken, k.
+    step: u64,
+    /// The plant's state (for the servo today [v (m/s), P_l (Pa)]; whatever the plant's
+    /// state grows to, it is kept whole).
+    x: <ServoPlant as Plant>::State,
+    /// The reference model's state [v_m (m/s), dv_m/dt (m/s^2)].
+    model_state: [f64; 2],
+}
+
+impl OwnedStepper {
+    /// The plant of `scenario` at rest at t = 0.
+    pub fn new(scenario: &Scenario) -> Self {
+        let plant = scenario.plant();
+        let x = plant.initial_state();
+        OwnedStepper {
+            plant,
+            model: *scenario.model(),
+            reference: *scenario.reference(),
+            dt_s: scenario.timing().dt_s,
+            step: 0,
+            x,
+            model_state: [0.0; 2],
+        }
+    }
+
+    /// The RK4 step dt (s).
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// Runs `f` on the stepper at its current position, and keeps where `f` left it.
+    pub fn with<R>(&mut self, f: impl FnOnce(&mut PlantStepper<'_, ServoPlant>) -> R) -> R {
+        let (result, step, x, model_state) = {
+            let mut s =
+                PlantStepper::new(&self.plant, &self.model, &self.reference, self.dt_s, self.x);
+            s.restore(self.step, self.x, self.model_state);
+            let result = f(&mut s);
+            (result, s.steps(), *s.state(), s.model_state())
+        };
+        self.step = step;
+        self.x = x;
+        self.model_state = model_state;
+        result
+    }
+
+    /// Reads the stepper at its current position.
+    pub fn read<R>(&self, f: impl FnOnce(&PlantStepper<'_, ServoPlant>) -> R) -> R {
+        let mut s = PlantStepper::new(&self.plant, &self.model, &self.reference, self.dt_s, self.x);
+        s.restore(self.step, self.x, self.model_state);
+        f(&s)
+    }
+}

@@ -1,0 +1,156 @@
+//! The parts give amfc-core's sampled run exactly: the loop alone, and the plant and the
+//! controller under the master algorithm of docs/fmi.md.
+
+use amfc_core::observe::{MemoryRecorder, Sample};
+use amfc_core::scenario::{ControllerKind, Override, Scenario};
+use amfc_fmi::Part;
+
+use crate::{fig4a, free, get, set, start, step, Fmu};
+
+/// `Simulation::run_sampled` of the scenario's discrete `kind` controller.
+fn sampled(scenario: &Scenario, kind: ControllerKind) -> Vec<Sample> {
+    let mut controller = scenario.controller(kind).unwrap().unwrap();
+    let mut recorder = MemoryRecorder::new();
+    scenario
+        .simulate_with(&mut controller, &mut recorder)
+        .unwrap();
+    recorder.samples
+}
+
+fn with(scenario: &Scenario, sets: &[&str]) -> Scenario {
+    let o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
+    scenario.with_overrides(&o).unwrap()
+}
+
+/// The loop FMU stepped by `every` RK4 steps: each communication point's outputs are that
+/// sample of the sampled run, bit for bit.
+fn loop_equals_sampled_run(scenario: Scenario, kind: ControllerKind, every: usize) {
+    let expected = sampled(&scenario, kind);
+    let dt = scenario.timing().dt_s;
+    let fmu = Fmu::new(scenario, Part::Loop, Some(kind));
+    let c = start(&fmu, "loop");
+    let columns = Sample::COLUMNS;
+    let vrs: Vec<u32> = columns[1..].iter().map(|n| fmu.vr(n)).collect();
+    let h = every as f64 * dt;
+    let mut k = 0;
+    loop {
+        let row = expected[k].values();
+        for (i, vr) in vrs.iter().enumerate() {
+            let got = get(c, *vr);
+            assert!(
+                got.to_bits() == row[i + 1].to_bits(),
+                "{kind} {} at sample {k}: {got} != {}",
+                columns[i + 1],
+                row[i + 1]
+            );
+        }
+        if k + every >= expected.len() {
+            break;
+        }
+        assert_eq!(step(c, k as f64 * dt, h), amfc_fmi::ffi::Fmi2Status::Ok);
+        k += every;
+    }
+    assert!(k > expected.len() / 2);
+    free(c);
+}
+
+#[test]
+fn the_loop_is_the_sampled_run_bit_for_bit() {
+    loop_equals_sampled_run(fig4a(), ControllerKind::Amfc, 1);
+    loop_equals_sampled_run(fig4a(), ControllerKind::Hgmfc, 7);
+    let slow = with(&fig4a(), &["simulation.controller_period_s=1.5e-4"]);
+    loop_equals_sampled_run(slow, ControllerKind::Pid, 2);
+}
+
+/// The master algorithm of docs/fmi.md over the plant and controller FMUs: read the plant's
+/// measured outputs, set the controller's inputs, read its current, set the plant's input, step
+/// both by one controller period. Gives the sampled run's v and i, bit for bit.
+fn master_equals_sampled_run(scenario: Scenario, kind: ControllerKind) {
+    let expected = sampled(&scenario, kind);
+    let timing = scenario.timing();
+    let substeps = timing.controller_substeps;
+    let period = timing.controller_period_s();
+    let reference = *scenario.reference();
+    let plant = Fmu::new(scenario.clone(), Part::Plant, None);
+    let controller = Fmu::new(scenario, Part::Controller, Some(kind));
+    let p = start(&plant, "plant");
+    let c = start(&controller, "controller");
+    let (v_meas, a_meas, v_true) = (
+        plant.vr("v_meas_m_per_s"),
+        plant.vr("a_meas_m_per_s2"),
+        plant.vr("v_m_per_s"),
+    );
+    let (r_in, v_in, a_in, i_out) = (
+        controller.vr("r_m_per_s"),
+        controller.vr("v_m_per_s"),
+        controller.vr("a_m_per_s2"),
+        controller.vr("i_ma"),
+    );
+    let i_in = plant.vr("i_ma");
+    let mut k = 0;
+    while k < expected.len() {
+        let t = k as f64 * timing.dt_s;
+        assert_eq!(set(c, r_in, reference.at(t)), amfc_fmi::ffi::Fmi2Status::Ok);
+        assert_eq!(set(c, v_in, get(p, v_meas)), amfc_fmi::ffi::Fmi2Status::Ok);
+        assert_eq!(set(c, a_in, get(p, a_meas)), amfc_fmi::ffi::Fmi2Status::Ok);
+        let i = get(c, i_out);
+        assert_eq!(set(p, i_in, i), amfc_fmi::ffi::Fmi2Status::Ok);
+        let s = &expected[k];
+        assert_eq!(
+            get(p, v_true).to_bits(),
+            s.v_m_per_s.to_bits(),
+            "{kind} v at {k}"
+        );
+        assert_eq!(i.to_bits(), s.i_ma.to_bits(), "{kind} i at {k}");
+        if k + substeps >= expected.len() {
+            break;
+        }
+        assert_eq!(step(c, t, period), amfc_fmi::ffi::Fmi2Status::Ok);
+        assert_eq!(step(p, t, period), amfc_fmi::ffi::Fmi2Status::Ok);
+        k += substeps;
+    }
+    free(p);
+    free(c);
+}
+
+#[test]
+fn plant_and_controller_under_the_master_algorithm_are_the_sampled_run() {
+    master_equals_sampled_run(fig4a(), ControllerKind::Amfc);
+    let slow = with(&fig4a(), &["simulation.controller_period_s=1e-4"]);
+    master_equals_sampled_run(slow, ControllerKind::Pid);
+}
+
+#[test]
+fn a_parameter_set_before_initialisation_is_a_set_override() {
+    let fmu = Fmu::new(fig4a(), Part::Loop, Some(ControllerKind::Amfc));
+    let expected = sampled(
+        &with(&fig4a(), &["plant.mass_kg=60", "amfc.theta=50"]),
+        ControllerKind::Amfc,
+    );
+    let c = fmu.instantiate("mass");
+    let (mass, theta, v) = (
+        fmu.vr("plant.mass_kg"),
+        fmu.vr("amfc.theta"),
+        fmu.vr("v_m_per_s"),
+    );
+    // SAFETY: a live instance.
+    unsafe {
+        assert_eq!(set(c, mass, 60.0), amfc_fmi::ffi::Fmi2Status::Ok);
+        assert_eq!(
+            amfc_fmi::boundary::fmi2EnterInitializationMode(c),
+            amfc_fmi::ffi::Fmi2Status::Ok
+        );
+        assert_eq!(set(c, theta, 50.0), amfc_fmi::ffi::Fmi2Status::Ok);
+        assert_eq!(
+            amfc_fmi::boundary::fmi2ExitInitializationMode(c),
+            amfc_fmi::ffi::Fmi2Status::Ok
+        );
+    }
+    assert_eq!(get(c, mass), 60.0);
+    let dt = 5e-5;
+    for (k, sample) in expected.iter().take(400).enumerate() {
+        assert_eq!(get(c, v).to_bits(), sample.v_m_per_s.to_bits(), "at {k}");
+        assert_eq!(step(c, k as f64 * dt, dt), amfc_fmi::ffi::Fmi2Status::Ok);
+    }
+    free(c);
+}

@@ -1,0 +1,298 @@
+"""End-to-end: the FMUs ``amfc fmu`` writes, under FMPy.
+
+FMPy validates the three FMUs of fig4a, simulates the loop FMU (with and without a parameter's
+start value) and drives the plant and controller FMUs under the master algorithm of docs/fmi.md;
+every run is compared with ``amfc run``'s CSV. Bad calls (a wrong GUID, a wrong communication point,
+a bad parameter) give an error status and a logged reason, and the process goes on. The examples of
+docs/fmi.md are run as written.
+
+The binary is ``$AMFC_BIN`` (``scripts/test.sh`` builds it, and the FMU library beside it), else
+``target/release/amfc`` or ``target/debug/amfc``; the tests are skipped when none exists.
+"""
+
+import csv
+import os
+import re
+import subprocess
+import sys
+from ctypes import byref
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+fmpy = pytest.importorskip("fmpy")
+from fmpy import calloc, extract, free, read_model_description, simulate_fmu  # noqa: E402
+from fmpy.fmi1 import FMICallException  # noqa: E402
+from fmpy.fmi2 import (  # noqa: E402
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+from fmpy.logging import addLoggerProxy  # noqa: E402
+from fmpy.validation import validate_fmu  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+PARTS = ["plant", "controller", "loop"]
+DT = 5e-5
+RTOL = 1e-9
+
+
+def amfc_bin():
+    candidates = [os.environ.get("AMFC_BIN")] + [
+        str(ROOT / "target" / p / "amfc") for p in ("release", "debug")
+    ]
+    for c in candidates:
+        if c and Path(c).is_file():
+            return c
+    pytest.skip("no amfc binary: run `cargo build -p amfc-cli -p amfc-fmi --release` or set AMFC_BIN")
+
+
+def amfc(*args):
+    return subprocess.run([amfc_bin(), *args], cwd=ROOT, capture_output=True, text=True, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    """The three FMUs of fig4a: {part: path}."""
+    out = tmp_path_factory.mktemp("fmu")
+    paths = {}
+    for part in PARTS:
+        path = out / f"fig4a_{part}.fmu"
+        done = amfc("fmu", "scenarios/fig4a.toml", "--part", part, "--out", str(path))
+        assert done.returncode == 0, done.stderr
+        assert f"wrote {path}" in done.stdout
+        paths[part] = path
+    return paths
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+@pytest.fixture(scope="module")
+def cli_run(tmp_path_factory):
+    """``amfc run`` of fig4a's AMFC, optionally with --set: {column: array}."""
+    cache = {}
+
+    def run(*sets):
+        if sets not in cache:
+            out = tmp_path_factory.mktemp("run")
+            args = ["run", "scenarios/fig4a.toml", "--out-dir", str(out), "--format", "csv"]
+            for s in sets:
+                args += ["--set", s]
+            done = amfc(*args)
+            assert done.returncode == 0, done.stderr
+            cache[sets] = read_csv(out / "fig4a-amfc.csv")
+        return cache[sets]
+
+    return run
+
+
+def assert_close(got, expected, name):
+    """Equal to RTOL relative to the signal's largest magnitude, at every point."""
+    assert got.shape == expected.shape, name
+    scale = np.max(np.abs(expected))
+    err = np.max(np.abs(got - expected))
+    assert err <= RTOL * scale, f"{name}: max |diff| {err:.3e} > {RTOL} * {scale:.3e}"
+
+
+class Log:
+    """FMPy callbacks whose logger (through FMPy's native proxy, which formats the message)
+    keeps every message."""
+
+    def __init__(self):
+        self.messages = []
+
+        def logger(env, name, status, category, message):
+            self.messages.append((status, category.decode(), message.decode()))
+
+        self._logger = fmi2CallbackLoggerTYPE(logger)
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = self._logger
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(self.callbacks))
+
+    def errors(self):
+        return [m for s, c, m in self.messages if s == 3 and c == "logStatusError"]
+
+
+def slave(path, name, guid=None, log=None):
+    """An instantiated FMU2Slave of `path` and its value references by name."""
+    md = read_model_description(str(path))
+    fmu = FMU2Slave(
+        guid=guid or md.guid,
+        unzipDirectory=extract(str(path)),
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName=name,
+    )
+    fmu.instantiate(callbacks=log.callbacks if log else None)
+    return fmu, {v.name: v.valueReference for v in md.modelVariables}
+
+
+def initialised(path, name, log=None):
+    fmu, vr = slave(path, name, log=log)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    return fmu, vr
+
+
+@pytest.mark.parametrize("part", PARTS)
+def test_fmpy_finds_no_problem_in_the_model_description(fmus, part):
+    assert validate_fmu(str(fmus[part])) == []
+    md = read_model_description(str(fmus[part]))
+    assert md.fmiVersion == "2.0"
+    assert md.coSimulation.canGetAndSetFMUstate
+    assert float(md.defaultExperiment.stopTime) == 0.2
+    assert float(md.defaultExperiment.stepSize) == DT
+    names = {v.name: v for v in md.modelVariables}
+    mass = names["plant.mass_kg"]
+    assert (mass.causality, mass.variability, float(mass.start), mass.unit) == (
+        "parameter",
+        "fixed",
+        53.4,
+        "kg",
+    )
+
+
+def test_the_guids_differ_by_part_and_scenario(fmus, tmp_path):
+    guids = {read_model_description(str(p)).guid for p in fmus.values()}
+    assert len(guids) == 3
+    other = tmp_path / "heavy.fmu"
+    done = amfc("fmu", "scenarios/fig4a.toml", "--part", "loop", "--set", "plant.mass_kg=60", "--out", str(other))
+    assert done.returncode == 0, done.stderr
+    heavy = read_model_description(str(other))
+    assert heavy.guid not in guids
+    assert float({v.name: v for v in heavy.modelVariables}["plant.mass_kg"].start) == 60.0
+
+
+def test_the_loop_gives_amfc_runs_velocity_at_each_50_us_point(fmus, cli_run):
+    run = simulate_fmu(str(fmus["loop"]), output_interval=DT)
+    expected = cli_run()
+    assert len(run) == 4001
+    assert np.array_equal(run["time"], expected["t_s"])
+    for column in ["v_m_per_s", "i_ma", "p_l_pa", "v_model_m_per_s", "r_m_per_s"]:
+        assert_close(run[column], expected[column], column)
+
+
+def test_a_parameter_start_value_is_the_same_as_set(fmus, cli_run):
+    heavy = simulate_fmu(str(fmus["loop"]), output_interval=DT, start_values={"plant.mass_kg": 60.0})
+    assert_close(heavy["v_m_per_s"], cli_run("plant.mass_kg=60")["v_m_per_s"], "v_m_per_s, M = 60")
+    assert np.max(np.abs(heavy["v_m_per_s"] - cli_run()["v_m_per_s"])) > 1e-6, "the mass changed the run"
+
+
+def test_plant_and_controller_under_a_master_loop_give_amfc_run(fmus, cli_run):
+    plant, p = initialised(fmus["plant"], "plant")
+    amfc_, c = initialised(fmus["controller"], "amfc")
+    n = 4000
+    v, i = [], []
+    for k in range(n + 1):
+        t = k * DT
+        v_meas, a_meas = plant.getReal([p["v_meas_m_per_s"], p["a_meas_m_per_s2"]])
+        amfc_.setReal([c["r_m_per_s"], c["v_m_per_s"], c["a_m_per_s2"]], [0.015, v_meas, a_meas])
+        [u] = amfc_.getReal([c["i_ma"]])
+        plant.setReal([p["i_ma"]], [u])
+        v.append(plant.getReal([p["v_m_per_s"]])[0])
+        i.append(u)
+        if k < n:
+            amfc_.doStep(t, DT)
+            plant.doStep(t, DT)
+    for fmu in (plant, amfc_):
+        fmu.terminate()
+        fmu.freeInstance()
+    expected = cli_run()
+    assert_close(np.array(v), expected["v_m_per_s"], "v_m_per_s")
+    assert_close(np.array(i), expected["i_ma"], "i_ma")
+
+
+def test_a_wrong_guid_is_refused_with_a_reason(fmus):
+    log = Log()
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        slave(fmus["loop"], "wrong", guid="{00000000-0000-0000-0000-000000000000}", log=log)
+    assert any("is not this FMU's" in m for m in log.errors()), log.messages
+
+
+def test_a_wrong_communication_point_is_an_error_and_the_run_goes_on(fmus):
+    log = Log()
+    fmu, vr = initialised(fmus["plant"], "plant", log=log)
+    with pytest.raises(FMICallException) as e:
+        fmu.doStep(1.0, DT)
+    assert e.value.status == 3
+    assert any("is not the instance's time 0 s" in m for m in log.errors()), log.messages
+    with pytest.raises(FMICallException):
+        fmu.doStep(0.0, 3e-5)
+    assert any("is not a whole number of RK4 steps" in m for m in log.errors()), log.messages
+    fmu.setReal([vr["i_ma"]], [15.0])
+    fmu.doStep(0.0, 10 * DT)
+    assert fmu.getReal([vr["v_m_per_s"]])[0] > 0.0
+    fmu.terminate()
+    fmu.freeInstance()
+
+
+def test_a_bad_parameter_is_an_error_at_initialisation_with_the_clis_message(fmus):
+    log = Log()
+    fmu, vr = slave(fmus["loop"], "bad", log=log)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.setReal([vr["plant.mass_kg"]], [-1.0])
+    fmu.enterInitializationMode()
+    with pytest.raises(FMICallException) as e:
+        fmu.exitInitializationMode()
+    assert e.value.status == 3
+    cli = amfc("check", "scenarios/fig4a.toml", "--set", "plant.mass_kg=-1")
+    assert cli.returncode == 2
+    message = cli.stderr.strip().split(": ", 2)[-1]
+    assert message == "plant.mass_kg must be finite and > 0 (got -1)"
+    assert any(m.endswith(message) for m in log.errors()), log.messages
+    fmu.reset()
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    assert fmu.getReal([vr["plant.mass_kg"]]) == [53.4]
+    fmu.freeInstance()
+    with pytest.raises(Exception):
+        simulate_fmu(str(fmus["loop"]), start_values={"plant.mass_kg": -1.0})
+
+
+def test_fmu_states_round_trip_under_fmpy(fmus):
+    fmu, vr = initialised(fmus["loop"], "state")
+    for k in range(100):
+        fmu.doStep(k * DT, DT)
+    state = fmu.getFMUstate()
+    fmu.doStep(100 * DT, 100 * DT)
+    first = fmu.getReal([vr["v_m_per_s"], vr["i_ma"]])
+    fmu.setFMUstate(state)
+    fmu.doStep(100 * DT, 100 * DT)
+    assert fmu.getReal([vr["v_m_per_s"], vr["i_ma"]]) == first
+    fmu.freeFMUstate(state)
+    fmu.freeInstance()
+
+
+def test_export_needs_the_library_and_says_how_to_build_it(tmp_path):
+    target = tmp_path / "x.fmu"
+    done = amfc("fmu", "scenarios/fig4a.toml", "--part", "loop", "--library", str(tmp_path / "none.so"), "--out", str(target))
+    assert done.returncode == 2
+    assert "--library" in done.stderr
+    assert not target.exists() and list(tmp_path.iterdir()) == []
+    done = amfc("fmu", "scenarios/fig4a.toml", "--part", "plant", "--controller", "pid", "--out", str(target))
+    assert done.returncode == 2 and "holds no controller" in done.stderr
+    done = amfc("fmu", "scenarios/fig4a.toml", "--part", "loop", "--set", "plant.mass_kg=-1", "--out", str(target))
+    assert done.returncode == 2 and "plant.mass_kg must be finite and > 0 (got -1)" in done.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_examples_of_docs_fmi_md_run(fmus, tmp_path):
+    page = (ROOT / "docs" / "fmi.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", page, re.S)
+    runnable = [b for b in blocks if "OMSimulator" not in b]
+    assert len(runnable) == 2
+    for part, path in fmus.items():
+        (tmp_path / path.name).write_bytes(path.read_bytes())
+    for code in runnable:
+        done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr
+        assert "v(0.2 s) = 0.01" in done.stdout, done.stdout
