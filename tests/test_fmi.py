@@ -254,7 +254,8 @@ def test_a_bad_parameter_is_an_error_at_initialisation_with_the_clis_message(fmu
     fmu.exitInitializationMode()
     assert fmu.getReal([vr["plant.mass_kg"]]) == [53.4]
     fmu.freeInstance()
-    with pytest.raises(Exception):
+    # FMPy raises its own exception type for an error status; the message names the call.
+    with pytest.raises(Exception, match="fmi2ExitInitializationMode"):  # noqa: B017
         simulate_fmu(str(fmus["loop"]), start_values={"plant.mass_kg": -1.0})
 
 
@@ -290,7 +291,7 @@ def test_the_examples_of_docs_fmi_md_run(fmus, tmp_path):
     blocks = re.findall(r"```python\n(.*?)```", page, re.S)
     runnable = [b for b in blocks if "OMSimulator" not in b]
     assert len(runnable) == 2
-    for part, path in fmus.items():
+    for path in fmus.values():
         (tmp_path / path.name).write_bytes(path.read_bytes())
     for code in runnable:
         done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300)

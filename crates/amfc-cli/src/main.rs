@@ -5,14 +5,14 @@
 //!
 //! | command | what |
 //! |---|---|
-//! | `amfc run` | [`cmd::run`]: simulate every controller of a scenario, print metrics, write files |
-//! | `amfc design` | [`cmd::design`]: the AMFC design report (eqns 26-43, 29) |
-//! | `amfc check` | [`cmd::check`]: validate a scenario only |
-//! | `amfc tune` | [`cmd::tune`]: ISE-tune the PID by Rosenbrock's method |
-//! | `amfc reproduce` | [`cmd::reproduce`]: regenerate the paper reproduction report |
-//! | `amfc sweep` | [`cmd::sweep`]: grid and Monte Carlo sweeps in parallel |
-//! | `amfc realtime` | [`cmd::realtime`]: a discrete controller on the wall clock, its timing measured |
-//! | `amfc fmu` | [`cmd::fmu`]: an FMI 2.0 co-simulation FMU of the plant, a controller or the loop |
+//! | `amfc run` | `cmd/run.rs`: simulate every controller of a scenario, print metrics, write files |
+//! | `amfc design` | `cmd/design.rs`: the AMFC design report (eqns 26-43, 29) |
+//! | `amfc check` | `cmd/check.rs`: validate a scenario only |
+//! | `amfc tune` | `cmd/tune.rs`: ISE-tune the PID by Rosenbrock's method |
+//! | `amfc reproduce` | `cmd/reproduce.rs`: regenerate the paper reproduction report |
+//! | `amfc sweep` | `cmd/sweep.rs`: grid and Monte Carlo sweeps in parallel |
+//! | `amfc realtime` | `cmd/realtime.rs`: a discrete controller on the wall clock, its timing measured |
+//! | `amfc fmu` | `cmd/fmu.rs`: an FMI 2.0 co-simulation FMU of the plant, a controller or the loop |
 //!
 //! Exit codes: 0 success; 2 bad input (a missing, unreadable or invalid scenario, a bad `--set`,
 //! an output directory that cannot be created or written); 1 a run that fails while running; 130

@@ -23,11 +23,11 @@ use crate::rk4::rk4_step;
 /// A Hurwitz second-order reference model in companion form (first row of A_m is [0, 1]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReferenceModel<T = f64> {
-    /// A_m[1][0] (1/s^2), -w_m^2 for the second-order model.
+    /// `A_m[1][0]` (1/s^2), -w_m^2 for the second-order model.
     pub a21: T,
-    /// A_m[1][1] (1/s), -2 z_m w_m for the second-order model.
+    /// `A_m[1][1]` (1/s), -2 z_m w_m for the second-order model.
     pub a22: T,
-    /// B_m[1] (1/s^2), w_m^2 for unit DC gain.
+    /// `B_m[1]` (1/s^2), w_m^2 for unit DC gain.
     pub b2: T,
 }
 

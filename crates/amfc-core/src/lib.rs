@@ -19,13 +19,20 @@
 //! |---|---|
 //! | [`plant`] | the [`plant::Plant`] seam; the servo: ServoParams, LoadLaw, the nonlinear right-hand side (eqns 1-4, 45) |
 //! | [`linearize`] | operating point, K_q, K_c, K_e, D, w_p, z_p, A_p, B_p (eqns 5-7) |
-//! | [`model`] | the reference model (eqn 12) |
+//! | [`model`] | the reference model (eqn 12): matrices for the design, dynamics from amfc-control |
+//! | [`reference`](mod@reference) | the command r(t): step, ramp, sine |
 //! | [`lyap`] | `lyap(A, Q)`: A X + X Aᵀ + Q = 0 |
-//! | [`design`] | the AMFC design report (eqns 26-43, 29) |
+//! | [`design`] | the AMFC design report (eqns 26-43, 29), its one serialisation and its text |
 //! | [`control`] | AMFC, HGMFC, PID, open loop (re-exported from [`amfc_control`]) |
-//! | [`rk4`], [`sim`] | RK4 and the closed-loop simulation, continuous or sampled |
+//! | [`rk4`], [`sim`] | RK4 and the closed-loop simulation, continuous or sampled; [`sim::PlantStepper`] |
 //! | [`observe`], [`metrics`] | recording and scoring |
-//! | [`scenario`] | scenario files: parsing, overrides, validation, running |
+//! | [`scenario`] | scenario files: the serde mirror, validation, overrides, the closed [`scenario::Scenario`] |
+//! | [`sweep`] | grid and Monte Carlo sweeps, their table and heat-map marginal |
+//! | [`optimize`], [`tune`] | Rosenbrock and Nelder-Mead; the PID's ISE tuning |
+//! | [`files`] | reading input files, capped and regular only |
+//! | [`format`](mod@format) | numbers as text: one formatter for messages, reports and tables |
+//! | [`testing`] | reference problems with analytic solutions, for tests and benches |
+//! | `fuzzing` | the fuzz target's body (hidden), replayed by the test suite |
 #![warn(missing_docs)]
 #![deny(clippy::float_cmp)]
 // `!(x > 0.0)` is deliberate throughout: it rejects NaN as well as the out-of-range values.

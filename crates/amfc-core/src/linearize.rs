@@ -42,9 +42,9 @@ pub struct Linearization {
     pub d: f64,
     /// Hydraulic natural frequency in the paper's form, sqrt(4 beta A^2 / (V_t M)) (rad/s).
     pub w_p_rad_per_s: f64,
-    /// Natural frequency of the exact A_p, sqrt(-A_p[1,0]) (rad/s).
+    /// Natural frequency of the exact A_p, sqrt(-A_p\[1,0\]) (rad/s).
     pub w_p_exact_rad_per_s: f64,
-    /// Damping ratio z_p = -A_p[1,1] / (2 w_p), with the paper's w_p (dimensionless).
+    /// Damping ratio z_p = -A_p\[1,1\] / (2 w_p), with the paper's w_p (dimensionless).
     pub z_p: f64,
     /// Exact A_p for x_p = [v, dv/dt] (rows in 1/s and 1/s^2).
     pub a_p: Matrix2<f64>,
@@ -159,7 +159,6 @@ mod tests {
     fn check_against_finite_differences(s: &Servo, v_star: f64) {
         let lin = linearize(s, v_star).unwrap();
         let op = lin.point;
-        let p = s.params;
         // Steady state: the derivatives vanish.
         let (dv, dp) = s.derivatives(
             0.0,
@@ -205,7 +204,6 @@ mod tests {
         assert_relative_eq!(lin.a_p[(1, 1)], a22, max_relative = 1e-5, epsilon = 1e-9);
         assert_relative_eq!(lin.b_p[1], b2, max_relative = 1e-6);
         assert_relative_eq!(lin.a_p[(0, 1)], 1.0);
-        let _ = p;
     }
 
     #[test]

@@ -68,12 +68,12 @@ impl ReferenceModel {
         self.b_m
     }
 
-    /// K_a = -A_m[1,0] = w_m^2 (1/s^2).
+    /// K_a = -A_m\[1,0\] = w_m^2 (1/s^2).
     pub fn k_a(&self) -> f64 {
         -self.a_m[(1, 0)]
     }
 
-    /// K_b = -A_m[1,1] = 2 z_m w_m (1/s).
+    /// K_b = -A_m\[1,1\] = 2 z_m w_m (1/s).
     pub fn k_b(&self) -> f64 {
         -self.a_m[(1, 1)]
     }

@@ -342,15 +342,19 @@ pub unsafe extern "C" fn fmi2GetInteger(
     nvr: usize,
     value: *mut Fmi2Integer,
 ) -> Fmi2Status {
-    no_variables(
-        c,
-        "fmi2GetInteger",
-        "Integer",
-        vr,
-        nvr,
-        value.is_null(),
-        false,
-    )
+    // SAFETY: the FMI master passes `vr` valid for `nvr` reads, or null, as fmi2Functions.h
+    // requires; `no_variables` reads it only then.
+    unsafe {
+        no_variables(
+            c,
+            "fmi2GetInteger",
+            "Integer",
+            vr,
+            nvr,
+            value.is_null(),
+            false,
+        )
+    }
 }
 
 /// `fmi2GetBoolean`: the FMU has no Boolean variables.
@@ -361,15 +365,19 @@ pub unsafe extern "C" fn fmi2GetBoolean(
     nvr: usize,
     value: *mut Fmi2Boolean,
 ) -> Fmi2Status {
-    no_variables(
-        c,
-        "fmi2GetBoolean",
-        "Boolean",
-        vr,
-        nvr,
-        value.is_null(),
-        false,
-    )
+    // SAFETY: the FMI master passes `vr` valid for `nvr` reads, or null, as fmi2Functions.h
+    // requires; `no_variables` reads it only then.
+    unsafe {
+        no_variables(
+            c,
+            "fmi2GetBoolean",
+            "Boolean",
+            vr,
+            nvr,
+            value.is_null(),
+            false,
+        )
+    }
 }
 
 /// `fmi2GetString`: the FMU has no String variables.
@@ -380,15 +388,19 @@ pub unsafe extern "C" fn fmi2GetString(
     nvr: usize,
     value: *mut Fmi2String,
 ) -> Fmi2Status {
-    no_variables(
-        c,
-        "fmi2GetString",
-        "String",
-        vr,
-        nvr,
-        value.is_null(),
-        false,
-    )
+    // SAFETY: the FMI master passes `vr` valid for `nvr` reads, or null, as fmi2Functions.h
+    // requires; `no_variables` reads it only then.
+    unsafe {
+        no_variables(
+            c,
+            "fmi2GetString",
+            "String",
+            vr,
+            nvr,
+            value.is_null(),
+            false,
+        )
+    }
 }
 
 /// `fmi2SetReal`.
@@ -418,15 +430,19 @@ pub unsafe extern "C" fn fmi2SetInteger(
     nvr: usize,
     value: *const Fmi2Integer,
 ) -> Fmi2Status {
-    no_variables(
-        c,
-        "fmi2SetInteger",
-        "Integer",
-        vr,
-        nvr,
-        value.is_null(),
-        true,
-    )
+    // SAFETY: the FMI master passes `vr` valid for `nvr` reads, or null, as fmi2Functions.h
+    // requires; `no_variables` reads it only then.
+    unsafe {
+        no_variables(
+            c,
+            "fmi2SetInteger",
+            "Integer",
+            vr,
+            nvr,
+            value.is_null(),
+            true,
+        )
+    }
 }
 
 /// `fmi2SetBoolean`: the FMU has no Boolean variables.
@@ -437,15 +453,19 @@ pub unsafe extern "C" fn fmi2SetBoolean(
     nvr: usize,
     value: *const Fmi2Boolean,
 ) -> Fmi2Status {
-    no_variables(
-        c,
-        "fmi2SetBoolean",
-        "Boolean",
-        vr,
-        nvr,
-        value.is_null(),
-        true,
-    )
+    // SAFETY: the FMI master passes `vr` valid for `nvr` reads, or null, as fmi2Functions.h
+    // requires; `no_variables` reads it only then.
+    unsafe {
+        no_variables(
+            c,
+            "fmi2SetBoolean",
+            "Boolean",
+            vr,
+            nvr,
+            value.is_null(),
+            true,
+        )
+    }
 }
 
 /// `fmi2SetString`: the FMU has no String variables.
@@ -456,7 +476,9 @@ pub unsafe extern "C" fn fmi2SetString(
     nvr: usize,
     value: *const Fmi2String,
 ) -> Fmi2Status {
-    no_variables(c, "fmi2SetString", "String", vr, nvr, value.is_null(), true)
+    // SAFETY: the FMI master passes `vr` valid for `nvr` reads, or null, as fmi2Functions.h
+    // requires; `no_variables` reads it only then.
+    unsafe { no_variables(c, "fmi2SetString", "String", vr, nvr, value.is_null(), true) }
 }
 
 /// A get or set of a type without variables: OK for none, an error for any value reference.

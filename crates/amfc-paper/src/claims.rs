@@ -446,7 +446,7 @@ pub fn claims(r: &Reproduction) -> Vec<Claim> {
 
     // Conclusions.
     let amfc_runs: Vec<_> = r.figures.iter().map(|f| f.amfc.metrics).collect();
-    let fold = |f: &dyn Fn(&super::MetricsRecord) -> Option<f64>, max: bool| {
+    let fold = |f: &dyn Fn(&amfc_core::metrics::Metrics) -> Option<f64>, max: bool| {
         amfc_runs
             .iter()
             .filter_map(f)

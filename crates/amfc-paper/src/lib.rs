@@ -2,7 +2,7 @@
 //! computed from the paper's four scenarios by [`reproduce`] into a [`Reproduction`].
 //!
 //! The parts, each with its own function so that a caller can compute one alone:
-//! - [`figures`]: Fig. 4(a)-(c) and Fig. 5, the model, the AMFC and the PID on each
+//! - [`figures()`](fn@figures): Fig. 4(a)-(c) and Fig. 5, the model, the AMFC and the PID on each
 //!   ([`FigureRecord`]: the metrics of docs/model.md §6 and the extras of [`RunExtras`]);
 //! - [`design_study`]: the design report of eqns 26-43 for the P in use, for the printed P and
 //!   for the P of eqn 41, and a scan over q22 for a positive definite Qtilde;
@@ -43,7 +43,7 @@ pub use family::{pid_family, FamilyGrid, FamilyMember, PidFamily};
 pub use keys::{ChoiceKey, ClaimId, EvidenceKey};
 pub use record::{
     matrix_rows, max_abs_difference, oscillation_hz, record_run, record_run_with_samples,
-    DesignRecord, MetricsRecord, QtildeRecord, RunExtras, RunRecord,
+    DesignRecord, QtildeRecord, RunExtras, RunRecord,
 };
 pub use studies::{
     accuracy_check, choices, design_study, eqn41_variant, figures, predicted_ss_error_pct,

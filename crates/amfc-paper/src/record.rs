@@ -11,10 +11,6 @@ use amfc_core::observe::{MemoryRecorder, Sample};
 use amfc_core::scenario::{ControllerKind, Scenario};
 use amfc_core::Result;
 
-/// The metrics of docs/model.md §9 as the report keeps them: [`Metrics`] itself, which
-/// serialises with the names of [`Metrics::NAMES`].
-pub type MetricsRecord = Metrics;
-
 /// Numbers of a run beyond the metrics, which the paper's claims are about. Windows are by
 /// sample index, as in docs/model.md §9 (the last 50 ms are k >= N - round(0.050/dt)).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -170,7 +166,7 @@ pub struct RunRecord {
     /// The controller's name (`model`, `amfc`, `hgmfc`, `pid`).
     pub controller: String,
     /// The metrics of docs/model.md §9.
-    pub metrics: MetricsRecord,
+    pub metrics: Metrics,
     /// The numbers the claims need.
     pub extras: RunExtras,
 }

@@ -7,9 +7,11 @@ use std::fmt::Write as _;
 
 use amfc_core::format::fixed;
 
+use amfc_core::metrics::Metrics;
+
 use crate::{
-    matrix_rows, Choice, DesignRecord, Evidence, FigureRecord, MetricsRecord, Reproduction,
-    RunRecord, TuneRecord, Verdict,
+    matrix_rows, Choice, DesignRecord, Evidence, FigureRecord, Reproduction, RunRecord, TuneRecord,
+    Verdict,
 };
 
 /// What the report needs besides the numbers: the design reports (title, text) and the figures
@@ -83,7 +85,7 @@ pub fn load_text(f: &FigureRecord) -> String {
     }
 }
 
-fn metrics_cells(m: &MetricsRecord) -> String {
+fn metrics_cells(m: &Metrics) -> String {
     format!(
         "{} | {} | {} | {} | {} | {} | {} | {}",
         fixed(m.final_velocity_m_per_s, 7),

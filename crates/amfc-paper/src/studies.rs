@@ -566,7 +566,7 @@ fn run_choice(
         }
     }
     Ok(Choice {
-        key: spec.key.into(),
+        key: spec.key,
         setting: spec.setting.into(),
         default: spec.default.into(),
         alternative: spec.alternative.into(),

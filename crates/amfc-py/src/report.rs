@@ -279,7 +279,7 @@ fn numpyify<'py>(py: Python<'py>, obj: Bound<'py, PyAny>) -> PyResult<Bound<'py,
 /// >>> d = amfc.design(amfc.Scenario.from_toml("scenarios/fig4a.toml"))
 /// >>> round(d["w_p_rad_per_s"], 2), round(d["q22_bound"], 4), round(d["fast_loop_gain"], 2)
 /// (182.11, 1.2988, 0.28)
-/// >>> d["qtilde_positive_definite"], d["ultimate_bound"]["exists"]
+/// >>> d["qtilde_positive_definite"], d["ultimate_bound"].get("exists")
 /// (False, False)
 #[pyfunction]
 pub fn design<'py>(

@@ -54,7 +54,7 @@ class Cli:
     @staticmethod
     def error(result: subprocess.CompletedProcess) -> str:
         """The message of the CLI's one `error: <message>` line on stderr."""
-        lines = [l for l in result.stderr.splitlines() if l.startswith("error: ")]
+        lines = [line for line in result.stderr.splitlines() if line.startswith("error: ")]
         assert len(lines) == 1, f"expected one error line, got stderr:\n{result.stderr}"
         return lines[0][len("error: "):]
 

@@ -72,8 +72,8 @@ def test_version_and_stubs_are_installed():
 
 
 def test_stubs_match_the_module():
-    if importlib.util.find_spec("mypy") is None:
-        pytest.skip("mypy is not installed (pip install mypy to check the stubs with stubtest)")
+    # Never skipped: scripts/test.sh installs mypy, and a missing stubtest is a failure.
+    assert importlib.util.find_spec("mypy") is not None, "pip install mypy: stubtest checks the stubs"
     result = subprocess.run(
         [sys.executable, "-m", "mypy.stubtest", "amfc._amfc"],
         cwd=ROOT / "target" if (ROOT / "target").is_dir() else None,

@@ -62,7 +62,7 @@ CASES = [
      lambda s, d: s.with_overrides({"simulation.record_every": 2**70}),
      amfc.ScenarioError, r"fig4a\.toml: simulation\.record_every: integer 1180591620717411303424 does not fit in 64 bits$"),
     ("override_contains_itself", amfc.Scenario.with_overrides,
-     lambda s, d: s.with_overrides({"controllers": (lambda l: l.append(l) or l)([])}),
+     lambda s, d: s.with_overrides({"controllers": (lambda x: x.append(x) or x)([])}),
      amfc.ScenarioError, r"fig4a\.toml: controllers: lists and dicts nest more than 64 levels deep"),
     # Runs.
     ("simulate_unknown_controller", amfc.simulate, lambda s, d: amfc.simulate(s, "lqr"),

@@ -269,7 +269,7 @@ def test_fig4a_amfc_warns_of_the_design_like_the_cli(fig4a, cli):
     assert _design_warnings(fig4a, "hgmfc") == messages
     result = cli.run("run", str(FIG4A))
     assert result.returncode == 0, result.stderr
-    printed = [l for l in result.stderr.splitlines() if l.startswith("warning: amfc design: ")]
+    printed = [line for line in result.stderr.splitlines() if line.startswith("warning: amfc design: ")]
     assert printed == [f"warning: amfc design: {m} (see `amfc design`)" for m in messages]
 
 

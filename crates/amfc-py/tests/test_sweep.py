@@ -3,7 +3,6 @@ pickling, Dask, errors and Ctrl-C."""
 
 import csv
 import math
-import os
 import pickle
 import signal
 import subprocess

@@ -56,6 +56,8 @@ pub struct SweepArgs {
     pub out: Option<PathBuf>,
     /// Also draw an SVG heat map of one metric over two grid axes [default file: the --out file
     /// with .svg, else <sweep file stem>.svg].
+    // The help text's `<...>` reads as an HTML tag to rustdoc; it is meant as written.
+    #[allow(rustdoc::invalid_html_tags)]
     #[arg(long, value_name = "FILE.svg", num_args = 0..=1)]
     pub plot: Option<Option<PathBuf>>,
     /// The heat map's x axis: a grid key [default: the first].

@@ -1,5 +1,5 @@
 //! The `amfc realtime` figure, `<scenario>-realtime-lateness.svg`: the wake-up lateness of every
-//! period over the run's time, drawn with [`super::figure::render`].
+//! period over the run's time, drawn with [`amfc_plot::panels::render`].
 //!
 //! [`LatenessRecorder`] keeps, per bucket of consecutive periods, the smallest and the largest
 //! lateness (about [`MAX_BUCKETS`] buckets per run, allocated before the loop starts, so

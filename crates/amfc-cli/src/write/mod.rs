@@ -1,4 +1,4 @@
-//! Writers at the edge: [`csv::CsvWriter`], [`mcap::McapWriter`] and the plot of [`svg`], all
+//! Writers at the edge: [`csv::CsvWriter`], [`mcap::McapWriter`] and the plot of [`amfc_plot::run_figure`], all
 //! [`Observer`]s that stream a run while it is simulated; the output-size bound of [`budget`].
 //!
 //! Every output goes to a temporary file in the output directory ([`OutDir::temp_file`]) and is

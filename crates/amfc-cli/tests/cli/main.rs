@@ -9,6 +9,7 @@ mod files;
 mod fmu;
 mod paper;
 mod realtime;
+mod snap;
 mod snapshots;
 mod sweep;
 mod tune;

@@ -214,7 +214,7 @@ fn realtime_two_seconds_of_amfc_run_40000_periods() {
 
 #[test]
 fn realtime_help() {
-    insta_cmd::assert_cmd_snapshot!("realtime_help", crate::amfc().args(["realtime", "--help"]));
+    crate::snap::snapshot!("realtime_help", crate::amfc().args(["realtime", "--help"]));
 }
 
 #[test]

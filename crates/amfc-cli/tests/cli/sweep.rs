@@ -8,6 +8,7 @@ use amfc_core::metrics::Metrics;
 use amfc_core::observe::NoObserver;
 use amfc_core::scenario::{ControllerKind, Override, Scenario};
 
+use crate::snap::snapshot;
 use crate::{amfc, arg, files_in, repo, run, run_cmd};
 
 /// A temporary directory holding `sweep.toml` (with `text`) and a copy of fig4a.toml beside it,
@@ -654,54 +655,54 @@ fn help_names_every_option() {
 
 #[test]
 fn snapshot_help() {
-    insta_cmd::assert_cmd_snapshot!("sweep_help", amfc().args(["sweep", "--help"]));
+    snapshot!("sweep_help", amfc().args(["sweep", "--help"]));
 }
 
 #[test]
 fn snapshot_plot_without_two_axes() {
-    insta_cmd::assert_cmd_snapshot!(
+    snapshot!(
         "sweep_error_plot_without_two_axes",
-        amfc().args(["sweep", "scenarios/sweep_monte_carlo.toml", "--plot"])
+        amfc().args(["sweep", "scenarios/sweep_monte_carlo.toml", "--plot"]),
     );
 }
 
 #[test]
 fn snapshot_plot_unknown_axis() {
-    insta_cmd::assert_cmd_snapshot!(
+    snapshot!(
         "sweep_error_plot_unknown_axis",
         amfc().args([
             "sweep",
             "scenarios/sweep_load_theta.toml",
             "--plot",
             "--y",
-            "load.coef"
-        ])
+            "load.coef",
+        ]),
     );
 }
 
 #[test]
 fn snapshot_unknown_metric() {
-    insta_cmd::assert_cmd_snapshot!(
+    snapshot!(
         "sweep_error_unknown_metric",
         amfc().args([
             "sweep",
             "scenarios/sweep_load_theta.toml",
             "--plot",
             "--metric",
-            "ss_error"
-        ])
+            "ss_error",
+        ]),
     );
 }
 
 #[test]
 fn snapshot_unknown_key_in_a_bundled_sweep() {
-    insta_cmd::assert_cmd_snapshot!(
+    snapshot!(
         "sweep_error_bad_set",
         amfc().args([
             "sweep",
             "scenarios/sweep_load_theta.toml",
             "--set",
-            "plant.mas_kg=3"
-        ])
+            "plant.mas_kg=3",
+        ]),
     );
 }

@@ -5,36 +5,17 @@
 //! amfc-core's own tests). The full `amfc reproduce` takes minutes in a debug build; it is run,
 //! from the release binary, by `tests/test_reproduction.py`.
 
-use insta_cmd::assert_cmd_snapshot;
 use serde_json::Value;
 
-use crate::snapshots::cut_digits;
-use crate::{amfc, arg, files_in, run, run_cmd};
+use crate::snap::{cut_digits, snapshot, snapshot_cut};
+use crate::{amfc, arg, files_in, run};
 
-/// Snapshots a command's exit code, stdout and stderr, numbers cut to 6 digits and each
-/// `(from, to)` replaced.
-fn snapshot(name: &str, args: &[&str], replace: &[(&str, &str)]) {
-    let mut cmd = amfc();
-    cmd.args(args);
-    let out = run_cmd(&mut cmd);
-    let clean = |s: &str| {
-        let mut s = s.to_string();
-        for (from, to) in replace {
-            s = s.replace(from, to);
-        }
-        cut_digits(&s, 6)
+/// Snapshots `amfc <args>` with numbers cut to 6 significant digits (temporary paths are
+/// `[TMP]` by the snapshot filters).
+macro_rules! snapshot_args {
+    ($name:expr, $args:expr $(,)?) => {
+        snapshot_cut!($name, amfc().args($args), 6)
     };
-    let text = format!(
-        "success: {}\nexit_code: {}\n----- stdout -----\n{}\n----- stderr -----\n{}",
-        out.code == 0,
-        out.code,
-        clean(&out.stdout),
-        clean(&out.stderr)
-    );
-    let mut settings = insta::Settings::clone_current();
-    settings.set_omit_expression(true);
-    settings.set_description(clean(&format!("amfc {}", args.join(" "))));
-    settings.bind(|| insta::assert_snapshot!(name, text));
 }
 
 #[test]
@@ -98,7 +79,7 @@ fn tune_fig4a_reaches_the_paper_ise_and_its_block_runs() {
 
 #[test]
 fn tune_short_fig4a() {
-    snapshot(
+    snapshot_args!(
         "tune_short_fig4a",
         &[
             "tune",
@@ -106,13 +87,12 @@ fn tune_short_fig4a() {
             "--set",
             "simulation.duration_s=0.05",
         ],
-        &[],
     );
 }
 
 #[test]
 fn tune_short_fig4a_nelder_mead_json() {
-    snapshot(
+    snapshot_args!(
         "tune_short_fig4a_nelder_mead_json",
         &[
             "tune",
@@ -123,39 +103,38 @@ fn tune_short_fig4a_nelder_mead_json() {
             "nelder-mead",
             "--json",
         ],
-        &[],
     );
 }
 
 #[test]
 fn tune_help() {
-    assert_cmd_snapshot!("tune_help", amfc().args(["tune", "--help"]));
+    snapshot!("tune_help", amfc().args(["tune", "--help"]));
 }
 
 #[test]
 fn tune_error_bad_scenario() {
-    assert_cmd_snapshot!(
+    snapshot!(
         "tune_error_bad_scenario",
         amfc().args([
             "tune",
             "scenarios/fig4a.toml",
             "--set",
-            "plant.current_limit_ma=-1"
-        ])
+            "plant.current_limit_ma=-1",
+        ]),
     );
 }
 
 #[test]
 fn tune_error_unknown_method() {
-    assert_cmd_snapshot!(
+    snapshot!(
         "tune_error_unknown_method",
-        amfc().args(["tune", "scenarios/fig4a.toml", "--method", "simplex"])
+        amfc().args(["tune", "scenarios/fig4a.toml", "--method", "simplex"]),
     );
 }
 
 #[test]
 fn reproduce_help() {
-    assert_cmd_snapshot!("reproduce_help", amfc().args(["reproduce", "--help"]));
+    snapshot!("reproduce_help", amfc().args(["reproduce", "--help"]));
 }
 
 #[test]
@@ -165,10 +144,9 @@ fn reproduce_error_unwritable_out_dir() {
     std::fs::write(&blocker, "a file").unwrap();
     let dir = blocker.join("out");
     let dir_s = arg(&dir).to_string();
-    snapshot(
+    snapshot_args!(
         "reproduce_error_unwritable_out_dir",
         &["reproduce", "--out-dir", &dir_s],
-        &[(arg(tmp.path()), "[TMP]")],
     );
     assert_eq!(files_in(tmp.path()), vec!["blocker".to_string()]);
 }

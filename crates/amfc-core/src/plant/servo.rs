@@ -18,7 +18,7 @@ use crate::error::{check_non_negative, check_positive, Result};
 
 /// Physical parameters of the servo (docs/model.md §2, Table 1 of the paper). SI units, current in mA.
 ///
-/// Build with [`ServoParams::new`] (validates) or take [`ServoParams::paper`].
+/// Build one and check it with [`ServoParams::validate`], or take [`ServoParams::paper`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ServoParams {
     /// Piston area A (m^2); paper 1.52e-3. Typical 1e-4 .. 1e-1.

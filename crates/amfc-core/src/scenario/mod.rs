@@ -1,4 +1,4 @@
-//! Scenario files: [`ScenarioFile`] ([`file`]) is the serde mirror of the TOML (unknown keys rejected), and
+//! Scenario files: [`ScenarioFile`] is the serde mirror of the TOML (unknown keys rejected), and
 //! [`Scenario`] the validated, typed value the simulation runs. Dotted-path overrides
 //! (`plant.mass_kg=60`) are applied to the TOML table before validation, so they are type-checked
 //! and validated like the file itself.
@@ -10,9 +10,9 @@
 //!
 //! | module | what |
 //! |---|---|
-//! | [`file`] | [`ScenarioFile`]: the serde mirror of the TOML, every key with its default |
-//! | [`validate`] | the one validation, [`ScenarioFile`] -> [`Scenario`] |
-//! | [`overrides`] | [`Override`] (`plant.mass_kg=60`), TOML parsing with line and column, [`describe_error`] |
+//! | `file.rs` | [`ScenarioFile`]: the serde mirror of the TOML, every key with its default |
+//! | `validate.rs` | the one validation, [`ScenarioFile`] -> [`Scenario`] |
+//! | `overrides.rs` | [`Override`] (`plant.mass_kg=60`), TOML parsing with line and column, [`describe_error`] |
 //! | this module | [`Scenario`]: getters, setters, the controllers it builds and its runs |
 
 mod file;
