@@ -6,7 +6,8 @@
 //!
 //! The road from a scenario to numbers is straight:
 //! TOML -> [`scenario::Scenario`] (validated) -> [`plant::ServoPlant`], [`model::ReferenceModel`],
-//! [`design::AmfcDesign`], [`control`] -> [`sim::Simulation`] -> [`observe::Observer`]s
+//! [`design::AmfcDesign`], [`control`] -> [`sim::Simulation`] (with [`sensor::Sensors`] in a
+//! real loop) -> [`observe::Observer`]s
 //! ([`metrics::MetricsObserver`], [`observe::MemoryRecorder`], writers at the edge).
 //!
 //! The controllers themselves (the reference model, the AMFC, HGMFC and PID laws) live in the
@@ -17,7 +18,8 @@
 //!
 //! | module | what |
 //! |---|---|
-//! | [`plant`] | the [`plant::Plant`] seam; the servo: ServoParams, LoadLaw, the nonlinear right-hand side (eqns 1-4, 45) |
+//! | [`plant`] | the [`plant::Plant`] seam; the servo: ServoParams, LoadLaw, the nonlinear right-hand side (eqns 1-4, 45); the valve's spool dynamics |
+//! | [`sensor`] | the sampled loop's sensors: delay, noise, quantisation, a differentiated acceleration |
 //! | [`linearize`] | operating point, K_q, K_c, K_e, D, w_p, z_p, A_p, B_p (eqns 5-7) |
 //! | [`model`] | the reference model (eqn 12): matrices for the design, dynamics from amfc-control |
 //! | [`reference`](mod@reference) | the command r(t): step, ramp, sine |
@@ -55,6 +57,7 @@ pub mod plant;
 pub mod reference;
 pub mod rk4;
 pub mod scenario;
+pub mod sensor;
 pub mod sim;
 pub mod sweep;
 pub mod testing;

@@ -1,8 +1,9 @@
 //! Recording: the [`Observer`] trait that the simulation drives, a decimating wrapper [`Every`],
 //! and the in-memory [`MemoryRecorder`]. Writers to files live at the edge (the CLI).
 //!
-//! One [`Sample`] per time step; its field names are the CSV columns ([`Sample::COLUMNS`]), so
-//! one name serves CSV, MCAP and Python.
+//! One [`Sample`] per time step; its field names are the CSV columns ([`Sample::COLUMNS`], and
+//! in a real loop also [`Sample::SENSOR_COLUMNS`]: [`Sample::columns`]), so one name serves CSV,
+//! MCAP and Python.
 
 use crate::error::{Error, Result};
 
@@ -27,6 +28,15 @@ pub struct Sample {
     pub f_load_n: f64,
     /// Reference-model acceleration dv_m/dt (m/s^2).
     pub a_model_m_per_s2: f64,
+    /// The velocity the controller read at its last sample, v_meas (m/s): delayed, noisy and
+    /// quantised in a real loop (docs/model.md §11); v itself in the ideal loop.
+    pub v_meas_m_per_s: f64,
+    /// The acceleration the controller read at its last sample, a_meas (m/s^2): delayed, or
+    /// differentiated from v_meas, in a real loop; dv/dt itself in the ideal loop.
+    pub a_meas_m_per_s2: f64,
+    /// The valve spool's current-equivalent position i_s (mA) at this sample; the current i
+    /// itself for an ideal valve (0 in the model's own run).
+    pub i_spool_ma: f64,
 }
 
 impl Sample {
@@ -42,6 +52,56 @@ impl Sample {
         "f_load_n",
         "a_model_m_per_s2",
     ];
+
+    /// The three columns a real loop's CSV and MCAP add after [`Sample::COLUMNS`].
+    pub const SENSOR_COLUMNS: [&'static str; 3] =
+        ["v_meas_m_per_s", "a_meas_m_per_s2", "i_spool_ma"];
+
+    /// Every column: [`Sample::COLUMNS`] then [`Sample::SENSOR_COLUMNS`].
+    pub const ALL_COLUMNS: [&'static str; 12] = [
+        "t_s",
+        "r_m_per_s",
+        "v_model_m_per_s",
+        "v_m_per_s",
+        "a_m_per_s2",
+        "p_l_pa",
+        "i_ma",
+        "f_load_n",
+        "a_model_m_per_s2",
+        "v_meas_m_per_s",
+        "a_meas_m_per_s2",
+        "i_spool_ma",
+    ];
+
+    /// The columns a run writes: [`Sample::COLUMNS`] for the paper's ideal loop (as before the
+    /// real loop existed), [`Sample::ALL_COLUMNS`] for a real loop (`real_loop`: a valve with
+    /// spool dynamics or sensors other than the ideal).
+    pub fn columns(real_loop: bool) -> &'static [&'static str] {
+        if real_loop {
+            &Self::ALL_COLUMNS
+        } else {
+            &Self::COLUMNS
+        }
+    }
+
+    /// The values in [`Sample::ALL_COLUMNS`] order; the first 9 are [`Sample::values`].
+    #[inline]
+    pub fn all_values(&self) -> [f64; 12] {
+        [
+            self.t_s,
+            self.r_m_per_s,
+            self.v_model_m_per_s,
+            self.v_m_per_s,
+            self.a_m_per_s2,
+            self.p_l_pa,
+            self.i_ma,
+            self.f_load_n,
+            self.a_model_m_per_s2,
+            self.v_meas_m_per_s,
+            self.a_meas_m_per_s2,
+            self.i_spool_ma,
+        ]
+    }
 
     /// The values in [`Sample::COLUMNS`] order.
     #[inline]
@@ -195,14 +255,14 @@ impl MemoryRecorder {
         Self::default()
     }
 
-    /// One column by name ([`Sample::COLUMNS`]); None for an unknown name.
+    /// One column by name ([`Sample::ALL_COLUMNS`]); None for an unknown name.
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
-        let i = Sample::COLUMNS.iter().position(|c| *c == name)?;
-        Some(self.samples.iter().map(|s| s.values()[i]).collect())
+        let i = Sample::ALL_COLUMNS.iter().position(|c| *c == name)?;
+        Some(self.samples.iter().map(|s| s.all_values()[i]).collect())
     }
 }
 
-/// Most samples a [`MemoryRecorder`] reserves up front (72 MB); beyond it, it grows as it goes.
+/// Most samples a [`MemoryRecorder`] reserves up front (96 MB); beyond it, it grows as it goes.
 const RESERVE_AT_MOST: usize = 1 << 20;
 
 impl MemoryRecorder {

@@ -10,7 +10,10 @@
 //!   recomputes u inside every stage (a continuous-time controller).
 //! - [`Simulation::run_sampled`]: a discrete controller ([`SampledController`]: any
 //!   [`amfc_control::Controller`], a user's own, a Python object) sampled once per controller
-//!   period with what the sensors read, its output limited to the valve's range and held.
+//!   period with what the sensors read, its output limited to the valve's range and held;
+//!   [`Simulation::run_sensed`] puts a sensor layer ([`Sensors`]: delay, noise, quantisation,
+//!   a differentiated acceleration) between the plant and the controller, the real loop of
+//!   docs/model.md §11.
 //!
 //! The controller period is an integer number of RK4 steps ([`Timing::controller_substeps`]).
 //! The recorded model velocity is the controller's own reference model when it has one, and
@@ -27,6 +30,7 @@ use crate::model::ReferenceModel;
 use crate::observe::{Observer, RunMeta, Sample};
 use crate::plant::{Plant, PlantOutputs};
 use crate::reference::Reference;
+use crate::sensor::Sensors;
 
 pub use crate::plant::stable_dt_s;
 
@@ -330,7 +334,8 @@ impl<P: Plant, C: ContinuousController> Simulation<'_, P, C> {
                 .controller
                 .reference_model_state(&x.1)
                 .unwrap_or(monitor);
-            observer.on_sample(step, &sample(&m, &out, u, x_model))?;
+            let spool = self.plant.valve_spool_ma(&x.0).unwrap_or(u);
+            observer.on_sample(step, &sample(&m, &out, u, x_model, spool))?;
             if step == n {
                 break;
             }
@@ -356,8 +361,23 @@ impl<P: Plant, C: SampledController> Simulation<'_, P, C> {
     ///
     /// A controller error abandons the run with it; a non-finite output is an error naming the
     /// time. Held sampling only (a discrete controller has no per-stage reading). The plant is
-    /// stepped by [`PlantStepper`], as it is on a wall clock and in an FMU.
+    /// stepped by [`PlantStepper`], as it is on a wall clock and in an FMU. The same as
+    /// [`Simulation::run_sensed`] with [`Sensors::ideal`].
     pub fn run_sampled<O: Observer>(&mut self, observer: &mut O) -> Result<FinalState<P::State>> {
+        self.run_sensed(&mut Sensors::ideal(), observer)
+    }
+
+    /// [`Simulation::run_sampled`] with `sensors` between the plant and the controller: at each
+    /// controller instant the true measurement goes through [`Sensors::measure`] (reset to
+    /// k = 0 first), and the controller gets what it returns. The samples keep the true v and
+    /// dv/dt (the metrics are of the true velocity) and record what the controller read
+    /// (`v_meas_m_per_s`, `a_meas_m_per_s2`, held between controller instants) and the valve
+    /// spool (`i_spool_ma`).
+    pub fn run_sensed<O: Observer>(
+        &mut self,
+        sensors: &mut Sensors,
+        observer: &mut O,
+    ) -> Result<FinalState<P::State>> {
         if self.timing.sampling == Sampling::PerStage {
             return Err(Error::Inconsistent {
                 field: "simulation.sampling".into(),
@@ -366,6 +386,7 @@ impl<P: Plant, C: SampledController> Simulation<'_, P, C> {
         }
         let meta = self.meta()?;
         observer.on_start(&meta)?;
+        sensors.reset();
         let n = meta.n_steps;
         let substeps = self.timing.controller_substeps;
         let mut stepper = PlantStepper::new(
@@ -376,15 +397,20 @@ impl<P: Plant, C: SampledController> Simulation<'_, P, C> {
             self.initial_state,
         );
         let mut u = 0.0;
+        let mut read = Measurement::default();
         let mut until_update = 0usize;
         for step in 0..=n {
-            let m = stepper.measurement();
+            let truth = stepper.measurement();
             if until_update == 0 {
-                u = stepper.limit(m.t_s, self.controller.sample(&m)?)?;
+                read = sensors.measure(&truth);
+                u = stepper.limit(truth.t_s, self.controller.sample(&read)?)?;
                 until_update = substeps;
             }
             until_update -= 1;
-            observer.on_sample(step, &stepper.sample(&m, u))?;
+            // This step's t and r, with what the controller read at its last instant.
+            let shown =
+                Measurement::new(truth.t_s, truth.r_m_per_s, read.v_m_per_s, read.a_m_per_s2);
+            observer.on_sample(step, &stepper.sample(&shown, u))?;
             if step == n {
                 break;
             }
@@ -494,10 +520,13 @@ impl<'a, P: Plant> PlantStepper<'a, P> {
         Ok(raw_ma.clamp(-limit, limit))
     }
 
-    /// The sample recorded now, for measurement `m` and the applied current `u_ma`.
+    /// The sample recorded now, for the measurement `m` the controller read (its t and r are
+    /// now's; its v and a are recorded as `v_meas_m_per_s` and `a_meas_m_per_s2`, the plant's
+    /// own as `v_m_per_s` and `a_m_per_s2`) and the applied current `u_ma`.
     #[inline(always)]
     pub fn sample(&self, m: &Measurement, u_ma: f64) -> Sample {
-        sample(m, &self.outputs(), u_ma, self.monitor)
+        let spool = self.plant.valve_spool_ma(&self.x).unwrap_or(u_ma);
+        sample(m, &self.outputs(), u_ma, self.monitor, spool)
     }
 
     /// One RK4 step of dt with the current `u_ma` held; the model steps beside it. A state that
@@ -580,8 +609,10 @@ impl Rhs<[f64; 2]> for ModelRhs<'_> {
     }
 }
 
+/// The sample of measurement `m` (t, r and what the controller read), the plant's outputs
+/// `out`, the current `u`, the model state `x_model` and the spool position `spool_ma`.
 #[inline(always)]
-fn sample(m: &Measurement, out: &PlantOutputs, u: f64, x_model: [f64; 2]) -> Sample {
+fn sample(m: &Measurement, out: &PlantOutputs, u: f64, x_model: [f64; 2], spool_ma: f64) -> Sample {
     Sample {
         t_s: m.t_s,
         r_m_per_s: m.r_m_per_s,
@@ -592,6 +623,9 @@ fn sample(m: &Measurement, out: &PlantOutputs, u: f64, x_model: [f64; 2]) -> Sam
         i_ma: u,
         f_load_n: out.f_load_n,
         a_model_m_per_s2: x_model[1],
+        v_meas_m_per_s: m.v_m_per_s,
+        a_meas_m_per_s2: m.a_m_per_s2,
+        i_spool_ma: spool_ma,
     }
 }
 
@@ -626,6 +660,8 @@ pub fn simulate_model<O: Observer>(
             v_m_per_s: x[0],
             a_m_per_s2: x[1],
             a_model_m_per_s2: x[1],
+            v_meas_m_per_s: x[0],
+            a_meas_m_per_s2: x[1],
             ..Sample::default()
         };
         observer.on_sample(k, &sample)?;

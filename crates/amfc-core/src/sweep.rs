@@ -12,6 +12,7 @@
 //! "plant.supply_pressure_pa" = { logspace = [1e6, 2e7], num = 5 }
 //! [monte_carlo]                         # every grid point gets the same `draws` draws
 //! draws = 1000
+//! draw_seed = "sensor.seed"             # an integer key given a seed of its own per draw
 //! [monte_carlo.vary]
 //! "plant.mass_kg" = { uniform = [42.72, 64.08] }
 //! "plant.bulk_modulus_pa" = { normal = [3.43e8, 3.43e7] }
@@ -19,7 +20,8 @@
 //! ```
 //!
 //! Draws come from SplitMix64 seeded by `seed`, generated in case order before any run, so the
-//! rows are the same for any number of jobs. A case that fails is a row with its error.
+//! rows are the same for any number of jobs. The per-draw seeds of `draw_seed` come from a
+//! stream of their own ([`draw_seeds`]). A case that fails is a row with its error.
 
 mod marginal;
 mod table;
@@ -69,7 +71,12 @@ pub struct SweepFile {
 pub struct MonteCarloFile {
     /// Number of draws (>= 1).
     pub draws: u64,
-    /// Dotted scenario key -> distribution.
+    /// An integer scenario key (`sensor.seed`) that gets a seed of its own for each draw,
+    /// derived from the sweep's `seed` ([`draw_seeds`]); the same at every grid point.
+    #[serde(default)]
+    pub draw_seed: Option<String>,
+    /// Dotted scenario key -> distribution (may be empty when `draw_seed` is given).
+    #[serde(default)]
     pub vary: toml::Table,
 }
 
@@ -194,6 +201,8 @@ pub struct Sweep {
     pub axes: Vec<Axis>,
     /// Monte Carlo parameters and their distributions.
     pub vary: Vec<(String, Distribution)>,
+    /// The integer key that gets a seed of its own per draw (`monte_carlo.draw_seed`).
+    pub draw_seed: Option<String>,
     /// Draws per grid point (1 without Monte Carlo).
     pub draws: usize,
     /// Seed.
@@ -364,8 +373,8 @@ impl Sweep {
                 scale,
             });
         }
-        let (vary, draws) = match &file.monte_carlo {
-            None => (Vec::new(), 1),
+        let (vary, draws, draw_seed) = match &file.monte_carlo {
+            None => (Vec::new(), 1, None),
             Some(mc) => {
                 if mc.draws == 0 {
                     return Err(Error::out_of_range("monte_carlo.draws", ">= 1", 0.0));
@@ -386,12 +395,31 @@ impl Sweep {
                     }
                     vary.push((path.clone(), d));
                 }
-                if vary.is_empty() {
+                if let Some(path) = &mc.draw_seed {
+                    let field = "monte_carlo.draw_seed";
+                    check_key(&base, path, &Value::Integer(0), field)?;
+                    // A float key takes an integer too; a seed goes to an integer key only.
+                    if check_key(&base, path, &Value::Float(0.5), field).is_ok() {
+                        return Err(Error::parse(format!(
+                            "{field}: {path} takes a float; the per-draw seed needs an integer key such as sensor.seed"
+                        )));
+                    }
+                    if axes.iter().any(|a| &a.path == path) || vary.iter().any(|(p, _)| p == path) {
+                        return Err(Error::parse(format!(
+                            "{field}: {path} is also a grid axis or a Monte Carlo parameter"
+                        )));
+                    }
+                }
+                if vary.is_empty() && mc.draw_seed.is_none() {
                     return Err(Error::parse(
-                        "monte_carlo.vary: name at least one parameter",
+                        "monte_carlo.vary: name at least one parameter (or give monte_carlo.draw_seed)",
                     ));
                 }
-                (vary, usize::try_from(mc.draws).unwrap_or(usize::MAX))
+                (
+                    vary,
+                    usize::try_from(mc.draws).unwrap_or(usize::MAX),
+                    mc.draw_seed.clone(),
+                )
             }
         };
         let grid_points = axes
@@ -414,17 +442,20 @@ impl Sweep {
             metrics,
             axes,
             vary,
+            draw_seed,
             draws,
             seed: file.seed,
         })
     }
 
-    /// The swept keys, in column order: grid axes, then Monte Carlo parameters.
+    /// The swept keys, in column order: grid axes, then Monte Carlo parameters, then the
+    /// per-draw seed's key.
     pub fn swept_keys(&self) -> Vec<&str> {
         self.axes
             .iter()
             .map(|a| a.path.as_str())
             .chain(self.vary.iter().map(|(p, _)| p.as_str()))
+            .chain(self.draw_seed.as_deref())
             .collect()
     }
 
@@ -440,6 +471,10 @@ impl Sweep {
         let draws: Vec<Vec<f64>> = (0..self.draws)
             .map(|_| self.vary.iter().map(|(_, d)| d.sample(&mut rng)).collect())
             .collect();
+        let seeds = match &self.draw_seed {
+            Some(_) => draw_seeds(self.seed, self.draws),
+            None => Vec::new(),
+        };
         let grid_points: usize = self.axes.iter().map(|a| a.values.len()).product();
         let mut cases = Vec::with_capacity(grid_points * self.draws);
         for g in 0..grid_points {
@@ -453,13 +488,19 @@ impl Sweep {
                 });
                 rest /= n;
             }
-            for draw in &draws {
+            for (d, draw) in draws.iter().enumerate() {
                 let mut overrides: Vec<Override> =
                     grid_overrides.iter().flatten().cloned().collect();
                 overrides.extend(self.vary.iter().zip(draw).map(|((path, _), x)| Override {
                     path: path.clone(),
                     value: Value::Float(*x),
                 }));
+                if let (Some(path), Some(&seed)) = (&self.draw_seed, seeds.get(d)) {
+                    overrides.push(Override {
+                        path: path.clone(),
+                        value: Value::Integer(seed),
+                    });
+                }
                 cases.push(Case {
                     index: cases.len(),
                     overrides,
@@ -556,6 +597,20 @@ impl Sweep {
     pub fn case_values<'c>(&self, case: &'c Case) -> Vec<&'c Value> {
         case.overrides.iter().map(|o| &o.value).collect()
     }
+}
+
+/// Offset of the per-draw seeds' stream from the draws' own (both SplitMix64): "5EED".
+const DRAW_SEED_STREAM: u64 = 0x5EED;
+
+/// The seeds of `draws` draws for a sweep seeded with `seed`: draw d's is the (d + 1)-th output
+/// of SplitMix64 seeded with `seed + 0x5EED` (wrapping), shifted right by one bit so that it is
+/// a TOML integer (0 ..= 2^63 - 1). A stream of its own, so adding `draw_seed` to a sweep
+/// leaves its other draws as they were.
+pub fn draw_seeds(seed: u64, draws: usize) -> Vec<i64> {
+    let mut rng = SplitMix64::new(seed.wrapping_add(DRAW_SEED_STREAM));
+    (0..draws)
+        .map(|_| i64::try_from(rng.next_u64() >> 1).unwrap_or(i64::MAX))
+        .collect()
 }
 
 fn axis_values(field: &str, spec: &AxisFile) -> Result<Vec<Value>> {
@@ -755,6 +810,89 @@ mod tests {
         }
         assert!((sum / n as f64).abs() < 0.01);
         assert!((sum2 / n as f64 - 1.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn a_grid_over_the_seed_and_per_draw_seeds_give_the_same_rows_with_any_jobs() {
+        let grid = sweep(
+            r#"
+base = "fig4a.toml"
+controllers = ["amfc", "pid"]
+[grid]
+"sensor.velocity_noise_std_m_per_s" = { values = [1e-5] }
+"sensor.seed" = { values = [1, 2, 1] }
+"simulation.duration_s" = { values = [0.01] }
+"#,
+        )
+        .unwrap();
+        let cases = grid.cases();
+        assert_eq!(cases[1].overrides[1].value, Value::Integer(2));
+        let never = AtomicBool::new(false);
+        let one = grid.run(&cases, 1, &never, &|_, _| {}).unwrap();
+        let two = grid.run(&cases, 2, &never, &|_, _| {}).unwrap();
+        assert_eq!(one, two);
+        // Seeds 1 and 2 differ; seed 1 twice is the same run.
+        assert_ne!(one[0].outcome, one[2].outcome);
+        assert_eq!(one[0].outcome, one[4].outcome);
+        assert!(one.iter().all(|r| r.outcome.is_ok()));
+
+        let text = r#"
+base = "fig4a.toml"
+controllers = ["amfc"]
+seed = 5
+[grid]
+"sensor.velocity_noise_std_m_per_s" = { values = [1e-5, 2e-5] }
+"simulation.duration_s" = { values = [0.01] }
+[monte_carlo]
+draws = 3
+draw_seed = "sensor.seed"
+"#;
+        let mc = sweep(text).unwrap();
+        assert_eq!(
+            mc.swept_keys(),
+            [
+                "sensor.velocity_noise_std_m_per_s",
+                "simulation.duration_s",
+                "sensor.seed"
+            ]
+        );
+        let cases = mc.cases();
+        assert_eq!(cases.len(), 6);
+        let seeds: Vec<&Value> = cases.iter().map(|c| &c.overrides[2].value).collect();
+        // Draw d's seed is the same at every grid point, and the draws' seeds differ.
+        assert_eq!(seeds[..3], seeds[3..]);
+        assert!(seeds[0] != seeds[1] && seeds[1] != seeds[2]);
+        let expect = draw_seeds(5, 3);
+        assert_eq!(seeds[0], &Value::Integer(expect[0]));
+        assert!(expect.iter().all(|s| *s >= 0));
+        let one = mc.run(&cases, 1, &never, &|_, _| {}).unwrap();
+        let two = mc.run(&cases, 2, &never, &|_, _| {}).unwrap();
+        assert_eq!(one, two);
+        assert_ne!(one[0].outcome, one[1].outcome);
+        assert_eq!(sweep(text).unwrap().cases(), cases);
+        // The key must take an integer and be swept once.
+        let msg = sweep(&text.replace("\"sensor.seed\"", "\"plant.mass_kg\""))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("monte_carlo.draw_seed: plant.mass_kg takes a float"),
+            "{msg}"
+        );
+        let msg = sweep(&text.replace("\"sensor.seed\"", "\"sensor.sead\""))
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("unknown field `sead`"), "{msg}");
+        let msg = sweep(&text.replace(
+            "\"simulation.duration_s\" = { values = [0.01] }",
+            "\"sensor.seed\" = { values = [1] }",
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(msg.contains("is also a grid axis"), "{msg}");
+        let msg = sweep("base = \"x\"\n[monte_carlo]\ndraws = 3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("or give monte_carlo.draw_seed"), "{msg}");
     }
 
     #[test]

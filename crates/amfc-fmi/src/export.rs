@@ -117,6 +117,12 @@ impl Export {
         part: Part,
         controller: Option<ControllerKind>,
     ) -> Result<Self> {
+        if !scenario.is_ideal_loop() && part != Part::Controller {
+            return Err(Error::Part(format!(
+                "the {part} part is the paper's ideal loop for now; this scenario has a [valve] or \
+[sensor] model (the controller part takes it: its inputs are what the sensors give)"
+            )));
+        }
         match (part.holds_controller(), controller) {
             (true, None) => {
                 return Err(Error::Part(format!(

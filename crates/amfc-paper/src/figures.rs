@@ -5,6 +5,7 @@
 use amfc_core::scenario::{ControllerKind, Scenario};
 use amfc_plot::panels::{self as figure, Panel, Series, PALETTE, PANEL_HEIGHT};
 use amfc_plot::run_figure::{self as svg, PlotRecorder, Trace};
+use amfc_plot::xy;
 use plotters::prelude::SeriesLabelPosition;
 
 use crate::report::{load_text, sig};
@@ -253,5 +254,40 @@ pub fn figures(
         "PIDs with nearly the same ISE at Fig. 4(a) (the three tunings and the grid member with the largest Fig. 5 ripple), at C = 0 and at Fig. 5".into(),
         figure::render(&panels, t_end_ms(a))?,
     ));
+    // The robustness study: a panel per metric over each study's x.
+    for f in crate::robustness_figures(&r.robustness) {
+        let axis = xy::XAxis {
+            label: f.x_label.clone(),
+            log: f.x_log,
+            reversed: f.x_reversed,
+        };
+        let panels: Vec<xy::XyPanel> = f
+            .panels
+            .iter()
+            .map(|p| xy::XyPanel {
+                y_label: p.y_label.clone(),
+                limit: p
+                    .limit
+                    .map(|l| (l, format!("limit {} %", amfc_core::Num(l)))),
+                series: p
+                    .series
+                    .iter()
+                    .enumerate()
+                    .map(|(n, s)| xy::XySeries {
+                        label: s.label.clone(),
+                        color: xy::color(n),
+                        points: s.points.clone(),
+                        band: s.band.clone(),
+                        markers: s.acceptable_x.clone(),
+                    })
+                    .collect(),
+            })
+            .collect();
+        out.push((
+            f.file_name.clone(),
+            f.caption.clone(),
+            xy::render(&f.caption, &axis, &panels)?,
+        ));
+    }
     Ok(out)
 }

@@ -2,7 +2,13 @@
 //! choice ([`ChoiceKey`]) and each number of evidence ([`EvidenceKey`]). They serialise as the
 //! snake_case keys of `numbers.json`; code finds a part by its variant, never by a string.
 
+use std::borrow::Cow;
+
+use amfc_core::scenario::ControllerKind;
 use serde::Serialize;
+
+use crate::robustness::Study;
+use crate::Fig;
 
 /// A claim of the paper, by its stable id; the doc is where the paper makes it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
@@ -125,10 +131,19 @@ impl std::fmt::Display for ChoiceKey {
     }
 }
 
-/// A number of evidence; the doc is its label.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
-#[serde(rename_all = "snake_case")]
+/// A number of evidence; the doc is its label. Serialises as its key ([`EvidenceKey::name`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum EvidenceKey {
+    /// How many points of a robustness study a controller is acceptable at
+    /// (`amfc_acceptable_points_a_fig4a`).
+    AcceptablePoints {
+        /// The AMFC or the PID.
+        controller: ControllerKind,
+        /// The study.
+        study: Study,
+        /// The figure.
+        fig: Fig,
+    },
     /// The largest change of v that more RK4 substeps under the same controller period make.
     SubstepsMaxDv,
     /// The largest change of the AMFC's v at a shorter step held per step (its period shortened too).
@@ -347,8 +362,19 @@ pub enum EvidenceKey {
 
 impl EvidenceKey {
     /// The key as it appears in `numbers.json`.
-    pub fn as_str(&self) -> &'static str {
-        match self {
+    pub fn name(&self) -> Cow<'static, str> {
+        Cow::Borrowed(match self {
+            EvidenceKey::AcceptablePoints {
+                controller,
+                study,
+                fig,
+            } => {
+                return Cow::Owned(format!(
+                    "{controller}_acceptable_points_{}_{}",
+                    study.letter(),
+                    fig.name()
+                ))
+            }
             EvidenceKey::SubstepsMaxDv => "substeps_max_dv",
             EvidenceKey::HeldAmfcMaxDv => "held_amfc_max_dv",
             EvidenceKey::AmfcRiseMs => "amfc_rise_ms",
@@ -456,12 +482,18 @@ impl EvidenceKey {
             EvidenceKey::GAlt => "g_alt",
             EvidenceKey::PredictedSsErrorUsedPct => "predicted_ss_error_used_pct",
             EvidenceKey::PredictedSsErrorAltPct => "predicted_ss_error_alt_pct",
-        }
+        })
     }
 }
 
 impl std::fmt::Display for EvidenceKey {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
+        f.write_str(&self.name())
+    }
+}
+
+impl Serialize for EvidenceKey {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(&self.name())
     }
 }

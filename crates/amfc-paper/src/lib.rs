@@ -12,7 +12,10 @@
 //! - [`accuracy_check`]: RK4 with 1 and 16 substeps under a 50 us controller, and held dt/16;
 //! - [`pid_family`]: the grid of PID gains whose ISE is within 30 % / 1 % of the best;
 //! - [`choices`]: each reconstruction choice of docs/model.md §8 against its alternative;
-//! - [`claims`]: each claim of the paper, its evidence and a verdict computed from it.
+//! - [`claims`]: each claim of the paper, its evidence and a verdict computed from it;
+//! - [`robustness`]: the AMFC against the PID in a real loop (valve dynamics, sensor noise, a
+//!   differentiated acceleration, delay) and a verdict on the paper's conclusion there, with its
+//!   report section ([`robustness_markdown`]) and figures as data ([`robustness_figures`]).
 //!
 //! Variants of a scenario are written as a [`Variant`] (keys to remove, dotted overrides to set),
 //! so each one is stated in the report the way a user would run it. The result serialises with
@@ -31,6 +34,7 @@ pub mod figures;
 pub mod keys;
 mod record;
 pub mod report;
+mod robustness;
 mod studies;
 
 use serde::Serialize;
@@ -44,6 +48,11 @@ pub use keys::{ChoiceKey, ClaimId, EvidenceKey};
 pub use record::{
     matrix_rows, max_abs_difference, oscillation_hz, record_run, record_run_with_samples,
     DesignRecord, QtildeRecord, RunExtras, RunRecord,
+};
+pub use robustness::{
+    robustness, robustness_figures, robustness_markdown, ControllerCurve, Failing, Robustness,
+    RobustnessFigure, RobustnessPanel, RobustnessSeries, RobustnessSettings, Spread, Study,
+    StudyPoint, StudyRecord,
 };
 pub use studies::{
     accuracy_check, choices, design_study, eqn41_variant, figures, predicted_ss_error_pct,
@@ -351,6 +360,8 @@ pub struct ReproduceSettings {
     pub alternative_flow_gain: f64,
     /// The Rosenbrock expansion of the alternative tuning (docs/model.md §5: 3).
     pub alternative_expansion: f64,
+    /// The real-loop robustness study.
+    pub robustness: RobustnessSettings,
 }
 
 impl ReproduceSettings {
@@ -370,6 +381,7 @@ impl ReproduceSettings {
             paper_text_reference_m_per_s: 0.0015,
             alternative_flow_gain: 1.62e-8,
             alternative_expansion: 3.0,
+            robustness: RobustnessSettings::paper(),
         }
     }
 
@@ -400,6 +412,7 @@ impl ReproduceSettings {
                 self.alternative_flow_gain,
             ));
         }
+        self.robustness.validate()?;
         Ok(())
     }
 }
@@ -435,6 +448,8 @@ pub struct Reproduction {
     pub claims: Vec<Claim>,
     /// How many claims got each verdict.
     pub summary: ClaimSummary,
+    /// The real-loop robustness study and its verdict on the paper's conclusion.
+    pub robustness: Robustness,
 }
 
 /// How many claims got each verdict.
@@ -481,6 +496,7 @@ pub fn reproduce(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Re
     let accuracy = accuracy_check(scenarios, settings)?;
     let pid_family = pid_family(scenarios, settings)?;
     let choices = choices(scenarios, settings)?;
+    let robustness = robustness(scenarios, &settings.robustness)?;
     let mut r = Reproduction {
         settings: settings.clone(),
         figures,
@@ -493,6 +509,7 @@ pub fn reproduce(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Re
         choices,
         claims: Vec::new(),
         summary: ClaimSummary::default(),
+        robustness,
     };
     r.claims = claims(&r);
     r.summary = ClaimSummary::of(&r.claims);

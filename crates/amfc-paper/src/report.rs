@@ -130,6 +130,7 @@ pub fn markdown(r: &Reproduction, inputs: &ReportInputs) -> String {
     tuning(&mut md, r);
     accuracy(&mut md, r);
     choices(&mut md, r);
+    md.push_str(&crate::robustness_markdown(&r.robustness, 10));
     files(&mut md, inputs);
     md
 }
@@ -662,7 +663,7 @@ fn choices(md: &mut String, r: &Reproduction) {
 }
 
 fn files(md: &mut String, inputs: &ReportInputs) {
-    md.push_str("## 10. Files\n\n");
+    md.push_str("## 11. Files\n\n");
     md.push_str("- `REPRODUCTION.md`: this report\n- `numbers.json`: every number of it\n");
     for (file, caption) in &inputs.figures {
         writeln!(md, "- [`{file}`]({file}): {caption}").ok();

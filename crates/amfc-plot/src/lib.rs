@@ -9,12 +9,14 @@
 //! | [`run_figure`] | one scenario's runs like the paper's Fig. 4: velocities, then currents with their limits; [`run_figure::PlotRecorder`] keeps min/max buckets so a chattering current shows as a band |
 //! | [`panels`] | stacked panels of labelled series over time (the theta study, the printed P, ...) |
 //! | [`heatmap`] | one metric of a sweep over two grid axes, from core's [`amfc_core::sweep::Marginal`] |
+//! | [`xy`] | panels of series over a study's own x (linear or log, either direction), with bands and markers |
 #![warn(missing_docs)]
 #![deny(clippy::float_cmp)]
 
 pub mod heatmap;
 pub mod panels;
 pub mod run_figure;
+pub mod xy;
 
 /// A figure could not be drawn.
 #[derive(Debug, thiserror::Error)]
@@ -28,3 +30,8 @@ pub struct PlotError {
 
 /// `Result` with [`PlotError`].
 pub type Result<T> = std::result::Result<T, PlotError>;
+
+/// A tick label: 3 significant digits at most, with an exponent outside [1e-3, 1e4).
+pub(crate) fn label(x: f64) -> String {
+    amfc_core::format::significant(x, 3, -3..4)
+}

@@ -1,6 +1,7 @@
 //! `amfc.simulate` and `amfc.Run`: one controller's run of a scenario, recorded in memory by
 //! core's [`MemoryRecorder`] (decimated by the scenario's `record_every`, as the CLI's files are)
-//! and handed to Python as one numpy array per CSV column ([`Sample::COLUMNS`]).
+//! and handed to Python as one numpy array per column ([`Sample::ALL_COLUMNS`]: the CSV's, and
+//! the sensor columns, which a real loop's CSV adds and the ideal loop's equal v, a and i).
 
 use std::ffi::CString;
 
@@ -24,7 +25,10 @@ const SIGNAL_CHECK_EVERY: usize = 1 << 14;
 /// columns of the command line, and the run's metrics.
 ///
 /// Returned by :func:`simulate`. Every array has one float64 entry per recorded sample (every
-/// sample, or every ``simulation.record_every``-th one and the last).
+/// sample, or every ``simulation.record_every``-th one and the last). The arrays
+/// ``v_meas_m_per_s``, ``a_meas_m_per_s2`` and ``i_spool_ma`` (what the controller read and the
+/// valve spool) are always there; in the paper's ideal loop they equal ``v_m_per_s``,
+/// ``a_m_per_s2`` and ``i_ma``, and only a real loop's CSV has them (``run.columns``).
 ///
 /// Examples
 /// --------
@@ -34,13 +38,21 @@ const SIGNAL_CHECK_EVERY: usize = 1 << 14;
 /// (4001, 0.2)
 /// >>> round(run.metrics["ss_error_pct"], 2)
 /// 2.9
+/// >>> bool((run.v_meas_m_per_s == run.v_m_per_s).all()), run.columns == amfc.Run.COLUMNS
+/// (True, True)
+/// >>> real = amfc.simulate(amfc.Scenario.from_toml("scenarios/fig4a_real.toml"), "amfc")
+/// >>> real.columns[len(amfc.Run.COLUMNS):]
+/// ('v_meas_m_per_s', 'a_meas_m_per_s2', 'i_spool_ma')
 #[pyclass(module = "amfc", name = "Run", frozen)]
 pub struct PyRun {
     scenario: String,
     controller: String,
     metrics: Metrics,
+    /// One array per [`Sample::ALL_COLUMNS`].
     columns: Vec<Py<PyArray1<f64>>>,
     len: usize,
+    /// The scenario is a real loop: its CSV has the sensor columns.
+    real_loop: bool,
 }
 
 impl PyRun {
@@ -51,11 +63,19 @@ impl PyRun {
 
 #[pymethods]
 impl PyRun {
-    /// The column names, in the command line's CSV order.
+    /// The column names of the paper's ideal loop, in the command line's CSV order (a real
+    /// loop's CSV adds ``v_meas_m_per_s``, ``a_meas_m_per_s2``, ``i_spool_ma``: ``run.columns``).
     #[classattr]
     #[pyo3(name = "COLUMNS")]
     fn columns_attr(py: Python<'_>) -> PyResult<Py<PyTuple>> {
         Ok(PyTuple::new(py, Sample::COLUMNS)?.unbind())
+    }
+
+    /// This run's column names: the header of its CSV from the command line (``Run.COLUMNS``
+    /// in the ideal loop, with the three sensor columns after them in a real loop).
+    #[getter]
+    fn columns<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        PyTuple::new(py, Sample::columns(self.real_loop))
     }
 
     /// The name of the scenario that was run.
@@ -140,7 +160,28 @@ impl PyRun {
         self.column(py, 8)
     }
 
-    /// The samples as a pandas DataFrame, one column per array in :attr:`Run.COLUMNS` order
+    /// The velocity the controller read, v_meas (m/s): delayed, noisy and quantised in a real
+    /// loop; equal to ``v_m_per_s`` in the ideal loop.
+    #[getter]
+    fn v_meas_m_per_s(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
+        self.column(py, 9)
+    }
+
+    /// The acceleration the controller read, a_meas (m/s^2); equal to ``a_m_per_s2`` in the
+    /// ideal loop.
+    #[getter]
+    fn a_meas_m_per_s2(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
+        self.column(py, 10)
+    }
+
+    /// The valve spool's current-equivalent position i_s (mA); equal to ``i_ma`` for an ideal
+    /// valve.
+    #[getter]
+    fn i_spool_ma(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
+        self.column(py, 11)
+    }
+
+    /// The samples as a pandas DataFrame, one column per name in :attr:`Run.columns` order
     /// (the command line's CSV, read with ``pandas.read_csv``, has the same columns).
     ///
     /// Returns
@@ -157,7 +198,7 @@ impl PyRun {
     /// >>> import amfc
     /// >>> run = amfc.simulate(amfc.Scenario.from_toml("scenarios/fig4a.toml"), "pid")
     /// >>> df = run.to_pandas()
-    /// >>> list(df.columns) == list(amfc.Run.COLUMNS)
+    /// >>> list(df.columns) == list(run.columns) == list(amfc.Run.COLUMNS)
     /// True
     fn to_pandas<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let pandas = py.import("pandas").map_err(|e| {
@@ -166,7 +207,7 @@ impl PyRun {
             ))
         })?;
         let data = PyDict::new(py);
-        for (name, column) in Sample::COLUMNS.iter().zip(&self.columns) {
+        for (name, column) in Sample::columns(self.real_loop).iter().zip(&self.columns) {
             data.set_item(name, column.bind(py))?;
         }
         pandas.call_method1("DataFrame", (data,))
@@ -347,9 +388,9 @@ impl PyRun {
         metrics: Metrics,
         samples: &[Sample],
     ) -> Self {
-        let columns = (0..Sample::COLUMNS.len())
+        let columns = (0..Sample::ALL_COLUMNS.len())
             .map(|i| {
-                let column: Vec<f64> = samples.iter().map(|x| x.values()[i]).collect();
+                let column: Vec<f64> = samples.iter().map(|x| x.all_values()[i]).collect();
                 PyArray1::from_vec(py, column).unbind()
             })
             .collect();
@@ -359,6 +400,7 @@ impl PyRun {
             metrics,
             columns,
             len: samples.len(),
+            real_loop: !s.inner.is_ideal_loop(),
         }
     }
 }

@@ -320,3 +320,94 @@ def test_ctrl_c_interrupts_a_long_run(fig4a):
     finally:
         timer.cancel()
         signal.signal(signal.SIGINT, previous)
+
+
+# --- the real loop (docs/model.md §11)
+
+FIG4A_REAL = ROOT / "scenarios" / "fig4a_real.toml"
+SENSOR_COLUMNS = ("v_meas_m_per_s", "a_meas_m_per_s2", "i_spool_ma")
+
+
+def test_the_ideal_loops_sensor_arrays_are_v_a_and_i(runs):
+    for controller, run in runs.items():
+        assert run.columns == amfc.Run.COLUMNS, controller
+        assert np.array_equal(run.v_meas_m_per_s, run.v_m_per_s)
+        assert np.array_equal(run.a_meas_m_per_s2, run.a_m_per_s2)
+        if controller != "model":
+            assert np.array_equal(run.i_spool_ma, run.i_ma)
+        else:
+            assert not run.i_spool_ma.any()
+
+
+@pytest.fixture(scope="module")
+def real_runs():
+    s = amfc.Scenario.from_toml(FIG4A_REAL)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", amfc.DesignWarning)
+        return {c: amfc.simulate(s, c) for c in s.controllers}
+
+
+def test_a_real_loop_has_the_sensor_columns_and_equals_the_cli_csv(real_runs, cli, tmp_path):
+    result = cli.run("run", str(FIG4A_REAL), "--format", "csv", "--out-dir", str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    for controller, run in real_runs.items():
+        assert run.columns == amfc.Run.COLUMNS + SENSOR_COLUMNS
+        with open(tmp_path / f"fig4a_real-{controller}.csv", newline="") as f:
+            rows = list(csv.reader(f))
+        header, body = rows[0], rows[1:]
+        assert tuple(header) == run.columns
+        for j, name in enumerate(header):
+            values = getattr(run, name)
+            assert all(same_to_last_digit(row[j], float(values[k])) for k, row in enumerate(body)), (
+                controller,
+                name,
+            )
+    amfc_run = real_runs["amfc"]
+    # The controller read a delayed, noisy, quantised velocity; the metrics are of the true one.
+    assert not np.array_equal(amfc_run.v_meas_m_per_s, amfc_run.v_m_per_s)
+    assert amfc_run.v_meas_m_per_s[0] == 0.0
+    assert not np.array_equal(amfc_run.i_spool_ma, amfc_run.i_ma)
+
+
+def test_a_real_loops_dataframe_has_its_columns(real_runs):
+    pytest.importorskip("pandas")
+    df = real_runs["pid"].to_pandas()
+    assert tuple(df.columns) == amfc.Run.COLUMNS + SENSOR_COLUMNS
+
+
+def test_the_same_seed_gives_the_same_run_and_another_seed_another(fig4a):
+    noisy = fig4a.with_overrides({"sensor.velocity_noise_std_m_per_s": 2e-5, "sensor.seed": 3})
+    a = amfc.simulate(noisy, "pid")
+    b = amfc.simulate(noisy, "pid")
+    c = amfc.simulate(noisy.with_overrides({"sensor.seed": 4}), "pid")
+    assert np.array_equal(a.v_m_per_s, b.v_m_per_s)
+    assert not np.array_equal(a.v_m_per_s, c.v_m_per_s)
+    noise = a.v_meas_m_per_s - a.v_m_per_s
+    n = len(noise)
+    assert abs(noise.mean()) < 5 * 2e-5 / math.sqrt(n)
+    assert abs(noise.std(ddof=1) - 2e-5) < 5 * 2e-5 / math.sqrt(2 * (n - 1))
+
+
+def test_a_real_loops_bad_keys_raise_scenario_error_with_the_cli_message(fig4a):
+    with pytest.raises(amfc.ScenarioError, match=r"sensor\.delay_s: must be a whole number of controller periods"):
+        fig4a.with_overrides({"sensor.delay_s": 7e-5})
+    with pytest.raises(amfc.ScenarioError, match=r"valve\.damping_ratio: not used by a first_order valve"):
+        fig4a.with_overrides(
+            {"valve.model": "first_order", "valve.time_constant_s": 1e-3, "valve.damping_ratio": 0.7}
+        )
+    with pytest.raises(amfc.ScenarioError, match=r"simulation\.sampling: per_stage has no sampled sensor reading"):
+        fig4a.with_overrides({"sensor.delay_s": 5e-5, "simulation.sampling": "per_stage"})
+
+
+def test_a_python_controller_reads_the_sensors(fig4a):
+    seen = []
+
+    def constant(t_s, r_m_per_s, v_m_per_s, a_m_per_s2):
+        seen.append(v_m_per_s)
+        return 5.0
+
+    s = fig4a.with_overrides({"sensor.delay_s": 1e-4, "sensor.velocity_resolution_m_per_s": 1e-4})
+    run = amfc.simulate(s, constant)
+    assert seen[:2] == [0.0, 0.0]  # two periods late: zero before t = 0
+    assert np.array_equal(np.array(seen), run.v_meas_m_per_s)
+    assert all(abs(v / 1e-4 - round(v / 1e-4)) < 1e-9 for v in seen)

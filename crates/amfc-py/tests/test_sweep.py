@@ -309,7 +309,41 @@ def assert_rows_equal_csv(rows, header, cells):
                 assert text == value, where
 
 
-@pytest.mark.parametrize("path", [GRID, MONTE_CARLO, FAILURES], ids=lambda p: p.stem)
+SEEDS = DATA / "sweep_seeds.toml"
+
+
+def test_per_draw_seeds_are_an_int_column_and_the_rows_do_not_depend_on_jobs():
+    sw = amfc.Sweep.from_toml(SEEDS)
+    assert sw.swept_keys[-1] == "sensor.seed" and sw.case_count == 6
+    one = as_dict(amfc.sweep(sw, jobs=1))
+    assert_same_rows(one, amfc.sweep(sw, jobs=2))
+    seeds = one["sensor.seed"]
+    assert seeds.dtype == np.int64 and (seeds >= 0).all()
+    # Draw d's seed is the same at both noise levels; the three draws differ, and so do their runs.
+    assert list(seeds[:6]) == list(seeds[6:])
+    assert len(set(seeds[::2][:3])) == 3
+    amfc_rows = one["ss_error_pct"][one["controller"] == "amfc"]
+    assert len(set(amfc_rows[:3])) == 3
+    assert all(e is None for e in one["error"])
+
+
+def test_a_grid_over_integer_seeds_repeats_a_seed_exactly(tmp_path):
+    text = textwrap.dedent(
+        f"""
+        base = "{(ROOT / 'scenarios' / 'fig4a.toml').as_posix()}"
+        controllers = ["amfc"]
+        [grid]
+        "sensor.velocity_noise_std_m_per_s" = {{ values = [2e-5] }}
+        "sensor.seed" = {{ values = [1, 2, 1] }}
+        "simulation.duration_s" = {{ values = [0.02] }}
+        """
+    )
+    rows = as_dict(amfc.sweep(amfc.Sweep.from_toml_str(text), jobs=2))
+    assert list(rows["sensor.seed"]) == [1, 2, 1]
+    assert rows["ise"][0] == rows["ise"][2] != rows["ise"][1]
+
+
+@pytest.mark.parametrize("path", [GRID, MONTE_CARLO, FAILURES, SEEDS], ids=lambda p: p.stem)
 def test_columns_and_values_equal_the_cli_csv(cli, tmp_path, path):
     header, cells = read_cli_csv(cli, path, tmp_path)
     sw = amfc.Sweep.from_toml(path)

@@ -142,6 +142,12 @@ pub fn realtime(
 amfc realtime runs the discrete controller, held over its period (use \"held\")"
         )));
     }
+    if !s.is_ideal_loop() {
+        return Err(Failure::Input(anyhow!(
+            "{origin}: amfc realtime runs the paper's ideal loop; this scenario has a [valve] or \
+[sensor] model (remove them, or run it offline with amfc run)"
+        )));
+    }
     let period_s = timing.controller_period_s();
     let periods = (duration_s / period_s).round();
     if periods < 1.0 {
@@ -190,7 +196,7 @@ period to run",
                 args.max_output_bytes,
             )
             .map_err(Failure::Input)?;
-            Some(CsvWriter::create(d, &name).map_err(Failure::Input)?)
+            Some(CsvWriter::create(d, &name, false).map_err(Failure::Input)?)
         }
         None => None,
     };

@@ -140,8 +140,12 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(
     for &kind in s.controllers() {
         let csv = match (&dir, outputs.csv) {
             (Some(d), true) => Some(
-                CsvWriter::create(d, &format!("{}-{}.csv", s.name(), kind.name()))
-                    .map_err(Failure::Input)?,
+                CsvWriter::create(
+                    d,
+                    &format!("{}-{}.csv", s.name(), kind.name()),
+                    !s.is_ideal_loop(),
+                )
+                .map_err(Failure::Input)?,
             ),
             _ => None,
         };

@@ -2,8 +2,8 @@
 //!
 //! - one channel per controller, topic `/<controller>` (`/model`, `/amfc`, `/pid`, ...);
 //! - message encoding `json`, one message per recorded sample with the CSV's fields
-//!   ([`Sample::COLUMNS`]), described by a JSON Schema (schema encoding `jsonschema`,
-//!   name [`SCHEMA_NAME`]) so Foxglove can plot them;
+//!   ([`Sample::COLUMNS`], and in a real loop [`Sample::SENSOR_COLUMNS`] too), described by a
+//!   JSON Schema (schema encoding `jsonschema`, name [`SCHEMA_NAME`]) so Foxglove can plot them;
 //! - `log_time = publish_time = round(t_s * 1e9)` ns;
 //! - zstd-compressed chunks;
 //! - a metadata record named [`METADATA_NAME`] with the scenario's name, its TOML text (overrides
@@ -37,13 +37,18 @@ fn column_description(name: &str) -> &'static str {
         "i_ma" => "valve current i (mA), computed at this sample",
         "f_load_n" => "load force F_l (N)",
         "a_model_m_per_s2" => "reference-model acceleration dv_m/dt (m/s^2)",
+        "v_meas_m_per_s" => "velocity the controller read v_meas (m/s): delayed, noisy, quantised",
+        "a_meas_m_per_s2" => "acceleration the controller read a_meas (m/s^2)",
+        "i_spool_ma" => "valve spool position i_s, current-equivalent (mA)",
         _ => "",
     }
 }
 
-/// The JSON Schema of one message: an object with every column of [`Sample::COLUMNS`] a number.
-pub fn sample_schema() -> serde_json::Value {
-    let properties: serde_json::Map<String, serde_json::Value> = Sample::COLUMNS
+/// The JSON Schema of one message: an object with every column of [`Sample::columns`] a
+/// number (`real_loop`: with the sensor columns).
+pub fn sample_schema(real_loop: bool) -> serde_json::Value {
+    let columns = Sample::columns(real_loop);
+    let properties: serde_json::Map<String, serde_json::Value> = columns
         .iter()
         .map(|c| {
             (
@@ -58,7 +63,7 @@ pub fn sample_schema() -> serde_json::Value {
         "description": "One sample of an amfc run; the fields are the CSV columns",
         "type": "object",
         "properties": properties,
-        "required": Sample::COLUMNS,
+        "required": columns,
     })
 }
 
@@ -69,6 +74,8 @@ pub struct McapWriter {
     channels: HashMap<ControllerKind, u16>,
     messages: u64,
     buf: Vec<u8>,
+    /// The columns of every message.
+    columns: &'static [&'static str],
 }
 
 impl std::fmt::Debug for McapWriter {
@@ -96,7 +103,8 @@ impl McapWriter {
             .library(format!("amfc {}", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::with_capacity(1 << 16, file))
             .with_context(ctx)?;
-        let schema = serde_json::to_vec(&sample_schema())?;
+        let real_loop = !scenario.is_ideal_loop();
+        let schema = serde_json::to_vec(&sample_schema(real_loop))?;
         let schema_id = writer
             .add_schema(SCHEMA_NAME, "jsonschema", &schema)
             .with_context(ctx)?;
@@ -132,6 +140,7 @@ impl McapWriter {
             channels,
             messages: 0,
             buf: Vec::with_capacity(512),
+            columns: Sample::columns(real_loop),
         })
     }
 
@@ -188,7 +197,8 @@ impl Observer for McapChannel<'_> {
     fn on_sample(&mut self, _k: usize, sample: &Sample) -> amfc_core::Result<()> {
         let m = &mut *self.mcap;
         m.buf.clear();
-        write_sample_json(&mut m.buf, sample).map_err(|e| observer_error(m.staged.target(), e))?;
+        write_sample_json(&mut m.buf, sample, m.columns)
+            .map_err(|e| observer_error(m.staged.target(), e))?;
         let time_ns = (sample.t_s * 1e9).round() as u64;
         let header = mcap::records::MessageHeader {
             channel_id: self.id.unwrap_or_default(),
@@ -205,11 +215,16 @@ impl Observer for McapChannel<'_> {
     }
 }
 
-/// Writes `{"t_s": ..., ...}` in [`Sample::COLUMNS`] order; floats in shortest round-trip form.
-fn write_sample_json(buf: &mut Vec<u8>, sample: &Sample) -> serde_json::Result<()> {
+/// Writes `{"t_s": ..., ...}` with the first `columns.len()` of [`Sample::ALL_COLUMNS`], in
+/// order; floats in shortest round-trip form.
+fn write_sample_json(
+    buf: &mut Vec<u8>,
+    sample: &Sample,
+    columns: &[&str],
+) -> serde_json::Result<()> {
     let mut ser = serde_json::Serializer::new(buf);
-    let mut map = ser.serialize_map(Some(Sample::COLUMNS.len()))?;
-    for (name, value) in Sample::COLUMNS.iter().zip(sample.values()) {
+    let mut map = ser.serialize_map(Some(columns.len()))?;
+    for (name, value) in columns.iter().zip(sample.all_values()) {
         map.serialize_entry(name, &value)?;
     }
     map.end()
@@ -228,7 +243,7 @@ mod tests {
             ..Sample::default()
         };
         let mut buf = Vec::new();
-        write_sample_json(&mut buf, &s).unwrap();
+        write_sample_json(&mut buf, &s, &Sample::COLUMNS).unwrap();
         let text = String::from_utf8(buf).unwrap();
         assert!(
             text.starts_with(
@@ -238,17 +253,29 @@ mod tests {
         );
         let back: serde_json::Map<String, serde_json::Value> = serde_json::from_str(&text).unwrap();
         assert_eq!(back.len(), Sample::COLUMNS.len());
+        let mut buf = Vec::new();
+        let real = Sample {
+            i_spool_ma: 2.5,
+            ..s
+        };
+        write_sample_json(&mut buf, &real, &Sample::ALL_COLUMNS).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        assert!(text.ends_with(r#""i_spool_ma":2.5}"#), "{text}");
     }
 
     #[test]
     fn the_schema_lists_every_column() {
-        let schema = sample_schema();
-        for c in Sample::COLUMNS {
-            assert_eq!(schema["properties"][c]["type"], "number");
-            assert!(!schema["properties"][c]["description"]
-                .as_str()
-                .unwrap()
-                .is_empty());
+        for real_loop in [false, true] {
+            let schema = sample_schema(real_loop);
+            for c in Sample::columns(real_loop) {
+                assert_eq!(schema["properties"][c]["type"], "number");
+                assert!(!schema["properties"][c]["description"]
+                    .as_str()
+                    .unwrap()
+                    .is_empty());
+            }
+            let n = schema["properties"].as_object().unwrap().len();
+            assert_eq!(n, if real_loop { 12 } else { 9 });
         }
     }
 }

@@ -50,6 +50,8 @@ fn the_scenario_reference_lists_every_key() {
         "pid",
         "open_loop",
         "simulation",
+        "valve",
+        "sensor",
     ];
     let top = keys_of("");
     let mut missing = Vec::new();

@@ -121,6 +121,71 @@ fn csv_has_the_contract_header_and_equals_the_core_run() {
 }
 
 #[test]
+fn a_real_loops_csv_and_mcap_add_the_sensor_columns() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path();
+    let o = run(&[
+        "run",
+        "scenarios/fig4a_real.toml",
+        "--out-dir",
+        arg(out),
+        "--plot",
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert_eq!(
+        files_in(out),
+        [
+            "fig4a_real-amfc.csv",
+            "fig4a_real-model.csv",
+            "fig4a_real-pid.csv",
+            "fig4a_real.mcap",
+            "fig4a_real.svg"
+        ]
+    );
+    for kind in [
+        ControllerKind::Model,
+        ControllerKind::Amfc,
+        ControllerKind::Pid,
+    ] {
+        let (header, rows) = read_csv(&out.join(format!("fig4a_real-{kind}.csv")));
+        assert_eq!(header, Sample::ALL_COLUMNS, "{kind}");
+        assert_eq!(
+            &header[..9],
+            Sample::COLUMNS,
+            "the ideal loop's columns first"
+        );
+        let samples = core_samples("fig4a_real", &[], kind);
+        assert_eq!(rows.len(), samples.len());
+        for (k, (row, s)) in rows.iter().zip(&samples).enumerate() {
+            for ((c, a), b) in Sample::ALL_COLUMNS.iter().zip(row).zip(s.all_values()) {
+                assert_same(*a, b, &format!("{kind} row {k} {c}"));
+            }
+        }
+    }
+    let bytes = std::fs::read(out.join("fig4a_real.mcap")).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
+    for c in summary.channels.values() {
+        let s: serde_json::Value =
+            serde_json::from_slice(&c.schema.as_ref().unwrap().data).unwrap();
+        let props: BTreeSet<&str> = s["properties"]
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(String::as_str)
+            .collect();
+        assert_eq!(props, Sample::ALL_COLUMNS.into_iter().collect());
+    }
+    let first = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap();
+    let fields = flat_json_numbers(std::str::from_utf8(&first.data).unwrap());
+    let names: Vec<&str> = fields.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, Sample::ALL_COLUMNS);
+}
+
+#[test]
 fn record_every_decimates_the_files_and_keeps_the_last_sample() {
     let tmp = tempfile::tempdir().unwrap();
     let o = run(&[

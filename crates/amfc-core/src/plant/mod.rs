@@ -1,15 +1,21 @@
 //! The plant seam: [`Plant`], what the simulation needs of any plant (its state, the state's
 //! derivative under a held input, what its sensors read), and the paper's servo
-//! ([`servo`]: [`ServoParams`], [`LoadLaw`], [`Servo`]) as its first implementation.
+//! ([`servo`]: [`ServoParams`], [`LoadLaw`], [`Servo`]) as its first implementation, with an
+//! ideal valve ([`ServoPlant`]) or a valve with spool dynamics ([`valve`]: [`ValveModel`],
+//! [`FirstOrderSpool`], [`SecondOrderSpool`]; [`valved`]: [`ValvedServoPlant`]).
 //!
 //! A user's own plant implements [`Plant`] and runs on the scalar engine ([`crate::sim`]) with
 //! any controller; see `examples/custom_controller.rs` and the tests of [`crate::sim`].
 
 pub mod servo;
+pub mod valve;
+pub mod valved;
 
 pub use servo::{
     sign, signed_sqrt, HeldValve, LoadLaw, PlantCoefficients, PlantState, Servo, ServoParams,
 };
+pub use valve::{FirstOrderSpool, SecondOrderSpool, Spool, ValveModel};
+pub use valved::ValvedServoPlant;
 
 use amfc_control::rk4::OdeState;
 
@@ -55,6 +61,14 @@ pub trait Plant {
 
     /// What the sensors and the recorder read at time `t_s` and state `x`.
     fn outputs(&self, t_s: f64, x: &Self::State) -> PlantOutputs;
+
+    /// The valve spool's current-equivalent position i_s (mA) at state `x` when the plant
+    /// models the spool ([`ValvedServoPlant`]); None (the default) when the valve follows the
+    /// held current at once, so the recorder takes the current itself.
+    #[inline(always)]
+    fn valve_spool_ma(&self, _x: &Self::State) -> Option<f64> {
+        None
+    }
 
     /// The valve's current limit (mA): a sampled controller's output is limited to it.
     fn current_limit_ma(&self) -> f64;

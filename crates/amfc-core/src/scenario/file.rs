@@ -40,6 +40,14 @@ pub struct ScenarioFile {
     /// Time grid; defaults are the paper's 50 us over 0.2 s.
     #[serde(default)]
     pub simulation: SimulationFile,
+    /// The servo valve's spool dynamics; absent (or `model = "ideal"`) is the paper's valve,
+    /// which follows the current at once.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub valve: Option<ValveFile>,
+    /// The sensors a sampled controller reads; absent (or every key at its default) is the
+    /// paper's exact, immediate reading of v and dv/dt.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor: Option<SensorFile>,
 }
 
 /// `[plant]`: Table 1 of the paper. All keys required.
@@ -242,6 +250,77 @@ impl Default for SimulationFile {
     }
 }
 
+/// `[valve]`: the spool as a current-equivalent state i_s (mA), integrated by RK4 with the plant
+/// (docs/model.md §11). A key that the chosen model does not use is rejected.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ValveFile {
+    /// `ideal` (default: i_s = u), `first_order` (di_s/dt = (u - i_s) / tau_v) or
+    /// `second_order` (d²i_s/dt² = w_v² (u - i_s) - 2 z_v w_v di_s/dt).
+    #[serde(default = "ideal")]
+    pub model: String,
+    /// tau_v (s) of `first_order` (required there), finite, > 0 and >= simulation.dt_s / 2.5;
+    /// e.g. 2e-3.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_constant_s: Option<f64>,
+    /// w_v (rad/s) of `second_order` (required there), finite, > 0, w_v dt <= 2.5; e.g. 1200.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub natural_frequency_rad_per_s: Option<f64>,
+    /// z_v of `second_order` (required there), finite, > 0; e.g. 0.7.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping_ratio: Option<f64>,
+}
+
+impl Default for ValveFile {
+    fn default() -> Self {
+        ValveFile {
+            model: ideal(),
+            time_constant_s: None,
+            natural_frequency_rad_per_s: None,
+            damping_ratio: None,
+        }
+    }
+}
+
+/// `[sensor]`: what a sampled controller reads at each controller instant (docs/model.md §11).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorFile {
+    /// Sensor delay (s), >= 0, a whole number of controller periods. Default 0; e.g. 5e-5.
+    #[serde(default)]
+    pub delay_s: f64,
+    /// Standard deviation of the velocity noise (m/s), finite, >= 0. Default 0; e.g. 1.5e-5.
+    #[serde(default)]
+    pub velocity_noise_std_m_per_s: f64,
+    /// Seed of the noise, an integer in 0 ..= 9223372036854775807 (TOML integers are 64-bit
+    /// signed). Default 0.
+    #[serde(default)]
+    pub seed: u64,
+    /// Velocity resolution (m/s), finite, >= 0; 0 (default) is no quantisation; e.g. 1e-5.
+    #[serde(default)]
+    pub velocity_resolution_m_per_s: f64,
+    /// `plant` (default: eqn 3 at the true state, delayed) or `differentiate` (a filtered
+    /// difference of the measured velocity).
+    #[serde(default = "plant_acceleration")]
+    pub acceleration: String,
+    /// tau_d (s) of `differentiate`, finite, >= 0. Default 0 (the plain difference); e.g. 5e-4.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub differentiator_time_constant_s: Option<f64>,
+}
+
+impl Default for SensorFile {
+    fn default() -> Self {
+        SensorFile {
+            delay_s: 0.0,
+            velocity_noise_std_m_per_s: 0.0,
+            seed: 0,
+            velocity_resolution_m_per_s: 0.0,
+            acceleration: plant_acceleration(),
+            differentiator_time_constant_s: None,
+        }
+    }
+}
+
 fn two() -> f64 {
     2.0
 }
@@ -277,4 +356,10 @@ fn step_kind() -> String {
 }
 fn held() -> String {
     "held".into()
+}
+fn ideal() -> String {
+    "ideal".into()
+}
+fn plant_acceleration() -> String {
+    "plant".into()
 }

@@ -31,13 +31,14 @@ use crate::linearize::{linearize, Linearization};
 use crate::metrics::{Metrics, MetricsObserver};
 use crate::model::ReferenceModel;
 use crate::observe::Observer;
-use crate::plant::{Servo, ServoPlant};
+use crate::plant::{Plant, Servo, ServoPlant, ValveModel, ValvedServoPlant};
 use crate::reference::Reference;
+use crate::sensor::{SensorSpec, Sensors};
 use crate::sim::{simulate_model, SampledController, Simulation, Timing};
 
 pub use file::{
     AmfcFile, LoadFile, ModelFile, OpenLoopFile, PidFile, PlantFile, ReferenceFile, ScenarioFile,
-    SimulationFile,
+    SensorFile, SimulationFile, ValveFile,
 };
 pub(crate) use overrides::line_column;
 use overrides::{apply_override, parse_table};
@@ -81,6 +82,16 @@ impl ControllerKind {
     }
 }
 
+/// Serialises as its name (`"amfc"`).
+impl serde::Serialize for ControllerKind {
+    fn serialize<S: serde::Serializer>(
+        &self,
+        serializer: S,
+    ) -> std::result::Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.name())
+    }
+}
+
 impl std::fmt::Display for ControllerKind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
@@ -120,6 +131,10 @@ pub struct Scenario {
     pid_anti_windup: bool,
     open_loop_current_ma: f64,
     timing: Timing,
+    /// The valve (`[valve]`), ideal by default.
+    valve: ValveModel,
+    /// The sensors (`[sensor]`), ideal by default.
+    sensor: SensorSpec,
     record_every: usize,
     /// The scenario's file mirror with every default written out ([`Scenario::to_file`]).
     file: ScenarioFile,
@@ -194,9 +209,11 @@ impl Scenario {
     }
 
     /// The scenario's file mirror with every default written out: the name, the controllers,
-    /// Q (when P is not given), the step's start, every table's defaults. Keys whose absence
-    /// has a meaning of its own stay absent: `amfc.xi_b` (derived from eqn 26), `amfc.z1`
-    /// (w_p / w_m), `simulation.controller_period_s` (dt), `description`.
+    /// Q (when P is not given), the step's start, every table's defaults, and for a real loop
+    /// the `[valve]` and `[sensor]` tables with every key. Keys whose absence has a meaning of
+    /// its own stay absent: `amfc.xi_b` (derived from eqn 26), `amfc.z1` (w_p / w_m),
+    /// `simulation.controller_period_s` (dt), `description`, and both tables of an ideal loop
+    /// (absent is the paper's ideal valve and sensors, so its TOML is as it was before them).
     pub fn to_file(&self) -> ScenarioFile {
         self.file.clone()
     }
@@ -284,6 +301,29 @@ impl Scenario {
     /// Decimation of recorded output (>= 1).
     pub fn record_every(&self) -> usize {
         self.record_every
+    }
+
+    /// The valve (`[valve]`).
+    pub fn valve(&self) -> &ValveModel {
+        &self.valve
+    }
+
+    /// The sensors (`[sensor]`).
+    pub fn sensor(&self) -> &SensorSpec {
+        &self.sensor
+    }
+
+    /// True for the paper's ideal loop: an ideal valve and ideal sensors. Its controllers run
+    /// in continuous form ([`Scenario::simulate`]) and its outputs have the columns of
+    /// [`crate::observe::Sample::COLUMNS`]; otherwise the loop is sampled through the sensors
+    /// and the outputs add [`crate::observe::Sample::SENSOR_COLUMNS`].
+    pub fn is_ideal_loop(&self) -> bool {
+        self.valve.is_ideal() && self.sensor.is_ideal()
+    }
+
+    /// The sensor layer of one run of this scenario, at its controller period.
+    pub fn sensors(&self) -> Result<Sensors> {
+        Sensors::new(self.sensor, self.timing.controller_period_s())
     }
 
     /// The same scenario with the PID gains `gains`, validated (as `--set pid.kp=...` would be).
@@ -379,9 +419,12 @@ impl Scenario {
         })
     }
 
-    /// Simulates one built-in controller in the paper's loop (its states integrated with the
-    /// plant), giving every sample to `observer`, and returns its metrics. Errors from a failed
-    /// run carry the time; the observer has then seen a partial run.
+    /// Simulates one built-in controller, giving every sample to `observer`, and returns its
+    /// metrics. In the paper's ideal loop ([`Scenario::is_ideal_loop`]) the controller's
+    /// states are integrated with the plant (its continuous form); in a real loop the discrete
+    /// controller of [`Scenario::controller`] is sampled once per controller period through
+    /// the scenario's sensors, on the plant with its valve ([`Scenario::simulate_with`]).
+    /// Errors from a failed run carry the time; the observer has then seen a partial run.
     pub fn simulate<O: Observer>(
         &self,
         kind: ControllerKind,
@@ -391,6 +434,12 @@ impl Scenario {
         match kind {
             ControllerKind::Model => {
                 simulate_model(&self.model, &self.reference, &self.timing, &mut both)?;
+            }
+            kind if !self.is_ideal_loop() => {
+                let mut controller = self
+                    .controller(kind)?
+                    .ok_or_else(|| Error::Observer(format!("{kind} has no discrete controller")))?;
+                self.run_sampled_loop(&mut controller, &mut both)?;
             }
             ControllerKind::Amfc => self.run_continuous(self.amfc(AmfcLaw::Linear)?, &mut both)?,
             ControllerKind::Hgmfc => self.run_continuous(self.amfc(AmfcLaw::Relay)?, &mut both)?,
@@ -433,13 +482,51 @@ impl Scenario {
     }
 
     /// Simulates a discrete controller of the caller's (a user's own, or a built-in one from
-    /// [`Scenario::controller`]) on the scenario's plant, sampled once per controller period, its
-    /// output limited to the valve's range; returns the run's metrics.
+    /// [`Scenario::controller`]) on the scenario's plant with its valve, sampled once per
+    /// controller period through the scenario's sensors, its output limited to the valve's
+    /// range; returns the run's metrics (of the true velocity).
     pub fn simulate_with<C: SampledController, O: Observer>(
         &self,
         controller: &mut C,
         observer: &mut O,
     ) -> Result<crate::metrics::Metrics> {
+        let mut both = (MetricsObserver::new(), observer);
+        self.run_sampled_loop(controller, &mut both)?;
+        finished_metrics(&both.0)
+    }
+
+    /// The sampled loop: the plant of the scenario's valve (chosen once, here), the sensors,
+    /// and `controller`.
+    fn run_sampled_loop<C: SampledController, O: Observer>(
+        &self,
+        controller: &mut C,
+        observer: &mut O,
+    ) -> Result<()> {
+        let mut sensors = self.sensors()?;
+        match self.valve {
+            ValveModel::Ideal => self.run_sensed(&self.plant(), controller, &mut sensors, observer),
+            ValveModel::FirstOrder(spool) => self.run_sensed(
+                &ValvedServoPlant::new(&self.servo, spool),
+                controller,
+                &mut sensors,
+                observer,
+            ),
+            ValveModel::SecondOrder(spool) => self.run_sensed(
+                &ValvedServoPlant::new(&self.servo, spool),
+                controller,
+                &mut sensors,
+                observer,
+            ),
+        }
+    }
+
+    fn run_sensed<P: Plant, C: SampledController, O: Observer>(
+        &self,
+        plant: &P,
+        controller: &mut C,
+        sensors: &mut Sensors,
+        observer: &mut O,
+    ) -> Result<()> {
         /// The caller's controller, borrowed for the run.
         struct Borrowed<'c, C>(&'c mut C);
         impl<C: SampledController> SampledController for Borrowed<'_, C> {
@@ -448,17 +535,15 @@ impl Scenario {
                 self.0.sample(m)
             }
         }
-        let mut both = (MetricsObserver::new(), observer);
-        let plant = self.plant();
         Simulation::new(
-            &plant,
+            plant,
             &self.model,
             &self.reference,
             Borrowed(controller),
             self.timing,
         )
-        .run_sampled(&mut both)?;
-        finished_metrics(&both.0)
+        .run_sensed(sensors, observer)?;
+        Ok(())
     }
 }
 
@@ -657,6 +742,216 @@ z1 = 1.1
             s.with_pid_gains(bad).unwrap_err().to_string(),
             "pid.kp must be finite and >= 0 (got -1)"
         );
+    }
+
+    #[test]
+    fn every_valve_key_is_validated_with_its_key_bound_and_value() {
+        let second = ["valve.model=\"second_order\"", "valve.damping_ratio=0.7"];
+        let with = |extra: &[&str]| -> Vec<String> {
+            second.iter().chain(extra).map(|s| s.to_string()).collect()
+        };
+        let e = |o: &[String]| err(FIG4A, &o.iter().map(String::as_str).collect::<Vec<_>>());
+        for (overrides, expect) in [
+            (
+                vec!["valve.model=\"third_order\"".to_string()],
+                "s.toml: valve.model: unknown value \"third_order\"; expected \"ideal\", \"first_order\" or \"second_order\"",
+            ),
+            (
+                vec!["valve.model=\"first_order\"".to_string()],
+                "s.toml: valve.time_constant_s: missing, and a first_order valve needs it",
+            ),
+            (
+                vec![
+                    "valve.model=\"first_order\"".to_string(),
+                    "valve.time_constant_s=0".to_string(),
+                ],
+                "s.toml: valve.time_constant_s must be finite and > 0 (got 0)",
+            ),
+            (
+                vec![
+                    "valve.model=\"first_order\"".to_string(),
+                    "valve.time_constant_s=1e-5".to_string(),
+                ],
+                "s.toml: valve.time_constant_s must be >= simulation.dt_s / 2.5 = 2e-5 for RK4 to stay stable; a smaller simulation.dt_s (<= 2.5e-5) allows it (got 1e-5)",
+            ),
+            (
+                vec!["valve.time_constant_s=1e-3".to_string()],
+                "s.toml: valve.time_constant_s: not used by an ideal valve",
+            ),
+            (
+                vec![
+                    "valve.model=\"first_order\"".to_string(),
+                    "valve.time_constant_s=1e-3".to_string(),
+                    "valve.damping_ratio=0.7".to_string(),
+                ],
+                "s.toml: valve.damping_ratio: not used by a first_order valve",
+            ),
+            (
+                with(&["valve.natural_frequency_rad_per_s=1000", "valve.time_constant_s=1e-3"]),
+                "s.toml: valve.time_constant_s: not used by a second_order valve",
+            ),
+            (
+                with(&[]),
+                "s.toml: valve.natural_frequency_rad_per_s: missing, and a second_order valve needs it",
+            ),
+            (
+                with(&["valve.natural_frequency_rad_per_s=nan"]),
+                "s.toml: valve.natural_frequency_rad_per_s must be finite and > 0 (got NaN)",
+            ),
+            (
+                with(&["valve.natural_frequency_rad_per_s=6e4"]),
+                "s.toml: valve.natural_frequency_rad_per_s must be <= 2.5 / simulation.dt_s = 50000 for RK4 to stay stable; a smaller simulation.dt_s (<= 4.1666666666666665e-5) allows it (got 60000)",
+            ),
+            (
+                vec![
+                    "valve.model=\"second_order\"".to_string(),
+                    "valve.natural_frequency_rad_per_s=1000".to_string(),
+                    "valve.damping_ratio=-0.1".to_string(),
+                ],
+                "s.toml: valve.damping_ratio must be finite and > 0 (got -0.1)",
+            ),
+        ] {
+            assert_eq!(e(&overrides), expect, "{overrides:?}");
+        }
+        let unknown = err(FIG4A, &["valve.bandwidth_hz=100"]);
+        assert!(
+            unknown.contains("unknown field `bandwidth_hz`"),
+            "{unknown}"
+        );
+        // At the bound, and with a smaller dt beyond the 50 us one, it runs.
+        let ok = Scenario::parse(
+            FIG4A,
+            "s",
+            &with(&["valve.natural_frequency_rad_per_s=5e4"])
+                .iter()
+                .map(|o| Override::parse(o).unwrap())
+                .collect::<Vec<_>>(),
+        )
+        .unwrap();
+        assert!(!ok.is_ideal_loop());
+    }
+
+    #[test]
+    fn every_sensor_key_is_validated_with_its_key_bound_and_value() {
+        for (overrides, expect) in [
+            (
+                &["sensor.delay_s=-5e-5"][..],
+                "s.toml: sensor.delay_s must be finite and >= 0 (got -5e-5)",
+            ),
+            (
+                &["sensor.delay_s=7e-5"],
+                "s.toml: sensor.delay_s: must be a whole number of controller periods: 7e-5 / simulation.controller_period_s = 7e-5 / 5e-5 = 1.4",
+            ),
+            (
+                &["sensor.delay_s=1.0"],
+                "s.toml: sensor.delay_s must be <= simulation.duration_s = 0.2 (got 1)",
+            ),
+            (
+                &["sensor.velocity_noise_std_m_per_s=-1e-5"],
+                "s.toml: sensor.velocity_noise_std_m_per_s must be finite and >= 0 (got -1e-5)",
+            ),
+            (
+                &["sensor.velocity_noise_std_m_per_s=inf"],
+                "s.toml: sensor.velocity_noise_std_m_per_s must be finite and >= 0 (got inf)",
+            ),
+            (
+                &["sensor.velocity_resolution_m_per_s=nan"],
+                "s.toml: sensor.velocity_resolution_m_per_s must be finite and >= 0 (got NaN)",
+            ),
+            (
+                &["sensor.seed=-1"],
+                "s.toml: sensor.seed: invalid value: integer `-1`, expected u64",
+            ),
+            (
+                &["sensor.seed=1.5"],
+                "s.toml: sensor.seed: invalid type: floating point `1.5`, expected u64",
+            ),
+            (
+                &["sensor.acceleration=\"estimate\""],
+                "s.toml: sensor.acceleration: unknown value \"estimate\"; expected \"plant\" or \"differentiate\"",
+            ),
+            (
+                &["sensor.differentiator_time_constant_s=1e-3"],
+                "s.toml: sensor.differentiator_time_constant_s: not used with acceleration = \"plant\"",
+            ),
+            (
+                &[
+                    "sensor.acceleration=\"differentiate\"",
+                    "sensor.differentiator_time_constant_s=-1e-3",
+                ],
+                "s.toml: sensor.differentiator_time_constant_s must be finite and >= 0 (got -0.001)",
+            ),
+            (
+                &["sensor.delay_s=5e-5", "simulation.sampling=per_stage"],
+                "s.toml: simulation.sampling: per_stage has no sampled sensor reading: a [valve] or [sensor] other than the ideal needs sampling = \"held\"",
+            ),
+        ] {
+            assert_eq!(err(FIG4A, overrides), expect, "{overrides:?}");
+        }
+        let unknown = err(FIG4A, &["sensor.noise=1"]);
+        assert!(unknown.contains("unknown field `noise`"), "{unknown}");
+        // The ideal sensors with per_stage sampling stay the paper's per-stage loop.
+        let per_stage = Scenario::parse(
+            FIG4A,
+            "s",
+            &[
+                Override::parse("simulation.sampling=per_stage").unwrap(),
+                Override::parse("sensor.seed=4").unwrap(),
+            ],
+        )
+        .unwrap();
+        assert!(per_stage.is_ideal_loop());
+        // The largest seed a TOML integer can hold is accepted.
+        let big = Scenario::parse(
+            FIG4A,
+            "s",
+            &[
+                Override::parse("sensor.seed=9223372036854775807").unwrap(),
+                Override::parse("sensor.velocity_noise_std_m_per_s=1e-5").unwrap(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(big.sensor().seed, i64::MAX as u64);
+        assert!(big.to_toml().contains("seed = 9223372036854775807"));
+    }
+
+    #[test]
+    fn a_real_loops_toml_writes_both_tables_and_round_trips() {
+        let s = Scenario::parse(
+            FIG4A,
+            "s",
+            &[
+                Override::parse("valve.model=\"first_order\"").unwrap(),
+                Override::parse("valve.time_constant_s=2e-3").unwrap(),
+                Override::parse("sensor.acceleration=\"differentiate\"").unwrap(),
+            ],
+        )
+        .unwrap();
+        let text = s.to_toml();
+        for line in [
+            "[valve]",
+            "model = \"first_order\"",
+            "time_constant_s = 0.002",
+            "[sensor]",
+            "delay_s = 0.0",
+            "seed = 0",
+            "acceleration = \"differentiate\"",
+            "differentiator_time_constant_s = 0.0",
+        ] {
+            assert!(text.contains(line), "{line} missing from\n{text}");
+        }
+        let again = Scenario::from_toml_str(&text).unwrap();
+        assert_eq!(again.to_toml(), text);
+        assert_eq!(again.valve(), s.valve());
+        assert_eq!(again.sensor(), s.sensor());
+        let values = s.scalar_values();
+        assert!(values
+            .iter()
+            .any(|(k, v)| k == "sensor.seed" && *v == Value::Integer(0)));
+        // An ideal loop writes neither table.
+        let ideal = Scenario::from_toml_str(FIG4A).unwrap();
+        assert!(ideal.is_ideal_loop());
+        assert!(!ideal.to_toml().contains("[valve]") && !ideal.to_toml().contains("[sensor]"));
     }
 
     #[test]

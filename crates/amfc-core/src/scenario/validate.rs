@@ -3,14 +3,15 @@
 
 use nalgebra::Matrix2;
 
-use super::file::ReferenceFile;
+use super::file::{ReferenceFile, SensorFile, ValveFile};
 use super::{ControllerKind, Scenario, ScenarioFile};
 use crate::control::{ConstantCurrent, Pid, PidGains};
 use crate::design::{AmfcSettings, LyapunovWeight, PAPER_Q22};
-use crate::error::{check_finite, Error, Result};
+use crate::error::{check_finite, check_non_negative, Error, Num, Result};
 use crate::model::ReferenceModel;
-use crate::plant::{LoadLaw, Servo, ServoParams};
+use crate::plant::{FirstOrderSpool, LoadLaw, SecondOrderSpool, Servo, ServoParams, ValveModel};
 use crate::reference::Reference;
+use crate::sensor::{AccelerationSensor, SensorSpec};
 use crate::sim::{Sampling, Timing};
 
 impl Scenario {
@@ -36,6 +37,15 @@ impl Scenario {
         }
         if let Reference::Step { start_s, .. } = scenario.reference {
             f.reference.start_s = Some(start_s);
+        }
+        // An ideal loop writes neither table (absent means ideal, so the paper's scenarios keep
+        // their TOML); a real loop writes both, every key at its effective value.
+        if scenario.is_ideal_loop() {
+            f.valve = None;
+            f.sensor = None;
+        } else {
+            f.valve = Some(valve_file(&scenario.valve));
+            f.sensor = Some(sensor_file(file.sensor.as_ref(), &scenario.sensor));
         }
         f
     }
@@ -189,6 +199,14 @@ impl Scenario {
         if s.record_every == 0 {
             return Err(Error::out_of_range("simulation.record_every", ">= 1", 0.0));
         }
+        let valve = valve_from_file(file.valve.as_ref(), &timing)?;
+        let sensor = sensor_from_file(file.sensor.as_ref(), &timing)?;
+        if timing.sampling == Sampling::PerStage && !(valve.is_ideal() && sensor.is_ideal()) {
+            return Err(Error::Inconsistent {
+                field: "simulation.sampling".into(),
+                message: "per_stage has no sampled sensor reading: a [valve] or [sensor] other than the ideal needs sampling = \"held\"".into(),
+            });
+        }
         let scenario = Scenario {
             name,
             description: file.description.clone(),
@@ -201,6 +219,8 @@ impl Scenario {
             pid_anti_windup: file.pid.anti_windup,
             open_loop_current_ma: file.open_loop.current_ma,
             timing,
+            valve,
+            sensor,
             record_every: usize::try_from(s.record_every).unwrap_or(usize::MAX),
             file: file.clone(),
             table: toml::Table::new(),
@@ -304,4 +324,140 @@ fn reference_from_file(r: &ReferenceFile) -> Result<Reference> {
         ));
     }
     Ok(reference)
+}
+
+/// The valve of `[valve]` (absent: ideal), its keys checked against its model and RK4's step.
+fn valve_from_file(v: Option<&ValveFile>, timing: &Timing) -> Result<ValveModel> {
+    let Some(v) = v else {
+        return Ok(ValveModel::Ideal);
+    };
+    let keys = [
+        ("time_constant_s", v.time_constant_s),
+        ("natural_frequency_rad_per_s", v.natural_frequency_rad_per_s),
+        ("damping_ratio", v.damping_ratio),
+    ];
+    let uses: &[&str] = match v.model.as_str() {
+        "ideal" => &[],
+        "first_order" => &["time_constant_s"],
+        "second_order" => &["natural_frequency_rad_per_s", "damping_ratio"],
+        other => {
+            return Err(Error::parse(format!(
+                "valve.model: unknown value {other:?}; expected \"ideal\", \"first_order\" or \"second_order\""
+            )))
+        }
+    };
+    for (key, value) in keys {
+        match (uses.contains(&key), value) {
+            (false, Some(_)) => {
+                return Err(Error::parse(format!(
+                    "valve.{key}: not used by a{} {} valve",
+                    if v.model == "ideal" { "n" } else { "" },
+                    v.model
+                )))
+            }
+            (true, None) => {
+                return Err(Error::parse(format!(
+                    "valve.{key}: missing, and a {} valve needs it",
+                    v.model
+                )))
+            }
+            _ => {}
+        }
+    }
+    let valve = match v.model.as_str() {
+        "first_order" => {
+            ValveModel::FirstOrder(FirstOrderSpool::new(v.time_constant_s.unwrap_or(f64::NAN))?)
+        }
+        "second_order" => ValveModel::SecondOrder(SecondOrderSpool::new(
+            v.natural_frequency_rad_per_s.unwrap_or(f64::NAN),
+            v.damping_ratio.unwrap_or(f64::NAN),
+        )?),
+        _ => ValveModel::Ideal,
+    };
+    valve.validate(timing.dt_s)?;
+    Ok(valve)
+}
+
+/// The sensors of `[sensor]` (absent: ideal): the delay a whole number of controller periods,
+/// the differentiator's key only with `acceleration = "differentiate"`.
+fn sensor_from_file(f: Option<&SensorFile>, timing: &Timing) -> Result<SensorSpec> {
+    let Some(f) = f else {
+        return Ok(SensorSpec::ideal());
+    };
+    let delay = check_non_negative("sensor.delay_s", f.delay_s)?;
+    if delay > timing.duration_s {
+        return Err(Error::out_of_range(
+            "sensor.delay_s",
+            format!("<= simulation.duration_s = {}", Num(timing.duration_s)),
+            delay,
+        ));
+    }
+    let period = timing.controller_period_s();
+    let ratio = delay / period;
+    if (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0) {
+        return Err(Error::Inconsistent {
+            field: "sensor.delay_s".into(),
+            message: format!(
+                "must be a whole number of controller periods: {} / simulation.controller_period_s = {} / {} = {ratio}",
+                Num(delay),
+                Num(delay),
+                Num(period)
+            ),
+        });
+    }
+    let acceleration = match f.acceleration.as_str() {
+        "plant" => {
+            if f.differentiator_time_constant_s.is_some() {
+                return Err(Error::parse(
+                    "sensor.differentiator_time_constant_s: not used with acceleration = \"plant\"",
+                ));
+            }
+            AccelerationSensor::Plant
+        }
+        "differentiate" => AccelerationSensor::Differentiate {
+            time_constant_s: f.differentiator_time_constant_s.unwrap_or(0.0),
+        },
+        other => {
+            return Err(Error::parse(format!(
+            "sensor.acceleration: unknown value {other:?}; expected \"plant\" or \"differentiate\""
+        )))
+        }
+    };
+    let spec = SensorSpec {
+        delay_periods: ratio.round() as usize,
+        velocity_noise_std_m_per_s: f.velocity_noise_std_m_per_s,
+        seed: f.seed,
+        velocity_resolution_m_per_s: f.velocity_resolution_m_per_s,
+        acceleration,
+    };
+    spec.validate()?;
+    Ok(spec)
+}
+
+/// `[valve]` with every key of `valve`'s model written out.
+fn valve_file(valve: &ValveModel) -> ValveFile {
+    let mut f = ValveFile {
+        model: valve.name().into(),
+        ..ValveFile::default()
+    };
+    match valve {
+        ValveModel::Ideal => {}
+        ValveModel::FirstOrder(s) => f.time_constant_s = Some(s.time_constant_s),
+        ValveModel::SecondOrder(s) => {
+            f.natural_frequency_rad_per_s = Some(s.natural_frequency_rad_per_s);
+            f.damping_ratio = Some(s.damping_ratio);
+        }
+    }
+    f
+}
+
+/// `[sensor]` with every key at its effective value: the file's table (or the defaults) with
+/// the differentiator's time constant written out when it differentiates.
+fn sensor_file(given: Option<&SensorFile>, sensor: &SensorSpec) -> SensorFile {
+    let mut f = given.cloned().unwrap_or_default();
+    f.differentiator_time_constant_s = match sensor.acceleration {
+        AccelerationSensor::Plant => None,
+        AccelerationSensor::Differentiate { time_constant_s } => Some(time_constant_s),
+    };
+    f
 }

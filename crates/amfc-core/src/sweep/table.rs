@@ -65,6 +65,7 @@ impl Sweep {
             );
         }
         out.extend(self.vary.iter().map(|_| ColumnKind::Float));
+        out.extend(self.draw_seed.iter().map(|_| ColumnKind::Int));
         out.extend(self.metrics.iter().map(|_| ColumnKind::Float));
         out.push(ColumnKind::Text);
         out

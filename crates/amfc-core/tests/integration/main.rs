@@ -5,5 +5,6 @@ mod discrete;
 mod fuzz_regressions;
 mod paper;
 mod properties;
+mod real_loop;
 mod sweeps;
 mod tune;

@@ -1,0 +1,413 @@
+//! The sensors between the plant and a sampled controller (docs/model.md §11): what
+//! [`Sensors::measure`] makes of the plant's true velocity and acceleration at each controller
+//! instant t_k = k T, as a scenario's `[sensor]` table sets it ([`SensorSpec`]).
+//!
+//! ```text
+//! n_j      = std * N(0, 1), one draw per controller period from j = 0
+//!            (ChaCha8Rng::seed_from_u64(seed), rand_distr's StandardNormal)
+//! q(x)     = res * round(x / res), ties away from zero (res = 0: q(x) = x)
+//! v_meas,k = q(v(t_(k-D)) + n_(k-D))                     (0 for k < D)
+//! a_meas,k = a(t_(k-D)) (eqn 3 at the true state)         acceleration = "plant" (0 for k < D)
+//!          or a_0 = 0,
+//!             a_k = a_(k-1) + T / (tau_d + T) ((v_meas,k - v_meas,(k-1)) / T - a_(k-1))
+//!                                                         acceleration = "differentiate"
+//! ```
+//!
+//! The sensor samples with its noise and quantisation, then the value travels D periods; the
+//! differentiator (the backward-Euler form of tau_d da/dt + a = dv_meas/dt) runs on the
+//! delayed, quantised, noisy v_meas. The delay applies to what the sensors give, never to the
+//! controller's own states. The noise stream is fixed by the seed alone: the same runs for a
+//! seed with any number of jobs (the draws are a test's stored numbers).
+
+use rand_chacha::rand_core::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use amfc_control::Measurement;
+
+use crate::error::{check_non_negative, check_positive, Error, Result};
+
+/// Where the controller's acceleration comes from (`sensor.acceleration`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum AccelerationSensor {
+    /// Eqn 3 at the true state (delayed with the velocity): the paper's exact dv/dt
+    /// (`"plant"`).
+    #[default]
+    Plant,
+    /// A first-order filtered difference of v_meas (`"differentiate"`).
+    Differentiate {
+        /// Filter time constant tau_d (s), >= 0 (0: the plain backward difference).
+        time_constant_s: f64,
+    },
+}
+
+impl AccelerationSensor {
+    /// The name in a scenario file: `plant` or `differentiate`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            AccelerationSensor::Plant => "plant",
+            AccelerationSensor::Differentiate { .. } => "differentiate",
+        }
+    }
+}
+
+/// The sensors of a sampled loop: delay, velocity noise and resolution, and the acceleration's
+/// source. [`SensorSpec::ideal`] (the default) reads the exact state at once.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SensorSpec {
+    /// Delay D in controller periods (`sensor.delay_s` / T).
+    pub delay_periods: usize,
+    /// Standard deviation of the velocity noise (m/s), >= 0.
+    pub velocity_noise_std_m_per_s: f64,
+    /// Seed of the noise stream (0 ..= i64::MAX in a file: TOML integers are 64-bit signed).
+    pub seed: u64,
+    /// Velocity resolution res (m/s), >= 0; 0 leaves the velocity unquantised.
+    pub velocity_resolution_m_per_s: f64,
+    /// The acceleration's source.
+    pub acceleration: AccelerationSensor,
+}
+
+impl SensorSpec {
+    /// Exact, immediate readings: no delay, no noise, no quantisation, the plant's acceleration.
+    pub fn ideal() -> Self {
+        SensorSpec::default()
+    }
+
+    /// True when every reading is the exact state at once (the seed then plays no part).
+    pub fn is_ideal(&self) -> bool {
+        self.delay_periods == 0
+            && !(self.velocity_noise_std_m_per_s > 0.0)
+            && !(self.velocity_resolution_m_per_s > 0.0)
+            && self.acceleration == AccelerationSensor::Plant
+    }
+
+    /// Checks the values: finite and >= 0 (noise, resolution, tau_d), named as scenario keys.
+    pub fn validate(&self) -> Result<()> {
+        check_non_negative(
+            "sensor.velocity_noise_std_m_per_s",
+            self.velocity_noise_std_m_per_s,
+        )?;
+        check_non_negative(
+            "sensor.velocity_resolution_m_per_s",
+            self.velocity_resolution_m_per_s,
+        )?;
+        if let AccelerationSensor::Differentiate { time_constant_s } = self.acceleration {
+            check_non_negative("sensor.differentiator_time_constant_s", time_constant_s)?;
+        }
+        if self.seed > i64::MAX as u64 {
+            return Err(Error::out_of_range(
+                "sensor.seed",
+                "<= 9223372036854775807 (a TOML integer)",
+                self.seed as f64,
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// q(x) = res * round(x / res), ties away from zero; x itself for res = 0.
+#[inline]
+pub fn quantize(x: f64, resolution: f64) -> f64 {
+    if resolution > 0.0 {
+        resolution * (x / resolution).round()
+    } else {
+        x
+    }
+}
+
+/// The standard-normal stream of a seed: `ChaCha8Rng::seed_from_u64(seed)` sampled with
+/// rand_distr's `StandardNormal` (both pinned in the workspace; a test stores the first draws).
+#[derive(Debug, Clone)]
+pub struct NoiseStream {
+    rng: ChaCha8Rng,
+}
+
+impl NoiseStream {
+    /// The stream of `seed`, from its first draw.
+    pub fn new(seed: u64) -> Self {
+        NoiseStream {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+        }
+    }
+
+    /// The next standard-normal draw.
+    #[inline]
+    pub fn next_standard_normal(&mut self) -> f64 {
+        StandardNormal.sample(&mut self.rng)
+    }
+}
+
+/// The sensor layer of one run: [`Sensors::measure`] once per controller period, from k = 0.
+/// Its memory (the D-period delay line) is allocated by [`Sensors::new`], not while running.
+#[derive(Debug, Clone)]
+pub struct Sensors {
+    spec: SensorSpec,
+    period_s: f64,
+    noise: NoiseStream,
+    /// The last D sampled (v, a), oldest at `head`.
+    line: Vec<(f64, f64)>,
+    head: usize,
+    /// v_meas,(k-1) and a_(k-1) of the differentiator, None before k = 0.
+    last: Option<(f64, f64)>,
+}
+
+impl Sensors {
+    /// The sensors `spec` (validated) read once per controller period `period_s` (s, > 0).
+    pub fn new(spec: SensorSpec, period_s: f64) -> Result<Self> {
+        spec.validate()?;
+        check_positive("simulation.controller_period_s", period_s)?;
+        Ok(Sensors {
+            spec,
+            period_s,
+            noise: NoiseStream::new(spec.seed),
+            line: vec![(0.0, 0.0); spec.delay_periods],
+            head: 0,
+            last: None,
+        })
+    }
+
+    /// Exact, immediate readings ([`SensorSpec::ideal`]): `measure` returns its argument.
+    pub fn ideal() -> Self {
+        Sensors {
+            spec: SensorSpec::ideal(),
+            period_s: 1.0,
+            noise: NoiseStream::new(0),
+            line: Vec::new(),
+            head: 0,
+            last: None,
+        }
+    }
+
+    /// The spec.
+    pub fn spec(&self) -> &SensorSpec {
+        &self.spec
+    }
+
+    /// Back to k = 0: the noise stream from its first draw, the delay line at zero, the
+    /// differentiator at rest.
+    pub fn reset(&mut self) {
+        self.noise = NoiseStream::new(self.spec.seed);
+        self.line.iter_mut().for_each(|x| *x = (0.0, 0.0));
+        self.head = 0;
+        self.last = None;
+    }
+
+    /// What the controller reads at this controller instant, from the true measurement
+    /// `truth` (t, r, the plant's v and dv/dt): t and r are passed on, v and a become v_meas
+    /// and a_meas. Call once per controller period, in order from k = 0.
+    #[inline]
+    pub fn measure(&mut self, truth: &Measurement) -> Measurement {
+        if self.spec.is_ideal() {
+            return *truth;
+        }
+        let spec = &self.spec;
+        let noisy = if spec.velocity_noise_std_m_per_s > 0.0 {
+            truth.v_m_per_s + spec.velocity_noise_std_m_per_s * self.noise.next_standard_normal()
+        } else {
+            truth.v_m_per_s
+        };
+        let sampled = (
+            quantize(noisy, spec.velocity_resolution_m_per_s),
+            truth.a_m_per_s2,
+        );
+        let (v_meas, a_plant) = if self.line.is_empty() {
+            sampled
+        } else {
+            let out = std::mem::replace(&mut self.line[self.head], sampled);
+            self.head = (self.head + 1) % self.line.len();
+            out
+        };
+        let a_meas = match spec.acceleration {
+            AccelerationSensor::Plant => a_plant,
+            AccelerationSensor::Differentiate { time_constant_s } => {
+                let t = self.period_s;
+                let a = match self.last {
+                    None => 0.0,
+                    Some((v_prev, a_prev)) => {
+                        a_prev + t / (time_constant_s + t) * ((v_meas - v_prev) / t - a_prev)
+                    }
+                };
+                self.last = Some((v_meas, a));
+                a
+            }
+        };
+        Measurement::new(truth.t_s, truth.r_m_per_s, v_meas, a_meas)
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::float_cmp)] // exact results are compared exactly
+mod tests {
+    use super::*;
+
+    fn spec() -> SensorSpec {
+        SensorSpec::ideal()
+    }
+
+    fn truth(k: usize, v: f64, a: f64) -> Measurement {
+        Measurement::new(k as f64 * 5e-5, 0.015, v, a)
+    }
+
+    #[test]
+    fn the_first_draws_of_a_seed_are_fixed() {
+        // rand_chacha 0.10 ChaCha8Rng::seed_from_u64(42) with rand_distr 0.6 StandardNormal: an
+        // upgrade of either that changes the stream fails here.
+        let mut n = NoiseStream::new(42);
+        let draws: Vec<f64> = (0..5).map(|_| n.next_standard_normal()).collect();
+        let stored = [
+            0.47798123835102174,
+            1.3340706102318078,
+            -0.21086668327103028,
+            0.4763469238088213,
+            -0.5120906220561634,
+        ];
+        assert_eq!(draws, stored, "{draws:?}");
+    }
+
+    #[test]
+    fn ideal_sensors_pass_the_truth_on() {
+        let mut s = Sensors::new(spec(), 5e-5).unwrap();
+        let m = truth(3, 0.0123, -4.5);
+        assert_eq!(s.measure(&m), m);
+        assert_eq!(Sensors::ideal().measure(&m), m);
+    }
+
+    #[test]
+    fn the_delay_shifts_by_whole_periods_and_reads_zero_before_t0() {
+        let mut s = Sensors::new(
+            SensorSpec {
+                delay_periods: 3,
+                ..spec()
+            },
+            5e-5,
+        )
+        .unwrap();
+        for k in 0..10 {
+            let m = s.measure(&truth(k, k as f64 + 1.0, -(k as f64)));
+            if k < 3 {
+                assert_eq!((m.v_m_per_s, m.a_m_per_s2), (0.0, 0.0));
+            } else {
+                assert_eq!(m.v_m_per_s, (k - 3) as f64 + 1.0);
+                assert_eq!(m.a_m_per_s2, -((k - 3) as f64));
+            }
+            assert_eq!(m.t_s, k as f64 * 5e-5);
+        }
+    }
+
+    #[test]
+    fn quantisation_rounds_half_away_from_zero() {
+        assert_eq!(quantize(0.25, 0.5), 0.5);
+        assert_eq!(quantize(-0.25, 0.5), -0.5);
+        assert_eq!(quantize(0.24, 0.5), 0.0);
+        assert_eq!(quantize(1.26, 0.5), 1.5);
+        assert_eq!(quantize(0.3, 0.0), 0.3);
+    }
+
+    #[test]
+    fn the_differentiator_is_the_backward_euler_filter() {
+        let (t, tau) = (5e-5, 1e-4);
+        let mut s = Sensors::new(
+            SensorSpec {
+                acceleration: AccelerationSensor::Differentiate {
+                    time_constant_s: tau,
+                },
+                ..spec()
+            },
+            t,
+        )
+        .unwrap();
+        // A ramp v = 2 t: the filter approaches dv/dt = 2 from a_0 = 0.
+        let mut a_prev = 0.0;
+        for k in 0..200 {
+            let v = 2.0 * k as f64 * t;
+            let m = s.measure(&truth(k, v, 99.0));
+            let expect = if k == 0 {
+                0.0
+            } else {
+                let v_prev = 2.0 * (k - 1) as f64 * t;
+                a_prev + t / (tau + t) * ((v - v_prev) / t - a_prev)
+            };
+            assert_eq!(m.a_m_per_s2, expect, "k {k}");
+            a_prev = expect;
+        }
+        assert!((a_prev - 2.0).abs() < 1e-9);
+        // tau_d = 0: the plain difference quotient.
+        let mut s = Sensors::new(
+            SensorSpec {
+                acceleration: AccelerationSensor::Differentiate {
+                    time_constant_s: 0.0,
+                },
+                ..spec()
+            },
+            t,
+        )
+        .unwrap();
+        s.measure(&truth(0, 1.0, 0.0));
+        let m = s.measure(&truth(1, 1.5, 0.0));
+        assert_eq!(m.a_m_per_s2, 0.5 / t);
+    }
+
+    #[test]
+    fn the_noise_has_its_mean_and_standard_deviation() {
+        let std = 1e-4;
+        let mut s = Sensors::new(
+            SensorSpec {
+                velocity_noise_std_m_per_s: std,
+                seed: 7,
+                ..spec()
+            },
+            5e-5,
+        )
+        .unwrap();
+        let n = 40_000;
+        let (mut sum, mut sum2) = (0.0, 0.0);
+        for k in 0..n {
+            let x = s.measure(&truth(k, 0.01, 0.0)).v_m_per_s - 0.01;
+            sum += x;
+            sum2 += x * x;
+        }
+        let mean = sum / n as f64;
+        let var = sum2 / n as f64 - mean * mean;
+        // 5 standard errors: the mean's is std / sqrt(n), the variance's std^2 sqrt(2 / n).
+        assert!(mean.abs() < 5.0 * std / (n as f64).sqrt(), "mean {mean:e}");
+        assert!(
+            (var - std * std).abs() < 5.0 * std * std * (2.0 / n as f64).sqrt(),
+            "var {var:e}"
+        );
+        // The same seed after a reset gives the same stream.
+        s.reset();
+        let first = s.measure(&truth(0, 0.01, 0.0)).v_m_per_s;
+        let again = Sensors::new(*s.spec(), 5e-5)
+            .unwrap()
+            .measure(&truth(0, 0.01, 0.0))
+            .v_m_per_s;
+        assert_eq!(first, again);
+    }
+
+    #[test]
+    fn bad_values_are_named() {
+        let bad = SensorSpec {
+            velocity_noise_std_m_per_s: -1.0,
+            ..spec()
+        };
+        assert_eq!(
+            bad.validate().unwrap_err().to_string(),
+            "sensor.velocity_noise_std_m_per_s must be finite and >= 0 (got -1)"
+        );
+        let bad = SensorSpec {
+            acceleration: AccelerationSensor::Differentiate {
+                time_constant_s: f64::INFINITY,
+            },
+            ..spec()
+        };
+        assert_eq!(
+            bad.validate().unwrap_err().to_string(),
+            "sensor.differentiator_time_constant_s must be finite and >= 0 (got inf)"
+        );
+        let bad = SensorSpec {
+            seed: u64::MAX,
+            ..spec()
+        };
+        assert!(bad.validate().is_err());
+    }
+}
