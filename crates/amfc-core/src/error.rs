@@ -122,6 +122,14 @@ pub enum Error {
         /// What went wrong.
         message: String,
     },
+    /// A PID tuning in which no trial ran to the end: there is no finite ISE to minimise.
+    #[error("the PID tuning failed: none of its {evaluations} trials ran to the end (the first failed: {first_failure})")]
+    TuningFailed {
+        /// Trials run.
+        evaluations: usize,
+        /// Why the first trial failed (its error message).
+        first_failure: String,
+    },
     /// The run was interrupted by the user.
     #[error("interrupted at t = {} s", Num(*.t_s))]
     Interrupted {
@@ -157,6 +165,7 @@ impl Error {
                 | Error::Diverged { .. }
                 | Error::ControllerOutput { .. }
                 | Error::ControllerFailed { .. }
+                | Error::TuningFailed { .. }
                 | Error::Observer(_)
                 | Error::Interrupted { .. }
         )

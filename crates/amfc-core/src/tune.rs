@@ -8,8 +8,11 @@
 //! ([`TuneSettings::paper`]). On `scenarios/fig4a.toml` these reproduce docs/model.md §5 to
 //! every printed digit, evaluation and stage counts included. Every evaluation runs the scenario's
 //! PID (its plant, load, reference, time grid, sampling and anti-windup setting) with the trial
-//! gains; a run that fails (diverges, or becomes non-finite) costs +inf. The result,
-//! [`PidTuning`], renders the `[pid]` block to paste into a scenario file
+//! gains; a run that fails (diverges, or becomes non-finite) costs +inf. Each gain is kept
+//! within its [`GainBound`] (by default 0 to 10^4 times its start: a trial outside costs +inf),
+//! and a search in which no trial ran to the end is an error ([`Error::TuningFailed`]), never a
+//! result. The result, [`PidTuning`], says which bounds it ended at
+//! ([`PidTuning::active_bounds`]) and renders the `[pid]` block to paste into a scenario file
 //! ([`PidTuning::to_toml`]).
 //!
 //! [`Metrics::ise`]: crate::metrics::Metrics::ise
@@ -40,6 +43,163 @@ impl TuneMethod {
     }
 }
 
+/// One of the PID's three gains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Gain {
+    /// Kp (mA/(m/s)).
+    Kp,
+    /// KI (mA/m).
+    Ki,
+    /// Kd (mA s^2/m).
+    Kd,
+}
+
+impl Gain {
+    /// The three gains, in the order of the search's coordinates.
+    pub const ALL: [Gain; 3] = [Gain::Kp, Gain::Ki, Gain::Kd];
+
+    /// `kp`, `ki` or `kd`, as in a scenario's `[pid]` table and `amfc tune --bounds`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Gain::Kp => "kp",
+            Gain::Ki => "ki",
+            Gain::Kd => "kd",
+        }
+    }
+
+    /// The gain's unit.
+    pub fn unit(&self) -> &'static str {
+        match self {
+            Gain::Kp => "mA/(m/s)",
+            Gain::Ki => "mA/m",
+            Gain::Kd => "mA s^2/m",
+        }
+    }
+
+    /// Parses `kp`, `ki` or `kd`.
+    pub fn parse(name: &str) -> Option<Gain> {
+        Gain::ALL.into_iter().find(|g| g.name() == name)
+    }
+
+    fn index(self) -> usize {
+        self as usize
+    }
+
+    fn of(self, gains: &PidGains) -> f64 {
+        match self {
+            Gain::Kp => gains.kp,
+            Gain::Ki => gains.ki,
+            Gain::Kd => gains.kd,
+        }
+    }
+}
+
+/// The range a tuned gain may take: `min <= gain <= max`, in the gain's unit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GainBound {
+    min: f64,
+    max: f64,
+}
+
+impl GainBound {
+    /// A bound with `0 <= min < max` (`max` may be +inf: no upper bound); `gain` names it in
+    /// messages (`tune.bounds.kp`).
+    pub fn new(gain: Gain, min: f64, max: f64) -> Result<Self> {
+        let field = format!("tune.bounds.{}", gain.name());
+        if !(min.is_finite() && min >= 0.0) {
+            return Err(Error::out_of_range(
+                format!("{field} (lower)"),
+                "finite and >= 0",
+                min,
+            ));
+        }
+        if max.is_nan() || max <= min {
+            return Err(Error::out_of_range(
+                format!("{field} (upper)"),
+                format!("> the lower bound {}", crate::format::Num(min)),
+                max,
+            ));
+        }
+        Ok(GainBound { min, max })
+    }
+
+    /// The default around a start value: 0 to [`DEFAULT_BOUND_FACTOR`] times it.
+    pub fn around(start: f64) -> Self {
+        GainBound {
+            min: 0.0,
+            max: DEFAULT_BOUND_FACTOR * start,
+        }
+    }
+
+    /// The smallest gain allowed.
+    pub fn min(&self) -> f64 {
+        self.min
+    }
+
+    /// The largest gain allowed.
+    pub fn max(&self) -> f64 {
+        self.max
+    }
+
+    fn contains(&self, gain: f64) -> bool {
+        self.min <= gain && gain <= self.max
+    }
+}
+
+impl std::fmt::Display for GainBound {
+    /// `LO:HI`, as `amfc tune --bounds` takes it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}:{}",
+            crate::format::Num(self.min),
+            crate::format::Num(self.max)
+        )
+    }
+}
+
+/// Which end of its [`GainBound`] a tuned gain ended at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BoundSide {
+    /// At the lower bound.
+    Lower,
+    /// At the upper bound.
+    Upper,
+}
+
+impl BoundSide {
+    /// `lower` or `upper`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            BoundSide::Lower => "lower",
+            BoundSide::Upper => "upper",
+        }
+    }
+}
+
+/// A gain that ended at one of its bounds ([`PidTuning::active_bounds`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActiveBound {
+    /// Which gain.
+    pub gain: Gain,
+    /// Which end.
+    pub side: BoundSide,
+    /// The bound's value, in the gain's unit.
+    pub value: f64,
+}
+
+/// The default upper bound of a gain, as a multiple of its start: four decades. The paper's
+/// own search (docs/model.md §5) passes Kp = 1.26e6, 1259 times its start, on its way to
+/// 5.2175e5, so three decades would change the paper's tuning (it would end at Kp = 6.4e4, the
+/// same ISE to 5 digits: the surface is flat); four keep it bit for bit and still stop a
+/// runaway search (KI toward 1e10, Kp toward 1e122) at 1e4 times its start.
+pub const DEFAULT_BOUND_FACTOR: f64 = 1e4;
+
+/// How close (in decades) a tuned gain must be to a bound to count as at it: the searches
+/// approach a bound they press against geometrically, within their step tolerances (1e-6 and
+/// 1e-4 decade by default), never exactly.
+pub const AT_BOUND_DECADES: f64 = 1e-3;
+
 /// Where the tuning starts and how each search is set up.
 ///
 /// ```
@@ -58,6 +218,8 @@ impl TuneMethod {
 #[derive(Debug, Clone, PartialEq)]
 pub struct TuneSettings {
     start: PidGains,
+    /// Explicit bounds per gain ([`Gain::index`]); `None` is [`GainBound::around`] the start.
+    bounds: [Option<GainBound>; 3],
     rosenbrock: Rosenbrock,
     nelder_mead: NelderMead,
 }
@@ -76,6 +238,8 @@ impl TuneSettings {
     /// - Nelder-Mead: SciPy's defaults at that start ([`NelderMead::scipy`]: a simplex of 5 %
     ///   of the log10 gains, i.e. steps (0.15, 0.2, 0.00025) decade, `xatol = 1e-4` decade,
     ///   at most 600 evaluations), as in the reconstruction's cross-check.
+    /// - Bounds: each gain 0 to 10^4 times its start ([`GainBound::around`],
+    ///   [`DEFAULT_BOUND_FACTOR`]), wide enough that the paper's tuning never meets them.
     pub fn paper() -> Self {
         let start = PidGains {
             kp: 1e3,
@@ -88,6 +252,7 @@ impl TuneSettings {
         let nelder_mead = NelderMead::scipy(&x0).expect("valid Nelder-Mead defaults");
         TuneSettings {
             start,
+            bounds: [None; 3],
             rosenbrock,
             nelder_mead,
         }
@@ -109,6 +274,39 @@ impl TuneSettings {
         }
         self.start = start;
         Ok(self)
+    }
+
+    /// The range `gain` may take. Without this, it is 0 to 10^4 times the gain's start (which
+    /// follows [`TuneSettings::with_start`]). The start must lie within its bounds when the
+    /// tuning runs.
+    pub fn with_bound(mut self, gain: Gain, bound: GainBound) -> Self {
+        self.bounds[gain.index()] = Some(bound);
+        self
+    }
+
+    /// The bound of `gain`: the one given to [`TuneSettings::with_bound`], or 0 to 10^4 times
+    /// its start.
+    pub fn bound(&self, gain: Gain) -> GainBound {
+        self.bounds[gain.index()].unwrap_or_else(|| GainBound::around(gain.of(&self.start)))
+    }
+
+    fn resolved_bounds(&self) -> Result<[GainBound; 3]> {
+        let bounds = Gain::ALL.map(|g| self.bound(g));
+        for g in Gain::ALL {
+            let (start, bound) = (g.of(&self.start), bounds[g.index()]);
+            if !bound.contains(start) {
+                return Err(Error::Inconsistent {
+                    field: format!("tune.bounds.{}", g.name()),
+                    message: format!(
+                        "{bound} does not contain the search's start {} = {} {}",
+                        g.name(),
+                        crate::format::Num(start),
+                        g.unit()
+                    ),
+                });
+            }
+        }
+        Ok(bounds)
     }
 
     /// The Rosenbrock search, over 3 dimensions (log10 Kp, KI, Kd; steps in decades).
@@ -176,9 +374,44 @@ pub struct PidTuning {
     pub scenario: String,
     /// Whether the PID ran with anti-windup (the scenario's `pid.anti_windup`).
     pub anti_windup: bool,
+    /// The bounds the gains were kept within, in the order kp, ki, kd.
+    pub bounds: [GainBound; 3],
 }
 
 impl PidTuning {
+    /// The gains that ended at one of their bounds (equal, or within [`AT_BOUND_DECADES`]): there the
+    /// least ISE may lie beyond the bound, and widening it may lower the ISE.
+    pub fn active_bounds(&self) -> Vec<ActiveBound> {
+        // A lower bound of 0 is met only when 10^x underflows: the search is on log10 gains.
+        let near = |gain: f64, bound: f64| {
+            (gain <= 0.0 && bound <= 0.0)
+                || (bound > 0.0
+                    && bound.is_finite()
+                    && (gain.log10() - bound.log10()).abs() <= AT_BOUND_DECADES)
+        };
+        Gain::ALL
+            .into_iter()
+            .filter_map(|g| {
+                let (gain, bound) = (g.of(&self.gains), self.bounds[g.index()]);
+                if near(gain, bound.min) {
+                    Some(ActiveBound {
+                        gain: g,
+                        side: BoundSide::Lower,
+                        value: bound.min,
+                    })
+                } else if near(gain, bound.max) {
+                    Some(ActiveBound {
+                        gain: g,
+                        side: BoundSide::Upper,
+                        value: bound.max,
+                    })
+                } else {
+                    None
+                }
+            })
+            .collect()
+    }
+
     /// The `[pid]` table to paste into a scenario file, gains at full (round-trip) precision:
     ///
     /// ```toml
@@ -217,18 +450,31 @@ impl PidTuning {
     }
 }
 
-/// The ISE of the scenario's PID run with gains 10^`log_gains`; +inf for a failed run.
+/// The ISE of the scenario's PID run with gains 10^`log_gains`; +inf for a failed run and
+/// for gains outside their bounds.
 ///
-/// Keeps the first input error (a bad scenario, not a bad trial) for the caller to return.
+/// Keeps the first input error (a bad scenario, not a bad trial) for the caller to return, and
+/// the first failed run, to say why when no trial succeeds.
 struct IseCost<'s> {
     scenario: Scenario,
-    input_error: &'s mut Option<Error>,
+    bounds: [GainBound; 3],
+    failures: &'s mut Failures,
+}
+
+/// What went wrong in the trials of one tuning.
+#[derive(Debug, Default)]
+struct Failures {
+    input_error: Option<Error>,
+    first_run_error: Option<Error>,
 }
 
 impl CostFunction for IseCost<'_> {
     fn cost(&mut self, log_gains: &[f64]) -> f64 {
         let gains = gains_from_log10(log_gains);
-        if !(gains.kp.is_finite() && gains.ki.is_finite() && gains.kd.is_finite()) {
+        let within = Gain::ALL
+            .into_iter()
+            .all(|g| self.bounds[g.index()].contains(g.of(&gains)));
+        if !(gains.kp.is_finite() && gains.ki.is_finite() && gains.kd.is_finite() && within) {
             return f64::INFINITY;
         }
         let run = self
@@ -238,8 +484,13 @@ impl CostFunction for IseCost<'_> {
         match run {
             Ok(metrics) => metrics.ise,
             Err(e) => {
-                if e.is_input_error() && self.input_error.is_none() {
-                    *self.input_error = Some(e);
+                let slot = if e.is_input_error() {
+                    &mut self.failures.input_error
+                } else {
+                    &mut self.failures.first_run_error
+                };
+                if slot.is_none() {
+                    *slot = Some(e);
                 }
                 f64::INFINITY
             }
@@ -257,6 +508,7 @@ fn gains_from_log10(x: &[f64]) -> PidGains {
 
 fn tune_with(
     scenario: &Scenario,
+    settings: &TuneSettings,
     method: TuneMethod,
     search: impl FnOnce(IseCost<'_>) -> Result<Minimum>,
 ) -> Result<PidTuning> {
@@ -264,14 +516,25 @@ fn tune_with(
     // than as 1500 failed trials.
     scenario.timing().validate()?;
     scenario.controller(ControllerKind::Pid)?;
-    let mut input_error = None;
+    let bounds = settings.resolved_bounds()?;
+    let mut failures = Failures::default();
     let cost = IseCost {
         scenario: scenario.clone(),
-        input_error: &mut input_error,
+        bounds,
+        failures: &mut failures,
     };
     let min = search(cost)?;
-    if let Some(e) = input_error {
+    if let Some(e) = failures.input_error {
         return Err(e);
+    }
+    if !min.f.is_finite() {
+        return Err(Error::TuningFailed {
+            evaluations: min.evaluations,
+            first_failure: failures.first_run_error.map_or_else(
+                || "every trial's ISE was infinite".into(),
+                |e| e.to_string(),
+            ),
+        });
     }
     Ok(PidTuning {
         gains: gains_from_log10(&min.x),
@@ -282,6 +545,7 @@ fn tune_with(
         method,
         scenario: scenario.name().to_string(),
         anti_windup: scenario.pid_anti_windup(),
+        bounds,
     })
 }
 
@@ -290,11 +554,13 @@ fn tune_with(
 /// On `scenarios/fig4a.toml` with [`TuneSettings::paper`] it reaches Kp = 5.2175e5 mA/(m/s),
 /// KI = 5.4550e4 mA/m, Kd = 0.66736 mA s^2/m, ISE = 9.0111e-7 (m/s)^2 s in 259 evaluations and
 /// 7 stages. Errors when the scenario itself is unusable for a PID run (e.g. a bad current
-/// limit); a trial that diverges is only a failed trial. Deterministic: the same scenario and
+/// limit) or a start gain is outside its bound (input errors), and when no trial ran to the end
+/// ([`Error::TuningFailed`], with the first trial's failure); a trial that diverges is only a
+/// failed trial. Deterministic: the same scenario and
 /// settings give the same gains, bit for bit.
 pub fn tune_pid(scenario: &Scenario, settings: &TuneSettings) -> Result<PidTuning> {
     let x0 = log10_gains(&settings.start);
-    tune_with(scenario, TuneMethod::Rosenbrock, |cost| {
+    tune_with(scenario, settings, TuneMethod::Rosenbrock, |cost| {
         settings.rosenbrock.minimize(cost, &x0)
     })
 }
@@ -307,7 +573,7 @@ pub fn tune_pid(scenario: &Scenario, settings: &TuneSettings) -> Result<PidTunin
 /// flat (docs/model.md §5).
 pub fn tune_pid_nelder_mead(scenario: &Scenario, settings: &TuneSettings) -> Result<PidTuning> {
     let x0 = log10_gains(&settings.start);
-    tune_with(scenario, TuneMethod::NelderMead, |cost| {
+    tune_with(scenario, settings, TuneMethod::NelderMead, |cost| {
         settings.nelder_mead.minimize(cost, &x0)
     })
 }
@@ -339,6 +605,7 @@ mod tests {
             method: TuneMethod::Rosenbrock,
             scenario: "fig4a".into(),
             anti_windup,
+            bounds: Gain::ALL.map(|_| GainBound::around(1.0)),
         }
     }
 
@@ -454,15 +721,122 @@ mod tests {
 
     #[test]
     fn failed_trials_cost_inf() {
-        let mut input_error = None;
+        let mut failures = Failures::default();
+        let unbounded = GainBound::new(Gain::Kp, 0.0, f64::INFINITY).unwrap();
         let mut cost = IseCost {
             scenario: short_fig4a(),
-            input_error: &mut input_error,
+            bounds: [unbounded; 3],
+            failures: &mut failures,
         };
         // 10^400 overflows; NaN stays NaN: both are failed trials, not panics.
         assert!(cost.cost(&[400.0, 4.0, 0.0]).is_infinite());
         assert!(cost.cost(&[f64::NAN, 4.0, 0.0]).is_infinite());
         assert!(cost.cost(&[3.0, 4.0, 0.0]).is_finite());
-        assert!(input_error.is_none());
+        // Outside a bound: +inf without a run.
+        cost.bounds[0] = GainBound::new(Gain::Kp, 0.0, 999.0).unwrap();
+        assert!(cost.cost(&[3.0, 4.0, 0.0]).is_infinite());
+        assert!(failures.input_error.is_none());
+        assert!(failures.first_run_error.is_none());
+    }
+
+    #[test]
+    fn a_bound_the_search_presses_against_is_reported_active() {
+        let scenario = Scenario::parse(FIG4A, "fig4a", &[]).unwrap();
+        // The least ISE has Kp = 5.2e5 (docs/model.md §5): an upper bound of 5e3 holds the
+        // search at it.
+        let settings = TuneSettings::paper()
+            .with_bound(Gain::Kp, GainBound::new(Gain::Kp, 0.0, 5e3).unwrap())
+            .with_rosenbrock(
+                Rosenbrock::new(vec![0.1; 3])
+                    .unwrap()
+                    .with_max_evaluations(300)
+                    .unwrap(),
+            )
+            .unwrap();
+        let t = tune_pid(&scenario, &settings).unwrap();
+        assert!(t.gains.kp <= 5e3, "{t:?}");
+        assert_eq!(
+            t.active_bounds(),
+            vec![ActiveBound {
+                gain: Gain::Kp,
+                side: BoundSide::Upper,
+                value: 5e3
+            }],
+            "{t:?}"
+        );
+        assert_eq!(t.bounds[1], GainBound::around(1e4));
+        // The paper's start, far from its default bounds, has none active.
+        let start = PidTuning {
+            gains: TuneSettings::paper().start(),
+            bounds: Gain::ALL.map(|g| TuneSettings::paper().bound(g)),
+            ..t
+        };
+        assert!(start.active_bounds().is_empty());
+    }
+
+    #[test]
+    fn bounds_are_validated_and_must_hold_the_start() {
+        let msg = |r: Result<GainBound>| r.unwrap_err().to_string();
+        assert_eq!(
+            msg(GainBound::new(Gain::Ki, -1.0, 5.0)),
+            "tune.bounds.ki (lower) must be finite and >= 0 (got -1)"
+        );
+        assert_eq!(
+            msg(GainBound::new(Gain::Kd, 2.0, 2.0)),
+            "tune.bounds.kd (upper) must be > the lower bound 2 (got 2)"
+        );
+        assert_eq!(
+            msg(GainBound::new(Gain::Kp, 0.0, f64::NAN)),
+            "tune.bounds.kp (upper) must be > the lower bound 0 (got NaN)"
+        );
+        let settings = TuneSettings::paper()
+            .with_bound(Gain::Kd, GainBound::new(Gain::Kd, 2.0, 10.0).unwrap());
+        assert_eq!(
+            tune_pid(&short_fig4a(), &settings).unwrap_err().to_string(),
+            "tune.bounds.kd: 2:10 does not contain the search's start kd = 1 mA s^2/m"
+        );
+        // The default bound follows the start.
+        let moved = TuneSettings::paper()
+            .with_start(PidGains {
+                kp: 2.0,
+                ki: 3.0,
+                kd: 4.0,
+            })
+            .unwrap();
+        assert_eq!(moved.bound(Gain::Ki), GainBound::around(3.0));
+        assert_eq!(moved.bound(Gain::Ki).to_string(), "0:30000");
+    }
+
+    #[test]
+    fn a_search_without_one_finite_trial_is_an_error() {
+        // A time step at which RK4 is unstable for the plant: every trial diverges.
+        let o = [
+            Override::parse("simulation.duration_s=0.02").unwrap(),
+            Override::parse("simulation.dt_s=0.004").unwrap(),
+        ];
+        let scenario = Scenario::parse(FIG4A, "fig4a", &o).unwrap();
+        let settings = TuneSettings::paper()
+            .with_rosenbrock(
+                Rosenbrock::new(vec![0.1; 3])
+                    .unwrap()
+                    .with_max_evaluations(20)
+                    .unwrap(),
+            )
+            .unwrap();
+        for result in [
+            tune_pid(&scenario, &settings),
+            tune_pid_nelder_mead(&scenario, &settings),
+        ] {
+            let e = result.unwrap_err();
+            assert!(!e.is_input_error());
+            let text = e.to_string();
+            assert!(
+                text.starts_with("the PID tuning failed: none of its ")
+                    && text.contains(
+                        "trials ran to the end (the first failed: simulation diverged at t = "
+                    ),
+                "{text}"
+            );
+        }
     }
 }

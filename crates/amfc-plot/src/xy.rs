@@ -179,7 +179,8 @@ fn draw(
     }
     for s in &panel.series {
         if !s.band.is_empty() {
-            let mut outline: Vec<(f64, f64)> = s.band.iter().map(|b| (x.u_of_x(b.0), b.2)).collect();
+            let mut outline: Vec<(f64, f64)> =
+                s.band.iter().map(|b| (x.u_of_x(b.0), b.2)).collect();
             outline.extend(s.band.iter().rev().map(|b| (x.u_of_x(b.0), b.1)));
             chart
                 .draw_series(std::iter::once(Polygon::new(outline, s.color.mix(0.15))))

@@ -1,12 +1,17 @@
-//! `amfc tune SCENARIO [--set KEY=VALUE]... [--method rosenbrock|nelder-mead] [--json]`: tunes
-//! the scenario's PID for least ISE of r - v over its horizon ([`amfc_core::tune`],
-//! docs/model.md §5) and prints the gains, the ISE, the evaluations and stages, why the search
-//! stopped, and the `[pid]` block to paste into a scenario file; with `--json`, the same as JSON.
+//! `amfc tune SCENARIO [--set KEY=VALUE]... [--method rosenbrock|nelder-mead]
+//! [--bounds GAIN=LO:HI,...] [--json]`: tunes the scenario's PID for least ISE of r - v over its
+//! horizon ([`amfc_core::tune`], docs/model.md §5) and prints the gains, the ISE, the evaluations
+//! and stages, why the search stopped, which bounds the gains ended at, and the `[pid]` block to
+//! paste into a scenario file; with `--json`, the same as JSON. A search in which no trial ran to
+//! the end is a failed run (exit 1).
 
 use std::io::Write;
 use std::path::PathBuf;
 
-use amfc_core::tune::{tune_pid, tune_pid_nelder_mead, PidTuning, TuneSettings};
+use amfc_core::tune::{
+    tune_pid, tune_pid_nelder_mead, ActiveBound, Gain, GainBound, PidTuning, TuneSettings,
+};
+use anyhow::anyhow;
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 
@@ -27,8 +32,10 @@ pub enum Method {
 #[command(
     after_help = "Both searches work on log10(Kp, KI, Kd) from (1e3, 1e4, 1), running the scenario's \
 PID (its plant, load, reference, time grid, sampling and anti-windup) for every trial; a trial that \
-diverges costs +inf. The ISE surface is flat (docs/model.md §5): different searches reach the same \
-ISE at different gains."
+diverges costs +inf, and so does one outside the bounds (by default 0 to 10^4 times each start gain; \
+set them with --bounds kp=LO:HI,ki=LO:HI,kd=LO:HI, HI may be inf). The ISE surface is flat \
+(docs/model.md §5): different searches reach the same ISE at different gains, and a gain that ends \
+at its bound is reported."
 )]
 pub struct TuneArgs {
     /// Scenario file (TOML; every key is described in docs/scenario.md).
@@ -39,16 +46,62 @@ pub struct TuneArgs {
     /// The search.
     #[arg(long, value_enum, default_value = "rosenbrock")]
     pub method: Method,
-    /// Print the result as JSON (gains, ISE, evaluations, stages, stop reason, the `[pid]` block).
+    /// Bounds of the gains, e.g. `--bounds kp=0:1e6,ki=0:1e7` (comma-separated or repeated;
+    /// each gain's default is 0 to 10^4 times its start; HI may be `inf`).
+    #[arg(long = "bounds", value_name = "GAIN=LO:HI,...")]
+    pub bounds: Vec<String>,
+    /// Print the result as JSON (gains, ISE, evaluations, stages, stop reason, bounds, the
+    /// `[pid]` block).
     #[arg(long)]
     pub json: bool,
+}
+
+/// `TuneSettings::paper()` with the `--bounds` entries, each `GAIN=LO:HI`.
+fn settings(bounds: &[String]) -> Result<TuneSettings, Failure> {
+    let mut settings = TuneSettings::paper();
+    let bad = |entry: &str, why: String| Failure::Input(anyhow!("--bounds {entry:?}: {why}"));
+    for entry in bounds.iter().flat_map(|b| b.split(',')) {
+        let entry = entry.trim();
+        if entry.is_empty() {
+            return Err(Failure::Input(anyhow!(
+                "--bounds has an empty entry (a stray comma?): expected GAIN=LO:HI,... e.g. kp=0:1e6,ki=0:1e7"
+            )));
+        }
+        let (name, range) = entry.split_once('=').ok_or_else(|| {
+            bad(
+                entry,
+                "expected GAIN=LO:HI, e.g. kp=0:1e6 (GAIN is kp, ki or kd)".into(),
+            )
+        })?;
+        let gain = Gain::parse(name.trim()).ok_or_else(|| {
+            bad(
+                entry,
+                format!("unknown gain {:?} (expected kp, ki or kd)", name.trim()),
+            )
+        })?;
+        let (lo, hi) = range
+            .split_once(':')
+            .ok_or_else(|| bad(entry, "expected LO:HI after the =, e.g. kp=0:1e6".into()))?;
+        let number = |side: &str, text: &str| {
+            text.trim().parse::<f64>().map_err(|_| {
+                bad(
+                    entry,
+                    format!("the {side} bound {:?} is not a number", text.trim()),
+                )
+            })
+        };
+        let bound = GainBound::new(gain, number("lower", lo)?, number("upper", hi)?)
+            .map_err(|e| Failure::Input(anyhow!("--bounds {entry:?}: {e}")))?;
+        settings = settings.with_bound(gain, bound);
+    }
+    Ok(settings)
 }
 
 /// Runs `amfc tune`.
 pub fn tune(args: &TuneArgs, out: &mut impl Write) -> Result<(), Failure> {
     let loaded = load(&args.scenario, &args.sets)?;
     let s = &loaded.scenario;
-    let settings = TuneSettings::paper();
+    let settings = settings(&args.bounds)?;
     let t = match args.method {
         Method::Rosenbrock => tune_pid(s, &settings),
         Method::NelderMead => tune_pid_nelder_mead(s, &settings),
@@ -78,7 +131,25 @@ struct TuneJson<'a> {
     stop: &'a str,
     converged: bool,
     anti_windup: bool,
+    /// Each gain's `[min, max]`, in its unit.
+    bounds: Bounds,
+    /// The gains that ended at a bound.
+    active_bounds: Vec<ActiveJson>,
     toml: String,
+}
+
+#[derive(Serialize)]
+struct Bounds {
+    kp: [f64; 2],
+    ki: [f64; 2],
+    kd: [f64; 2],
+}
+
+#[derive(Serialize)]
+struct ActiveJson {
+    gain: &'static str,
+    side: &'static str,
+    value: f64,
 }
 
 #[derive(Serialize)]
@@ -104,8 +175,41 @@ fn tuning_json(t: &PidTuning, duration_s: f64) -> TuneJson<'_> {
         stop: t.stop.name(),
         converged: t.stop.converged(),
         anti_windup: t.anti_windup,
+        bounds: {
+            let [kp, ki, kd] = t.bounds.map(|b| [b.min(), b.max()]);
+            Bounds { kp, ki, kd }
+        },
+        active_bounds: t
+            .active_bounds()
+            .into_iter()
+            .map(|a| ActiveJson {
+                gain: a.gain.name(),
+                side: a.side.name(),
+                value: a.value,
+            })
+            .collect(),
         toml: t.to_toml(),
     }
+}
+
+/// `none active`, or each gain at its bound: `kp at its upper bound 5e3 mA/(m/s)`.
+fn active_text(active: &[ActiveBound]) -> String {
+    if active.is_empty() {
+        return "none active".into();
+    }
+    let each: Vec<String> = active
+        .iter()
+        .map(|a| {
+            format!(
+                "{} at its {} bound {} {}",
+                a.gain.name(),
+                a.side.name(),
+                amfc_core::Num(a.value),
+                a.gain.unit()
+            )
+        })
+        .collect();
+    each.join(", ")
 }
 
 fn report(t: &PidTuning, duration_s: f64) -> String {
@@ -126,6 +230,7 @@ fn report(t: &PidTuning, duration_s: f64) -> String {
         ("evaluations", t.evaluations.to_string()),
         (stages, t.stages.to_string()),
         ("stop", stop),
+        ("bounds", active_text(&t.active_bounds())),
     ];
     let mut text = format!(
         "PID tuning of {} by {}: least ISE of r - v over {} s{}\n\n",
@@ -140,6 +245,11 @@ fn report(t: &PidTuning, duration_s: f64) -> String {
     );
     for (label, value) in rows {
         text.push_str(&format!("  {label:<12} {value}\n"));
+    }
+    if !t.active_bounds().is_empty() {
+        text.push_str(
+            "\nA gain at its bound: the least ISE may lie beyond it (widen it with --bounds).\n",
+        );
     }
     text.push_str("\nTo use these gains, paste into the scenario file:\n\n");
     text.push_str(&t.to_toml());

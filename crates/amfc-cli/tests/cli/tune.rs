@@ -107,6 +107,79 @@ fn tune_short_fig4a_nelder_mead_json() {
 }
 
 #[test]
+fn tune_with_a_bound_the_search_presses_against_reports_it() {
+    snapshot_args!(
+        "tune_bounds_active",
+        &[
+            "tune",
+            "scenarios/fig4a.toml",
+            "--bounds",
+            "kp=0:5e3",
+            "--bounds",
+            "kd=1:inf",
+        ],
+    );
+    let out = run(&[
+        "tune",
+        "scenarios/fig4a.toml",
+        "--bounds",
+        "kp=0:5e3,kd=1:inf",
+        "--json",
+    ]);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    let json: Value = serde_json::from_str(&out.stdout).unwrap();
+    assert!(json["gains"]["kp"].as_f64().unwrap() <= 5e3);
+    assert_eq!(json["bounds"]["kp"][1].as_f64(), Some(5e3));
+    // Defaults: 0 to 10^4 times the start (1e3, 1e4, 1).
+    assert_eq!(json["bounds"]["ki"][1].as_f64(), Some(1e8));
+    let active: Vec<(&str, &str)> = json["active_bounds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| (a["gain"].as_str().unwrap(), a["side"].as_str().unwrap()))
+        .collect();
+    assert_eq!(active, [("kp", "upper"), ("kd", "lower")]);
+}
+
+#[test]
+fn tune_where_every_trial_diverges_fails_with_exit_1() {
+    // RK4 is unstable for the plant at dt = 4 ms: before, this printed `ISE inf`, "converged"
+    // and the start gains with exit 0.
+    snapshot_args!(
+        "tune_error_every_trial_diverges",
+        &[
+            "tune",
+            "scenarios/fig4a.toml",
+            "--set",
+            "simulation.dt_s=0.004",
+            "--json",
+        ],
+    );
+}
+
+#[test]
+fn tune_error_bad_bounds() {
+    for (i, bounds) in [
+        "kp",
+        "kp=1",
+        "kq=0:1",
+        "kp=a:1",
+        "kp=5:1",
+        "kp=-1:1",
+        "kp=0:1,",
+        "kp=2000:3000",
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        snapshot!(
+            format!("tune_error_bad_bounds_{i}"),
+            amfc().args(["tune", "scenarios/fig4a.toml", "--bounds", bounds]),
+        );
+    }
+}
+
+#[test]
 fn tune_help() {
     snapshot!("tune_help", amfc().args(["tune", "--help"]));
 }

@@ -57,6 +57,8 @@ fn rosenbrock_reproduces_the_reference_tuning_and_its_block_pastes_back() {
         "{t:?}"
     );
     assert_eq!((t.evaluations, t.stages), (259, 7), "{t:?}");
+    // The default bounds (0 to 10^4 times the start) never meet the paper's search.
+    assert!(t.active_bounds().is_empty(), "{t:?}");
     assert_eq!(t.stop, StopReason::StepsBelowTolerance);
     // The scenario file carries these gains to 5 digits.
     for (tuned, file) in [
