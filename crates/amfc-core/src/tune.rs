@@ -284,6 +284,20 @@ impl TuneSettings {
         self
     }
 
+    /// Every gain free in 0 to +inf, as the paper's search was: for studies of the paper's
+    /// method (its expansion-3 variant reaches Kp = 1.25e7, beyond the default bound).
+    pub fn without_bounds(self) -> Self {
+        Gain::ALL.into_iter().fold(self, |s, g| {
+            s.with_bound(
+                g,
+                GainBound {
+                    min: 0.0,
+                    max: f64::INFINITY,
+                },
+            )
+        })
+    }
+
     /// The bound of `gain`: the one given to [`TuneSettings::with_bound`], or 0 to 10^4 times
     /// its start.
     pub fn bound(&self, gain: Gain) -> GainBound {

@@ -285,12 +285,13 @@ pub fn tuning_study(
     settings: &ReproduceSettings,
 ) -> Result<TuningStudy> {
     let s = scenarios.get(Fig::Fig4a);
-    let paper = TuneSettings::paper();
+    // The paper's searches had no gain bounds.
+    let paper = TuneSettings::paper().without_bounds();
     let rosenbrock = tune_pid(s, &paper)?;
     let nelder_mead = tune_pid_nelder_mead(s, &paper)?;
     let alternative = tune_pid(
         s,
-        &TuneSettings::paper().with_rosenbrock(
+        &paper.clone().with_rosenbrock(
             Rosenbrock::new(paper.rosenbrock().initial_steps().to_vec())?
                 .with_expansion(settings.alternative_expansion)?,
         )?,

@@ -50,10 +50,12 @@ pyo3::create_exception!(
     amfc,
     DesignWarning,
     PyUserWarning,
-    "A warning of the AMFC design (a subclass of UserWarning), issued by :func:`simulate` for the\n\
-     ``amfc`` and ``hgmfc`` controllers, as ``amfc run`` prints ``warning: amfc design: ...``.\n\n\
-     The message is one of the design's ``warnings`` (see :func:`design`), e.g. ``Qtilde is not\n\
-     positive definite at Z2 = ...: the Lyapunov sufficient condition is not met``."
+    "A warning of the AMFC design (a subclass of UserWarning), issued by :func:`simulate` the\n\
+     first time a scenario runs the ``amfc`` or ``hgmfc`` controller, as ``amfc run`` prints one\n\
+     ``warning: ...: AMFC design: ...`` line.\n\n\
+     The message states the facts of the design's ``warnings`` (see :func:`design`), e.g.\n\
+     ``scenarios/fig4a.toml: AMFC design: Qtilde is not positive definite at Z2 = 0.006953 and 5\n\
+     (the Lyapunov sufficient condition is not met); details: amfc.design(scenario)[\"warnings\"]``."
 );
 
 /// An [`amfc_core::Error`] on its way to Python, with what names it for a user: the scenario's

@@ -4,6 +4,7 @@
 //! the sensor columns, which a real loop's CSV adds and the ideal loop's equal v, a and i).
 
 use std::ffi::CString;
+use std::sync::atomic::Ordering;
 
 use amfc_core::metrics::Metrics;
 use amfc_core::observe::{Every, MemoryRecorder, Observer, Sample};
@@ -246,17 +247,27 @@ impl Observer for SignalCheck {
     }
 }
 
-/// Issues each of the AMFC design's warnings as an `amfc.DesignWarning`, as `amfc run` prints
-/// them on stderr. A design that fails is left to the run, which raises its error.
+/// Issues the AMFC design's warnings as one `amfc.DesignWarning`, the first time a run of this
+/// scenario uses the design: the facts of
+/// [`amfc_core::design::AmfcDesign::warning_summary`], as `amfc run` prints them once per run.
+/// A design that fails is left to the run, which raises its error.
 fn warn_design(py: Python<'_>, s: &PyScenario) -> PyResult<()> {
+    if s.design_warned.load(Ordering::Relaxed) {
+        return Ok(());
+    }
     let Ok(design) = no_panic(|| Ok(s.inner.design()))? else {
         return Ok(());
     };
-    let category = py.get_type::<DesignWarning>();
-    for w in design.warnings() {
-        let message = CString::new(w).map_err(|e| PyValueError::new_err(e.to_string()))?;
-        PyErr::warn(py, &category, &message, 1)?;
+    if let Some(summary) = design.warning_summary() {
+        let message = format!(
+            "{}: AMFC design: {summary}; details: amfc.design(scenario)[\"warnings\"]",
+            s.origin
+        );
+        let message = CString::new(message).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        // A warning turned into an exception by a filter was not issued: not marked.
+        PyErr::warn(py, &py.get_type::<DesignWarning>(), &message, 1)?;
     }
+    s.design_warned.store(true, Ordering::Relaxed);
     Ok(())
 }
 
@@ -288,8 +299,9 @@ fn warn_design(py: Python<'_>, s: &PyScenario) -> PyResult<()> {
 /// Warns
 /// -----
 /// DesignWarning
-///     For ``"amfc"`` and ``"hgmfc"``, once per warning of the AMFC design (the ``warnings`` of
-///     :func:`design`), as ``amfc run`` prints ``warning: amfc design: ...``. Silence them with
+///     For ``"amfc"`` and ``"hgmfc"``, the first time a scenario is run with them: one warning
+///     that states what the AMFC design's ``warnings`` (see :func:`design`) are about, as
+///     ``amfc run`` prints one ``warning: ...: AMFC design: ...`` line. Silence it with
 ///     ``warnings.simplefilter("ignore", amfc.DesignWarning)``.
 ///
 /// Raises

@@ -4,6 +4,7 @@
 //! type-checks and validates them like a file's).
 
 use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
 
 use amfc_core::scenario::{Override, Scenario, Value};
 use amfc_core::Error;
@@ -30,12 +31,32 @@ pub const STRING_ORIGIN: &str = "<string>";
 /// >>> s.name, s.controllers
 /// ('fig4a', ['model', 'amfc', 'pid'])
 #[pyclass(module = "amfc", name = "Scenario", frozen)]
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct PyScenario {
     /// The core scenario.
     pub inner: Scenario,
     /// Where it came from: the path as given, or `<string>`.
     pub origin: String,
+    /// Whether `simulate` has issued this scenario's design warning: once per scenario.
+    pub design_warned: AtomicBool,
+}
+
+impl PyScenario {
+    /// A scenario from `origin` that has not warned yet.
+    pub fn new(inner: Scenario, origin: impl Into<String>) -> Self {
+        PyScenario {
+            inner,
+            origin: origin.into(),
+            design_warned: AtomicBool::new(false),
+        }
+    }
+}
+
+impl Clone for PyScenario {
+    /// The same scenario, which has not warned yet.
+    fn clone(&self) -> Self {
+        PyScenario::new(self.inner.clone(), self.origin.clone())
+    }
 }
 
 impl From<PyScenario> for Scenario {
@@ -78,7 +99,7 @@ impl PyScenario {
             .and_then(|s| s.to_str())
             .unwrap_or("scenario");
         let inner = no_panic(|| Scenario::parse(&text, stem, &[]).py_at(&origin))?;
-        Ok(PyScenario { inner, origin })
+        Ok(PyScenario::new(inner, origin))
     }
 
     /// Parses and validates a scenario from TOML text.
@@ -106,10 +127,7 @@ impl PyScenario {
     #[staticmethod]
     fn from_toml_str(text: &str) -> PyResult<Self> {
         let inner = no_panic(|| Scenario::from_toml_str(text).py_at(STRING_ORIGIN))?;
-        Ok(PyScenario {
-            inner,
-            origin: STRING_ORIGIN.to_string(),
-        })
+        Ok(PyScenario::new(inner, STRING_ORIGIN))
     }
 
     /// The same scenario with some keys changed, validated again.
@@ -157,10 +175,7 @@ impl PyScenario {
             list.push(Override { path, value });
         }
         let inner = no_panic(|| self.inner.with_overrides(&list).py_at(&self.origin))?;
-        Ok(PyScenario {
-            inner,
-            origin: self.origin.clone(),
-        })
+        Ok(PyScenario::new(inner, self.origin.clone()))
     }
 
     /// The scenario as TOML text, with its overrides applied.
@@ -381,10 +396,10 @@ mod tests {
     fn overrides_give_the_cli_messages() {
         Python::initialize();
         Python::attach(|py| {
-            let s = PyScenario {
-                inner: Scenario::parse(FIG4A, "fig4a", &[]).unwrap(),
-                origin: "scenarios/fig4a.toml".into(),
-            };
+            let s = PyScenario::new(
+                Scenario::parse(FIG4A, "fig4a", &[]).unwrap(),
+                "scenarios/fig4a.toml",
+            );
             let d = PyDict::new(py);
             d.set_item("plant.mass_kg", -1).unwrap();
             let err = s.with_overrides(&d).unwrap_err();

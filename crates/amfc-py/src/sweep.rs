@@ -324,10 +324,7 @@ impl PySweep {
     /// The base scenario, with the sweep's controllers and any overrides applied.
     #[getter]
     fn base(&self) -> PyScenario {
-        PyScenario {
-            inner: self.inner.base.clone(),
-            origin: self.origin.clone(),
-        }
+        PyScenario::new(self.inner.base.clone(), self.origin.clone())
     }
 
     /// Where the sweep came from: the sweep file's path as given, or ``"<string>"``.

@@ -34,12 +34,20 @@ METRIC_NAMES = [
 ]
 
 
-QTILDE_WARNING = r"^Qtilde is not positive definite at Z2 = .*: the Lyapunov sufficient condition is not met$"
+QTILDE_SUMMARY = (
+    "Qtilde is not positive definite at Z2 = 0.006953 and 5 (the Lyapunov sufficient condition is not met)"
+)
+QTILDE_WARNING = (
+    r"^.*fig4a\.toml: AMFC design: Qtilde is not positive definite at Z2 = .* \(the Lyapunov sufficient"
+    r" condition is not met\); details: amfc\.design\(scenario\)\[\"warnings\"\]$"
+)
 
 
 @pytest.fixture(scope="module")
 def runs(fig4a):
-    with pytest.warns(amfc.DesignWarning, match=QTILDE_WARNING):
+    # The session's fig4a may have issued its one design warning already.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", amfc.DesignWarning)
         return {c: amfc.simulate(fig4a, c) for c in fig4a.controllers}
 
 
@@ -83,9 +91,9 @@ def test_run_has_one_float64_array_per_csv_column(runs):
     assert list(run.metrics) == METRIC_NAMES
 
 
-def test_the_default_controller_is_amfc(fig4a, runs):
+def test_the_default_controller_is_amfc(runs):
     with pytest.warns(amfc.DesignWarning, match=QTILDE_WARNING):
-        run = amfc.simulate(fig4a)
+        run = amfc.simulate(amfc.Scenario.from_toml(FIG4A))
     assert run.controller == "amfc"
     assert np.array_equal(run.v_m_per_s, runs["amfc"].v_m_per_s)
 
@@ -189,7 +197,7 @@ def test_unknown_controller_is_a_scenario_error(fig4a):
 def test_any_controller_runs_even_if_not_listed(fig4a):
     s = fig4a.with_overrides({"controllers": ["model"], "open_loop.current_ma": 3.0})
     assert amfc.simulate(s, "open_loop").controller == "open_loop"
-    with pytest.warns(amfc.DesignWarning, match=QTILDE_WARNING):
+    with pytest.warns(amfc.DesignWarning, match="AMFC design: Qtilde is not positive definite"):
         assert amfc.simulate(s, "hgmfc").controller == "hgmfc"
 
 
@@ -259,35 +267,48 @@ def _design_warnings(scenario, controller):
     return [str(w.message) for w in caught]
 
 
-def test_fig4a_amfc_warns_of_the_design_like_the_cli(fig4a, cli):
+def test_fig4a_amfc_warns_of_the_design_once_like_the_cli(cli):
     assert issubclass(amfc.DesignWarning, UserWarning) and amfc.DesignWarning.__module__ == "amfc"
+    fig4a = amfc.Scenario.from_toml(FIG4A)
+    # One warning for the scenario: the facts of the design's two warnings, in one line.
     messages = _design_warnings(fig4a, "amfc")
-    assert len(messages) == 2
-    assert all(re.match(QTILDE_WARNING, m) for m in messages), messages
-    # The core's strings, those of amfc.design() and of `amfc run`'s stderr lines.
-    assert messages == amfc.design(fig4a)["warnings"]
-    assert _design_warnings(fig4a, "hgmfc") == messages
+    assert messages == [f'{FIG4A}: AMFC design: {QTILDE_SUMMARY}; details: amfc.design(scenario)["warnings"]']
+    assert len(amfc.design(fig4a)["warnings"]) == 2
+    # Once per scenario: not again for the same scenario, with either law.
+    assert _design_warnings(fig4a, "amfc") == []
+    assert _design_warnings(fig4a, "hgmfc") == []
+    # A scenario changed by overrides is a new scenario, and warns again.
+    assert len(_design_warnings(fig4a.with_overrides({"amfc.theta": 100.0}), "hgmfc")) == 1
+    # The CLI prints the same facts as one line per run, and nothing with --quiet.
     result = cli.run("run", str(FIG4A))
     assert result.returncode == 0, result.stderr
-    printed = [line for line in result.stderr.splitlines() if line.startswith("warning: amfc design: ")]
-    assert printed == [f"warning: amfc design: {m} (see `amfc design`)" for m in messages]
+    printed = [line for line in result.stderr.splitlines() if line.startswith("warning:")]
+    assert printed == [f"warning: {FIG4A}: AMFC design: {QTILDE_SUMMARY}; details: amfc design {FIG4A}"]
+    quiet = cli.run("run", str(FIG4A), "--quiet")
+    assert quiet.returncode == 0 and quiet.stderr == "", quiet.stderr
 
 
-def test_pid_model_and_open_loop_do_not_warn(fig4a):
+def test_pid_model_and_open_loop_do_not_warn():
+    fig4a = amfc.Scenario.from_toml(FIG4A)
     assert _design_warnings(fig4a, "pid") == []
     assert _design_warnings(fig4a, "model") == []
     s = fig4a.with_overrides({"open_loop.current_ma": 3.0, "simulation.duration_s": 0.01})
     assert _design_warnings(s, "open_loop") == []
+    # None of them used up the scenario's one design warning.
+    assert len(_design_warnings(fig4a, "amfc")) == 1
 
 
-def test_design_warnings_follow_pythons_filters(fig4a):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", amfc.DesignWarning)
-        assert amfc.simulate(fig4a, "amfc").controller == "amfc"
+def test_design_warnings_follow_pythons_filters():
+    fig4a = amfc.Scenario.from_toml(FIG4A)
     with warnings.catch_warnings():
         warnings.simplefilter("error", amfc.DesignWarning)
         with pytest.raises(amfc.DesignWarning, match=QTILDE_WARNING):
             amfc.simulate(fig4a, "amfc")
+    # Raised as an error, it was not issued: the next run warns.
+    assert len(_design_warnings(fig4a, "amfc")) == 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", amfc.DesignWarning)
+        assert amfc.simulate(amfc.Scenario.from_toml(FIG4A), "amfc").controller == "amfc"
 
 
 def test_the_readme_one_liner_works(root):

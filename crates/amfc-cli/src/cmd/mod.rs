@@ -11,10 +11,10 @@ pub mod run;
 pub mod sweep;
 pub mod tune;
 
-use std::io;
+use std::io::{self, Write};
 use std::path::Path;
 
-use amfc_core::scenario::{describe_error, Override, Scenario};
+use amfc_core::scenario::{describe_error, ControllerKind, Override, Scenario};
 use anyhow::anyhow;
 
 /// Why a command failed, which decides the exit code (the exit codes `amfc --help` lists).
@@ -101,6 +101,39 @@ pub fn load(path: &Path, sets: &[String]) -> Result<Loaded, Failure> {
     let scenario =
         Scenario::parse(&text, &stem, &overrides).map_err(|e| Failure::core(&origin, &e))?;
     Ok(Loaded { scenario, origin })
+}
+
+/// When one of `kinds` runs the AMFC design (`amfc`, `hgmfc`), computes it (its failure is the
+/// command's) and, unless `quiet`, prints its warnings as one line on `err`: the facts
+/// ([`amfc_core::design::AmfcDesign::warning_summary`]) and the `amfc design` command that gives
+/// the detail.
+pub fn warn_design(
+    loaded: &Loaded,
+    sets: &[String],
+    kinds: &[ControllerKind],
+    quiet: bool,
+    err: &mut dyn Write,
+) -> Result<(), Failure> {
+    if !kinds
+        .iter()
+        .any(|k| matches!(k, ControllerKind::Amfc | ControllerKind::Hgmfc))
+    {
+        return Ok(());
+    }
+    let design = loaded
+        .scenario
+        .design()
+        .map_err(|e| Failure::core(&loaded.origin, &e))?;
+    if let (Some(summary), false) = (design.warning_summary(), quiet) {
+        let sets: String = sets.iter().map(|s| format!(" --set {s}")).collect();
+        writeln!(
+            err,
+            "warning: {}: AMFC design: {summary}; details: amfc design {}{sets}",
+            loaded.origin, loaded.origin
+        )
+        .ok();
+    }
+    Ok(())
 }
 
 /// The scenario's controllers as `model, amfc, pid`.

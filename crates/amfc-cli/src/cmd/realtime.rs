@@ -27,7 +27,7 @@ use amfc_core::sim::{PlantStepper, Sampling};
 use anyhow::anyhow;
 
 use super::run::{print_written, Written};
-use super::{interrupt, load, Failure};
+use super::{interrupt, load, warn_design, Failure};
 use crate::realtime::clock;
 use crate::realtime::cycle::{self, Ended, Plan};
 use crate::realtime::os;
@@ -90,6 +90,9 @@ pub struct RealtimeArgs {
     /// work_ns (each {p50, p99, p999, max}) and settings.
     #[arg(long)]
     pub json: bool,
+    /// Do not print warnings (the AMFC design's, the real-time policy's) on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
     /// Write the trajectory CSV and the lateness SVG into this directory (created if needed).
     #[arg(long, value_name = "DIR")]
     pub out_dir: Option<PathBuf>,
@@ -173,12 +176,7 @@ period to run",
         .controller(kind)
         .map_err(|e| Failure::core(origin, &e))?
         .ok_or_else(|| Failure::Input(anyhow!("{kind} has no discrete controller")))?;
-    if matches!(kind, ControllerKind::Amfc | ControllerKind::Hgmfc) {
-        let design = s.design().map_err(|e| Failure::core(origin, &e))?;
-        for w in design.warnings() {
-            writeln!(err, "warning: amfc design: {w} (see `amfc design`)").ok();
-        }
-    }
+    warn_design(&loaded, &args.sets, &[kind], args.quiet, err)?;
 
     let dir = match &args.out_dir {
         Some(d) => Some(OutDir::prepare(d).map_err(Failure::Input)?),
@@ -251,7 +249,7 @@ period to run",
                 (result, granted.settings())
             })
             .map_err(|e| Failure::Run(anyhow!("cannot start the realtime loop's thread: {e}")))?;
-        if let Ok(w) = warnings.recv() {
+        if let (Ok(w), false) = (warnings.recv(), args.quiet) {
             err.write_all(&w).ok();
         }
         handle

@@ -14,12 +14,12 @@ use std::path::{Path, PathBuf};
 use amfc_core::format::fixed;
 use amfc_core::metrics::Metrics;
 use amfc_core::observe::Every;
-use amfc_core::scenario::{ControllerKind, RunResult, Scenario};
+use amfc_core::scenario::{RunResult, Scenario};
 use anyhow::anyhow;
 use serde::Serialize;
 
 use super::interrupt::{self, StopOnInterrupt};
-use super::{load, Failure};
+use super::{load, warn_design, Failure};
 use crate::write::csv::CsvWriter;
 use crate::write::mcap::McapWriter;
 use crate::write::{persist_all, Opt, OutDir, Staged};
@@ -61,6 +61,9 @@ pub struct RunArgs {
     /// Print the metrics as JSON: {"scenario": NAME, "runs": [{"controller", "metrics"}, ...]}.
     #[arg(long)]
     pub json: bool,
+    /// Do not print warnings (the AMFC design's) on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// What `--out-dir`, `--format` and `--plot` ask for.
@@ -118,15 +121,7 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(
             d.check_target(&name).map_err(Failure::Input)?;
         }
     }
-    if s.controllers()
-        .iter()
-        .any(|k| matches!(k, ControllerKind::Amfc | ControllerKind::Hgmfc))
-    {
-        let design = s.design().map_err(|e| Failure::core(&loaded.origin, &e))?;
-        for w in design.warnings() {
-            writeln!(err, "warning: amfc design: {w} (see `amfc design`)").ok();
-        }
-    }
+    warn_design(&loaded, &args.sets, s.controllers(), args.quiet, err)?;
 
     let mut mcap = match (&dir, outputs.mcap) {
         (Some(d), true) => {

@@ -418,43 +418,113 @@ impl AmfcDesign {
     }
 
     /// Everything a user must not miss: a Qtilde that is not positive definite, G >= 2 (the
-    /// sampled fast loop chatters), xi_b >= w_m^2 (no control), Z1 beyond eqn 31's limit.
+    /// sampled fast loop chatters), xi_b >= w_m^2 (no control), Z1 beyond eqn 31's limit. One
+    /// message each, with its numbers, as `amfc design` prints them.
     pub fn warnings(&self) -> Vec<String> {
         let mut w = Vec::new();
-        for at in &self.qtilde {
-            // Z2 = 1 is reported for reference, but only the checked range [Z2min, Z2max] counts.
-            let in_range = at.z2 >= self.z2_min && at.z2 <= self.z2_max;
-            if in_range && !at.is_positive_definite() {
-                w.push(format!(
-                    "Qtilde is not positive definite at Z2 = {:.6} (eigenvalues {:.6e}, {:.6e}): the Lyapunov sufficient condition is not met",
-                    at.z2, at.eigenvalues[0], at.eigenvalues[1]
-                ));
+        for issue in self.issues() {
+            match issue {
+                Issue::QtildeIndefinite(at) => {
+                    for at in at {
+                        w.push(format!(
+                            "Qtilde is not positive definite at Z2 = {:.6} (eigenvalues {:.6e}, {:.6e}): the Lyapunov sufficient condition is not met",
+                            at.z2, at.eigenvalues[0], at.eigenvalues[1]
+                        ));
+                    }
+                }
+                Issue::FastLoopChatters => w.push(format!(
+                    "fast-loop gain G = b k p22 dt = {:.4} >= 2: the sampled acceleration loop is unstable and the current will chatter; lower theta or p22, or shorten the controller period",
+                    self.fast_loop_gain
+                )),
+                Issue::NoControl => w.push(format!(
+                    "xi_b = {} >= w_m^2 = {}: the min-max law gives u = 0 (eqn 27)",
+                    self.xi_b,
+                    self.w_m_rad_per_s.powi(2)
+                )),
+                Issue::Z1BeyondEqn31 => w.push(format!(
+                    "Z1 = {} violates eqn 31: Z1 < sqrt(A / K_q,max) = {}",
+                    self.z1, self.z1_limit
+                )),
+                Issue::VacuousBound => w.push(
+                    "the ultimate bound is vacuous: its ball reaches outside the law's unsaturated region".into(),
+                ),
             }
-        }
-        if self.fast_loop_gain >= 2.0 {
-            w.push(format!(
-                "fast-loop gain G = b k p22 dt = {:.4} >= 2: the sampled acceleration loop is unstable and the current will chatter; lower theta or p22, or shorten the controller period",
-                self.fast_loop_gain
-            ));
-        }
-        if self.xi_b >= self.w_m_rad_per_s.powi(2) {
-            w.push(format!(
-                "xi_b = {} >= w_m^2 = {}: the min-max law gives u = 0 (eqn 27)",
-                self.xi_b,
-                self.w_m_rad_per_s.powi(2)
-            ));
-        }
-        if self.z1 >= self.z1_limit {
-            w.push(format!(
-                "Z1 = {} violates eqn 31: Z1 < sqrt(A / K_q,max) = {}",
-                self.z1, self.z1_limit
-            ));
-        }
-        if let UltimateBound::Exists { vacuous: true, .. } = self.ultimate_bound {
-            w.push("the ultimate bound is vacuous: its ball reaches outside the law's unsaturated region".into());
         }
         w
     }
+
+    /// The [`AmfcDesign::warnings`] in one line, the facts without the detail, for a run to
+    /// print once (`amfc run` adds where to find the detail: `amfc design`); `None` when there
+    /// is nothing to warn about.
+    ///
+    /// For Fig. 4(a): `Qtilde is not positive definite at Z2 = 0.006953 and 5 (the Lyapunov
+    /// sufficient condition is not met)`.
+    pub fn warning_summary(&self) -> Option<String> {
+        let facts: Vec<String> = self
+            .issues()
+            .into_iter()
+            .map(|issue| match issue {
+                Issue::QtildeIndefinite(at) => {
+                    let z2: Vec<String> = at
+                        .iter()
+                        .map(|at| crate::format::significant(at.z2, 4, -4..6))
+                        .collect();
+                    format!(
+                        "Qtilde is not positive definite at Z2 = {} (the Lyapunov sufficient condition is not met)",
+                        z2.join(" and ")
+                    )
+                }
+                Issue::FastLoopChatters => format!(
+                    "the fast-loop gain G = {} >= 2 (the current will chatter)",
+                    crate::format::significant(self.fast_loop_gain, 4, -4..6)
+                ),
+                Issue::NoControl => "xi_b >= w_m^2 (the min-max law gives u = 0)".into(),
+                Issue::Z1BeyondEqn31 => "Z1 violates eqn 31".into(),
+                Issue::VacuousBound => "the ultimate bound is vacuous".into(),
+            })
+            .collect();
+        (!facts.is_empty()).then(|| facts.join("; "))
+    }
+
+    fn issues(&self) -> Vec<Issue<'_>> {
+        let mut issues = Vec::new();
+        // Z2 = 1 is reported for reference, but only the checked range [Z2min, Z2max] counts.
+        let indefinite: Vec<&QtildeAt> = self
+            .qtilde
+            .iter()
+            .filter(|at| at.z2 >= self.z2_min && at.z2 <= self.z2_max && !at.is_positive_definite())
+            .collect();
+        if !indefinite.is_empty() {
+            issues.push(Issue::QtildeIndefinite(indefinite));
+        }
+        if self.fast_loop_gain >= 2.0 {
+            issues.push(Issue::FastLoopChatters);
+        }
+        if self.xi_b >= self.w_m_rad_per_s.powi(2) {
+            issues.push(Issue::NoControl);
+        }
+        if self.z1 >= self.z1_limit {
+            issues.push(Issue::Z1BeyondEqn31);
+        }
+        if let UltimateBound::Exists { vacuous: true, .. } = self.ultimate_bound {
+            issues.push(Issue::VacuousBound);
+        }
+        issues
+    }
+}
+
+/// What [`AmfcDesign::warnings`] and [`AmfcDesign::warning_summary`] report, once.
+enum Issue<'a> {
+    /// Qtilde is not positive definite at these ends of the Z2 range.
+    QtildeIndefinite(Vec<&'a QtildeAt>),
+    /// G = b k p22 dt >= 2.
+    FastLoopChatters,
+    /// xi_b >= w_m^2.
+    NoControl,
+    /// Z1 >= sqrt(A / K_q,max).
+    Z1BeyondEqn31,
+    /// The ultimate bound's ball leaves the unsaturated region.
+    VacuousBound,
 }
 
 /// (max |r|, max ||x_m||) over the model's RK4 response to `reference` for `duration_s`, sampled every `dt_s`.
@@ -562,10 +632,31 @@ mod tests {
         assert_relative_eq!(d.qtilde[0].eigenvalues[0], -0.64, max_relative = 0.02);
         assert!(d.fast_loop_gain > 2.0);
         assert!(d.warnings().iter().any(|w| w.contains("G = b k p22 dt")));
+        // One line for a run to print: both facts, without the eigenvalues.
+        let summary = d.warning_summary().unwrap();
+        assert!(
+            summary.starts_with("Qtilde is not positive definite at Z2 = ")
+                && summary.contains(
+                    "(the Lyapunov sufficient condition is not met); the fast-loop gain G = "
+                )
+                && summary.ends_with(" >= 2 (the current will chatter)")
+                && !summary.contains('\n'),
+            "{summary}"
+        );
         let mut s = AmfcSettings::paper();
         s.weight = LyapunovWeight::P(Matrix2::new(76.62, 0.005, 0.005, 0.0024));
         let d = paper_design(&s);
         assert_relative_eq!(d.fast_loop_gain, 0.282 * 100.0, max_relative = 3e-3);
+    }
+
+    #[test]
+    fn the_paper_designs_two_warnings_summarise_in_one_line() {
+        let d = paper_design(&AmfcSettings::paper());
+        assert_eq!(d.warnings().len(), 2);
+        assert_eq!(
+            d.warning_summary().unwrap(),
+            "Qtilde is not positive definite at Z2 = 0.006953 and 5 (the Lyapunov sufficient condition is not met)"
+        );
     }
 
     #[test]
@@ -660,6 +751,12 @@ mod tests {
             }
             other => panic!("expected a bound, got {other:?}"),
         }
+        // Qtilde is positive definite: the one warning left is the bound's size.
+        assert_eq!(d.warnings().len(), 1);
+        assert_eq!(
+            d.warning_summary().as_deref(),
+            Some("the ultimate bound is vacuous")
+        );
     }
 
     #[test]

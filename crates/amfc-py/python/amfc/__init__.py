@@ -16,8 +16,8 @@ The same engine as the ``amfc`` command line, with numpy arrays in and out:
 - :class:`Sweep` and :func:`sweep`: a grid and/or Monte Carlo draws over scenario keys, run on
   threads or a Dask cluster, as a DataFrame with the columns of ``amfc sweep``'s CSV.
 - :class:`ScenarioError` (a ValueError) for bad input, :class:`SimulationError` (a RuntimeError)
-  for a failed run, and :class:`DesignWarning` (a UserWarning), which :func:`simulate` issues for
-  each warning of the AMFC design, as ``amfc run`` prints them.
+  for a failed run, and :class:`DesignWarning` (a UserWarning), which :func:`simulate` issues
+  once per scenario when its AMFC design has warnings, as ``amfc run`` prints one line.
 
 Examples
 --------

@@ -46,7 +46,7 @@ class SimulationError(RuntimeError):
     """A run failed while running (divergence, non-finite state)."""
 
 class DesignWarning(UserWarning):
-    """A warning of the AMFC design, issued by simulate() for the amfc and hgmfc controllers."""
+    """A warning of the AMFC design, issued by simulate() once per scenario run with amfc or hgmfc."""
 
 @final
 class Scenario:
