@@ -2,7 +2,10 @@
 
 FMPy validates the three FMUs of fig4a, simulates the loop FMU (with and without a parameter's
 start value) and drives the plant and controller FMUs under the master algorithm of docs/fmi.md;
-every run is compared with ``amfc run``'s CSV. Bad calls (a wrong GUID, a wrong communication point,
+every run is compared with ``amfc run``'s CSV. The same for the real loop of fig4a_real (a valve
+with spool dynamics, noisy, quantised, delayed sensors and a differentiated acceleration): its
+loop FMU, and its plant FMU (where the sensors sit) under the AMFC's, give ``amfc run``'s velocity,
+current and the three sensor columns at every point. Bad calls (a wrong GUID, a wrong communication point,
 a bad parameter) give an error status and a logged reason, and the process goes on. The examples of
 docs/fmi.md are run as written.
 
@@ -284,6 +287,152 @@ def test_export_needs_the_library_and_says_how_to_build_it(tmp_path):
     done = amfc("fmu", "scenarios/fig4a.toml", "--part", "loop", "--set", "plant.mass_kg=-1", "--out", str(target))
     assert done.returncode == 2 and "plant.mass_kg must be finite and > 0 (got -1)" in done.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.fixture(scope="module")
+def real_fmus(tmp_path_factory):
+    """The three FMUs of fig4a_real (the AMFC's controller and loop): {part: path}."""
+    out = tmp_path_factory.mktemp("fmu_real")
+    paths = {}
+    for part in PARTS:
+        path = out / f"fig4a_real_{part}.fmu"
+        done = amfc("fmu", "scenarios/fig4a_real.toml", "--part", part, "--out", str(path))
+        assert done.returncode == 0, done.stderr
+        paths[part] = path
+    return paths
+
+
+@pytest.fixture(scope="module")
+def cli_real_run(tmp_path_factory):
+    """``amfc run`` of fig4a_real's AMFC, optionally with --set: {column: array}."""
+    cache = {}
+
+    def run(*sets):
+        if sets not in cache:
+            out = tmp_path_factory.mktemp("run_real")
+            args = ["run", "scenarios/fig4a_real.toml", "--out-dir", str(out), "--format", "csv"]
+            for s in sets:
+                args += ["--set", s]
+            done = amfc(*args)
+            assert done.returncode == 0, done.stderr
+            cache[sets] = read_csv(out / "fig4a_real-amfc.csv")
+        return cache[sets]
+
+    return run
+
+
+# The columns a real loop's run compares: the true velocity, the current, and the three columns
+# `amfc run` adds for a real loop.
+REAL_COLUMNS = ["v_m_per_s", "i_ma", "v_meas_m_per_s", "a_meas_m_per_s2", "i_spool_ma"]
+
+
+def assert_close_pointwise(got, expected, name):
+    """Equal to RTOL relative at every point: |got - expected| <= RTOL |expected| (so exactly where
+    the expected value is 0)."""
+    assert got.shape == expected.shape, name
+    err = np.abs(got - expected)
+    bad = np.flatnonzero(err > RTOL * np.abs(expected))
+    assert bad.size == 0, f"{name}: {bad.size} points off, the first at {bad[0]}: {got[bad[0]]!r} != {expected[bad[0]]!r}"
+
+
+@pytest.mark.parametrize("part", PARTS)
+def test_fmpy_finds_no_problem_in_the_real_loops_fmus(real_fmus, part):
+    assert validate_fmu(str(real_fmus[part])) == []
+    md = read_model_description(str(real_fmus[part]))
+    names = {v.name: v for v in md.modelVariables}
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    parameters = [n for n, v in names.items() if v.causality == "parameter"]
+    assert "sensor.seed" not in names and "valve.model" not in names, "fixed at export"
+    if part == "controller":
+        assert outputs == ["i_ma", "v_model_m_per_s", "a_model_m_per_s2"]
+        assert not [n for n in parameters if n.startswith(("valve.", "sensor."))]
+        return
+    assert outputs[-3:] == ["v_meas_m_per_s", "a_meas_m_per_s2", "i_spool_ma"]
+    assert [n for n in parameters if n.startswith(("valve.", "sensor."))] == [
+        "valve.natural_frequency_rad_per_s",
+        "valve.damping_ratio",
+        "sensor.delay_s",
+        "sensor.velocity_noise_std_m_per_s",
+        "sensor.velocity_resolution_m_per_s",
+        "sensor.differentiator_time_constant_s",
+    ]
+    w = names["valve.natural_frequency_rad_per_s"]
+    assert (w.variability, float(w.start), w.unit) == ("fixed", 628.3185, "rad/s")
+
+
+def test_the_real_loop_gives_amfc_runs_csv_at_every_point(real_fmus, cli_real_run):
+    run = simulate_fmu(str(real_fmus["loop"]), output_interval=DT)
+    expected = cli_real_run()
+    assert len(run) == 4001
+    assert np.array_equal(run["time"], expected["t_s"])
+    assert list(expected)[-3:] == ["v_meas_m_per_s", "a_meas_m_per_s2", "i_spool_ma"]
+    for column in REAL_COLUMNS + ["p_l_pa", "v_model_m_per_s", "a_m_per_s2", "f_load_n"]:
+        assert_close_pointwise(run[column], expected[column], column)
+    # The sensors are not the truth: noise, resolution, a delay and a differentiated acceleration.
+    assert np.max(np.abs(run["v_meas_m_per_s"] - run["v_m_per_s"])) > 1e-6
+    assert np.max(np.abs(run["i_spool_ma"] - run["i_ma"])) > 1.0
+
+
+def test_a_sensor_parameter_start_value_is_the_same_as_set(real_fmus, cli_real_run):
+    noisy = simulate_fmu(
+        str(real_fmus["loop"]),
+        output_interval=DT,
+        start_values={"sensor.velocity_noise_std_m_per_s": 3e-5, "valve.damping_ratio": 0.5},
+    )
+    expected = cli_real_run("sensor.velocity_noise_std_m_per_s=3e-5", "valve.damping_ratio=0.5")
+    for column in REAL_COLUMNS:
+        assert_close_pointwise(noisy[column], expected[column], column)
+    assert np.max(np.abs(noisy["v_meas_m_per_s"] - cli_real_run()["v_meas_m_per_s"])) > 1e-6
+
+
+def test_plant_and_controller_under_a_master_loop_give_the_real_loops_amfc_run(real_fmus, cli_real_run):
+    plant, p = initialised(real_fmus["plant"], "plant")
+    amfc_, c = initialised(real_fmus["controller"], "amfc")
+    n = 4000
+    got = {column: [] for column in REAL_COLUMNS}
+    for k in range(n + 1):
+        t = k * DT
+        # The sensors sit in the plant FMU: the controller reads its measured outputs.
+        v_meas, a_meas = plant.getReal([p["v_meas_m_per_s"], p["a_meas_m_per_s2"]])
+        amfc_.setReal([c["r_m_per_s"], c["v_m_per_s"], c["a_m_per_s2"]], [0.015, v_meas, a_meas])
+        [u] = amfc_.getReal([c["i_ma"]])
+        plant.setReal([p["i_ma"]], [u])
+        v, spool = plant.getReal([p["v_m_per_s"], p["i_spool_ma"]])
+        for column, x in zip(REAL_COLUMNS, [v, u, v_meas, a_meas, spool]):
+            got[column].append(x)
+        if k < n:
+            amfc_.doStep(t, DT)
+            plant.doStep(t, DT)
+    for fmu in (plant, amfc_):
+        fmu.terminate()
+        fmu.freeInstance()
+    expected = cli_real_run()
+    for column in REAL_COLUMNS:
+        assert_close_pointwise(np.array(got[column]), expected[column], column)
+
+
+@pytest.mark.parametrize("part", ["loop", "plant"])
+def test_a_real_loops_fmu_state_restores_the_spool_and_the_sensors(real_fmus, part):
+    fmu, vr = initialised(real_fmus[part], "state")
+    outputs = [vr[n] for n in ("v_m_per_s", "v_meas_m_per_s", "a_meas_m_per_s2", "i_spool_ma")]
+
+    def steps(start, count):
+        values = []
+        for k in range(start, start + count):
+            if part == "plant":
+                fmu.setReal([vr["i_ma"]], [12.0 * np.sin(0.013 * k)])
+            fmu.doStep(k * DT, DT)
+            values.append(fmu.getReal(outputs))
+        return values
+
+    steps(0, 300)
+    state = fmu.getFMUstate()
+    first = steps(300, 300)
+    assert first[0] != first[-1]
+    fmu.setFMUstate(state)
+    assert steps(300, 300) == first
+    fmu.freeFMUstate(state)
+    fmu.freeInstance()
 
 
 def test_the_examples_of_docs_fmi_md_run(fmus, tmp_path):

@@ -4,7 +4,8 @@
 //!
 //! Outputs declare their direct dependencies on inputs: the plant's and the loop's outputs
 //! depend on none (they are functions of the state), the controller's current on its three
-//! inputs (direct feedthrough), its model outputs on none. So a master that orders its calls by
+//! inputs (direct feedthrough), its model outputs on none; the one exception is a real loop's
+//! plant `i_spool_ma` with the ideal valve, which is the input `i_ma` (limited). So a master that orders its calls by
 //! these dependencies (OMSimulator, Simulink) finds no algebraic loop between plant and
 //! controller.
 
@@ -104,7 +105,12 @@ pub fn model_description(export: &Export, table: &VariableTable) -> String {
     writeln!(x, "  <ModelStructure>").ok();
     writeln!(x, "    <Outputs>").ok();
     for v in table.iter().filter(|v| v.causality == Causality::Output) {
-        let feedthrough = export.part() == Part::Controller && v.role == Role::Signal(Signal::IMa);
+        let feedthrough = match (export.part(), &v.role) {
+            (Part::Controller, Role::Signal(Signal::IMa)) => true,
+            // The ideal valve's spool is the current applied: i_ma itself, limited.
+            (Part::Plant, Role::Signal(Signal::ISpoolMa)) => export.scenario().valve().is_ideal(),
+            _ => false,
+        };
         let deps = if feedthrough {
             inputs.join(" ")
         } else {
@@ -266,6 +272,37 @@ mod tests {
         assert_eq!(experiment.attribute("stepSize"), Some("5e-5"));
         assert!(xml.contains(r#"name="pid.kd" valueReference="#));
         assert!(xml.contains(r#"<Real unit="mA.s2/m" start="0.66736"/>"#));
+    }
+
+    #[test]
+    fn a_real_loops_plant_spool_depends_on_its_current_only_for_the_ideal_valve() {
+        use crate::export::{Export, Part};
+        use amfc_core::scenario::{Override, Scenario};
+        let real = include_str!("../../../scenarios/fig4a_real.toml");
+        let fig4a = include_str!("../../../scenarios/fig4a.toml");
+        let sensors_only = [
+            Override::parse("sensor.delay_s=5e-5").unwrap(),
+            Override::parse("sensor.velocity_noise_std_m_per_s=1e-5").unwrap(),
+        ];
+        // (scenario, the dependencies of the plant's outputs v, a, P_l, F_l, v_meas, a_meas,
+        // i_spool: the input i_ma is index 1).
+        for (text, overrides, spool) in [(real, &[][..], ""), (fig4a, &sensors_only[..], "1")] {
+            let scenario = Scenario::parse(text, "s", overrides).unwrap();
+            assert!(!scenario.is_ideal_loop());
+            let xml = Export::new(scenario, Part::Plant, None)
+                .unwrap()
+                .model_description();
+            let doc = roxmltree::Document::parse(&xml).unwrap();
+            let deps: Vec<&str> = doc
+                .descendants()
+                .find(|n| n.has_tag_name("Outputs"))
+                .unwrap()
+                .children()
+                .filter(|n| n.is_element())
+                .map(|n| n.attribute("dependencies").unwrap())
+                .collect();
+            assert_eq!(deps, ["", "", "", "", "", "", spool]);
+        }
     }
 
     #[test]

@@ -117,12 +117,6 @@ impl Export {
         part: Part,
         controller: Option<ControllerKind>,
     ) -> Result<Self> {
-        if !scenario.is_ideal_loop() && part != Part::Controller {
-            return Err(Error::Part(format!(
-                "the {part} part is the paper's ideal loop for now; this scenario has a [valve] or \
-[sensor] model (the controller part takes it: its inputs are what the sensors give)"
-            )));
-        }
         match (part.holds_controller(), controller) {
             (true, None) => {
                 return Err(Error::Part(format!(
@@ -141,7 +135,7 @@ impl Export {
             }
             _ => {}
         }
-        PartModel::build(&scenario, part, controller)?;
+        PartModel::build(&scenario, part, controller, !scenario.is_ideal_loop())?;
         let file = PartFile {
             part: part.name().into(),
             controller: controller.map(|k| k.name().into()),
@@ -201,6 +195,14 @@ impl Export {
     /// The controller (none for the plant).
     pub fn controller(&self) -> Option<ControllerKind> {
         self.controller
+    }
+
+    /// True when the exported scenario is a real loop (a `[valve]` with spool dynamics or
+    /// `[sensor]`s other than the ideal: `!Scenario::is_ideal_loop`). It fixes the FMU's
+    /// structure: the plant's and the loop's extra outputs, and the plant's sensors sampled at
+    /// the controller instants; parameters set later do not change it.
+    pub fn real_loop(&self) -> bool {
+        !self.scenario.is_ideal_loop()
     }
 
     /// The resource files: (`resources/` file name, contents).
@@ -455,6 +457,30 @@ mod tests {
             err.to_string().starts_with("amfc.z2_max must be >= Z2min"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn a_real_loop_exports_every_part() {
+        let text = include_str!("../../../scenarios/fig4a_real.toml");
+        let real = Scenario::parse(text, "fig4a_real", &[]).unwrap();
+        let mut guids = Vec::new();
+        for (part, kind) in [
+            (Part::Plant, None),
+            (Part::Controller, Some(ControllerKind::Amfc)),
+            (Part::Loop, Some(ControllerKind::Amfc)),
+            (Part::Loop, Some(ControllerKind::Pid)),
+        ] {
+            let export = Export::new(real.clone(), part, kind).unwrap();
+            assert!(export.real_loop());
+            guids.push(export.guid());
+        }
+        guids.push(Export::new(fig4a(&[]), Part::Plant, None).unwrap().guid());
+        guids.sort();
+        guids.dedup();
+        assert_eq!(guids.len(), 5);
+        assert!(!Export::new(fig4a(&[]), Part::Plant, None)
+            .unwrap()
+            .real_loop());
     }
 
     #[test]

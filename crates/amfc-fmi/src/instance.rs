@@ -292,7 +292,14 @@ impl Instance {
         }
         let model = self
             .effective_scenario()
-            .and_then(|s| PartModel::build(&s, self.export.part(), self.export.controller()))
+            .and_then(|s| {
+                PartModel::build(
+                    &s,
+                    self.export.part(),
+                    self.export.controller(),
+                    self.export.real_loop(),
+                )
+            })
             .map_err(|e| describe_error(ORIGIN, &e))?;
         self.values.model = Some(model);
         Ok(())

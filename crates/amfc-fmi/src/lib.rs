@@ -7,8 +7,8 @@
 //! this crate's [`Export`]: the model description and the resources.
 //!
 //! The library is a thin shell: it maps value references to scenario keys and signals, checks
-//! the call sequence, and calls amfc-core (`PlantStepper`, `Scenario::with_overrides`) and
-//! amfc-control (the discrete controllers). The semantics are in `docs/fmi.md`.
+//! the call sequence, and calls amfc-core (`PlantStepper` on the plant of the scenario's valve,
+//! `Sensors`, `Scenario::with_overrides`) and amfc-control (the discrete controllers). The semantics are in `docs/fmi.md`.
 //!
 //! | module | what |
 //! |---|---|

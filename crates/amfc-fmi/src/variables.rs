@@ -64,6 +64,8 @@ pub enum Signal {
     VMeasMPerS,
     /// Measured piston acceleration (m/s^2).
     AMeasMPerS2,
+    /// Valve spool position i_s, current-equivalent (mA).
+    ISpoolMa,
 }
 
 impl Signal {
@@ -80,6 +82,7 @@ impl Signal {
             Signal::AModelMPerS2 => "a_model_m_per_s2",
             Signal::VMeasMPerS => "v_meas_m_per_s",
             Signal::AMeasMPerS2 => "a_meas_m_per_s2",
+            Signal::ISpoolMa => "i_spool_ma",
         }
     }
 
@@ -89,13 +92,13 @@ impl Signal {
             Signal::RMPerS | Signal::VModelMPerS | Signal::VMPerS | Signal::VMeasMPerS => "m/s",
             Signal::AMPerS2 | Signal::AModelMPerS2 | Signal::AMeasMPerS2 => "m/s2",
             Signal::PLPa => "Pa",
-            Signal::IMa => "mA",
+            Signal::IMa | Signal::ISpoolMa => "mA",
             Signal::FLoadN => "N",
         }
     }
 
-    /// The description, for this signal of `part`.
-    fn description(self, part: Part) -> &'static str {
+    /// The description, for this signal of `part` (of a real loop's export when `real_loop`).
+    fn description(self, part: Part, real_loop: bool) -> &'static str {
         match (self, part) {
             (Signal::IMa, Part::Plant) => {
                 "valve current i, held over each communication step and limited to +-plant.current_limit_ma"
@@ -124,19 +127,64 @@ impl Signal {
                 "acceleration of the reference model the controller follows"
             }
             (Signal::AModelMPerS2, _) => "acceleration of the reference model",
+            (Signal::VMeasMPerS, Part::Plant) if real_loop => {
+                "piston velocity as the [sensor] gives it at the last controller instant (delay, noise, resolution), held in between (connect to the controller's v_m_per_s)"
+            }
+            (Signal::AMeasMPerS2, Part::Plant) if real_loop => {
+                "piston acceleration as the [sensor] gives it at the last controller instant (eqn 3, delayed, or differentiated from the measured velocity), held in between (connect to the controller's a_m_per_s2)"
+            }
+            (Signal::VMeasMPerS, _) if real_loop => {
+                "piston velocity the controller read at its last instant, through the [sensor]"
+            }
+            (Signal::AMeasMPerS2, _) if real_loop => {
+                "piston acceleration the controller read at its last instant, through the [sensor]"
+            }
             (Signal::VMeasMPerS, _) => {
                 "piston velocity as the sensor reads it (the ideal sensor: equal to v)"
             }
             (Signal::AMeasMPerS2, _) => {
                 "piston acceleration as the sensor reads it (the ideal sensor: equal to dv/dt)"
             }
+            (Signal::ISpoolMa, _) => {
+                "valve spool position i_s of the [valve] (current-equivalent; the ideal valve's is the current i applied)"
+            }
         }
     }
 }
 
-/// The inputs and outputs of each part, in table order.
-pub fn signals(part: Part) -> (&'static [Signal], &'static [Signal]) {
+/// The inputs and outputs of each part, in table order; a real loop's plant adds `i_spool_ma`,
+/// its loop the columns `amfc run` adds for it (`v_meas_m_per_s`, `a_meas_m_per_s2`,
+/// `i_spool_ma`, `Sample::SENSOR_COLUMNS`).
+pub fn signals(part: Part, real_loop: bool) -> (&'static [Signal], &'static [Signal]) {
     match part {
+        Part::Plant if real_loop => (
+            &[Signal::IMa],
+            &[
+                Signal::VMPerS,
+                Signal::AMPerS2,
+                Signal::PLPa,
+                Signal::FLoadN,
+                Signal::VMeasMPerS,
+                Signal::AMeasMPerS2,
+                Signal::ISpoolMa,
+            ],
+        ),
+        Part::Loop if real_loop => (
+            &[],
+            &[
+                Signal::RMPerS,
+                Signal::VModelMPerS,
+                Signal::VMPerS,
+                Signal::AMPerS2,
+                Signal::PLPa,
+                Signal::IMa,
+                Signal::FLoadN,
+                Signal::AModelMPerS2,
+                Signal::VMeasMPerS,
+                Signal::AMeasMPerS2,
+                Signal::ISpoolMa,
+            ],
+        ),
         Part::Plant => (
             &[Signal::IMa],
             &[
@@ -169,12 +217,14 @@ pub fn signals(part: Part) -> (&'static [Signal], &'static [Signal]) {
 }
 
 /// True when `part` (holding `controller`) reads the scenario key `key`, so that it is one of
-/// its parameters:
-/// - plant: `[plant]`, `[load]`;
+/// its parameters (a real loop's `[valve]` and `[sensor]` keys are those of the plant and the
+/// loop, where the valve and the sensors sit; an ideal loop has neither table):
+/// - plant: `[plant]`, `[load]`, `[valve]`, `[sensor]`;
 /// - AMFC or HGMFC controller: `[plant]`, `[load]`, `[reference]`, `[model]`, `[amfc]` (the design
 ///   reads them all: the K_q range, xi_b, P, the ultimate bound);
 /// - PID controller: `plant.current_limit_ma`, `[pid]`, and `[model]` (its model outputs);
-/// - loop: `[plant]`, `[load]`, `[reference]`, `[model]`, and `[amfc]` or `[pid]`.
+/// - loop: `[plant]`, `[load]`, `[reference]`, `[model]`, `[valve]`, `[sensor]`, and `[amfc]`
+///   or `[pid]`.
 pub fn uses(part: Part, controller: Option<ControllerKind>, key: &str) -> bool {
     let table = key.split_once('.').map_or("", |(t, _)| t);
     let amfc = matches!(
@@ -183,7 +233,7 @@ pub fn uses(part: Part, controller: Option<ControllerKind>, key: &str) -> bool {
     );
     let pid = controller == Some(ControllerKind::Pid);
     match part {
-        Part::Plant => matches!(table, "plant" | "load"),
+        Part::Plant => matches!(table, "plant" | "load" | "valve" | "sensor"),
         Part::Controller if amfc => {
             matches!(table, "plant" | "load" | "reference" | "model" | "amfc")
         }
@@ -191,8 +241,10 @@ pub fn uses(part: Part, controller: Option<ControllerKind>, key: &str) -> bool {
             key == "plant.current_limit_ma" || (pid && table == "pid") || table == "model"
         }
         Part::Loop => {
-            matches!(table, "plant" | "load" | "reference" | "model")
-                || (amfc && table == "amfc")
+            matches!(
+                table,
+                "plant" | "load" | "reference" | "model" | "valve" | "sensor"
+            ) || (amfc && table == "amfc")
                 || (pid && table == "pid")
         }
     }
@@ -236,7 +288,8 @@ impl VariableTable {
     /// The table of `export`.
     pub fn new(export: &Export) -> Self {
         let part = export.part();
-        let (inputs, outputs) = signals(part);
+        let real_loop = export.real_loop();
+        let (inputs, outputs) = signals(part, real_loop);
         let mut variables = Vec::new();
         let mut push = |name: String, causality, unit, description: String, start, role| {
             let value_reference = u32::try_from(variables.len()).unwrap_or(u32::MAX);
@@ -255,7 +308,7 @@ impl VariableTable {
                 s.name().into(),
                 Causality::Input,
                 Some(s.unit()),
-                s.description(part).into(),
+                s.description(part, real_loop).into(),
                 Some(0.0),
                 Role::Signal(s),
             );
@@ -265,7 +318,7 @@ impl VariableTable {
                 s.name().into(),
                 Causality::Output,
                 Some(s.unit()),
-                s.description(part).into(),
+                s.description(part, real_loop).into(),
                 None,
                 Role::Signal(s),
             );
@@ -575,6 +628,72 @@ mod tests {
                 assert!(UNITS.iter().any(|d| d.name == u), "{u}");
             }
         }
+    }
+
+    #[test]
+    fn a_real_loop_adds_the_spool_and_the_sensor_columns_and_its_valve_and_sensor_keys() {
+        let real =
+            Scenario::from_toml_str(include_str!("../../../scenarios/fig4a_real.toml")).unwrap();
+        let table = |part, kind| Export::new(real.clone(), part, kind).unwrap().variables();
+        let names = |t: &VariableTable, causality| -> Vec<String> {
+            t.iter()
+                .filter(|v| v.causality == causality)
+                .map(|v| v.name.clone())
+                .collect()
+        };
+        let plant = table(Part::Plant, None);
+        assert_eq!(
+            names(&plant, Causality::Output),
+            [
+                "v_m_per_s",
+                "a_m_per_s2",
+                "p_l_pa",
+                "f_load_n",
+                "v_meas_m_per_s",
+                "a_meas_m_per_s2",
+                "i_spool_ma"
+            ]
+        );
+        let lp = table(Part::Loop, Some(ControllerKind::Pid));
+        let columns = amfc_core::observe::Sample::columns(true);
+        assert_eq!(names(&lp, Causality::Output), columns[1..]);
+        let keys = [
+            "valve.natural_frequency_rad_per_s",
+            "valve.damping_ratio",
+            "sensor.delay_s",
+            "sensor.velocity_noise_std_m_per_s",
+            "sensor.velocity_resolution_m_per_s",
+            "sensor.differentiator_time_constant_s",
+        ];
+        for t in [&plant, &lp] {
+            let params = names(t, Causality::Parameter);
+            let valve_sensor: Vec<&str> = params
+                .iter()
+                .map(String::as_str)
+                .filter(|k| k.starts_with("valve.") || k.starts_with("sensor."))
+                .collect();
+            assert_eq!(
+                valve_sensor, keys,
+                "the floats; the seed and the kinds are fixed"
+            );
+            for v in t.iter() {
+                assert!(!v.description.is_empty(), "{} has no description", v.name);
+            }
+        }
+        let spool = plant.by_name("i_spool_ma").unwrap();
+        assert_eq!(spool.unit, Some("mA"));
+        let w = plant.by_name("valve.natural_frequency_rad_per_s").unwrap();
+        assert_eq!((w.unit, w.start), (Some("rad/s"), Some(628.3185)));
+        assert_eq!(
+            plant.by_name("sensor.delay_s").unwrap().unit,
+            Some("s"),
+            "a unit from the key's name"
+        );
+        let controller = table(Part::Controller, Some(ControllerKind::Amfc));
+        assert!(controller
+            .iter()
+            .all(|v| !v.name.starts_with("valve.") && !v.name.starts_with("sensor.")));
+        assert!(controller.by_name("i_spool_ma").is_none());
     }
 
     #[test]

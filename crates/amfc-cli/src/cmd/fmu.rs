@@ -23,9 +23,11 @@ use crate::write::OutDir;
 /// A part of `--part`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum PartArg {
-    /// The closed loop: the scenario's sampled run, outputs with the CSV's column names.
+    /// The closed loop: the scenario's sampled run (through its valve and sensors), outputs with
+    /// the CSV's column names.
     Loop,
-    /// The servo alone: input i_ma, outputs v, a, P_l, F_l and the measured v and a.
+    /// The servo alone, with its valve and sensors: input i_ma, outputs v, a, P_l, F_l, the
+    /// measured v and a (and, in a real loop, the spool i_spool_ma).
     Plant,
     /// The discrete controller alone: inputs r, v, a; output i_ma and its model's v and a.
     Controller,

@@ -1,75 +1,70 @@
-//! The loop part: the scenario's discrete controller on its plant, the run of
-//! `Simulation::run_sampled`, with the outputs of each sample at the communication points.
+//! The loop part: the scenario's discrete controller on the plant of its valve, through its
+//! sensors, the run of `Simulation::run_sensed` (which, with the ideal loop's sensors, is
+//! `Simulation::run_sampled`), with the outputs of each sample at the communication points.
 //!
-//! `run_sampled`'s loop body is, for each step k: measure; at a controller instant, the
-//! controller's `update` limited to the valve's range gives the current; record the sample; step
-//! the plant with the current held. Here arriving at t_k does the first three (at t = 0 when the
-//! part is built, then at the end of each step of `fmi2DoStep`), so the outputs at t_k are the
-//! sample k of that run, bit for bit.
+//! `run_sensed`'s loop body is, for each step k: the true measurement; at a controller instant,
+//! the sensors read it and the controller's `update` of that reading, limited to the valve's
+//! range, gives the current; record the sample (the true state, what the controller read, the
+//! spool); step the plant with the current held. Here arriving at t_k does the first three (at
+//! t = 0 when the part is built, then at the end of each step of `fmi2DoStep`), so the outputs
+//! at t_k are the sample k of that run, bit for bit.
 
 use amfc_control::{AnyController, Controller, Measurement};
 use amfc_core::observe::Sample;
+use amfc_core::plant::Plant;
 use amfc_core::scenario::{ControllerKind, Scenario};
 use amfc_core::sim::PlantStepper;
 
 use super::stepper::OwnedStepper;
-use super::{whole_steps, StepError};
+use super::{whole_steps, Inputs, PartPlant, SensorClock, ServoPart, StepError, WithPlant};
 use crate::variables::Signal;
 
-/// The closed loop.
+/// The closed loop, on the plant `P` of its valve.
 #[derive(Debug, Clone)]
-pub struct LoopPart {
-    stepper: OwnedStepper,
+pub struct LoopPart<P: PartPlant> {
+    stepper: OwnedStepper<P>,
     controller: AnyController,
-    /// RK4 steps per controller period.
-    substeps: usize,
-    /// Steps left until the controller's next update.
-    until_update: usize,
+    /// The sensors, read at each controller instant.
+    sensors: SensorClock,
     /// The current applied from t_k (mA).
     u_ma: f64,
     /// The sample at t_k.
     sample: Sample,
 }
 
-/// Where the loop is between two steps: the controller, its timing, the held current.
+/// Where the loop is between two steps: the controller, its sensors, the held current.
 struct Head<'a> {
     controller: &'a mut AnyController,
-    substeps: usize,
-    until_update: &'a mut usize,
+    sensors: &'a mut SensorClock,
     u_ma: &'a mut f64,
 }
 
 impl Head<'_> {
-    /// Arrives at the stepper's t_k: measures, updates the controller at a controller instant,
-    /// and gives the sample k.
-    fn arrive(
-        &mut self,
-        s: &PlantStepper<'_, amfc_core::plant::ServoPlant>,
-    ) -> amfc_core::Result<Sample> {
-        let m: Measurement = s.measurement();
-        if *self.until_update == 0 {
-            *self.u_ma = s.limit(m.t_s, self.controller.update(&m))?;
-            *self.until_update = self.substeps;
+    /// Arrives at the stepper's t_k: the true measurement; at a controller instant the sensors
+    /// read it and the controller updates on their reading; gives the sample k.
+    fn arrive<P: Plant>(&mut self, s: &PlantStepper<'_, P>) -> amfc_core::Result<Sample> {
+        let truth: Measurement = s.measurement();
+        if let Some(read) = self.sensors.arrive(&truth) {
+            *self.u_ma = s.limit(truth.t_s, self.controller.update(&read))?;
         }
-        *self.until_update -= 1;
-        Ok(s.sample(&m, *self.u_ma))
+        let read = self.sensors.read();
+        // This step's t and r, with what the controller read at its last instant.
+        let shown = Measurement::new(truth.t_s, truth.r_m_per_s, read.v_m_per_s, read.a_m_per_s2);
+        Ok(s.sample(&shown, *self.u_ma))
     }
 }
 
-impl LoopPart {
-    /// The loop of `scenario` with its `kind` controller at t = 0 (the controller's first
-    /// update done).
-    pub fn new(scenario: &Scenario, kind: ControllerKind) -> amfc_core::Result<Self> {
+impl<P: PartPlant> LoopPart<P> {
+    /// The loop of `scenario` on `plant` (its servo with its valve) with its `kind` controller
+    /// at t = 0 (the sensors' first reading and the controller's first update done).
+    pub fn new(scenario: &Scenario, plant: P, kind: ControllerKind) -> amfc_core::Result<Self> {
         let controller = scenario.controller(kind)?.ok_or_else(|| {
             amfc_core::Error::parse(format!("{kind} is not a controller an FMU can hold"))
         })?;
-        let timing = scenario.timing();
-        timing.validate()?;
         let mut part = LoopPart {
-            stepper: OwnedStepper::new(scenario),
+            stepper: OwnedStepper::new(scenario, plant),
             controller,
-            substeps: timing.controller_substeps,
-            until_update: 0,
+            sensors: SensorClock::new(scenario)?,
             u_ma: 0.0,
             sample: Sample::default(),
         };
@@ -81,12 +76,11 @@ impl LoopPart {
         Ok(part)
     }
 
-    fn split(&mut self) -> (Head<'_>, &mut OwnedStepper) {
+    fn split(&mut self) -> (Head<'_>, &mut OwnedStepper<P>) {
         (
             Head {
                 controller: &mut self.controller,
-                substeps: self.substeps,
-                until_update: &mut self.until_update,
+                sensors: &mut self.sensors,
                 u_ma: &mut self.u_ma,
             },
             &mut self.stepper,
@@ -120,7 +114,9 @@ impl LoopPart {
             Signal::IMa => s.i_ma,
             Signal::FLoadN => s.f_load_n,
             Signal::AModelMPerS2 => s.a_model_m_per_s2,
-            _ => return None,
+            Signal::VMeasMPerS => s.v_meas_m_per_s,
+            Signal::AMeasMPerS2 => s.a_meas_m_per_s2,
+            Signal::ISpoolMa => s.i_spool_ma,
         })
     }
 
@@ -138,5 +134,43 @@ impl LoopPart {
         });
         self.sample = sample;
         result.map_err(StepError::from)
+    }
+}
+
+impl<P: PartPlant> ServoPart for LoopPart<P> {
+    fn t_s(&self) -> f64 {
+        LoopPart::t_s(self)
+    }
+
+    fn dt_s(&self) -> f64 {
+        LoopPart::dt_s(self)
+    }
+
+    fn output(&self, signal: Signal, _inputs: &Inputs) -> Option<f64> {
+        LoopPart::output(self, signal)
+    }
+
+    fn do_step(&mut self, h_s: f64, _inputs: &Inputs) -> Result<(), StepError> {
+        LoopPart::do_step(self, h_s)
+    }
+
+    fn boxed_clone(&self) -> Box<dyn ServoPart> {
+        Box::new(self.clone())
+    }
+}
+
+/// Builds the loop part on the plant of the scenario's valve ([`super::on_valve_plant`]).
+pub struct BuildLoop<'a> {
+    /// The scenario.
+    pub scenario: &'a Scenario,
+    /// The controller.
+    pub kind: ControllerKind,
+}
+
+impl WithPlant for BuildLoop<'_> {
+    type Output = amfc_core::Result<Box<dyn ServoPart>>;
+
+    fn with<P: PartPlant>(self, plant: P) -> Self::Output {
+        Ok(Box::new(LoopPart::new(self.scenario, plant, self.kind)?))
     }
 }

@@ -1,7 +1,14 @@
 //! The three parts an FMU can be, each a thin driver of amfc-core and amfc-control that owns
-//! no physics: [`plant::PlantPart`] (amfc-core's `PlantStepper`), [`controller::ControllerPart`]
-//! (a discrete `amfc_control` controller's `output` / `advance`) and [`closed_loop::LoopPart`]
-//! (the loop body of `Simulation::run_sampled`). [`PartModel`] is the one the instance holds.
+//! no physics: [`plant::PlantPart`] (amfc-core's `PlantStepper`, and the scenario's `Sensors`
+//! in a real loop), [`controller::ControllerPart`] (a discrete `amfc_control` controller's
+//! `output` / `advance`) and [`closed_loop::LoopPart`] (the loop body of
+//! `Simulation::run_sensed`). [`PartModel`] is the one the instance holds.
+//!
+//! The plant and the loop run on the plant of the scenario's valve: amfc-core's `ServoPlant`
+//! for the ideal valve, `ValvedServoPlant` with its first- or second-order spool otherwise. The
+//! valve model is matched once, when the part is built ([`PartModel::build`]), and the part,
+//! generic over the plant, is boxed behind [`ServoPart`]; a step is then the same code as a
+//! run of that plant.
 //!
 //! Time is a count of RK4 steps of the scenario's `dt_s`, t_k = k dt, as in every run; a
 //! communication step is a whole number of steps ([`whole_steps`]).
@@ -11,7 +18,10 @@ pub mod controller;
 pub mod plant;
 mod stepper;
 
+use amfc_control::Measurement;
+use amfc_core::plant::{Plant, ValveModel, ValvedServoPlant};
 use amfc_core::scenario::{ControllerKind, Scenario};
+use amfc_core::sensor::Sensors;
 
 use crate::export::Part;
 use crate::variables::Signal;
@@ -70,70 +80,182 @@ impl From<amfc_core::Error> for StepError {
     }
 }
 
+/// A part over one of amfc-core's plants (the plant part or the loop part), as the instance
+/// holds it: boxed, so one type serves every valve model.
+pub trait ServoPart: std::fmt::Debug + Send {
+    /// The part's time t_k = k dt (s).
+    fn t_s(&self) -> f64;
+
+    /// The RK4 step dt (s).
+    fn dt_s(&self) -> f64;
+
+    /// Output `signal` now, with `inputs` set (None for a signal that is no output of the part).
+    fn output(&self, signal: Signal, inputs: &Inputs) -> Option<f64>;
+
+    /// Advances over a communication step of `h_s` seconds with `inputs` held.
+    fn do_step(&mut self, h_s: f64, inputs: &Inputs) -> Result<(), StepError>;
+
+    /// A copy of the whole part (plant, spool and sensor states), for an FMU state.
+    fn boxed_clone(&self) -> Box<dyn ServoPart>;
+}
+
+impl Clone for Box<dyn ServoPart> {
+    fn clone(&self) -> Self {
+        self.boxed_clone()
+    }
+}
+
+/// What a plant type needs to be boxed behind [`ServoPart`].
+pub trait PartPlant:
+    Plant<State: std::fmt::Debug + Send> + Clone + std::fmt::Debug + Send + 'static
+{
+}
+
+impl<P> PartPlant for P where
+    P: Plant<State: std::fmt::Debug + Send> + Clone + std::fmt::Debug + Send + 'static
+{
+}
+
+/// Something built on a plant of any type: what [`on_valve_plant`] hands the scenario's plant.
+pub trait WithPlant {
+    /// What is built.
+    type Output;
+
+    /// Builds it on `plant`.
+    fn with<P: PartPlant>(self, plant: P) -> Self::Output;
+}
+
+/// `f` on the plant of the scenario's valve, the valve model matched here, once: the paper's
+/// `ServoPlant` for the ideal valve, `ValvedServoPlant` with the spool otherwise (the plants of
+/// `Scenario::simulate`).
+pub fn on_valve_plant<F: WithPlant>(scenario: &Scenario, f: F) -> F::Output {
+    match *scenario.valve() {
+        ValveModel::Ideal => f.with(scenario.plant()),
+        ValveModel::FirstOrder(spool) => f.with(ValvedServoPlant::new(scenario.servo(), spool)),
+        ValveModel::SecondOrder(spool) => f.with(ValvedServoPlant::new(scenario.servo(), spool)),
+    }
+}
+
+/// The scenario's sensors read once per controller period, from k = 0, exactly as
+/// `Simulation::run_sensed` reads them: at each controller instant the true measurement goes
+/// through `Sensors::measure`, and what it returned is held until the next one. Its state is
+/// the sensors' whole memory (delay line, noise generator, differentiator), copied with it.
+#[derive(Debug, Clone)]
+pub struct SensorClock {
+    sensors: Sensors,
+    /// RK4 steps per controller period (>= 1).
+    substeps: usize,
+    /// Steps left until the next controller instant.
+    until_update: usize,
+    /// What the sensors gave at the last controller instant.
+    read: Measurement,
+}
+
+impl SensorClock {
+    /// The sensors of `scenario` at k = 0, before their first reading.
+    pub fn new(scenario: &Scenario) -> amfc_core::Result<Self> {
+        let timing = scenario.timing();
+        timing.validate()?;
+        Ok(SensorClock {
+            sensors: scenario.sensors()?,
+            substeps: timing.controller_substeps,
+            until_update: 0,
+            read: Measurement::default(),
+        })
+    }
+
+    /// Arrives at t_k with the plant's true measurement `truth` there: at a controller instant
+    /// the sensors read it, and that reading is returned (None between instants).
+    pub fn arrive(&mut self, truth: &Measurement) -> Option<Measurement> {
+        let instant = self.until_update == 0;
+        if instant {
+            self.read = self.sensors.measure(truth);
+            self.until_update = self.substeps;
+        }
+        self.until_update = self.until_update.saturating_sub(1);
+        instant.then_some(self.read)
+    }
+
+    /// What the sensors gave at the last controller instant (v_meas, a_meas held in between).
+    pub fn read(&self) -> &Measurement {
+        &self.read
+    }
+}
+
 /// A built part.
-// One per instance, copied only for an FMU state: the size difference costs nothing.
-#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum PartModel {
-    /// The servo.
-    Plant(plant::PlantPart),
+    /// The servo (on the plant of its valve, with its sensors in a real loop).
+    Plant(Box<dyn ServoPart>),
     /// A controller.
     Controller(controller::ControllerPart),
-    /// The closed loop.
-    Loop(closed_loop::LoopPart),
+    /// The closed loop (on the plant of its valve, through its sensors).
+    Loop(Box<dyn ServoPart>),
 }
 
 impl PartModel {
-    /// `part` of `scenario` with `controller`, at t = 0.
+    /// `part` of `scenario` with `controller`, at t = 0. `real_loop` is the export's structure
+    /// (`Export::real_loop`): whether the plant's measured outputs are the sampled sensors'
+    /// (held between controller instants) or the ideal sensors' continuous reading; it is fixed
+    /// at export, whatever values the parameters take.
     pub fn build(
         scenario: &Scenario,
         part: Part,
         controller: Option<ControllerKind>,
+        real_loop: bool,
     ) -> amfc_core::Result<Self> {
         let kind =
             || controller.ok_or_else(|| amfc_core::Error::parse("this part needs a controller"));
         Ok(match part {
-            Part::Plant => PartModel::Plant(plant::PlantPart::new(scenario)),
+            Part::Plant => PartModel::Plant(on_valve_plant(
+                scenario,
+                plant::BuildPlant {
+                    scenario,
+                    real_loop,
+                },
+            )?),
             Part::Controller => {
                 PartModel::Controller(controller::ControllerPart::new(scenario, kind()?)?)
             }
-            Part::Loop => PartModel::Loop(closed_loop::LoopPart::new(scenario, kind()?)?),
+            Part::Loop => PartModel::Loop(on_valve_plant(
+                scenario,
+                closed_loop::BuildLoop {
+                    scenario,
+                    kind: kind()?,
+                },
+            )?),
         })
     }
 
     /// The part's time t_k = k dt (s).
     pub fn t_s(&self) -> f64 {
         match self {
-            PartModel::Plant(p) => p.t_s(),
+            PartModel::Plant(p) | PartModel::Loop(p) => p.t_s(),
             PartModel::Controller(c) => c.t_s(),
-            PartModel::Loop(l) => l.t_s(),
         }
     }
 
     /// The RK4 step dt (s).
     pub fn dt_s(&self) -> f64 {
         match self {
-            PartModel::Plant(p) => p.dt_s(),
+            PartModel::Plant(p) | PartModel::Loop(p) => p.dt_s(),
             PartModel::Controller(c) => c.dt_s(),
-            PartModel::Loop(l) => l.dt_s(),
         }
     }
 
     /// Output `signal` now, with `inputs` set (None for a signal that is no output of the part).
     pub fn output(&self, signal: Signal, inputs: &Inputs) -> Option<f64> {
         match self {
-            PartModel::Plant(p) => p.output(signal),
+            PartModel::Plant(p) | PartModel::Loop(p) => p.output(signal, inputs),
             PartModel::Controller(c) => c.output(signal, inputs),
-            PartModel::Loop(l) => l.output(signal),
         }
     }
 
     /// Advances over a communication step of `h_s` seconds with `inputs` held.
     pub fn do_step(&mut self, h_s: f64, inputs: &Inputs) -> Result<(), StepError> {
         match self {
-            PartModel::Plant(p) => p.do_step(h_s, inputs.i_ma),
+            PartModel::Plant(p) | PartModel::Loop(p) => p.do_step(h_s, inputs),
             PartModel::Controller(c) => c.do_step(h_s, inputs),
-            PartModel::Loop(l) => l.do_step(h_s),
         }
     }
 }

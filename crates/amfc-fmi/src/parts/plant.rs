@@ -1,30 +1,49 @@
-//! The plant part: the scenario's servo stepped by amfc-core's `PlantStepper`, the valve current
-//! `i_ma` held over each communication step (a whole number of RK4 steps of `dt_s`) and limited
-//! to the valve's range as in `Simulation::run_sampled`.
+//! The plant part: the scenario's servo on the plant of its valve (amfc-core's `ServoPlant`, or
+//! `ValvedServoPlant` with the spool), stepped by amfc-core's `PlantStepper`, the valve current
+//! `i_ma` held over each communication step (a whole number of RK4 steps of `dt_s`) and
+//! limited to the valve's range as in `Simulation::run_sensed`.
 //!
 //! The measured outputs (`v_meas_m_per_s`, `a_meas_m_per_s2`) come from one place,
-//! [`measured`]: the stepper's own measurement, today the ideal sensors' (equal to v and dv/dt).
+//! [`measured`]. In the paper's ideal loop they are the ideal sensors' continuous reading (v and
+//! dv/dt themselves, at every point). In a real loop the scenario's `Sensors` sit here, in the
+//! plant: at each controller instant t_k = k T (from t = 0, whatever the communication steps)
+//! the true measurement goes through `Sensors::measure`, and its result is held until the next
+//! instant, as `Simulation::run_sensed` gives it to the controller. The output `i_spool_ma` (a
+//! real loop's) is the spool's position; for the ideal valve, the current `i_ma` itself, limited.
 
-use amfc_core::plant::ServoPlant;
+use amfc_core::plant::Plant;
 use amfc_core::scenario::Scenario;
 use amfc_core::sim::PlantStepper;
 
 use super::stepper::OwnedStepper;
-use super::{whole_steps, StepError};
+use super::{whole_steps, Inputs, PartPlant, SensorClock, ServoPart, StepError, WithPlant};
 use crate::variables::Signal;
 
-/// The servo alone.
+/// The servo alone, on the plant `P` of its valve.
 #[derive(Debug, Clone)]
-pub struct PlantPart {
-    stepper: OwnedStepper,
+pub struct PlantPart<P: PartPlant> {
+    stepper: OwnedStepper<P>,
+    /// The sensors of a real loop; None in the ideal loop (the ideal sensors read continuously).
+    sensors: Option<SensorClock>,
 }
 
-impl PlantPart {
-    /// The servo of `scenario` at rest at t = 0.
-    pub fn new(scenario: &Scenario) -> Self {
-        PlantPart {
-            stepper: OwnedStepper::new(scenario),
+impl<P: PartPlant> PlantPart<P> {
+    /// `plant` (the servo of `scenario` with its valve) at rest at t = 0; with the scenario's
+    /// sensors, already read at t = 0, when `real_loop`.
+    pub fn new(scenario: &Scenario, plant: P, real_loop: bool) -> amfc_core::Result<Self> {
+        let mut part = PlantPart {
+            stepper: OwnedStepper::new(scenario, plant),
+            sensors: if real_loop {
+                Some(SensorClock::new(scenario)?)
+            } else {
+                None
+            },
+        };
+        let PlantPart { stepper, sensors } = &mut part;
+        if let Some(sensors) = sensors {
+            stepper.read(|s| sensors.arrive(&s.measurement()));
         }
+        Ok(part)
     }
 
     /// t_k = k dt (s).
@@ -37,11 +56,12 @@ impl PlantPart {
         self.stepper.dt_s()
     }
 
-    /// Output `signal` now (None for a signal that is no output of the plant).
-    pub fn output(&self, signal: Signal) -> Option<f64> {
+    /// Output `signal` now, with the input `i_ma` of `inputs` (None for a signal that is no
+    /// output of the plant).
+    pub fn output(&self, signal: Signal, inputs: &Inputs) -> Option<f64> {
         self.stepper.read(|s| {
             let out = s.outputs();
-            let (v_meas, a_meas) = measured(s);
+            let (v_meas, a_meas) = measured(s, self.sensors.as_ref());
             Some(match signal {
                 Signal::VMPerS => out.v_m_per_s,
                 Signal::AMPerS2 => out.a_m_per_s2,
@@ -49,28 +69,83 @@ impl PlantPart {
                 Signal::FLoadN => out.f_load_n,
                 Signal::VMeasMPerS => v_meas,
                 Signal::AMeasMPerS2 => a_meas,
+                Signal::ISpoolMa => {
+                    // The recorder's rule (`PlantStepper::sample`): the spool, or for the ideal
+                    // valve the current applied from now, i_ma limited.
+                    let u = s.limit(s.t_s(), inputs.i_ma).unwrap_or(inputs.i_ma);
+                    s.sample(&s.measurement(), u).i_spool_ma
+                }
                 _ => return None,
             })
         })
     }
 
     /// Integrates over `h_s` (a whole number of dt) with the current `i_ma` held, limited to
-    /// +-current_limit_ma; a non-finite current is an error.
+    /// +-current_limit_ma (a non-finite current is an error); in a real loop the sensors read
+    /// at each controller instant reached.
     pub fn do_step(&mut self, h_s: f64, i_ma: f64) -> Result<(), StepError> {
         let n = whole_steps(h_s, self.dt_s(), "RK4 steps")?;
+        let sensors = &mut self.sensors;
         self.stepper.with(|s| {
             let u = s.limit(s.t_s(), i_ma)?;
             for _ in 0..n {
                 s.step(u)?;
+                if let Some(sensors) = sensors.as_mut() {
+                    sensors.arrive(&s.measurement());
+                }
             }
             Ok(())
         })
     }
 }
 
-/// What the velocity and acceleration sensors read now: the stepper's measurement (the ideal
-/// sensors, so v and dv/dt themselves). The one place the plant's measured outputs come from.
-pub fn measured(s: &PlantStepper<'_, ServoPlant>) -> (f64, f64) {
-    let m = s.measurement();
+impl<P: PartPlant> ServoPart for PlantPart<P> {
+    fn t_s(&self) -> f64 {
+        PlantPart::t_s(self)
+    }
+
+    fn dt_s(&self) -> f64 {
+        PlantPart::dt_s(self)
+    }
+
+    fn output(&self, signal: Signal, inputs: &Inputs) -> Option<f64> {
+        PlantPart::output(self, signal, inputs)
+    }
+
+    fn do_step(&mut self, h_s: f64, inputs: &Inputs) -> Result<(), StepError> {
+        PlantPart::do_step(self, h_s, inputs.i_ma)
+    }
+
+    fn boxed_clone(&self) -> Box<dyn ServoPart> {
+        Box::new(self.clone())
+    }
+}
+
+/// Builds the plant part on the plant of the scenario's valve ([`super::on_valve_plant`]).
+pub struct BuildPlant<'a> {
+    /// The scenario.
+    pub scenario: &'a Scenario,
+    /// The export's structure: a real loop's sensors, or the ideal loop's.
+    pub real_loop: bool,
+}
+
+impl WithPlant for BuildPlant<'_> {
+    type Output = amfc_core::Result<Box<dyn ServoPart>>;
+
+    fn with<P: PartPlant>(self, plant: P) -> Self::Output {
+        Ok(Box::new(PlantPart::new(
+            self.scenario,
+            plant,
+            self.real_loop,
+        )?))
+    }
+}
+
+/// What the velocity and acceleration sensors read now: in a real loop, what the scenario's
+/// sensors gave at the last controller instant (`sensors`); in the ideal loop (no `sensors`),
+/// the stepper's own measurement, v and dv/dt themselves. The one place the plant's measured
+/// outputs come from.
+pub fn measured<P: Plant>(s: &PlantStepper<'_, P>, sensors: Option<&SensorClock>) -> (f64, f64) {
+    let m = sensors.map_or_else(|| s.measurement(), |sensors| *sensors.read());
     (m.v_m_per_s, m.a_m_per_s2)
 }

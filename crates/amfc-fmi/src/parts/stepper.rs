@@ -5,36 +5,36 @@
 //! borrow of it, so it keeps the plant, the reference, the model and the stepper's position
 //! (step count, plant state, model state), and puts a stepper together for each call
 //! (`PlantStepper::new` then `restore`: a few copies, no arithmetic, so the numbers are those
-//! of one stepper kept across the calls). Whatever else a `PlantStepper` comes to carry between
-//! steps (a sensor's delay line or noise generator) must be kept here too, or it is lost between
-//! two calls.
+//! of one stepper kept across the calls). The plant is any of amfc-core's: the paper's
+//! `ServoPlant` or a `ValvedServoPlant` of the scenario's valve, whose state carries the spool
+//! (kept whole here). What else a loop carries between steps (the sensors' delay line, noise
+//! generator and differentiator) is kept by the parts beside their stepper.
 
 use amfc_core::model::ReferenceModel;
-use amfc_core::plant::{Plant, ServoPlant};
+use amfc_core::plant::Plant;
 use amfc_core::reference::Reference;
 use amfc_core::scenario::Scenario;
 use amfc_core::sim::PlantStepper;
 
-/// The scenario's plant on its grid, stepped as `Simulation::run_sampled` steps it.
+/// The scenario's plant `P` on its grid, stepped as `Simulation::run_sensed` steps it.
 #[derive(Debug, Clone)]
-pub struct OwnedStepper {
-    plant: ServoPlant,
+pub struct OwnedStepper<P: Plant> {
+    plant: P,
     model: ReferenceModel,
     reference: Reference,
     dt_s: f64,
     /// Steps taken, k.
     step: u64,
-    /// The plant's state (for the servo today [v (m/s), P_l (Pa)]; whatever the plant's
-    /// state grows to, it is kept whole).
-    x: <ServoPlant as Plant>::State,
+    /// The plant's state ([v (m/s), P_l (Pa)], and the spool's states for a valve with
+    /// dynamics), kept whole.
+    x: P::State,
     /// The reference model's state [v_m (m/s), dv_m/dt (m/s^2)].
     model_state: [f64; 2],
 }
 
-impl OwnedStepper {
-    /// The plant of `scenario` at rest at t = 0.
-    pub fn new(scenario: &Scenario) -> Self {
-        let plant = scenario.plant();
+impl<P: Plant> OwnedStepper<P> {
+    /// `plant` (the scenario's, for its valve) at rest at t = 0, on the grid of `scenario`.
+    pub fn new(scenario: &Scenario, plant: P) -> Self {
         let x = plant.initial_state();
         OwnedStepper {
             plant,
@@ -53,7 +53,7 @@ impl OwnedStepper {
     }
 
     /// Runs `f` on the stepper at its current position, and keeps where `f` left it.
-    pub fn with<R>(&mut self, f: impl FnOnce(&mut PlantStepper<'_, ServoPlant>) -> R) -> R {
+    pub fn with<R>(&mut self, f: impl FnOnce(&mut PlantStepper<'_, P>) -> R) -> R {
         let (result, step, x, model_state) = {
             let mut s =
                 PlantStepper::new(&self.plant, &self.model, &self.reference, self.dt_s, self.x);
@@ -68,7 +68,7 @@ impl OwnedStepper {
     }
 
     /// Reads the stepper at its current position.
-    pub fn read<R>(&self, f: impl FnOnce(&PlantStepper<'_, ServoPlant>) -> R) -> R {
+    pub fn read<R>(&self, f: impl FnOnce(&PlantStepper<'_, P>) -> R) -> R {
         let mut s = PlantStepper::new(&self.plant, &self.model, &self.reference, self.dt_s, self.x);
         s.restore(self.step, self.x, self.model_state);
         f(&s)

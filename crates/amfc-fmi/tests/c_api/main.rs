@@ -6,6 +6,7 @@
 #![allow(unsafe_code)]
 
 mod api;
+mod real;
 mod runs;
 
 use std::ffi::{c_char, c_void, CStr, CString};
@@ -26,6 +27,13 @@ pub fn repo() -> PathBuf {
 pub fn fig4a() -> Scenario {
     let text = std::fs::read_to_string(repo().join("scenarios/fig4a.toml")).unwrap();
     Scenario::parse(&text, "fig4a", &[]).unwrap()
+}
+
+/// scenarios/fig4a_real.toml (a second-order valve; noisy, quantised, delayed sensors and a
+/// differentiated acceleration), validated.
+pub fn fig4a_real() -> Scenario {
+    let text = std::fs::read_to_string(repo().join("scenarios/fig4a_real.toml")).unwrap();
+    Scenario::parse(&text, "fig4a_real", &[]).unwrap()
 }
 
 /// What the logger was given: (status, category, message).
