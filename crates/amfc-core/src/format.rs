@@ -1,7 +1,7 @@
 //! Numbers as text, one formatter for every face (messages, reports, tables, figure labels):
 //! [`Num`] (the shortest digits that round-trip, for messages and files), [`significant`] (a
-//! number of significant digits, for reports and labels) and [`fixed`] (a number of decimals,
-//! for metric tables).
+//! number of significant digits, for reports and labels), [`fixed`] (a number of decimals,
+//! for metric tables) and [`toml_float`] (a TOML float, for scenario text).
 
 /// Displays an f64 the way a scenario file would write it: plain for 1e-4 <= |x| < 1e15, with an
 /// exponent otherwise (`2.24e-13`, not `0.000000000000224`), and the shortest digits that round-trip.
@@ -66,13 +66,43 @@ pub fn significant(x: f64, digits: usize, plain: std::ops::Range<i32>) -> String
     }
 }
 
+/// Where [`fixed`] switches to an exponent.
+pub const FIXED_LIMIT: f64 = 1e9;
+
 /// `x` with `decimals` decimals, a negative zero written without its sign (`0.0000`, not
-/// `-0.0000`).
+/// `-0.0000`); from [`FIXED_LIMIT`] on, where a fixed form would outgrow a table's column (1e300
+/// has 301 digits), with 6 significant digits and an exponent (`1.23457e12`, `1e300`).
+/// Infinities and NaN as [`Num`].
 pub fn fixed(x: f64, decimals: usize) -> String {
+    if !(x.abs() < FIXED_LIMIT) {
+        return significant(x, 6, 0..0);
+    }
     let s = format!("{x:.decimals$}");
     match s.strip_prefix('-') {
         Some(rest) if rest.chars().all(|c| matches!(c, '0' | '.')) => rest.to_string(),
         _ => s,
+    }
+}
+
+/// A TOML float, shortest digits that round-trip: plain for 1e-5 <= |x| < 1e16, always with a
+/// decimal point there (`0.00005`, `6860000.0`), and with an exponent beyond (`2.24e-13`,
+/// `1e300`), where a plain form would be long (`0.000000000000224`, 301 digits). Infinities and
+/// NaN as TOML writes them (`inf`, `-inf`, `nan`).
+pub fn toml_float(x: f64) -> String {
+    if x.is_nan() {
+        "nan".into()
+    } else if x.is_infinite() {
+        if x > 0.0 { "inf" } else { "-inf" }.into()
+    } else if x == 0.0 {
+        if x.is_sign_negative() { "-0.0" } else { "0.0" }.into()
+    } else if (1e-5..1e16).contains(&x.abs()) {
+        if x.fract() == 0.0 {
+            format!("{x}.0")
+        } else {
+            format!("{x}")
+        }
+    } else {
+        format!("{x:e}")
     }
 }
 
@@ -101,6 +131,41 @@ mod tests {
         assert_eq!(fixed(-0.000_01, 4), "0.0000");
         assert_eq!(fixed(-0.1, 2), "-0.10");
         assert_eq!(fixed(2.900_848, 4), "2.9008");
+    }
+
+    #[test]
+    fn toml_floats_round_trip_with_exponents_where_plain_would_be_long() {
+        for (x, text) in [
+            (2.24e-13, "2.24e-13"),
+            (1.62e-9, "1.62e-9"),
+            (5e-5, "0.00005"),
+            (1e-5, "0.00001"),
+            (9.9e-6, "9.9e-6"),
+            (6.86e6, "6860000.0"),
+            (1e300, "1e300"),
+            (-1.5e16, "-1.5e16"),
+            (0.00142439585654, "0.00142439585654"),
+            (0.0, "0.0"),
+            (f64::NEG_INFINITY, "-inf"),
+        ] {
+            assert_eq!(toml_float(x), text);
+            let parsed: toml::Table = toml::from_str(&format!("x = {}", toml_float(x))).unwrap();
+            assert_eq!(
+                parsed["x"].as_float().map(f64::to_bits),
+                Some(x.to_bits()),
+                "{x}"
+            );
+        }
+    }
+
+    #[test]
+    fn fixed_takes_an_exponent_where_it_would_be_wide() {
+        assert_eq!(fixed(123_456_789.123, 2), "123456789.12");
+        assert_eq!(fixed(1e300, 4), "1e300");
+        assert_eq!(fixed(-1.234_567_89e12, 7), "-1.23457e12");
+        assert_eq!(fixed(f64::INFINITY, 2), "inf");
+        assert_eq!(fixed(f64::NAN, 2), "NaN");
+        assert!(fixed(f64::MAX, 7).len() <= 12);
     }
 
     #[test]

@@ -33,6 +33,7 @@
 //! | [`optimize`], [`tune`] | Rosenbrock and Nelder-Mead; the PID's ISE tuning |
 //! | [`files`] | reading input files, capped and regular only |
 //! | [`format`](mod@format) | numbers as text: one formatter for messages, reports and tables |
+//! | [`json`] | JSON output: infinities as `"inf"` and `"-inf"`, null only for what does not exist |
 //! | [`testing`] | reference problems with analytic solutions, for tests and benches |
 //! | `fuzzing` | the fuzz target's body (hidden), replayed by the test suite |
 #![warn(missing_docs)]
@@ -47,6 +48,7 @@ pub mod files;
 pub mod format;
 #[doc(hidden)]
 pub mod fuzzing;
+pub mod json;
 pub mod linearize;
 pub mod lyap;
 pub mod metrics;

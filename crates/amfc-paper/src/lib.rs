@@ -571,7 +571,7 @@ pub fn report_files(
     };
     files.push((
         "numbers.json".into(),
-        serde_json::to_string_pretty(&r)? + "\n",
+        amfc_core::json::to_string_pretty(&r)? + "\n",
     ));
     files.push(("REPRODUCTION.md".into(), report::markdown(&r, &inputs)));
     Ok((r, files))

@@ -172,13 +172,14 @@ pub fn linearize<'py>(
 
 /// A core value in its one serialisation (`serde::Serialize`, the schema of the command line's
 /// `--json`) as Python objects, keys in the schema's order: null -> None, numbers -> float or
-/// int, maps -> dict, lists of numbers -> 1-D numpy arrays (a null among numbers, a non-finite
-/// value, is NaN), lists of such lists of one length -> 2-D numpy arrays, other lists -> list.
+/// int (the JSON's `"inf"`, `"-inf"` and `"nan"` -> float), maps -> dict, lists of numbers ->
+/// 1-D numpy arrays (a null among numbers is NaN), lists of such lists of one length -> 2-D
+/// numpy arrays, other lists -> list.
 pub fn serialized_to_py<'py, T: serde::Serialize>(
     py: Python<'py>,
     value: &T,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let text = serde_json::to_string(value)
+    let text = amfc_core::json::to_string(value)
         .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
     let parsed = py.import("json")?.call_method1("loads", (text,))?;
     numpyify(py, parsed)
@@ -186,11 +187,27 @@ pub fn serialized_to_py<'py, T: serde::Serialize>(
 
 /// The numbers of `obj` (parsed JSON) as numpy arrays, as [`serialized_to_py`] describes.
 fn numpyify<'py>(py: Python<'py>, obj: Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-    use pyo3::types::{PyBool, PyFloat, PyInt, PyList};
+    use pyo3::types::{PyBool, PyFloat, PyInt, PyList, PyString};
+    // amfc_core::json writes a non-finite number as one of these strings.
+    let non_finite = |x: &Bound<'py, PyAny>| -> Option<f64> {
+        let text = x.cast::<PyString>().ok()?.to_cow().ok()?;
+        match &*text {
+            "inf" => Some(f64::INFINITY),
+            "-inf" => Some(f64::NEG_INFINITY),
+            "nan" => Some(f64::NAN),
+            _ => None,
+        }
+    };
+    if let Some(x) = non_finite(&obj) {
+        return Ok(PyFloat::new(py, x).into_any());
+    }
     let number = |x: &Bound<'py, PyAny>| -> Option<f64> {
         let is_number = (x.is_instance_of::<PyFloat>() || x.is_instance_of::<PyInt>())
             && !x.is_instance_of::<PyBool>();
-        is_number.then(|| x.extract::<f64>().ok()).flatten()
+        is_number
+            .then(|| x.extract::<f64>().ok())
+            .flatten()
+            .or_else(|| non_finite(x))
     };
     if let Ok(dict) = obj.cast::<PyDict>() {
         for (k, v) in dict.iter() {

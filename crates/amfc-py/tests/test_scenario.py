@@ -71,6 +71,21 @@ def test_to_toml_round_trips(fig4a):
     assert amfc.simulate(again, "pid").metrics == amfc.simulate(fig4a, "pid").metrics
 
 
+def test_to_toml_writes_long_floats_with_an_exponent(fig4a):
+    s = fig4a.with_overrides({"load.coefficient": 1e300, "pid.kd": 1e-300, "amfc.theta": float("inf")})
+    text = s.to_toml()
+    lines = set(text.splitlines())
+    # Before: 0.000000000000224, and 1e300 as a 301-digit number.
+    assert "leakage_m5_per_n_s = 2.24e-13" in lines
+    assert "flow_gain = 1.62e-9" in lines
+    assert "coefficient = 1e300" in lines and "kd = 1e-300" in lines
+    assert "theta = inf" in lines
+    # Plain where that is short, as the bundled files write them.
+    assert "dt_s = 0.00005" in lines and "supply_pressure_pa = 6860000.0" in lines
+    assert max(len(line) for line in text.splitlines()) < 80
+    assert amfc.Scenario.from_toml_str(text).to_toml() == text
+
+
 def test_pickle_round_trips(fig4a):
     again = pickle.loads(pickle.dumps(fig4a))
     assert again.name == fig4a.name

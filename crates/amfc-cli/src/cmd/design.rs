@@ -36,7 +36,7 @@ pub fn design(args: &DesignArgs, out: &mut dyn Write) -> Result<(), Failure> {
             scenario: s.name(),
             design: &d,
         };
-        serde_json::to_string_pretty(&named).map_err(|e| Failure::Run(e.into()))? + "\n"
+        amfc_core::json::to_string_pretty(&named).map_err(|e| Failure::Run(e.into()))? + "\n"
     } else {
         d.report_text(s.name())
     };

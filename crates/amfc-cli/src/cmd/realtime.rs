@@ -320,7 +320,7 @@ fn print_report(
     json: bool,
 ) -> Result<(), Failure> {
     if json {
-        let text = serde_json::to_string_pretty(report).map_err(|e| Failure::Run(e.into()))?;
+        let text = amfc_core::json::to_string_pretty(report).map_err(|e| Failure::Run(e.into()))?;
         writeln!(out, "{text}").map_err(Failure::stdout)
     } else {
         writeln!(out, "{}: {kind} on the wall clock", s.name()).map_err(Failure::stdout)?;

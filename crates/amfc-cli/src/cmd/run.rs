@@ -198,7 +198,7 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(
         .collect();
 
     if args.json {
-        let json = serde_json::to_string_pretty(&RunReport {
+        let json = amfc_core::json::to_string_pretty(&RunReport {
             scenario: s.name(),
             runs: results
                 .iter()
@@ -279,7 +279,7 @@ fn metric_row(name: &str) -> (&str, fn(f64) -> String) {
         format!("{x:.4e}")
     }
     fn plain(x: f64) -> String {
-        format!("{x}")
+        amfc_core::Num(x).to_string()
     }
     match name {
         "final_velocity_m_per_s" => ("final velocity (m/s)", fixed7),

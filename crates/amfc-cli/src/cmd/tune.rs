@@ -108,7 +108,7 @@ pub fn tune(args: &TuneArgs, out: &mut impl Write) -> Result<(), Failure> {
     }
     .map_err(|e| Failure::core(&loaded.origin, &e))?;
     let text = if args.json {
-        serde_json::to_string_pretty(&tuning_json(&t, s.timing().duration_s))
+        amfc_core::json::to_string_pretty(&tuning_json(&t, s.timing().duration_s))
             .map_err(|e| Failure::Run(e.into()))?
             + "\n"
     } else {

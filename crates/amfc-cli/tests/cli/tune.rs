@@ -132,6 +132,8 @@ fn tune_with_a_bound_the_search_presses_against_reports_it() {
     assert_eq!(json["bounds"]["kp"][1].as_f64(), Some(5e3));
     // Defaults: 0 to 10^4 times the start (1e3, 1e4, 1).
     assert_eq!(json["bounds"]["ki"][1].as_f64(), Some(1e8));
+    // An infinite bound is the string "inf" in JSON, never null (which is "does not exist").
+    assert_eq!(json["bounds"]["kd"], serde_json::json!([1.0, "inf"]));
     let active: Vec<(&str, &str)> = json["active_bounds"]
         .as_array()
         .unwrap()

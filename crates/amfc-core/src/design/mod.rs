@@ -20,6 +20,7 @@ use nalgebra::{DMatrix, Matrix2, Vector2};
 
 use crate::control::AmfcGains;
 use crate::error::{check_finite, check_non_negative, check_positive, Error, Result};
+use crate::format::Num;
 use crate::lyap::lyap;
 use crate::model::ReferenceModel;
 use crate::plant::Servo;
@@ -438,12 +439,13 @@ impl AmfcDesign {
                 )),
                 Issue::NoControl => w.push(format!(
                     "xi_b = {} >= w_m^2 = {}: the min-max law gives u = 0 (eqn 27)",
-                    self.xi_b,
-                    self.w_m_rad_per_s.powi(2)
+                    Num(self.xi_b),
+                    Num(self.w_m_rad_per_s.powi(2))
                 )),
                 Issue::Z1BeyondEqn31 => w.push(format!(
                     "Z1 = {} violates eqn 31: Z1 < sqrt(A / K_q,max) = {}",
-                    self.z1, self.z1_limit
+                    Num(self.z1),
+                    Num(self.z1_limit)
                 )),
                 Issue::VacuousBound => w.push(
                     "the ultimate bound is vacuous: its ball reaches outside the law's unsaturated region".into(),

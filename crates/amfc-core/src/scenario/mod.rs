@@ -17,6 +17,7 @@
 
 mod file;
 mod overrides;
+mod toml_text;
 mod validate;
 
 use std::str::FromStr;
@@ -193,7 +194,9 @@ impl Scenario {
     /// The scenario as TOML text, every key at its effective value (defaults written out);
     /// parsing it gives the same scenario.
     pub fn to_toml(&self) -> String {
-        toml::to_string(&self.file).unwrap_or_default()
+        toml::Table::try_from(&self.file)
+            .map(|t| toml_text::to_toml_text(&t))
+            .unwrap_or_default()
     }
 
     /// The scenario as it was written, with the overrides applied so far (and its name): the
@@ -205,7 +208,7 @@ impl Scenario {
         if !table.contains_key("name") {
             table.insert("name".into(), Value::String(self.name.clone()));
         }
-        toml::to_string(&table).unwrap_or_default()
+        toml_text::to_toml_text(&table)
     }
 
     /// The scenario's file mirror with every default written out: the name, the controllers,
