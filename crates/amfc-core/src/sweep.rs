@@ -37,7 +37,7 @@ use serde::Deserialize;
 use crate::error::{Error, Num, Result};
 use crate::metrics::Metrics;
 use crate::observe::NoObserver;
-use crate::scenario::{ControllerKind, Override, Scenario, Value};
+use crate::scenario::{ControllerKind, Edit, Override, Scenario, Value};
 
 /// Most cases one sweep may expand to.
 pub const MAX_CASES: usize = 10_000_000;
@@ -238,6 +238,18 @@ impl Sweep {
         read_base: impl FnOnce(&str) -> Result<(String, String)>,
         overrides: &[Override],
     ) -> Result<Self> {
+        let edits: Vec<Edit> = overrides.iter().cloned().map(Edit::Set).collect();
+        Self::parse_edited(text, read_base, &edits)
+    }
+
+    /// [`Sweep::parse`] with removals too ([`Scenario::parse_edited`]). An edit of a key the
+    /// sweep varies (a grid axis, a Monte Carlo key, the draw seed, or a table holding one) is
+    /// refused: every case would set the key again, and the edit would be silently lost.
+    pub fn parse_edited(
+        text: &str,
+        read_base: impl FnOnce(&str) -> Result<(String, String)>,
+        edits: &[Edit],
+    ) -> Result<Self> {
         let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
             let (line, column) = e
                 .span()
@@ -254,8 +266,9 @@ impl Sweep {
                 let path = e.path().to_string();
                 Error::parse(format!("{path}: {}", e.into_inner().message()))
             })?;
+        check_edits_not_swept(&file, edits)?;
         let (base_text, base_name) = read_base(&file.base)?;
-        let base = Scenario::parse(&base_text, &base_name, overrides)
+        let base = Scenario::parse_edited(&base_text, &base_name, edits)
             .map_err(|e| Error::parse(format!("base scenario {}: {e}", file.base)))?;
         Self::validate(file, base)
     }
@@ -268,9 +281,12 @@ impl Sweep {
                     let k: ControllerKind = name
                         .parse()
                         .map_err(|e: Error| Error::parse(format!("controllers: {e}")))?;
-                    if !out.contains(&k) {
-                        out.push(k);
+                    if out.contains(&k) {
+                        return Err(Error::parse(format!(
+                            "controllers: {name:?} is listed twice"
+                        )));
                     }
+                    out.push(k);
                 }
                 out
             }
@@ -310,12 +326,15 @@ impl Sweep {
         let metrics = match &file.metrics {
             None => Metrics::NAMES.to_vec(),
             Some(list) => {
-                for name in list {
+                for (i, name) in list.iter().enumerate() {
                     if !Metrics::NAMES.contains(&name.as_str()) {
                         return Err(Error::parse(format!(
                             "metrics: unknown metric {name:?}; expected one of {}",
                             Metrics::NAMES.join(", ")
                         )));
+                    }
+                    if list[..i].contains(name) {
+                        return Err(Error::parse(format!("metrics: {name:?} is listed twice")));
                     }
                 }
                 Metrics::NAMES
@@ -730,6 +749,36 @@ fn distribution(field: &str, spec: &DistributionFile) -> Result<Distribution> {
     }
 }
 
+/// Refuses an edit of a key the sweep file varies (or of a table holding one, or of a key
+/// inside one): every case sets the key again, so the edit would be silently lost.
+fn check_edits_not_swept(file: &SweepFile, edits: &[Edit]) -> Result<()> {
+    let grid = file.grid.iter().flat_map(|g| g.keys().map(String::as_str));
+    let monte_carlo = file.monte_carlo.iter().flat_map(|m| {
+        m.vary
+            .keys()
+            .map(String::as_str)
+            .chain(m.draw_seed.as_deref())
+    });
+    let swept: Vec<&str> = grid.chain(monte_carlo).collect();
+    let within = |inner: &str, outer: &str| {
+        inner
+            .strip_prefix(outer)
+            .is_some_and(|rest| rest.starts_with('.'))
+    };
+    for edit in edits {
+        let path = edit.path();
+        if let Some(key) = swept
+            .iter()
+            .find(|k| **k == path || within(k, path) || within(path, k))
+        {
+            return Err(Error::parse(format!(
+                "override {path}: the sweep varies {key}, which every case sets; an override of it would be ignored (remove the override, or the key from the sweep)"
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Checks that `path` is a scenario key that takes `value`'s type: an unknown or mistyped key
 /// is an error of the sweep file, not of every case.
 fn check_key(base: &Scenario, path: &str, value: &Value, field: &str) -> Result<()> {
@@ -810,6 +859,61 @@ mod tests {
         }
         assert!((sum / n as f64).abs() < 0.01);
         assert!((sum2 / n as f64 - 1.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn a_controller_or_metric_listed_twice_is_an_error_as_in_a_scenario() {
+        let with = |lists: &str| {
+            sweep(&format!(
+                "base = \"fig4a.toml\"\n{lists}\n[grid]\n\"load.coefficient\" = {{ values = [0.0] }}\n"
+            ))
+        };
+        assert_eq!(
+            with("controllers = [\"pid\", \"amfc\", \"pid\"]")
+                .unwrap_err()
+                .to_string(),
+            "controllers: \"pid\" is listed twice"
+        );
+        assert_eq!(
+            with("metrics = [\"ise\", \"iae\", \"ise\"]")
+                .unwrap_err()
+                .to_string(),
+            "metrics: \"ise\" is listed twice"
+        );
+        assert!(with("metrics = [\"ise\", \"iae\"]").is_ok());
+    }
+
+    #[test]
+    fn an_override_of_a_swept_key_is_refused_not_ignored() {
+        let text = r#"
+base = "fig4a.toml"
+controllers = ["pid"]
+[grid]
+"load.coefficient" = { values = [0.0, 4.9e6] }
+[monte_carlo]
+draws = 2
+[monte_carlo.vary]
+"plant.mass_kg" = { uniform = [50.0, 56.0] }
+"#;
+        let parse = |edits: &[Edit]| {
+            Sweep::parse_edited(text, |_| Ok((BASE.to_string(), "fig4a".to_string())), edits)
+        };
+        let set = |o: &str| Edit::Set(Override::parse(o).unwrap());
+        for (edit, key) in [
+            (set("load.coefficient=1e6"), "load.coefficient"),
+            (set("plant.mass_kg=60"), "plant.mass_kg"),
+            // A table that holds a swept key.
+            (Edit::unset("load").unwrap(), "load.coefficient"),
+        ] {
+            let path = edit.path().to_string();
+            assert_eq!(
+                parse(&[edit]).unwrap_err().to_string(),
+                format!("override {path}: the sweep varies {key}, which every case sets; an override of it would be ignored (remove the override, or the key from the sweep)")
+            );
+        }
+        // Another key of the same table is fine.
+        let s = parse(&[set("load.exponent=1.5")]).unwrap();
+        assert_eq!(s.base.servo().load.exponent, 1.5);
     }
 
     #[test]

@@ -12,7 +12,7 @@
 //! |---|---|
 //! | `file.rs` | [`ScenarioFile`]: the serde mirror of the TOML, every key with its default |
 //! | `validate.rs` | the one validation, [`ScenarioFile`] -> [`Scenario`] |
-//! | `overrides.rs` | [`Override`] (`plant.mass_kg=60`), TOML parsing with line and column, [`describe_error`] |
+//! | `overrides.rs` | [`Override`] (`plant.mass_kg=60`), [`Edit`] (a set or an unset), TOML parsing with line and column, [`describe_error`] |
 //! | this module | [`Scenario`]: getters, setters, the controllers it builds and its runs |
 
 mod file;
@@ -42,8 +42,8 @@ pub use file::{
     SensorFile, SimulationFile, ValveFile,
 };
 pub(crate) use overrides::line_column;
-use overrides::{apply_override, parse_table};
-pub use overrides::{describe_error, Override};
+use overrides::{apply_edit, parse_table};
+pub use overrides::{describe_error, order_edits, Edit, Override};
 pub use toml::Value;
 
 /// A controller a scenario can compare.
@@ -146,6 +146,11 @@ pub struct Scenario {
     design: Option<AmfcDesign>,
 }
 
+/// Overrides as edits.
+fn sets(overrides: &[Override]) -> Vec<Edit> {
+    overrides.iter().cloned().map(Edit::Set).collect()
+}
+
 impl Scenario {
     /// Parses and validates a scenario text with no overrides; its name defaults to "scenario".
     pub fn from_toml_str(text: &str) -> Result<Self> {
@@ -155,26 +160,33 @@ impl Scenario {
     /// Parses `text`, applies `overrides` in order, and validates. `default_name` is used when
     /// the file has no `name` key (the CLI passes the file's stem).
     pub fn parse(text: &str, default_name: &str, overrides: &[Override]) -> Result<Self> {
+        Self::parse_edited(text, default_name, &sets(overrides))
+    }
+
+    /// [`Scenario::parse`] with removals too: every [`Edit::Unset`] first, then the sets in
+    /// order, then one validation.
+    pub fn parse_edited(text: &str, default_name: &str, edits: &[Edit]) -> Result<Self> {
         let table = parse_table(text)?;
-        Self::from_table(table, default_name, overrides)
+        Self::from_table(table, default_name, edits)
     }
 
     /// The same scenario with `overrides` applied, validated again.
     pub fn with_overrides(&self, overrides: &[Override]) -> Result<Self> {
+        self.with_edits(&sets(overrides))
+    }
+
+    /// The same scenario with `edits` applied (removals first), validated again.
+    pub fn with_edits(&self, edits: &[Edit]) -> Result<Self> {
         let mut table = self.table.clone();
         if !table.contains_key("name") {
             table.insert("name".into(), Value::String(self.name.clone()));
         }
-        Self::from_table(table, &self.name, overrides)
+        Self::from_table(table, &self.name, edits)
     }
 
-    fn from_table(
-        mut table: toml::Table,
-        default_name: &str,
-        overrides: &[Override],
-    ) -> Result<Self> {
-        for o in overrides {
-            apply_override(&mut table, o)?;
+    fn from_table(mut table: toml::Table, default_name: &str, edits: &[Edit]) -> Result<Self> {
+        for edit in order_edits(edits) {
+            apply_edit(&mut table, edit)?;
         }
         let file: ScenarioFile = serde_path_to_error::deserialize(Value::Table(table.clone()))
             .map_err(|e| {
@@ -601,6 +613,63 @@ z1 = 1.1
             .map(|s| Override::parse(s).unwrap())
             .collect();
         describe_error("s.toml", &Scenario::parse(text, "s", &o).unwrap_err())
+    }
+
+    #[test]
+    fn unset_removes_keys_before_every_set_so_a_scenario_can_switch_forms() {
+        // The bundled file writes Q: before --unset, it could not be swapped for P.
+        let file = include_str!("../../../../scenarios/fig4a.toml");
+        let p = Override::parse("amfc.p = [[1.84935, 0.00500541], [0.00500541, 2.4e-5]]").unwrap();
+        assert_eq!(
+            err(
+                file,
+                &["amfc.p = [[1.84935, 0.00500541], [0.00500541, 2.4e-5]]"]
+            ),
+            "s.toml: amfc.p: give either P (amfc.p) or Q (amfc.q11, q12, q22), not both"
+        );
+        let unset = |k: &str| Edit::unset(k).unwrap();
+        // The removals apply first wherever they are listed.
+        let edits = [Edit::Set(p), unset("amfc.q11"), unset("amfc.q22")];
+        let s = Scenario::parse_edited(file, "s", &edits).unwrap();
+        assert!(matches!(s.amfc.weight, crate::design::LyapunovWeight::P(_)));
+        assert_eq!(s.to_file().amfc.q11, None);
+        // A whole table replaced: a step for a sine.
+        let sine = [
+            unset("reference"),
+            Edit::Set(Override::parse("reference.kind = \"sine\"").unwrap()),
+            Edit::Set(Override::parse("reference.offset_m_per_s = 0.01").unwrap()),
+            Edit::Set(Override::parse("reference.amplitude_m_per_s = 0.002").unwrap()),
+            Edit::Set(Override::parse("reference.frequency_hz = 10").unwrap()),
+        ];
+        let s = Scenario::from_toml_str(file)
+            .unwrap()
+            .with_edits(&sine)
+            .unwrap();
+        assert_eq!(s.to_file().reference.kind, "sine");
+        // A key that is not set (it already takes its default), or a path through a value.
+        let msg = |e: Edit| {
+            describe_error(
+                "s.toml",
+                &Scenario::parse_edited(file, "s", &[e]).unwrap_err(),
+            )
+        };
+        assert_eq!(
+            msg(unset("reference.start_s")),
+            "s.toml: unset reference.start_s: the scenario does not set this key (a key that is not set takes its default)"
+        );
+        assert_eq!(
+            msg(unset("plant.mass_kg.x")),
+            "s.toml: unset plant.mass_kg.x: plant.mass_kg is a value, not a table"
+        );
+        assert_eq!(
+            Edit::unset("plant..mass").unwrap_err().to_string(),
+            "unset \"plant..mass\": the key must be a dotted path like reference.start_s"
+        );
+        // A required key removed is the usual message.
+        assert_eq!(
+            msg(unset("plant.mass_kg")),
+            "s.toml: plant: missing field `mass_kg`"
+        );
     }
 
     #[test]
