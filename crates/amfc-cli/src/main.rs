@@ -15,9 +15,11 @@
 //! | `amfc fmu` | `cmd/fmu.rs`: an FMI 2.0 co-simulation FMU of the plant, a controller or the loop |
 //!
 //! Exit codes: 0 success; 2 bad input (a missing, unreadable or invalid scenario, a bad `--set`,
-//! an output directory that cannot be created or written); 1 a run that fails while running; 130
-//! stopped by Ctrl-C (`amfc sweep`, `amfc realtime`). An error is printed once, as `error:
-//! <message>`, on stderr. A broken stdout pipe exits 0.
+//! an output directory that cannot be created or written, outputs estimated past
+//! `--max-output-bytes`); 1 a run that fails while running; 128 + the signal's number when a
+//! signal stopped it (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP; `cmd/interrupt.rs`), its temporary
+//! files removed. An error is printed once, as `error: <message>`, on stderr. A broken stdout
+//! pipe exits 0.
 
 mod cmd;
 mod realtime;
@@ -35,7 +37,8 @@ use crate::cmd::Failure;
 #[derive(Debug, Parser)]
 #[command(name = "amfc", version, propagate_version = true)]
 #[command(
-    after_help = "Scenario keys: docs/scenario.md. Exit codes: 0 ok, 1 failed run, 2 bad input."
+    after_help = "Scenario keys: docs/scenario.md. Exit codes: 0 ok, 1 failed run, 2 bad input, \
+128 + N stopped by signal N (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP)."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -63,6 +66,8 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // Before any other thread exists, so that every thread has the signals blocked.
+    cmd::interrupt::install();
     let cli = Cli::parse();
     let stdout = io::stdout();
     let stderr = io::stderr();

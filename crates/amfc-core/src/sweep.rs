@@ -618,6 +618,21 @@ impl Sweep {
     }
 }
 
+/// How many cases have rows in `rows`, as [`Sweep::run`] returns them (in case order, a row per
+/// controller for a case that ran, none for one that never started): after an interruption, the
+/// cases that finished.
+pub fn finished_cases(rows: &[Row]) -> usize {
+    let mut n = 0;
+    let mut last = None;
+    for r in rows {
+        if last != Some(r.case) {
+            n += 1;
+            last = Some(r.case);
+        }
+    }
+    n
+}
+
 /// Offset of the per-draw seeds' stream from the draws' own (both SplitMix64): "5EED".
 const DRAW_SEED_STREAM: u64 = 0x5EED;
 

@@ -16,13 +16,14 @@
 //! | `amfc.Sweep`, `sweep.run_cases(indices)` | [`sweep::PySweep`] over [`amfc_core::sweep::Sweep`] |
 //! | `amfc.ScenarioError`, `amfc.SimulationError` | [`CoreError`], the one mapping of [`amfc_core::Error`] |
 //! | `amfc.DesignWarning` | [`DesignWarning`], each of [`amfc_core::design::AmfcDesign::warnings`] |
+//! | `amfc.SweepInterrupted` | [`SweepInterrupted`], Ctrl-C during a sweep, with the rows that finished |
 //!
 //! The crate is built without pyo3's `extension-module` feature: maturin (>= 1.9.4) tells pyo3 not
 //! to link libpython when it builds the wheel, and `cargo test` links it to run the unit tests.
 
 use amfc_core::scenario::describe_error;
 use amfc_core::Error;
-use pyo3::exceptions::{PyRuntimeError, PyUserWarning, PyValueError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyUserWarning, PyValueError};
 use pyo3::prelude::*;
 
 pub mod controller;
@@ -44,6 +45,25 @@ pyo3::create_exception!(
     SimulationError,
     PyRuntimeError,
     "A run failed while running: its state diverged or became non-finite (a subclass of RuntimeError)."
+);
+
+pyo3::create_exception!(
+    amfc,
+    SweepInterrupted,
+    PyKeyboardInterrupt,
+    "Ctrl-C stopped a sweep (a subclass of KeyboardInterrupt), after the cases already running\n\
+     finished; it carries what the call would have returned for the cases that finished, as\n\
+     ``amfc sweep`` writes their rows and exits 130.\n\n\
+     Attributes\n\
+     ----------\n\
+     result\n\
+     \x20   The finished cases' result: for :func:`amfc.sweep` the DataFrame (or dict of\n\
+     \x20   arrays) of their rows, for :meth:`Sweep.run_cases` the dict of arrays, for\n\
+     \x20   :meth:`Sweep.marginal` the marginal of their rows.\n\
+     finished : int\n\
+     \x20   How many cases finished.\n\
+     case_count : int\n\
+     \x20   How many cases the call was to run."
 );
 
 pyo3::create_exception!(
@@ -156,6 +176,12 @@ fn _amfc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ScenarioError", py.get_type::<ScenarioError>())?;
     m.add("SimulationError", py.get_type::<SimulationError>())?;
     m.add("DesignWarning", py.get_type::<DesignWarning>())?;
+    let interrupted = py.get_type::<SweepInterrupted>();
+    // Class-level defaults of the attributes each instance gets (see `sweep::interrupted`).
+    interrupted.setattr("result", py.None())?;
+    interrupted.setattr("finished", 0)?;
+    interrupted.setattr("case_count", 0)?;
+    m.add("SweepInterrupted", interrupted)?;
     m.add_class::<scenario::PyScenario>()?;
     m.add_class::<run::PyRun>()?;
     m.add_class::<sweep::PySweep>()?;

@@ -12,14 +12,16 @@ use std::sync::OnceLock;
 use std::time::Duration;
 
 use amfc_core::scenario::{Override, Value};
-use amfc_core::sweep::{read_base, Case, Cell, ColumnKind, Marginal, Row, Sweep};
+use amfc_core::sweep::{finished_cases, read_base, Case, Cell, ColumnKind, Marginal, Row, Sweep};
 use numpy::PyArray1;
-use pyo3::exceptions::{PyIndexError, PyOverflowError, PyTypeError, PyValueError};
+use pyo3::exceptions::{
+    PyIndexError, PyKeyboardInterrupt, PyOverflowError, PyTypeError, PyValueError,
+};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
 use crate::scenario::{py_repr, to_toml_value, PyScenario, STRING_ORIGIN};
-use crate::{no_panic, IntoPyResult, SimulationError};
+use crate::{no_panic, IntoPyResult, SimulationError, SweepInterrupted};
 
 /// What `Sweep.__reduce__` returns: `Sweep._from_texts` and its arguments.
 type Reduced<'py> = (Bound<'py, PyAny>, (String, String, String, String));
@@ -150,16 +152,48 @@ fn value_to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
     })
 }
 
+/// The rows of the cases that ran, and the exception a signal handler raised meanwhile (Ctrl-C's
+/// KeyboardInterrupt), if one did.
+struct Ran {
+    rows: Vec<Row>,
+    pending: Option<PyErr>,
+}
+
+impl Ran {
+    /// `result`, built from [`Ran::rows`], is what the call returns, unless a signal handler
+    /// raised: a KeyboardInterrupt becomes [`SweepInterrupted`] carrying `result` (the finished
+    /// cases', as `amfc sweep` writes their rows on Ctrl-C), any other exception is raised as it
+    /// is. `cases` is how many cases the call was to run; `where_` says where the result is.
+    fn finish(
+        self,
+        py: Python<'_>,
+        cases: usize,
+        result: &Bound<'_, PyAny>,
+        where_: &str,
+    ) -> PyResult<()> {
+        let Some(err) = self.pending else {
+            return Ok(());
+        };
+        if !err.is_instance_of::<PyKeyboardInterrupt>(py) {
+            return Err(err);
+        }
+        let finished = finished_cases(&self.rows);
+        let interrupted = SweepInterrupted::new_err(format!(
+            "interrupted: {finished} of {cases} cases finished; {where_} .result",
+        ));
+        let value = interrupted.value(py);
+        value.setattr("result", result)?;
+        value.setattr("finished", finished)?;
+        value.setattr("case_count", cases)?;
+        Err(interrupted)
+    }
+}
+
 /// Runs `cases` on core's thread pool with the GIL released, while this thread checks for
 /// Ctrl-C every [`SIGNAL_CHECK_PERIOD`] (core's [`Sweep::run_watched`]). On Ctrl-C no further
-/// case starts; the running ones finish, and the signal's exception (KeyboardInterrupt) is
-/// returned.
-fn run_interruptibly(
-    py: Python<'_>,
-    sweep: &Sweep,
-    cases: &[Case],
-    jobs: usize,
-) -> PyResult<Vec<Row>> {
+/// case starts; the running ones finish, and their rows come back with the signal's exception
+/// ([`Ran::finish`] decides what to raise).
+fn run_interruptibly(py: Python<'_>, sweep: &Sweep, cases: &[Case], jobs: usize) -> PyResult<Ran> {
     let (rows, pending) = py.detach(|| {
         no_panic(|| {
             let mut pending = None;
@@ -172,10 +206,8 @@ fn run_interruptibly(
             Ok((rows, pending))
         })
     })?;
-    if let Some(interrupt) = pending {
-        return Err(interrupt);
-    }
-    rows.map_err(|e| SimulationError::new_err(e.to_string()))
+    let rows = rows.map_err(|e| SimulationError::new_err(e.to_string()))?;
+    Ok(Ran { rows, pending })
 }
 
 #[pymethods]
@@ -362,7 +394,8 @@ impl PySweep {
     /// :func:`amfc.sweep`, which is what to call).
     ///
     /// The cases run on ``jobs`` threads with the GIL released. Ctrl-C stops starting cases;
-    /// the running ones finish and KeyboardInterrupt is raised.
+    /// the running ones finish, and :class:`SweepInterrupted` (a KeyboardInterrupt) is raised
+    /// with their columns as its ``result``.
     ///
     /// Parameters
     /// ----------
@@ -385,8 +418,10 @@ impl PySweep {
     ///     For a case number out of range (negative numbers too: they do not count from the end).
     /// ValueError
     ///     When ``jobs`` is negative or more than 65535.
-    /// KeyboardInterrupt
-    ///     On Ctrl-C.
+    /// SweepInterrupted
+    ///     On Ctrl-C (a KeyboardInterrupt): ``result`` holds the columns of the rows of the
+    ///     cases that finished (in the order asked; those never started have none),
+    ///     ``finished`` their number, ``case_count`` ``len(indices)``.
     ///
     /// Examples
     /// --------
@@ -423,11 +458,12 @@ impl PySweep {
                     })
             })
             .collect::<PyResult<Vec<Case>>>()?;
-        let rows = run_interruptibly(py, &self.inner, &cases, jobs)?;
+        let ran = run_interruptibly(py, &self.inner, &cases, jobs)?;
         let out = PyDict::new(py);
-        for (name, column) in columns(&self.inner, all, &rows) {
+        for (name, column) in columns(&self.inner, all, &ran.rows) {
             out.set_item(name, column.into_py(py)?)?;
         }
+        ran.finish(py, cases.len(), &out, "the columns of their rows are in")?;
         Ok(out)
     }
 
@@ -460,6 +496,9 @@ impl PySweep {
     /// ScenarioError
     ///     When the sweep has fewer than two grid axes, or an argument names something it does
     ///     not sweep or keep.
+    /// SweepInterrupted
+    ///     On Ctrl-C (a KeyboardInterrupt): ``result`` is the marginal of the cases that
+    ///     finished, the others' cells ``"not_run"``.
     ///
     /// Examples
     /// --------
@@ -502,11 +541,18 @@ impl PySweep {
             Some(name) => name.parse().py_at(&self.origin)?,
         };
         let mut map = Marginal::new(sweep, ix, iy, metric, kind).py_at(&self.origin)?;
-        let rows = run_interruptibly(py, sweep, self.all_cases(), jobs)?;
-        for row in &rows {
+        let ran = run_interruptibly(py, sweep, self.all_cases(), jobs)?;
+        for row in &ran.rows {
             map.add(row);
         }
-        crate::report::serialized_to_py(py, &map)
+        let out = crate::report::serialized_to_py(py, &map)?;
+        ran.finish(
+            py,
+            self.all_cases().len(),
+            &out,
+            "the marginal of their rows (the others \"not_run\") is in",
+        )?;
+        Ok(out)
     }
 
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {

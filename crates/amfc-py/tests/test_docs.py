@@ -20,7 +20,7 @@ def public_objects():
     yield "amfc", amfc
     for name in amfc.__all__:
         obj = getattr(amfc, name)
-        if name == "__version__" or (inspect.isclass(obj) and issubclass(obj, Exception)):
+        if name == "__version__" or (inspect.isclass(obj) and issubclass(obj, BaseException)):
             continue
         yield f"amfc.{name}", obj
         if inspect.isclass(obj):

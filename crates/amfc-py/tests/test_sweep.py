@@ -482,7 +482,9 @@ def test_bad_overrides_raise_the_documented_exceptions(cli):
 
 # --- Ctrl-C
 
-LONG_SWEEP = textwrap.dedent(
+# 2000 cases of 1 s (20,000 steps) with two controllers: a minute of work or more. The script
+# prints "started" and goes on with the lines after it.
+LONG_SWEEP_START = textwrap.dedent(
     """
     import sys, time
     import amfc
@@ -495,6 +497,11 @@ LONG_SWEEP = textwrap.dedent(
     '''
     sw = amfc.Sweep.from_toml_str(text, base_dir=sys.argv[1])
     print("started", flush=True)
+    """
+)
+
+LONG_SWEEP = LONG_SWEEP_START + textwrap.dedent(
+    """
     t0 = time.perf_counter()
     try:
         amfc.sweep(sw, jobs=int(sys.argv[2]))
@@ -506,28 +513,91 @@ LONG_SWEEP = textwrap.dedent(
 )
 
 
-@pytest.mark.parametrize("jobs", [1, 2])
-@pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to a subprocess is POSIX")
-def test_ctrl_c_interrupts_a_long_sweep(jobs):
-    # 2000 cases of 1 s (20,000 steps) with two controllers: a minute of work or more.
+def interrupt(script, jobs, after_s):
+    """Runs `script` (one of the LONG_SWEEP_START scripts) with `jobs`, sends it SIGINT
+    `after_s` seconds after it started; returns its exit code, stdout, stderr and the seconds
+    from the signal to its end."""
     child = subprocess.Popen(
-        [sys.executable, "-c", LONG_SWEEP, str(ROOT / "scenarios"), str(jobs)],
+        [sys.executable, "-c", script, str(ROOT / "scenarios"), str(jobs)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
     try:
         assert child.stdout.readline().strip() == "started"
-        time.sleep(1.0)
+        time.sleep(after_s)
         sent = time.perf_counter()
         child.send_signal(signal.SIGINT)
-        out, err = child.communicate(timeout=30)
+        out, err = child.communicate(timeout=60)
         latency = time.perf_counter() - sent
     finally:
         if child.poll() is None:
             child.kill()
             child.communicate()
-    assert child.returncode == 3, (out, err)
+    return child.returncode, out, err, latency
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to a subprocess is POSIX")
+def test_ctrl_c_interrupts_a_long_sweep(jobs):
+    code, out, err, latency = interrupt(LONG_SWEEP, jobs, 1.0)
+    assert code == 3, (out, err)
     assert out.startswith("interrupted after "), (out, err)
     # The running cases (each well under a second) finish; nothing new starts.
     assert latency < 5.0, latency
+
+
+PARTIAL_SWEEP = LONG_SWEEP_START + textwrap.dedent(
+    """
+    import json
+    import numpy as np
+    try:
+        amfc.sweep(sw, jobs=int(sys.argv[2]))
+    except amfc.SweepInterrupted as stopped:
+        rows = stopped.result
+        cases = [int(c) for c in rows["case"]]
+        first = sw.run_cases([cases[0]], jobs=1)
+        same = all(
+            np.array_equal(np.asarray(rows[m])[:2], first[m], equal_nan=True)
+            for m in sw.metrics
+        )
+        print(json.dumps({
+            "message": str(stopped),
+            "keyboard_interrupt": isinstance(stopped, KeyboardInterrupt),
+            "finished": stopped.finished,
+            "case_count": stopped.case_count,
+            "columns": list(rows.keys() if isinstance(rows, dict) else rows.columns),
+            "cases": cases,
+            "controllers": [str(c) for c in rows["controller"]],
+            "same_as_a_run_of_its_own": same,
+        }), flush=True)
+        sys.exit(3)
+    print("finished", flush=True)
+    """
+)
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to a subprocess is POSIX")
+def test_ctrl_c_keeps_the_rows_of_the_finished_cases():
+    # As `amfc sweep` writes the finished rows and exits 130, amfc.sweep raises SweepInterrupted
+    # (a KeyboardInterrupt) that carries them.
+    import json
+
+    code, out, err, _ = interrupt(PARTIAL_SWEEP, 2, 1.5)
+    assert code == 3, (out, err)
+    got = json.loads(out)
+    assert got["keyboard_interrupt"]
+    n = got["finished"]
+    assert 0 < n < 2000 and got["case_count"] == 2000, got["message"]
+    assert got["message"] == (
+        f"interrupted: {n} of 2000 cases finished; the columns of their rows are in .result"
+    )
+    assert got["columns"] == [
+        "case", "controller", "load.coefficient", "simulation.duration_s", *METRICS, "error",
+    ]
+    cases = got["cases"]
+    # Whole cases only (a row per controller), in case order, each once.
+    assert len(cases) == 2 * n
+    assert cases[::2] == cases[1::2] and sorted(set(cases)) == cases[::2]
+    assert got["controllers"] == ["amfc", "pid"] * n
+    assert got["same_as_a_run_of_its_own"]

@@ -26,8 +26,10 @@ pub enum Failure {
     /// A run that failed while running (divergence, non-finite state, a write that failed
     /// midway). Exit code 1.
     Run(anyhow::Error),
-    /// Stopped by Ctrl-C after writing what had finished (`amfc sweep`). Exit code 130, as a
-    /// shell reports a process ended by SIGINT.
+    /// Stopped by a signal (Ctrl-C, SIGTERM, SIGHUP, ...) after removing its temporary files
+    /// (`amfc sweep`: after writing what had finished). Exit code 128 + the signal's number, as a
+    /// shell reports a process a signal ended: 130 for SIGINT, 143 for SIGTERM, 129 for SIGHUP
+    /// ([`interrupt::exit_code`]).
     Interrupted(anyhow::Error),
 }
 
@@ -37,7 +39,7 @@ impl Failure {
         match self {
             Failure::Input(_) => 2,
             Failure::Run(_) => 1,
-            Failure::Interrupted(_) => 130,
+            Failure::Interrupted(_) => interrupt::exit_code(),
         }
     }
 

@@ -12,9 +12,10 @@
 //! With `--out-dir`: `<scenario>-realtime-<controller>.csv`, the trajectory with the columns of
 //! `amfc run` (equal to the offline run of the same discrete controller), and
 //! `<scenario>-realtime-lateness.svg`, both streamed into temporary files and renamed into place
-//! only when the loop finished; a failure or Ctrl-C leaves neither. The CSV's size is estimated
+//! only when the loop finished; a failure or a signal leaves neither. Their size is estimated
 //! before anything runs and refused past `--max-output-bytes` ([`crate::write::budget`]).
-//! Ctrl-C stops the loop, prints what was measured so far and exits 130.
+//! Ctrl-C (or SIGTERM, SIGHUP: [`super::interrupt`]) stops the loop, prints what was measured so
+//! far and exits 128 + the signal's number (130 for Ctrl-C).
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -32,7 +33,7 @@ use crate::realtime::clock;
 use crate::realtime::cycle::{self, Ended, Plan};
 use crate::realtime::os;
 use crate::realtime::stats::{Report, Timings};
-use crate::write::budget::{self, DEFAULT_MAX_OUTPUT_BYTES};
+use crate::write::budget::{self, Estimate, MaxOutputArg};
 use crate::write::csv::CsvWriter;
 use crate::write::lateness::LatenessRecorder;
 use crate::write::{persist_all, Opt, OutDir, Staged};
@@ -99,9 +100,9 @@ pub struct RealtimeArgs {
     /// Override a scenario key, e.g. `--set plant.mass_kg=60` (repeatable; validated like the file).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// Refuse to start when the trajectory CSV could exceed this many bytes.
-    #[arg(long, value_name = "N", default_value_t = DEFAULT_MAX_OUTPUT_BYTES)]
-    pub max_output_bytes: u64,
+    /// The bound on the output files' estimated size.
+    #[command(flatten)]
+    pub budget: MaxOutputArg,
 }
 
 /// Checks `--duration-s`: finite, > 0 and at most [`MAX_DURATION_S`].
@@ -182,21 +183,23 @@ period to run",
         Some(d) => Some(OutDir::prepare(d).map_err(Failure::Input)?),
         None => None,
     };
-    let csv = match &dir {
-        Some(d) => {
+    let csv = match (&dir, &args.out_dir) {
+        (Some(d), Some(path)) => {
             let name = csv_name(s, kind);
-            d.check_target(&name).map_err(Failure::Input)?;
-            d.check_target(&svg_name(s)).map_err(Failure::Input)?;
-            let rows = budget::decimated_rows(plan.n_steps(), s.record_every() as u64);
-            budget::check(
-                &format!("the trajectory CSV {}", d.join(&name).display()),
-                budget::csv_estimate_bytes(rows, &Sample::COLUMNS),
-                args.max_output_bytes,
-            )
-            .map_err(Failure::Input)?;
+            d.check_targets(&[name.clone(), svg_name(s)])
+                .map_err(Failure::Input)?;
+            let mut estimate = Estimate::new();
+            estimate.csv(
+                budget::decimated_rows(plan.n_steps(), s.record_every() as u64),
+                &Sample::COLUMNS,
+            );
+            estimate.lateness_plot();
+            estimate
+                .check_run_files(path, args.budget.max_output_bytes)
+                .map_err(Failure::Input)?;
             Some(CsvWriter::create(d, &name, false).map_err(Failure::Input)?)
         }
-        None => None,
+        _ => None,
     };
 
     // Everything the loop touches is allocated here, before memory is locked.

@@ -49,9 +49,8 @@ pub fn reproduce(
         ReportError::Core(e) => Failure::core("amfc reproduce", &e),
         other => Failure::Run(other.into()),
     })?;
-    for (name, _) in &files {
-        dir.check_target(name).map_err(Failure::Input)?;
-    }
+    let names: Vec<&str> = files.iter().map(|(name, _)| name.as_str()).collect();
+    dir.check_targets(&names).map_err(Failure::Input)?;
     let mut staged = Vec::with_capacity(files.len());
     for (name, text) in &files {
         let (mut file, s) = dir.temp_file(name).map_err(Failure::Run)?;

@@ -1,4 +1,5 @@
-//! `amfc run SCENARIO [--set KEY=VALUE]... [--out-dir DIR] [--format csv,mcap,svg] [--plot] [--json]`
+//! `amfc run SCENARIO [--set KEY=VALUE]... [--out-dir DIR] [--format csv,mcap,svg] [--plot] [--json]
+//! [--max-output-bytes N]`
 //!
 //! Simulates each controller of the scenario on the same plant, load and reference, prints its
 //! metrics (a table, or JSON with `--json`), and with `--out-dir` writes
@@ -7,19 +8,22 @@
 //!
 //! Outputs are streamed into temporary files in the output directory and renamed into place only
 //! after every controller has run, so a failed run leaves no file behind (see [`crate::write`]).
+//! Their size is estimated before anything runs and refused past `--max-output-bytes`
+//! ([`crate::write::budget`]).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use amfc_core::format::fixed;
 use amfc_core::metrics::Metrics;
-use amfc_core::observe::Every;
+use amfc_core::observe::{Every, Sample};
 use amfc_core::scenario::{RunResult, Scenario};
 use anyhow::anyhow;
 use serde::Serialize;
 
 use super::interrupt::{self, StopOnInterrupt};
 use super::{load, warn_design, Failure};
+use crate::write::budget::{self, Estimate, MaxOutputArg};
 use crate::write::csv::CsvWriter;
 use crate::write::mcap::McapWriter;
 use crate::write::{persist_all, Opt, OutDir, Staged};
@@ -64,6 +68,9 @@ pub struct RunArgs {
     /// Do not print warnings (the AMFC design's) on stderr.
     #[arg(long, short)]
     pub quiet: bool,
+    /// The bound on the output files' estimated size.
+    #[command(flatten)]
+    pub budget: MaxOutputArg,
 }
 
 /// What `--out-dir`, `--format` and `--plot` ask for.
@@ -116,10 +123,12 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(
         Some(d) => Some(OutDir::prepare(d).map_err(Failure::Input)?),
         None => None,
     };
-    if let Some(d) = &dir {
-        for name in output_names(s, outputs) {
-            d.check_target(&name).map_err(Failure::Input)?;
-        }
+    if let (Some(d), Some(path)) = (&dir, &args.out_dir) {
+        d.check_targets(&output_names(s, outputs))
+            .map_err(Failure::Input)?;
+        output_estimate(s, outputs)
+            .check_run_files(path, args.budget.max_output_bytes)
+            .map_err(Failure::Input)?;
     }
     warn_design(&loaded, &args.sets, s.controllers(), args.quiet, err)?;
 
@@ -235,6 +244,28 @@ fn output_names(s: &Scenario, outputs: Outputs) -> Vec<String> {
         names.push(format!("{}.svg", s.name()));
     }
     names
+}
+
+/// The estimated size of the files `amfc run` will write.
+fn output_estimate(s: &Scenario, outputs: Outputs) -> Estimate {
+    let n_steps = s.timing().n_steps() as u64;
+    let rows = budget::decimated_rows(n_steps, s.record_every() as u64);
+    let columns = Sample::columns(!s.is_ideal_loop());
+    let controllers = s.controllers().len();
+    let mut e = Estimate::new();
+    if outputs.csv {
+        for _ in 0..controllers {
+            e.csv(rows, columns);
+        }
+    }
+    if outputs.mcap {
+        e.mcap(rows.saturating_mul(controllers as u64), columns.len());
+    }
+    if outputs.svg {
+        // The plot sees every sample, not only the recorded ones.
+        e.run_plot(controllers, n_steps + 1);
+    }
+    e
 }
 
 fn write_plot(dir: &OutDir, s: &Scenario, traces: &[svg::Trace]) -> anyhow::Result<Staged> {

@@ -1,5 +1,5 @@
 //! `amfc sweep SWEEP.toml [--set KEY=VALUE]... [--jobs N] [--out FILE.csv] [--plot [FILE.svg]]
-//! [--x KEY --y KEY --metric NAME --controller NAME]`
+//! [--x KEY --y KEY --metric NAME --controller NAME] [--max-output-bytes N]`
 //!
 //! Expands a sweep file ([`amfc_core::sweep`]: a base scenario, a grid and/or Monte Carlo draws)
 //! into cases, runs them on `--jobs` threads, and writes one CSV row per case and controller:
@@ -9,14 +9,15 @@
 //! byte for byte whatever `--jobs` is.
 //!
 //! Everything that can be checked before the run is (the sweep file, its base scenario, `--set`,
-//! the `--plot` axes, the output directories): bad input exits 2 before any case runs. The CSV
-//! (to `--out`, else stdout) and the heat map ([`amfc_plot::heatmap`]) go to temporary files
-//! renamed into place once written.
+//! the `--plot` axes, the output directories, the output files' estimated size against
+//! `--max-output-bytes`): bad input exits 2 before any case runs. The CSV (to `--out`, else
+//! stdout) and the heat map ([`amfc_plot::heatmap`]) go to temporary files renamed into place
+//! once written.
 //!
 //! A progress bar with rate and ETA is drawn on stderr only when stderr is a terminal. Ctrl-C
-//! stops starting new cases: the cases already running finish, their rows are written as above,
-//! and the command exits 130 saying how many cases finished. A second Ctrl-C exits at once,
-//! writing nothing.
+//! (or SIGTERM, SIGHUP: [`super::interrupt`]) stops starting new cases: the cases already running
+//! finish, their rows are written as above, and the command exits 128 + the signal's number (130
+//! for Ctrl-C) saying how many cases finished. A second signal exits at once, writing nothing.
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -25,12 +26,13 @@ use std::time::{Duration, Instant};
 
 use amfc_core::metrics::Metrics;
 use amfc_core::scenario::{describe_error, ControllerKind, Override};
-use amfc_core::sweep::{read_base, Case, Cell, Marginal, Row, Sweep};
+use amfc_core::sweep::{finished_cases, read_base, Case, Cell, Marginal, Row, Sweep};
 use anyhow::{anyhow, Context};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
 use serde::Serialize;
 
 use super::{interrupt, Failure};
+use crate::write::budget::{Estimate, MaxOutputArg, SWEEP_HINT};
 use crate::write::{persist_all, OutDir, Staged};
 use amfc_plot::heatmap;
 
@@ -72,6 +74,9 @@ pub struct SweepArgs {
     /// The controller whose rows the heat map shows [default: the sweep's first].
     #[arg(long, value_name = "NAME", requires = "plot")]
     pub controller: Option<String>,
+    /// The bound on the output files' estimated size (the CSV with --out, the heat map).
+    #[command(flatten)]
+    pub budget: MaxOutputArg,
 }
 
 /// Runs `amfc sweep`.
@@ -106,13 +111,19 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
         .map(|p| Target::prepare(&p.file, "--plot"))
         .transpose()?;
     if let (Some(c), Some(p)) = (&csv_target, &plot_target) {
-        if c.path == p.path {
+        if c.target == p.target {
             return Err(Failure::Input(anyhow!(
                 "--plot and --out name the same file {}",
-                c.path.display()
+                c.target.display()
             )));
         }
     }
+    check_budget(
+        &sweep,
+        csv_target.as_ref(),
+        plot.as_ref().zip(plot_target.as_ref()),
+        args.budget.max_output_bytes,
+    )?;
     let jobs = args.jobs.map_or_else(
         || std::thread::available_parallelism().map_or(1, |n| n.get()),
         usize::from,
@@ -251,17 +262,48 @@ fn run_with_progress(
     result.map_err(|e| Failure::Run(anyhow!("{e}")))
 }
 
-/// How many cases have rows (a case has a row per controller, or none if it never started).
-fn finished_cases(rows: &[Row]) -> usize {
-    let mut n = 0;
-    let mut last = None;
-    for r in rows {
-        if last != Some(r.case) {
-            n += 1;
-            last = Some(r.case);
-        }
+/// Refuses, before any case runs, output files (the CSV to `--out`, the heat map) whose
+/// estimated size ([`crate::write::budget`]) is past `max_bytes`. The CSV to stdout is not
+/// bounded.
+fn check_budget(
+    sweep: &Sweep,
+    csv: Option<&Target>,
+    plot: Option<(&PlotSpec, &Target)>,
+    max_bytes: u64,
+) -> Result<(), Failure> {
+    let mut estimate = Estimate::new();
+    let mut what = Vec::new();
+    if let Some(t) = csv {
+        let cases = sweep.case_count() as u64;
+        let controllers = sweep.controllers.len() as u64;
+        let name = sweep
+            .controllers
+            .iter()
+            .map(|k| k.name().len() as u64)
+            .max()
+            .unwrap_or(0);
+        // The case number and the controller with their commas, and the (empty) error's newline.
+        let text = cases.max(1).to_string().len() as u64 + 1 + name + 1 + 1;
+        let numbers = sweep.swept_keys().len() + sweep.metrics.len();
+        estimate.table(
+            &sweep.columns(),
+            cases.saturating_mul(controllers),
+            text,
+            numbers,
+        );
+        what.push(format!("the CSV {}", t.path.display()));
     }
-    n
+    if let Some((spec, t)) = plot {
+        let cells = sweep.axes[spec.x].values.len() * sweep.axes[spec.y].values.len();
+        estimate.heat_map(cells as u64);
+        what.push(format!("the heat map {}", t.path.display()));
+    }
+    if what.is_empty() {
+        return Ok(());
+    }
+    estimate
+        .check(&what.join(" and "), SWEEP_HINT, max_bytes)
+        .map_err(Failure::Input)
 }
 
 /// An output file: its directory, made and proved writable before the run.
@@ -269,6 +311,8 @@ struct Target {
     path: PathBuf,
     dir: OutDir,
     file_name: String,
+    /// The file written: the path's final target ([`crate::write::resolve`]).
+    target: PathBuf,
 }
 
 impl Target {
@@ -289,14 +333,19 @@ impl Target {
             Some(p) if !p.as_os_str().is_empty() => p,
             _ => Path::new("."),
         };
-        let dir = OutDir::prepare(parent)
-            .and_then(|d| d.check_target(&file_name).map(|()| d))
+        let (dir, target) = OutDir::prepare(parent)
+            .and_then(|d| {
+                d.check_target(&file_name)?;
+                let target = d.resolve(&file_name)?;
+                Ok((d, target))
+            })
             .with_context(|| format!("{option} {}", path.display()))
             .map_err(Failure::Input)?;
         Ok(Target {
             path: path.to_path_buf(),
             dir,
             file_name,
+            target,
         })
     }
 }

@@ -3,9 +3,8 @@
 //! files at once. Each ends with a clear message and no partial file.
 
 use std::process::Stdio;
-use std::time::{Duration, Instant};
 
-use crate::{amfc, arg, files_in, run, run_cmd};
+use crate::{amfc, arg, files_in, run, run_cmd, signals};
 
 #[test]
 fn an_output_path_that_is_a_directory_is_bad_input_and_nothing_is_written() {
@@ -46,35 +45,12 @@ fn a_write_that_fails_midway_fails_the_run_and_leaves_no_file() {
 fn ctrl_c_stops_a_long_run_exits_130_and_leaves_no_file() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let child = amfc()
-        .args([
-            "run",
-            "scenarios/fig4a.toml",
-            "--set",
-            "simulation.duration_s=1000",
-            "--set",
-            "simulation.record_every=1000",
-            "--out-dir",
-            arg(&out),
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = signals::long_run(&out);
     // Wait until the run has started writing (its temporary files exist), then interrupt.
-    let start = Instant::now();
-    while files_in(&out).is_empty() && start.elapsed() < Duration::from_secs(60) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    assert!(!files_in(&out).is_empty(), "the run never started writing");
-    let status = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let o = child.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(130), "{stderr}");
+    signals::wait_for_temporary_files(&out);
+    signals::kill(&child, "INT");
+    let (code, stderr) = signals::finish(child);
+    assert_eq!(code, Some(130), "{stderr}");
     assert!(stderr.contains("interrupted at t = "), "{stderr}");
     assert_eq!(files_in(&out), Vec::<String>::new(), "partial files left");
 }

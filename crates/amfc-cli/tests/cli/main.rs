@@ -3,15 +3,18 @@
 //! output a user sees (help, table, design report, error messages).
 
 mod bad_input;
+mod budget;
 mod docs;
 mod faults;
 mod files;
 mod fmu;
 mod paper;
 mod realtime;
+mod signals;
 mod snap;
 mod snapshots;
 mod sweep;
+mod symlinks;
 mod tune;
 
 use std::path::{Path, PathBuf};

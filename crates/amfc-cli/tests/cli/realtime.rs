@@ -304,7 +304,7 @@ fn realtime_bad_input_exits_2_with_a_message_naming_the_flag() {
 fn realtime_refuses_a_csv_past_max_output_bytes() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("out");
-    // 0.01 s: 201 rows of 9 columns at 25 bytes, and the header.
+    // 0.01 s: 201 rows of 9 columns at 20 bytes and the header; the lateness plot at 40 KiB.
     let o = realtime(
         "amfc",
         &[
@@ -317,10 +317,11 @@ fn realtime_refuses_a_csv_past_max_output_bytes() {
         ],
     );
     assert_eq!(o.code, 2, "{}", o.stderr);
-    let estimate = 201 * 9 * 25 + Sample::COLUMNS.iter().map(|c| c.len() + 1).sum::<usize>();
+    let estimate =
+        201 * 9 * 20 + Sample::COLUMNS.iter().map(|c| c.len() + 1).sum::<usize>() + (40 << 10);
     assert!(
         o.stderr
-            .contains(&format!("would take up to {estimate} bytes"))
+            .contains(&format!("would take about {estimate} bytes"))
             && o.stderr.contains("past the bound of 10000 bytes")
             && o.stderr.contains("--max-output-bytes"),
         "{}",

@@ -1,6 +1,6 @@
 //! `amfc sweep`: the CSV's columns and rows (compared with in-process runs), the same bytes for
 //! any `--jobs`, failed cases as rows, bad sweep files (exit 2, no file), the heat map, and
-//! Ctrl-C (exit 130 with the finished rows written).
+//! Ctrl-C and SIGHUP (exit 130, 129 with the finished rows written).
 
 use std::path::{Path, PathBuf};
 
@@ -13,7 +13,7 @@ use crate::{amfc, arg, files_in, repo, run, run_cmd};
 
 /// A temporary directory holding `sweep.toml` (with `text`) and a copy of fig4a.toml beside it,
 /// so `base = "fig4a.toml"` resolves relative to the sweep file, not to the working directory.
-fn sweep_dir(text: &str) -> (tempfile::TempDir, PathBuf) {
+pub fn sweep_dir(text: &str) -> (tempfile::TempDir, PathBuf) {
     let tmp = tempfile::tempdir().unwrap();
     std::fs::copy(
         repo().join("scenarios/fig4a.toml"),
@@ -533,22 +533,24 @@ controllers = ["pid", "amfc"]
     assert_eq!(grey, 4);
 }
 
-/// The signals a process catches (`SigCgt` of /proc/PID/status).
+/// The signals `pid`'s main thread blocks (`SigBlk` of /proc/PID/status): amfc blocks the
+/// signals it takes in every thread, for its signal thread to take them.
 #[cfg(target_os = "linux")]
-fn caught_signals(pid: u32) -> u64 {
+fn blocked_signals(pid: u32) -> u64 {
     std::fs::read_to_string(format!("/proc/{pid}/status"))
         .ok()
         .and_then(|s| {
             s.lines()
-                .find_map(|l| l.strip_prefix("SigCgt:"))
+                .find_map(|l| l.strip_prefix("SigBlk:"))
                 .and_then(|m| u64::from_str_radix(m.trim(), 16).ok())
         })
         .unwrap_or(0)
 }
 
+/// Sends `signal` (number `number`, a name for kill(1)) to a long sweep once some cases have
+/// finished, and checks it exits `code` with the finished rows written and no temporary file.
 #[cfg(target_os = "linux")]
-#[test]
-fn ctrl_c_writes_the_finished_rows_and_exits_130() {
+fn interrupt_a_long_sweep(signal: &str, number: u32, code: i32) {
     use std::process::Stdio;
     use std::time::{Duration, Instant};
 
@@ -569,25 +571,25 @@ controllers = ["amfc"]
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // Wait until the SIGINT handler is installed (bit 2 - 1 of SigCgt), then a little longer,
-    // so the run starts and some cases finish.
+    // Wait until the signal is blocked for the signal thread to take it (bit number - 1 of
+    // SigBlk), then a little longer, so the run starts and some cases finish.
     let start = Instant::now();
-    while caught_signals(child.id()) & (1 << 1) == 0 {
+    while blocked_signals(child.id()) & (1 << (number - 1)) == 0 {
         assert!(
             start.elapsed() < Duration::from_secs(60),
-            "no SIGINT handler after 60 s"
+            "SIG{signal} not taken after 60 s"
         );
         std::thread::sleep(Duration::from_millis(20));
     }
     std::thread::sleep(Duration::from_millis(1500));
     let killed = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([format!("-{signal}"), child.id().to_string()])
         .status()
         .unwrap();
     assert!(killed.success());
     let o = child.wait_with_output().unwrap();
     let stderr = String::from_utf8(o.stderr).unwrap();
-    assert_eq!(o.status.code(), Some(130), "{stderr}");
+    assert_eq!(o.status.code(), Some(code), "{stderr}");
     let (header, rows) = parse_csv(&std::fs::read_to_string(&out).unwrap());
     assert_eq!(header.len(), 2 + 2 + Metrics::NAMES.len() + 1);
     assert_eq!(
@@ -624,6 +626,18 @@ controllers = ["amfc"]
         ["partial.csv"],
         "no temporary file left"
     );
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn ctrl_c_writes_the_finished_rows_and_exits_130() {
+    interrupt_a_long_sweep("INT", 2, 130);
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn sighup_writes_the_finished_rows_and_exits_129() {
+    interrupt_a_long_sweep("HUP", 1, 129);
 }
 
 #[test]

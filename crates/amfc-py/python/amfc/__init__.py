@@ -14,7 +14,8 @@ The same engine as the ``amfc`` command line, with numpy arrays in and out:
 - :func:`linearize`: A_p, B_p and the linearised coefficients at a steady velocity.
 - :func:`lyap`: ``A X + X A^T + Q = 0`` (python-control's convention).
 - :class:`Sweep` and :func:`sweep`: a grid and/or Monte Carlo draws over scenario keys, run on
-  threads or a Dask cluster, as a DataFrame with the columns of ``amfc sweep``'s CSV.
+  threads or a Dask cluster, as a DataFrame with the columns of ``amfc sweep``'s CSV; Ctrl-C
+  raises :class:`SweepInterrupted` (a KeyboardInterrupt) with the rows that finished.
 - :class:`ScenarioError` (a ValueError) for bad input, :class:`SimulationError` (a RuntimeError)
   for a failed run, and :class:`DesignWarning` (a UserWarning), which :func:`simulate` issues
   once per scenario when its AMFC design has warnings, as ``amfc run`` prints one line.
@@ -37,6 +38,7 @@ from amfc._amfc import (
     ScenarioError,
     SimulationError,
     Sweep,
+    SweepInterrupted,
     __version__,
     design,
     linearize,
@@ -54,6 +56,7 @@ __all__ = [
     "ScenarioError",
     "SimulationError",
     "Sweep",
+    "SweepInterrupted",
     "__version__",
     "design",
     "linearize",

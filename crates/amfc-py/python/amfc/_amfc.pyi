@@ -28,6 +28,7 @@ __all__ = [
     "ScenarioError",
     "SimulationError",
     "Sweep",
+    "SweepInterrupted",
     "__version__",
     "design",
     "linearize",
@@ -44,6 +45,13 @@ class ScenarioError(ValueError):
 
 class SimulationError(RuntimeError):
     """A run failed while running (divergence, non-finite state)."""
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C stopped a sweep; ``result`` holds what the call returns for the finished cases."""
+
+    result: Any
+    finished: int
+    case_count: int
 
 class DesignWarning(UserWarning):
     """A warning of the AMFC design, issued by simulate() once per scenario run with amfc or hgmfc."""

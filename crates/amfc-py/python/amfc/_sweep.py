@@ -5,7 +5,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
-from amfc._amfc import Sweep
+from amfc._amfc import Sweep, SweepInterrupted
 
 __all__ = ["sweep"]
 
@@ -29,6 +29,15 @@ def _concatenate(parts: List[Dict[str, np.ndarray]], names: Sequence[str]) -> Di
 def _chunks(n_cases: int, n_chunks: int) -> List[List[int]]:
     n_chunks = max(1, min(n_chunks, n_cases))
     return [c.tolist() for c in np.array_split(np.arange(n_cases), n_chunks) if len(c)]
+
+
+def _table(columns: Dict[str, np.ndarray], names: Sequence[str]) -> Any:
+    """The columns as a DataFrame, or as a dict of arrays when pandas is not installed."""
+    try:
+        import pandas as pd
+    except ImportError:
+        return {name: columns[name] for name in names}
+    return pd.DataFrame({name: columns[name] for name in names}, columns=list(names))
 
 
 def _client_threads(client: Any) -> int:
@@ -79,9 +88,12 @@ def sweep(
         For overrides with a built :class:`Sweep`, or an override value of no scenario type.
     ValueError
         When ``jobs`` is negative or more than 65535 (the command line's ``--jobs`` bound).
-    KeyboardInterrupt
-        On Ctrl-C (local runs): no new case starts, the running ones finish, and no rows are
-        returned.
+    SweepInterrupted
+        On Ctrl-C (local runs): no new case starts and the running ones finish; the exception
+        (a KeyboardInterrupt, so ``except KeyboardInterrupt`` still stops a script) carries the
+        rows of the cases that finished as ``result`` (a DataFrame, or a dict without pandas),
+        with ``finished`` and ``case_count``, as ``amfc sweep`` writes those rows and exits 130.
+        With a Dask client, Ctrl-C raises Dask's own KeyboardInterrupt, without rows.
 
     Examples
     --------
@@ -94,6 +106,13 @@ def sweep(
     >>> stiff = df[(df.controller == "amfc") & (df["amfc.theta"] >= 300)]
     >>> bool(stiff.ss_error_pct.abs().max() < 1.5), int(df.error.notna().sum())
     (True, 0)
+
+    Keeping the rows of a long sweep stopped with Ctrl-C:
+
+    >>> try:
+    ...     df = amfc.sweep("scenarios/sweep_load_theta.toml", jobs=2)
+    ... except amfc.SweepInterrupted as stopped:
+    ...     df = stopped.result   # the rows of stopped.finished of stopped.case_count cases
     """
     if isinstance(sweep_or_path, Sweep):
         if overrides:
@@ -106,7 +125,11 @@ def sweep(
         raise ValueError(f"jobs must be >= 0 and <= {MAX_JOBS} (got {jobs})")
     names = sw.columns
     if client is None:
-        columns = sw.run_cases(range(sw.case_count), jobs)
+        try:
+            columns = sw.run_cases(range(sw.case_count), jobs)
+        except SweepInterrupted as stopped:
+            stopped.result = _table(stopped.result, names)
+            raise
     else:
         chunks = _chunks(sw.case_count, CHUNKS_PER_THREAD * _client_threads(client))
         futures = [
@@ -114,8 +137,4 @@ def sweep(
         ]
         parts = client.gather(futures) if futures else [sw.run_cases([], 1)]
         columns = _concatenate(parts, names)
-    try:
-        import pandas as pd
-    except ImportError:
-        return {name: columns[name] for name in names}
-    return pd.DataFrame({name: columns[name] for name in names}, columns=list(names))
+    return _table(columns, names)
