@@ -764,6 +764,22 @@ fn distribution(field: &str, spec: &DistributionFile) -> Result<Distribution> {
     }
 }
 
+/// The most worker threads a sweep runs on (`--jobs`, Python's `jobs`).
+pub const MAX_JOBS: i64 = 1024;
+
+/// A number of worker threads as asked for: 0 for one per core (as [`Sweep::run`] takes it),
+/// otherwise 1 to [`MAX_JOBS`]. The one check of the command line's `--jobs` and Python's `jobs`.
+pub fn check_jobs(jobs: i64) -> Result<usize> {
+    match usize::try_from(jobs) {
+        Ok(n) if jobs <= MAX_JOBS => Ok(n),
+        _ => Err(Error::out_of_range(
+            "jobs",
+            format!("0 (one per core) or 1 to {MAX_JOBS}"),
+            jobs as f64,
+        )),
+    }
+}
+
 /// Refuses an edit of a key the sweep file varies (or of a table holding one, or of a key
 /// inside one): every case sets the key again, so the edit would be silently lost.
 fn check_edits_not_swept(file: &SweepFile, edits: &[Edit]) -> Result<()> {
@@ -874,6 +890,22 @@ mod tests {
         }
         assert!((sum / n as f64).abs() < 0.01);
         assert!((sum2 / n as f64 - 1.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn jobs_are_zero_for_every_core_or_1_to_1024() {
+        assert_eq!(check_jobs(0).unwrap(), 0);
+        assert_eq!(check_jobs(1).unwrap(), 1);
+        assert_eq!(check_jobs(1024).unwrap(), 1024);
+        for bad in [-1, 1025, i64::MAX] {
+            assert_eq!(
+                check_jobs(bad).unwrap_err().to_string(),
+                format!(
+                    "jobs must be 0 (one per core) or 1 to 1024 (got {})",
+                    crate::Num(bad as f64)
+                )
+            );
+        }
     }
 
     #[test]

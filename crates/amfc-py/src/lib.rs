@@ -191,6 +191,7 @@ fn _amfc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(report::design, m)?)?;
     m.add_function(wrap_pyfunction!(report::linearize, m)?)?;
     m.add_function(wrap_pyfunction!(report::lyap, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::check_jobs_py, m)?)?;
     Ok(())
 }
 

@@ -6,7 +6,7 @@
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
-use amfc_core::scenario::{Override, Scenario, Value};
+use amfc_core::scenario::{Edit, Override, Scenario, Value};
 use amfc_core::Error;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
@@ -136,8 +136,11 @@ impl PyScenario {
     /// ----------
     /// overrides : dict of str to value
     ///     Dotted keys as in the file (``"plant.mass_kg"``, ``"amfc.theta"``) and their new
-    ///     values: float, int, bool, str, or a list or dict of those. They are applied in order,
-    ///     like the command line's ``--set key.path=value``.
+    ///     values: float, int, bool, str, or a list or dict of those (numpy scalars and arrays
+    ///     as their Python values: ``np.True_`` is True, a 2-D array a list of lists). They are
+    ///     applied in order, like the command line's ``--set key.path=value``. A value of None
+    ///     removes the key, like ``--unset`` (so ``{"amfc.q11": None, "amfc.q22": None,
+    ///     "amfc.p": P}`` swaps Q for P); removals apply before every change.
     ///
     /// Returns
     /// -------
@@ -163,18 +166,8 @@ impl PyScenario {
     /// >>> 'mass_kg = 60.0' in heavy.to_toml()
     /// True
     fn with_overrides(&self, overrides: &Bound<'_, PyDict>) -> PyResult<Self> {
-        let mut list = Vec::with_capacity(overrides.len());
-        for (key, value) in overrides.iter() {
-            let path: String = key.extract().map_err(|_| {
-                PyTypeError::new_err(format!(
-                    "override keys must be dotted str paths like \"plant.mass_kg\" (got {})",
-                    key.repr().map_or_else(|_| "?".into(), |r| r.to_string())
-                ))
-            })?;
-            let value = to_toml_value(&self.origin, &path, &value)?;
-            list.push(Override { path, value });
-        }
-        let inner = no_panic(|| self.inner.with_overrides(&list).py_at(&self.origin))?;
+        let edits = edits_arg(&self.origin, Some(overrides))?;
+        let inner = no_panic(|| self.inner.with_edits(&edits).py_at(&self.origin))?;
         Ok(PyScenario::new(inner, self.origin.clone()))
     }
 
@@ -315,6 +308,15 @@ fn convert(
         }
         return Ok(Value::Table(table));
     }
+    // numpy scalars and arrays (np.bool_, np.int64, np.float32, a 2-D array for amfc.p) as the
+    // Python values they stand for: np.True_ is a bool, not 1.0.
+    if is_numpy(obj)? {
+        if let Ok(plain) = obj.call_method0("tolist") {
+            if !is_numpy(&plain)? {
+                return convert(origin, key, path, &plain, depth + 1);
+            }
+        }
+    }
     if obj.hasattr("__index__")? {
         if let Ok(i) = obj.extract::<i64>() {
             return Ok(Value::Integer(i));
@@ -329,6 +331,35 @@ fn convert(
         "{path}: cannot use a {} as a scenario value (give a float, int, bool, str, list or dict)",
         obj.get_type().name()?
     )))
+}
+
+/// Overrides from a Python mapping of dotted keys to values, as core edits: a value of None
+/// removes the key (`--unset`), any other is converted by [`to_toml_value`] (`--set`).
+/// `origin` (the path as given, or `<string>`) starts the message of a ScenarioError.
+pub fn edits_arg(origin: &str, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<Edit>> {
+    let mut edits = Vec::new();
+    for (key, value) in overrides.iter().flat_map(|d| d.iter()) {
+        let path: String = key.extract().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "override keys must be dotted str paths like \"plant.mass_kg\" (got {})",
+                key.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+            ))
+        })?;
+        edits.push(if value.is_none() {
+            Edit::unset(&path).py_at(origin)?
+        } else {
+            let value = to_toml_value(origin, &path, &value)?;
+            Edit::Set(Override { path, value })
+        });
+    }
+    Ok(edits)
+}
+
+/// Whether `obj` is a numpy scalar or array (its type's module is numpy's).
+fn is_numpy(obj: &Bound<'_, PyAny>) -> PyResult<bool> {
+    let module = obj.get_type().module()?;
+    let module = module.to_cow()?;
+    Ok(module == "numpy" || module.starts_with("numpy."))
 }
 
 #[cfg(test)]

@@ -11,16 +11,16 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 use std::time::Duration;
 
-use amfc_core::scenario::{Override, Value};
-use amfc_core::sweep::{finished_cases, read_base, Case, Cell, ColumnKind, Marginal, Row, Sweep};
-use numpy::PyArray1;
-use pyo3::exceptions::{
-    PyIndexError, PyKeyboardInterrupt, PyOverflowError, PyTypeError, PyValueError,
+use amfc_core::scenario::{Edit, Value};
+use amfc_core::sweep::{
+    check_jobs, finished_cases, read_base, Case, Cell, ColumnKind, Marginal, Row, Sweep,
 };
+use numpy::PyArray1;
+use pyo3::exceptions::{PyIndexError, PyKeyboardInterrupt, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyTuple};
+use pyo3::types::{PyBool, PyDict, PyFloat, PyList, PyTuple};
 
-use crate::scenario::{py_repr, to_toml_value, PyScenario, STRING_ORIGIN};
+use crate::scenario::{edits_arg, py_repr, PyScenario, STRING_ORIGIN};
 use crate::{no_panic, IntoPyResult, SimulationError, SweepInterrupted};
 
 /// What `Sweep.__reduce__` returns: `Sweep._from_texts` and its arguments.
@@ -73,9 +73,9 @@ impl PySweep {
     }
 
     /// Parses `text` from `origin`, reading the base scenario relative to `dir`.
-    fn parse(text: String, origin: String, dir: &Path, overrides: &[Override]) -> PyResult<Self> {
+    fn parse(text: String, origin: String, dir: &Path, edits: &[Edit]) -> PyResult<Self> {
         let inner = no_panic(|| {
-            Sweep::parse(&text, |base| read_base(dir, base), overrides).py_at(&origin)
+            Sweep::parse_edited(&text, |base| read_base(dir, base), edits).py_at(&origin)
         })?;
         Ok(PySweep::new(inner, origin, text))
     }
@@ -95,36 +95,33 @@ impl PySweep {
     }
 }
 
-/// The largest number of worker threads, as for the command line's `--jobs` (a u16).
-pub const MAX_JOBS: u16 = u16::MAX;
-
-/// The `jobs` argument as a thread count: an int, 0 <= jobs <= [`MAX_JOBS`]; ValueError for an
-/// int out of range, TypeError for a non-integer.
-fn jobs_arg(jobs: &Bound<'_, PyAny>) -> PyResult<usize> {
-    match jobs.extract::<u16>() {
-        Ok(n) => Ok(usize::from(n)),
-        Err(e) if e.is_instance_of::<PyOverflowError>(jobs.py()) => Err(PyValueError::new_err(
-            format!("jobs must be >= 0 and <= {MAX_JOBS} (got {jobs})"),
-        )),
-        Err(e) => Err(e),
+/// The `jobs` argument as a thread count, checked as the command line's `--jobs`
+/// ([`check_jobs`]: 0 for one per core, otherwise 1 to 1024): an int (a Python int or a numpy
+/// integer, not a bool, a float or a str), else TypeError; out of range, ValueError.
+pub fn jobs_arg(jobs: &Bound<'_, PyAny>) -> PyResult<usize> {
+    let is_int = !jobs.is_instance_of::<PyBool>()
+        && jobs.hasattr("__index__")?
+        && !jobs.is_instance_of::<PyFloat>();
+    if !is_int {
+        return Err(PyTypeError::new_err(format!(
+            "jobs must be an int (got {}, a {})",
+            jobs.repr()?,
+            jobs.get_type().name()?
+        )));
     }
+    // Beyond 64 bits: out of range all the same.
+    let n = jobs
+        .call_method0("__index__")?
+        .extract::<i64>()
+        .unwrap_or(i64::MAX);
+    check_jobs(n).map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
-/// `--set`-style overrides from a Python mapping of dotted keys to values.
-/// `origin` (the sweep file's path, or `<string>`) starts the message of a ScenarioError.
-fn overrides_arg(origin: &str, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<Override>> {
-    let mut list = Vec::new();
-    for (key, value) in overrides.iter().flat_map(|d| d.iter()) {
-        let path: String = key.extract().map_err(|_| {
-            PyTypeError::new_err(format!(
-                "override keys must be dotted str paths like \"plant.mass_kg\" (got {})",
-                key.repr().map_or_else(|_| "?".into(), |r| r.to_string())
-            ))
-        })?;
-        let value = to_toml_value(origin, &path, &value)?;
-        list.push(Override { path, value });
-    }
-    Ok(list)
+/// Checks a `jobs` argument as ``amfc sweep --jobs`` does and returns it (for :func:`sweep`).
+#[pyfunction]
+#[pyo3(name = "_check_jobs")]
+pub fn check_jobs_py(jobs: &Bound<'_, PyAny>) -> PyResult<usize> {
+    jobs_arg(jobs)
 }
 
 /// A TOML value as the Python value a scenario file's key would read as.
@@ -250,7 +247,7 @@ impl PySweep {
     #[pyo3(signature = (path, overrides = None))]
     fn from_toml(path: PathBuf, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let origin = path.display().to_string();
-        let overrides = overrides_arg(&origin, overrides)?;
+        let overrides = edits_arg(&origin, overrides)?;
         let text = amfc_core::files::read_text(&path, "sweep file").py_at(&origin)?;
         let dir = match path.parent() {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -303,7 +300,7 @@ impl PySweep {
         base_dir: PathBuf,
         overrides: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let overrides = overrides_arg(STRING_ORIGIN, overrides)?;
+        let overrides = edits_arg(STRING_ORIGIN, overrides)?;
         PySweep::parse(text, STRING_ORIGIN.to_string(), &base_dir, &overrides)
     }
 
@@ -402,7 +399,7 @@ impl PySweep {
     /// indices : sequence of int
     ///     Case numbers, 0 <= i < :attr:`case_count`; rows come in this order.
     /// jobs : int, default 0
-    ///     Worker threads, 0 <= jobs <= 65535 (the command line's ``--jobs``); 0 for one per core.
+    ///     Worker threads: 1 to 1024, or 0 for one per core (the command line's ``--jobs``).
     ///
     /// Returns
     /// -------
@@ -416,8 +413,10 @@ impl PySweep {
     /// ------
     /// IndexError
     ///     For a case number out of range (negative numbers too: they do not count from the end).
+    /// TypeError
+    ///     When ``jobs`` is not an int (``"2"``, ``2.0`` and ``True`` are refused).
     /// ValueError
-    ///     When ``jobs`` is negative or more than 65535.
+    ///     When ``jobs`` is negative or more than 1024.
     /// SweepInterrupted
     ///     On Ctrl-C (a KeyboardInterrupt): ``result`` holds the columns of the rows of the
     ///     cases that finished (in the order asked; those never started have none),
@@ -684,6 +683,7 @@ pub fn columns<'a>(
 mod tests {
     use super::*;
     use crate::ScenarioError;
+    use amfc_core::scenario::Override;
     use std::sync::atomic::AtomicBool;
 
     fn scenarios() -> PathBuf {
@@ -773,7 +773,7 @@ metrics = ["final_velocity_m_per_s", "rise_time_ms"]
                 err.value(py).to_string(),
                 "case 4 is out of range: the sweep has 4 cases"
             );
-            for bad in ["-1", "65536", "2**70"] {
+            for bad in ["-1", "1025", "2**70"] {
                 let jobs = py
                     .eval(&std::ffi::CString::new(bad).unwrap(), None, None)
                     .unwrap();
@@ -782,7 +782,19 @@ metrics = ["final_velocity_m_per_s", "rise_time_ms"]
                 assert!(err
                     .value(py)
                     .to_string()
-                    .starts_with("jobs must be >= 0 and <= 65535 (got "));
+                    .starts_with("jobs must be 0 (one per core) or 1 to 1024 (got "));
+            }
+            // Ints only, as the command line's --jobs: not a str, a float or a bool.
+            for bad in ["'2'", "2.0", "True"] {
+                let jobs = py
+                    .eval(&std::ffi::CString::new(bad).unwrap(), None, None)
+                    .unwrap();
+                let err = s.run_cases(py, vec![0], Some(&jobs)).unwrap_err();
+                assert!(err.is_instance_of::<PyTypeError>(py), "{bad}");
+                assert!(err
+                    .value(py)
+                    .to_string()
+                    .starts_with("jobs must be an int (got "));
             }
         });
     }
@@ -819,7 +831,7 @@ metrics = ["final_velocity_m_per_s", "rise_time_ms"]
             std::fs::read_to_string(scenarios().join("sweep_monte_carlo.toml")).unwrap(),
             "mc.toml".into(),
             &scenarios(),
-            &[Override::parse("load.exponent=1.5").unwrap()],
+            &[Edit::Set(Override::parse("load.exponent=1.5").unwrap())],
         )
         .unwrap();
         let again = PySweep::_from_texts(

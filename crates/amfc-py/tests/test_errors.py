@@ -109,13 +109,15 @@ CASES = [
     ("sweep_case_out_of_range", amfc.Sweep.run_cases, lambda s, d: amfc.Sweep.from_toml(GRID).run_cases([99]),
      IndexError, r"^case 99 is out of range: the sweep has 12 cases$"),
     ("sweep_negative_jobs", amfc.sweep, lambda s, d: amfc.sweep(GRID, jobs=-1),
-     ValueError, r"^jobs must be >= 0 and <= 65535 \(got -1\)$"),
-    ("sweep_too_many_jobs", amfc.sweep, lambda s, d: amfc.sweep(GRID, jobs=65536),
-     ValueError, r"^jobs must be >= 0 and <= 65535 \(got 65536\)$"),
+     ValueError, r"^jobs must be 0 \(one per core\) or 1 to 1024 \(got -1\)$"),
+    ("sweep_too_many_jobs", amfc.sweep, lambda s, d: amfc.sweep(GRID, jobs=1025),
+     ValueError, r"^jobs must be 0 \(one per core\) or 1 to 1024 \(got 1025\)$"),
+    ("sweep_str_jobs", amfc.sweep, lambda s, d: amfc.sweep(GRID, jobs="2"),
+     TypeError, r"^jobs must be an int \(got '2', a str\)$"),
     ("run_cases_negative_jobs", amfc.Sweep.run_cases, lambda s, d: amfc.Sweep.from_toml(GRID).run_cases([0], jobs=-1),
-     ValueError, r"^jobs must be >= 0 and <= 65535 \(got -1\)$"),
+     ValueError, r"^jobs must be 0 \(one per core\) or 1 to 1024 \(got -1\)$"),
     ("run_cases_too_many_jobs", amfc.Sweep.run_cases, lambda s, d: amfc.Sweep.from_toml(GRID).run_cases([0], 2**70),
-     ValueError, r"^jobs must be >= 0 and <= 65535 \(got 1180591620717411303424\)$"),
+     ValueError, r"^jobs must be 0 \(one per core\) or 1 to 1024 \(got 9\.223372036854776e18\)$"),
 ]
 
 

@@ -1,8 +1,11 @@
 """amfc.Scenario: loading, overrides, TOML round trip, and errors identical to the CLI's."""
 
+import json
 import pickle
+import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import amfc
@@ -180,6 +183,40 @@ def test_numpy_scalars_are_accepted(fig4a):
     s = fig4a.with_overrides({"plant.mass_kg": np.float32(60.0), "simulation.record_every": np.int64(10)})
     assert "record_every = 10" in s.to_toml()
     assert len(amfc.simulate(s, "pid")) == 401
+
+
+def test_numpy_bools_and_arrays_are_their_python_values(fig4a):
+    # np.True_ used to become 1.0 (refused for a bool key), and a 2-D array was refused.
+    s = fig4a.with_overrides({"pid.anti_windup": np.True_})
+    assert "anti_windup = true" in s.to_toml()
+    p = np.array([[1.84935, 0.00500541], [0.00500541, 2.4e-5]])
+    with_p = fig4a.with_overrides({"amfc.q11": None, "amfc.q22": None, "amfc.p": p})
+    assert "p = [[1.84935, 0.00500541], [0.00500541, 0.000024]]" in with_p.to_toml()
+    assert amfc.design(with_p)["p"].tolist() == p.tolist()
+    listed = fig4a.with_overrides({"controllers": np.array(["amfc", "pid"])})
+    assert listed.controllers == ["amfc", "pid"]
+
+
+def test_none_unsets_a_key_like_the_cli(fig4a, cli):
+    p = [[1.84935, 0.00500541], [0.00500541, 2.4e-5]]
+    # Without removing Q, P is refused: both given.
+    with pytest.raises(amfc.ScenarioError, match=r"give either P \(amfc.p\) or Q"):
+        fig4a.with_overrides({"amfc.p": p})
+    swapped = fig4a.with_overrides({"amfc.p": p, "amfc.q11": None, "amfc.q22": None})
+    assert "q11" not in swapped.to_toml()
+    sets = ["--unset", "amfc.q11", "--unset", "amfc.q22", "--set", f"amfc.p={p}"]
+    result = cli.run("run", str(FIG4A), "--json", *sets)
+    assert result.returncode == 0, result.stderr
+    runs = {r["controller"]: r["metrics"] for r in json.loads(result.stdout)["runs"]}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", amfc.DesignWarning)
+        assert amfc.simulate(swapped, "amfc").metrics["ise"] == runs["amfc"]["ise"]
+    # A key the scenario does not set: the CLI's message.
+    with pytest.raises(amfc.ScenarioError) as e:
+        fig4a.with_overrides({"reference.start_s": None})
+    bad = cli.run("check", str(FIG4A), "--unset", "reference.start_s")
+    assert bad.returncode == 2 and bad.stderr == f"error: {e.value}\n"
+    assert str(e.value).endswith("unset reference.start_s: the scenario does not set this key (a key that is not set takes its default)")
 
 
 def test_scenario_error_is_a_value_error():

@@ -4,7 +4,6 @@ fig4a numbers those of docs/model.md §6."""
 import csv
 import json
 import math
-import re
 import subprocess
 import sys
 import threading

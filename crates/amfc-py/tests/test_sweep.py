@@ -242,24 +242,36 @@ def test_overrides_apply_to_the_base_like_set(grid_rows):
     assert not np.array_equal(rows["ise"], base["ise"])
     with pytest.raises(TypeError, match="overrides go with a sweep file's path"):
         amfc.sweep(amfc.Sweep.from_toml(GRID), overrides={"plant.mass_kg": 40})
-    with pytest.raises(ValueError, match=r"^jobs must be >= 0 and <= 65535 \(got -1\)$"):
+    with pytest.raises(ValueError, match=r"^jobs must be 0 \(one per core\) or 1 to 1024 \(got -1\)$"):
         amfc.sweep(GRID, jobs=-1)
 
 
-@pytest.mark.parametrize("jobs", [-1, 65536, 2**64, -(2**70)])
-def test_run_cases_rejects_jobs_outside_the_cli_bound(grid, jobs):
+@pytest.mark.parametrize("jobs", [-1, 1025, -(10**12)])
+def test_run_cases_rejects_jobs_outside_the_cli_bound(grid, jobs, cli):
+    message = f"jobs must be 0 (one per core) or 1 to 1024 (got {jobs})"
     with pytest.raises(ValueError) as e:
         grid.run_cases([0], jobs=jobs)
     assert type(e.value) is ValueError
-    assert str(e.value) == f"jobs must be >= 0 and <= 65535 (got {jobs})"
-    with pytest.raises(ValueError, match=r"^jobs must be >= 0 and <= 65535 "):
+    assert str(e.value) == message
+    with pytest.raises(ValueError, match=r"^jobs must be 0 \(one per core\) or 1 to 1024 "):
+        amfc.sweep(grid, jobs=jobs)
+    # The command line's message, word for word.
+    result = cli.run("sweep", str(GRID), "--jobs", str(jobs))
+    assert result.returncode == 2 and result.stderr == f"error: {message}\n", result.stderr
+
+
+@pytest.mark.parametrize("jobs", ["2", 2.0, True, None])
+def test_jobs_must_be_an_int(grid, jobs):
+    with pytest.raises(TypeError, match=r"^jobs must be an int \(got "):
         amfc.sweep(grid, jobs=jobs)
 
 
-def test_run_cases_takes_ints_and_numpy_ints_as_jobs(grid):
-    # (65535 is accepted too, but would start as many threads.)
-    for jobs in (0, 1, np.int64(2)):
+def test_run_cases_takes_ints_and_numpy_ints_as_jobs(grid, cli):
+    for jobs in (0, 1, np.int64(2), 1024):
         assert grid.run_cases([0], jobs=jobs)["case"].tolist() == [0, 0]
+    # 0 is one per core on the command line too.
+    result = cli.run("sweep", str(GRID), "--jobs", "0")
+    assert result.returncode == 0, result.stderr
     assert grid.run_cases([0])["case"].tolist() == [0, 0]
     with pytest.raises(TypeError):
         grid.run_cases([0], jobs=1.5)

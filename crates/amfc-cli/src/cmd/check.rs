@@ -14,11 +14,15 @@ pub struct CheckArgs {
     /// Override a scenario key, e.g. `--set plant.mass_kg=60` (repeatable; validated like the file).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+    /// Remove a key from the scenario, so that it takes its default or another can take its
+    /// place, e.g. `--unset amfc.q22` (repeatable; applied before every --set).
+    #[arg(long = "unset", value_name = "KEY")]
+    pub unsets: Vec<String>,
 }
 
 /// Runs `amfc check`.
 pub fn check(args: &CheckArgs, out: &mut dyn Write) -> Result<(), Failure> {
-    let loaded = load(&args.scenario, &args.sets)?;
+    let loaded = load(&args.scenario, &args.sets, &args.unsets)?;
     let s = &loaded.scenario;
     writeln!(out, "ok: {} ({})", s.name(), controller_list(s)).map_err(Failure::stdout)
 }

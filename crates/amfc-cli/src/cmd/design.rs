@@ -15,6 +15,10 @@ pub struct DesignArgs {
     /// Override a scenario key, e.g. `--set amfc.q22=1.3` (repeatable; validated like the file).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+    /// Remove a key from the scenario, so that it takes its default or another can take its
+    /// place, e.g. `--unset amfc.q22` (repeatable; applied before every --set).
+    #[arg(long = "unset", value_name = "KEY")]
+    pub unsets: Vec<String>,
     /// Print the report as JSON (every number, matrices as nested arrays).
     #[arg(long)]
     pub json: bool,
@@ -22,7 +26,7 @@ pub struct DesignArgs {
 
 /// Runs `amfc design`.
 pub fn design(args: &DesignArgs, out: &mut dyn Write) -> Result<(), Failure> {
-    let loaded = load(&args.scenario, &args.sets)?;
+    let loaded = load(&args.scenario, &args.sets, &args.unsets)?;
     let s = &loaded.scenario;
     let d = s.design().map_err(|e| Failure::core(&loaded.origin, &e))?;
     let text = if args.json {

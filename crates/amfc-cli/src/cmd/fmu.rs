@@ -70,11 +70,15 @@ pub struct FmuArgs {
     /// file); the FMU's parameters start from the values so set.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+    /// Remove a key from the scenario, so that it takes its default or another can take its
+    /// place, e.g. `--unset amfc.q22` (repeatable; applied before every --set).
+    #[arg(long = "unset", value_name = "KEY")]
+    pub unsets: Vec<String>,
 }
 
 /// Runs `amfc fmu`.
 pub fn fmu(args: &FmuArgs, out: &mut dyn Write) -> Result<(), Failure> {
-    let loaded = load(&args.scenario, &args.sets)?;
+    let loaded = load(&args.scenario, &args.sets, &args.unsets)?;
     let part = match args.part {
         PartArg::Loop => Part::Loop,
         PartArg::Plant => Part::Plant,

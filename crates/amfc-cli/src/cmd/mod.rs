@@ -14,7 +14,7 @@ pub mod tune;
 use std::io::{self, Write};
 use std::path::Path;
 
-use amfc_core::scenario::{describe_error, ControllerKind, Override, Scenario};
+use amfc_core::scenario::{describe_error, ControllerKind, Edit, Override, Scenario};
 use anyhow::anyhow;
 
 /// Why a command failed, which decides the exit code (the exit codes `amfc --help` lists).
@@ -87,21 +87,31 @@ pub struct Loaded {
     pub origin: String,
 }
 
-/// Reads the scenario at `path`, applies the `--set` assignments in order, and validates it. The
-/// scenario's name defaults to the file's stem.
-pub fn load(path: &Path, sets: &[String]) -> Result<Loaded, Failure> {
+/// The `--unset` keys and `--set` assignments as core edits (removals apply first).
+pub fn edits(sets: &[String], unsets: &[String]) -> Result<Vec<Edit>, Failure> {
+    let unsets = unsets
+        .iter()
+        .map(|k| Edit::unset(k).map_err(|e| Failure::Input(anyhow!("--unset: {e}"))));
+    let sets = sets.iter().map(|s| {
+        Override::parse(s)
+            .map(Edit::Set)
+            .map_err(|e| Failure::Input(anyhow!("--set: {e}")))
+    });
+    unsets.chain(sets).collect()
+}
+
+/// Reads the scenario at `path`, removes the `--unset` keys, applies the `--set` assignments in
+/// order, and validates it. The scenario's name defaults to the file's stem.
+pub fn load(path: &Path, sets: &[String], unsets: &[String]) -> Result<Loaded, Failure> {
     let origin = path.display().to_string();
     let text =
         amfc_core::files::read_text(path, "scenario").map_err(|e| Failure::core(&origin, &e))?;
-    let overrides = sets
-        .iter()
-        .map(|s| Override::parse(s).map_err(|e| Failure::Input(anyhow!("--set: {e}"))))
-        .collect::<Result<Vec<_>, _>>()?;
+    let edits = edits(sets, unsets)?;
     let stem = path
         .file_stem()
         .map_or_else(|| "scenario".into(), |s| s.to_string_lossy());
     let scenario =
-        Scenario::parse(&text, &stem, &overrides).map_err(|e| Failure::core(&origin, &e))?;
+        Scenario::parse_edited(&text, &stem, &edits).map_err(|e| Failure::core(&origin, &e))?;
     Ok(Loaded { scenario, origin })
 }
 
@@ -112,6 +122,7 @@ pub fn load(path: &Path, sets: &[String]) -> Result<Loaded, Failure> {
 pub fn warn_design(
     loaded: &Loaded,
     sets: &[String],
+    unsets: &[String],
     kinds: &[ControllerKind],
     quiet: bool,
     err: &mut dyn Write,
@@ -127,10 +138,14 @@ pub fn warn_design(
         .design()
         .map_err(|e| Failure::core(&loaded.origin, &e))?;
     if let (Some(summary), false) = (design.warning_summary(), quiet) {
-        let sets: String = sets.iter().map(|s| format!(" --set {s}")).collect();
+        let edits: String = unsets
+            .iter()
+            .map(|k| format!(" --unset {k}"))
+            .chain(sets.iter().map(|s| format!(" --set {s}")))
+            .collect();
         writeln!(
             err,
-            "warning: {}: AMFC design: {summary}; details: amfc design {}{sets}",
+            "warning: {}: AMFC design: {summary}; details: amfc design {}{edits}",
             loaded.origin, loaded.origin
         )
         .ok();

@@ -100,6 +100,10 @@ pub struct RealtimeArgs {
     /// Override a scenario key, e.g. `--set plant.mass_kg=60` (repeatable; validated like the file).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+    /// Remove a key from the scenario, so that it takes its default or another can take its
+    /// place, e.g. `--unset amfc.q22` (repeatable; applied before every --set).
+    #[arg(long = "unset", value_name = "KEY")]
+    pub unsets: Vec<String>,
     /// The bound on the output files' estimated size.
     #[command(flatten)]
     pub budget: MaxOutputArg,
@@ -135,7 +139,7 @@ pub fn realtime(
     // Before any temporary file exists, so Ctrl-C always finds the handler that removes them.
     let interrupted = interrupt::flag();
     let duration_s = check_duration(args.duration_s)?;
-    let loaded = load(&args.scenario, &args.sets)?;
+    let loaded = load(&args.scenario, &args.sets, &args.unsets)?;
     let s = &loaded.scenario;
     let origin = &loaded.origin;
     let kind = args.controller.kind();
@@ -177,7 +181,7 @@ period to run",
         .controller(kind)
         .map_err(|e| Failure::core(origin, &e))?
         .ok_or_else(|| Failure::Input(anyhow!("{kind} has no discrete controller")))?;
-    warn_design(&loaded, &args.sets, &[kind], args.quiet, err)?;
+    warn_design(&loaded, &args.sets, &args.unsets, &[kind], args.quiet, err)?;
 
     let dir = match &args.out_dir {
         Some(d) => Some(OutDir::prepare(d).map_err(Failure::Input)?),

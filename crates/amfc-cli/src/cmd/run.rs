@@ -53,6 +53,10 @@ pub struct RunArgs {
     /// Override a scenario key, e.g. `--set plant.mass_kg=60` (repeatable; validated like the file).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+    /// Remove a key from the scenario, so that it takes its default or another can take its
+    /// place, e.g. `--unset amfc.q22` (repeatable; applied before every --set).
+    #[arg(long = "unset", value_name = "KEY")]
+    pub unsets: Vec<String>,
     /// Write output files into this directory (created if needed).
     #[arg(long, value_name = "DIR")]
     pub out_dir: Option<PathBuf>,
@@ -116,7 +120,7 @@ pub(crate) struct Written {
 pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), Failure> {
     // Before any temporary file exists, so Ctrl-C always finds the handler that removes them.
     let interrupted = interrupt::flag();
-    let loaded = load(&args.scenario, &args.sets)?;
+    let loaded = load(&args.scenario, &args.sets, &args.unsets)?;
     let s = &loaded.scenario;
     let outputs = Outputs::from_args(args);
     let dir = match &args.out_dir {
@@ -130,7 +134,14 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(
             .check_run_files(path, args.budget.max_output_bytes)
             .map_err(Failure::Input)?;
     }
-    warn_design(&loaded, &args.sets, s.controllers(), args.quiet, err)?;
+    warn_design(
+        &loaded,
+        &args.sets,
+        &args.unsets,
+        s.controllers(),
+        args.quiet,
+        err,
+    )?;
 
     let mut mcap = match (&dir, outputs.mcap) {
         (Some(d), true) => {

@@ -25,13 +25,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use amfc_core::metrics::Metrics;
-use amfc_core::scenario::{describe_error, ControllerKind, Override};
-use amfc_core::sweep::{finished_cases, read_base, Case, Cell, Marginal, Row, Sweep};
+use amfc_core::scenario::{describe_error, ControllerKind};
+use amfc_core::sweep::{check_jobs, finished_cases, read_base, Case, Cell, Marginal, Row, Sweep};
 use anyhow::{anyhow, Context};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
 use serde::Serialize;
 
-use super::{interrupt, Failure};
+use super::{edits, interrupt, Failure};
 use crate::write::budget::{Estimate, MaxOutputArg, SWEEP_HINT};
 use crate::write::{persist_all, OutDir, Staged};
 use amfc_plot::heatmap;
@@ -50,9 +50,13 @@ pub struct SweepArgs {
     /// Override a key of the base scenario, e.g. `--set load.exponent=1.5` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// Worker threads [default: one per core].
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=1024))]
-    pub jobs: Option<u16>,
+    /// Remove a key from the scenario, so that it takes its default or another can take its
+    /// place, e.g. `--unset amfc.q22` (repeatable; applied before every --set).
+    #[arg(long = "unset", value_name = "KEY")]
+    pub unsets: Vec<String>,
+    /// Worker threads: 1 to 1024, or 0 for one per core [default: 0].
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub jobs: Option<i64>,
     /// Write the CSV to this file instead of stdout (its directory is created if needed).
     #[arg(long, value_name = "FILE.csv")]
     pub out: Option<PathBuf>,
@@ -84,18 +88,14 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
     // Set by the first Ctrl-C; the core's runner then starts no new case.
     let cancel = interrupt::flag();
     let origin = args.sweep.display().to_string();
-    let overrides = args
-        .sets
-        .iter()
-        .map(|s| Override::parse(s).map_err(|e| Failure::Input(anyhow!("--set: {e}"))))
-        .collect::<Result<Vec<_>, _>>()?;
+    let edits = edits(&args.sets, &args.unsets)?;
     let text = amfc_core::files::read_text(&args.sweep, "sweep file")
         .map_err(|e| Failure::Input(anyhow!(describe_error(&origin, &e))))?;
     let dir = match args.sweep.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    let sweep = Sweep::parse(&text, |base| read_base(&dir, base), &overrides)
+    let sweep = Sweep::parse_edited(&text, |base| read_base(&dir, base), &edits)
         .map_err(|e| Failure::Input(anyhow!(describe_error(&origin, &e))))?;
     let plot = match &args.plot {
         None => None,
@@ -124,10 +124,10 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
         plot.as_ref().zip(plot_target.as_ref()),
         args.budget.max_output_bytes,
     )?;
-    let jobs = args.jobs.map_or_else(
-        || std::thread::available_parallelism().map_or(1, |n| n.get()),
-        usize::from,
-    );
+    let jobs = match check_jobs(args.jobs.unwrap_or(0)).map_err(|e| Failure::Input(e.into()))? {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        n => n,
+    };
 
     let cases = sweep.cases();
     let started = Instant::now();

@@ -43,6 +43,10 @@ pub struct TuneArgs {
     /// Override a scenario key, e.g. `--set load.coefficient=0` (repeatable; validated like the file).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+    /// Remove a key from the scenario, so that it takes its default or another can take its
+    /// place, e.g. `--unset amfc.q22` (repeatable; applied before every --set).
+    #[arg(long = "unset", value_name = "KEY")]
+    pub unsets: Vec<String>,
     /// The search.
     #[arg(long, value_enum, default_value = "rosenbrock")]
     pub method: Method,
@@ -99,7 +103,7 @@ fn settings(bounds: &[String]) -> Result<TuneSettings, Failure> {
 
 /// Runs `amfc tune`.
 pub fn tune(args: &TuneArgs, out: &mut impl Write) -> Result<(), Failure> {
-    let loaded = load(&args.scenario, &args.sets)?;
+    let loaded = load(&args.scenario, &args.sets, &args.unsets)?;
     let s = &loaded.scenario;
     let settings = settings(&args.bounds)?;
     let t = match args.method {

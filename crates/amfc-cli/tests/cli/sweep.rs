@@ -189,6 +189,52 @@ fn the_same_bytes_whatever_the_number_of_jobs() {
     let (_tmp2, other) = sweep_dir(&DETERMINISM.replace("seed = 42", "seed = 43"));
     let o = run(&["sweep", arg(&other), "--jobs", "2"]);
     assert!(o.stdout != one.stdout);
+    // 0 is one per core, as in Python; beyond 1024 or negative is bad input.
+    let all = run(&["sweep", arg(&sweep), "--jobs", "0"]);
+    assert!(all.code == 0 && all.stdout == one.stdout, "{}", all.stderr);
+    for bad in ["-1", "1025"] {
+        let out = run(&["sweep", arg(&sweep), "--jobs", bad]);
+        assert_eq!(out.code, 2);
+        assert_eq!(
+            out.stderr,
+            format!("error: jobs must be 0 (one per core) or 1 to 1024 (got {bad})\n")
+        );
+    }
+}
+
+#[test]
+fn an_override_of_a_swept_key_is_refused_and_unset_works_on_the_base() {
+    let sweep = "scenarios/sweep_load_theta.toml";
+    let out = run(&["sweep", sweep, "--set", "load.coefficient=1"]);
+    assert_eq!(out.code, 2, "{}", out.stderr);
+    assert_eq!(
+        out.stderr,
+        "error: scenarios/sweep_load_theta.toml: override load.coefficient: the sweep varies load.coefficient, which every case sets; an override of it would be ignored (remove the override, or the key from the sweep)\n"
+    );
+    let unset = run(&["sweep", sweep, "--unset", "amfc"]);
+    assert_eq!(unset.code, 2);
+    assert!(
+        unset
+            .stderr
+            .contains("override amfc: the sweep varies amfc.theta"),
+        "{}",
+        unset.stderr
+    );
+    // Q for P in the base, by --unset and --set.
+    let p = "amfc.p=[[1.84935, 0.00500541], [0.00500541, 2.4e-5]]";
+    let swapped = run(&[
+        "sweep",
+        sweep,
+        "--set",
+        "simulation.duration_s=0.01",
+        "--unset",
+        "amfc.q11",
+        "--unset",
+        "amfc.q22",
+        "--set",
+        p,
+    ]);
+    assert_eq!(swapped.code, 0, "{}", swapped.stderr);
 }
 
 #[test]
@@ -663,8 +709,8 @@ fn help_names_every_option() {
         "amfc.theta",
     ]);
     assert_eq!(o.code, 2, "--x needs --plot");
-    let o = run(&["sweep", "scenarios/sweep_load_theta.toml", "--jobs", "0"]);
-    assert_eq!(o.code, 2, "--jobs 0");
+    let o = run(&["sweep", "scenarios/sweep_load_theta.toml", "--jobs", "1025"]);
+    assert_eq!(o.code, 2, "--jobs 1025");
 }
 
 #[test]

@@ -30,6 +30,7 @@ __all__ = [
     "Sweep",
     "SweepInterrupted",
     "__version__",
+    "_check_jobs",
     "design",
     "linearize",
     "lyap",
@@ -38,7 +39,7 @@ __all__ = [
 __version__: str
 
 _FloatArray = npt.NDArray[np.float64]
-_OverrideValue = Union[bool, int, float, str, List[Any], Tuple[Any, ...], Dict[str, Any]]
+_OverrideValue = Union[None, bool, int, float, str, List[Any], Tuple[Any, ...], Dict[str, Any], np.generic, npt.NDArray[Any]]
 
 class ScenarioError(ValueError):
     """A scenario, an override or an argument is invalid; the message is the command line's."""
@@ -203,3 +204,4 @@ def simulate(scenario: Scenario, controller: _ControllerArg = None) -> Run: ...
 def design(scenario: Scenario) -> Dict[str, Any]: ...
 def linearize(scenario: Scenario, velocity_m_per_s: float) -> Dict[str, Any]: ...
 def lyap(A: npt.ArrayLike, Q: npt.ArrayLike) -> _FloatArray: ...
+def _check_jobs(jobs: int) -> int: ...

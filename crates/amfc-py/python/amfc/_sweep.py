@@ -5,17 +5,13 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
-from amfc._amfc import Sweep, SweepInterrupted
+from amfc._amfc import Sweep, SweepInterrupted, _check_jobs
 
 __all__ = ["sweep"]
 
 # With a Dask client, the cases are cut into this many chunks per worker thread: enough to keep
 # every thread busy when cases take unequal times, few enough that each task runs for a while.
 CHUNKS_PER_THREAD = 4
-
-# The most threads `jobs` may ask for, as for the command line's `--jobs` (a u16).
-MAX_JOBS = 65535
-
 
 def _run_chunk(sw: Sweep, indices: Sequence[int], jobs: int) -> Dict[str, np.ndarray]:
     """Runs some cases of a sweep (on a Dask worker: `sw` arrives pickled as its texts)."""
@@ -66,7 +62,7 @@ def sweep(
     sweep_or_path : Sweep, str or os.PathLike
         A :class:`Sweep`, or the path of a sweep file (read with :meth:`Sweep.from_toml`).
     jobs : int, default 0
-        Threads per run: 0 for one per core. With ``client``, the threads each Dask task uses,
+        Threads per run: 1 to 1024, or 0 for one per core (as ``amfc sweep --jobs``). With ``client``, the threads each Dask task uses,
         0 meaning 1 (the workers' threads are the parallelism).
     client : dask.distributed.Client, optional
         Runs the cases on the client's cluster: cut into about 4 chunks per worker thread, each
@@ -85,9 +81,10 @@ def sweep(
     ScenarioError
         When the sweep file or its base scenario is invalid.
     TypeError
-        For overrides with a built :class:`Sweep`, or an override value of no scenario type.
+        For overrides with a built :class:`Sweep`, an override value of no scenario type, or a
+        ``jobs`` that is not an int (``"2"``, ``2.0`` and ``True`` are refused).
     ValueError
-        When ``jobs`` is negative or more than 65535 (the command line's ``--jobs`` bound).
+        When ``jobs`` is negative or more than 1024 (the command line's ``--jobs`` bound).
     SweepInterrupted
         On Ctrl-C (local runs): no new case starts and the running ones finish; the exception
         (a KeyboardInterrupt, so ``except KeyboardInterrupt`` still stops a script) carries the
@@ -120,9 +117,7 @@ def sweep(
         sw = sweep_or_path
     else:
         sw = Sweep.from_toml(sweep_or_path, overrides=dict(overrides) if overrides else None)
-    jobs = int(jobs)
-    if not 0 <= jobs <= MAX_JOBS:
-        raise ValueError(f"jobs must be >= 0 and <= {MAX_JOBS} (got {jobs})")
+    jobs = _check_jobs(jobs)
     names = sw.columns
     if client is None:
         try:
