@@ -76,7 +76,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => cmd::run::run(&args, &mut out, &mut err),
         Command::Design(args) => cmd::design::design(&args, &mut out),
-        Command::Check(args) => cmd::check::check(&args, &mut out),
+        Command::Check(args) => cmd::check::check(&args, &mut out, &mut err),
         Command::Tune(args) => cmd::tune::tune(&args, &mut out),
         Command::Reproduce(args) => cmd::reproduce::reproduce(&args, &mut out, &mut err),
         Command::Sweep(args) => cmd::sweep::sweep(&args, &mut out, &mut err),

@@ -18,6 +18,17 @@ pub enum Error {
         /// The value that was given.
         value: f64,
     },
+    /// A key's value makes something impossible (an AMFC design, a positive definite Q); the
+    /// message says what and why, naming the other values involved.
+    #[error("{field} = {} {message}", Num(*.value))]
+    Culprit {
+        /// Dotted path of the value to blame, as in a scenario file (`plant.bulk_modulus_pa`).
+        field: String,
+        /// Its value.
+        value: f64,
+        /// What it makes impossible, and how (follows `field = value`).
+        message: String,
+    },
     /// Two values that must agree do not (e.g. duration / dt is not a whole number).
     #[error("{field}: {message}")]
     Inconsistent {
@@ -62,10 +73,7 @@ pub enum Error {
         pivot: f64,
     },
     /// No steady state of the plant gives the requested velocity within its limits.
-    #[error(
-        "operating point v* = {} m/s is unreachable: it needs i* = {} mA (limit {} mA) and P_l* = {} Pa (supply {} Pa)",
-        Num(*.velocity_m_per_s), Num(*.current_ma), Num(*.current_limit_ma), Num(*.pressure_pa), Num(*.supply_pressure_pa)
-    )]
+    #[error("{}", unreachable_message(*.velocity_m_per_s, *.current_ma, *.current_limit_ma, *.pressure_pa, *.supply_pressure_pa, *.max_velocity_m_per_s))]
     UnreachableOperatingPoint {
         /// The requested velocity (m/s).
         velocity_m_per_s: f64,
@@ -77,6 +85,9 @@ pub enum Error {
         pressure_pa: f64,
         /// The supply pressure (Pa).
         supply_pressure_pa: f64,
+        /// The largest steady speed the supply can drive with the current at its limit against
+        /// the load (m/s), [`crate::linearize::max_steady_velocity_m_per_s`].
+        max_velocity_m_per_s: f64,
     },
     /// The simulated state became NaN or infinite.
     #[error("simulation state became non-finite at t = {} s ({what}); try a smaller simulation.dt_s", Num(*.t_s))]
@@ -177,6 +188,40 @@ impl From<amfc_control::ParamError> for Error {
     fn from(e: amfc_control::ParamError) -> Self {
         Error::out_of_range(e.field, e.bound, e.value)
     }
+}
+
+/// The message of [`Error::UnreachableOperatingPoint`]: what the velocity would need, and the
+/// largest steady velocity the supply can drive.
+fn unreachable_message(
+    v: f64,
+    current_ma: f64,
+    current_limit_ma: f64,
+    pressure_pa: f64,
+    supply_pressure_pa: f64,
+    max_velocity_m_per_s: f64,
+) -> String {
+    let g5 = |x: f64| crate::format::significant(x, 5, -4..6);
+    let need = if current_ma.is_nan() {
+        format!(
+            "it needs a load pressure P_l* = {} Pa, beyond the supply",
+            g5(pressure_pa)
+        )
+    } else {
+        format!(
+            "it needs i* = {} mA (at P_l* = {} Pa), beyond the current limit",
+            g5(current_ma),
+            g5(pressure_pa)
+        )
+    };
+    format!(
+        "operating point v* = {} m/s is unreachable: {need}; the largest steady speed the supply \
+         (plant.supply_pressure_pa = {} Pa) can drive against the load with the current at \
+         plant.current_limit_ma = {} mA is {} m/s",
+        Num(v),
+        Num(supply_pressure_pa),
+        Num(current_limit_ma),
+        g5(max_velocity_m_per_s)
+    )
 }
 
 fn location(line: Option<usize>, column: Option<usize>) -> String {

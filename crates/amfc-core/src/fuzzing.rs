@@ -33,6 +33,7 @@ pub fn check_scenario_bytes(data: &[u8]) {
         }
         Ok(s) => {
             let _ = s.to_toml();
+            let _ = s.warnings();
             let _ = s.design().map(|d| d.warnings());
             for &kind in s.controllers() {
                 if let Err(e) = s.simulate(kind, &mut NoObserver) {

@@ -19,6 +19,7 @@
 //! | module | what |
 //! |---|---|
 //! | [`plant`] | the [`plant::Plant`] seam; the servo: ServoParams, LoadLaw, the nonlinear right-hand side (eqns 1-4, 45); the valve's spool dynamics |
+//! | [`plausibility`] | typical plant ranges and a scenario's plausibility warnings |
 //! | [`sensor`] | the sampled loop's sensors: delay, noise, quantisation, a differentiated acceleration |
 //! | [`linearize`] | operating point, K_q, K_c, K_e, D, w_p, z_p, A_p, B_p (eqns 5-7) |
 //! | [`model`] | the reference model (eqn 12): matrices for the design, dynamics from amfc-control |
@@ -56,6 +57,7 @@ pub mod model;
 pub mod observe;
 pub mod optimize;
 pub mod plant;
+pub mod plausibility;
 pub mod reference;
 pub mod rk4;
 pub mod scenario;

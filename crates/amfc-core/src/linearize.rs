@@ -72,6 +72,7 @@ pub fn operating_point(servo: &Servo, v_m_per_s: f64) -> Result<OperatingPoint> 
         current_limit_ma: p.current_limit_ma,
         pressure_pa: p_l,
         supply_pressure_pa: p.supply_pressure_pa,
+        max_velocity_m_per_s: max_steady_velocity_m_per_s(servo),
     };
     if p_l.abs() >= p.supply_pressure_pa || drop <= 0.0 {
         return Err(unreachable(f64::NAN));
@@ -85,6 +86,59 @@ pub fn operating_point(servo: &Servo, v_m_per_s: f64) -> Result<OperatingPoint> 
         p_l_pa: p_l,
         current_ma: i,
     })
+}
+
+/// The largest steady speed the servo can hold (m/s, the same in both directions): the v > 0
+/// whose steady state under the load's mean coefficient C0 needs the whole current limit,
+///
+/// ```text
+/// K_i i_max sqrt(Ps - P_l*) = A v + C_t P_l*,   P_l* = (B v + C0 v^n) / A      (eqns 1-3 at rest)
+/// ```
+///
+/// found by bisection (the flow the valve can pass falls with v, the flow v needs rises). With
+/// no load, damping or leakage it is the free piston speed K_i i_max sqrt(Ps) / A, which bounds
+/// it in every case. A command beyond it cannot be followed in steady state.
+///
+/// ```
+/// # use amfc_core::linearize::{max_steady_velocity_m_per_s, operating_point};
+/// # use amfc_core::plant::{LoadLaw, Servo, ServoParams};
+/// let servo = Servo::new(ServoParams::paper(), LoadLaw::quadratic(4.9e6)).unwrap();
+/// let v_max = max_steady_velocity_m_per_s(&servo);
+/// assert!((v_max - 0.030753).abs() < 1e-6);
+/// assert!(operating_point(&servo, 0.999 * v_max).is_ok());
+/// assert!(operating_point(&servo, 1.001 * v_max).is_err());
+/// ```
+pub fn max_steady_velocity_m_per_s(servo: &Servo) -> f64 {
+    let p = &servo.params;
+    // The flow the valve passes at the current limit minus the flow v needs: falls with v.
+    let excess = |v: f64| {
+        let f_l = servo
+            .load
+            .force_with_coefficient_n(servo.load.coefficient, v);
+        let p_l = (p.viscous_damping_n_s_per_m * v + f_l) / p.piston_area_m2;
+        let drop = p.supply_pressure_pa - p_l;
+        if drop > 0.0 {
+            p.flow_gain * p.current_limit_ma * drop.sqrt()
+                - (p.piston_area_m2 * v + p.leakage_m5_per_n_s * p_l)
+        } else {
+            -1.0
+        }
+    };
+    let free = p.flow_gain * p.current_limit_ma * p.supply_pressure_pa.sqrt() / p.piston_area_m2;
+    let (mut lo, mut hi) = (0.0, if free.is_finite() { free } else { f64::MAX });
+    // Halving from f64::MAX down to a relative 1e-12 takes at most about 2100 steps.
+    for _ in 0..2200 {
+        if hi - lo <= 1e-12 * hi {
+            break;
+        }
+        let mid = lo + 0.5 * (hi - lo);
+        if excess(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
 }
 
 /// Linearises the plant at the steady state of velocity `v_m_per_s` (eqns 5-7).
@@ -255,6 +309,67 @@ mod tests {
             Error::UnreachableOperatingPoint { current_ma, .. } => assert!(current_ma > 15.0),
             other => panic!("unexpected {other}"),
         }
+    }
+
+    #[test]
+    fn the_largest_steady_velocity_is_the_edge_of_the_reachable_points() {
+        // With no load, damping or leakage it is the free piston speed K_i i_max sqrt(Ps) / A.
+        let params = ServoParams {
+            viscous_damping_n_s_per_m: 0.0,
+            leakage_m5_per_n_s: 0.0,
+            ..ServoParams::paper()
+        };
+        let bare = Servo::new(params, LoadLaw::quadratic(0.0)).unwrap();
+        let free = 1.62e-9 * 15.0 * 6.86e6f64.sqrt() / 1.52e-3;
+        assert_relative_eq!(
+            max_steady_velocity_m_per_s(&bare),
+            free,
+            max_relative = 1e-10
+        );
+        assert_relative_eq!(free, 0.041872, max_relative = 1e-4);
+        // Under a load, the current at the limit holds exactly that speed, in both directions.
+        for c in [0.0, 4.9e6, 9.8e6] {
+            let s = servo(c);
+            let v = max_steady_velocity_m_per_s(&s);
+            assert!(v > 0.0 && v <= free, "{v}");
+            let i = operating_point(&s, 0.999_999 * v).unwrap().current_ma;
+            assert_relative_eq!(i, 15.0, max_relative = 1e-5);
+            assert!(operating_point(&s, -0.999_999 * v).is_ok());
+            assert!(operating_point(&s, 1.000_001 * v).is_err());
+        }
+        // Extreme values give a finite bound, never NaN.
+        let huge = ServoParams {
+            flow_gain: 1e300,
+            supply_pressure_pa: 1e300,
+            ..ServoParams::paper()
+        };
+        let v = max_steady_velocity_m_per_s(&Servo::new(huge, LoadLaw::quadratic(0.0)).unwrap());
+        assert!(v.is_finite() && v > 0.0, "{v}");
+    }
+
+    #[test]
+    fn an_unreachable_point_gives_the_largest_steady_velocity() {
+        // amfc.linearize(s, 1e3): far beyond what the supply can hold against the load.
+        let msg = linearize(&servo(4.9e6), 1e3).unwrap_err().to_string();
+        assert_eq!(
+            msg,
+            "operating point v* = 1000 m/s is unreachable: it needs a load pressure P_l* = 3.2237e15 Pa, \
+             beyond the supply; the largest steady speed \
+             the supply (plant.supply_pressure_pa = 6860000 Pa) can drive against the load with the current \
+             at plant.current_limit_ma = 15 mA is 0.030753 m/s"
+        );
+        assert!(!msg.contains("NaN"), "{msg}");
+        // Beyond the current limit, with no load: the bound is near the free speed.
+        let msg = operating_point(&servo(0.0), 0.05).unwrap_err().to_string();
+        assert!(
+            msg.starts_with("operating point v* = 0.05 m/s is unreachable: it needs i* = "),
+            "{msg}"
+        );
+        assert!(msg.contains("beyond the current limit"), "{msg}");
+        assert_eq!(
+            msg,
+            "operating point v* = 0.05 m/s is unreachable: it needs i* = 17.916 mA (at P_l* = 2901.3 Pa), beyond the current limit; the largest steady speed the supply (plant.supply_pressure_pa = 6860000 Pa) can drive against the load with the current at plant.current_limit_ma = 15 mA is 0.041864 m/s"
+        );
     }
 
     #[test]

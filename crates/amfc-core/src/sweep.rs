@@ -250,17 +250,7 @@ impl Sweep {
         read_base: impl FnOnce(&str) -> Result<(String, String)>,
         edits: &[Edit],
     ) -> Result<Self> {
-        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-            let (line, column) = e
-                .span()
-                .map(|s| crate::scenario::line_column(text, s.start))
-                .map_or((None, None), |(l, c)| (Some(l), Some(c)));
-            Error::Parse {
-                line,
-                column,
-                message: e.message().trim().to_string(),
-            }
-        })?;
+        let table = crate::scenario::parse_table(text)?;
         let file: SweepFile =
             serde_path_to_error::deserialize(Value::Table(table)).map_err(|e| {
                 let path = e.path().to_string();

@@ -396,7 +396,7 @@ mod tests {
     #[test]
     fn resources_round_trip_and_parts_are_checked() {
         let export = Export::new(
-            fig4a(&["name=\"my servo-2\""]),
+            fig4a(&["name=\"my.servo-2\""]),
             Part::Controller,
             Some(ControllerKind::Hgmfc),
         )
@@ -454,7 +454,8 @@ mod tests {
         .unwrap_err();
         assert!(matches!(err, Error::Core(_)), "{err}");
         assert!(
-            err.to_string().starts_with("amfc.z2_max must be >= Z2min"),
+            err.to_string()
+                .starts_with("amfc.z2_max = 0.001 must be >= Z2min"),
             "{err}"
         );
     }

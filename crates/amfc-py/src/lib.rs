@@ -17,6 +17,7 @@
 //! | `amfc.ScenarioError`, `amfc.SimulationError` | [`CoreError`], the one mapping of [`amfc_core::Error`] |
 //! | `amfc.DesignWarning` | [`DesignWarning`], each of [`amfc_core::design::AmfcDesign::warnings`] |
 //! | `amfc.SweepInterrupted` | [`SweepInterrupted`], Ctrl-C during a sweep, with the rows that finished |
+//! | `amfc.ScenarioWarning` | [`ScenarioWarning`], each of [`amfc_core::scenario::Scenario::warnings`] |
 //!
 //! The crate is built without pyo3's `extension-module` feature: maturin (>= 1.9.4) tells pyo3 not
 //! to link libpython when it builds the wheel, and `cargo test` links it to run the unit tests.
@@ -77,6 +78,34 @@ pyo3::create_exception!(
      ``scenarios/fig4a.toml: AMFC design: Qtilde is not positive definite at Z2 = 0.006953 and 5\n\
      (the Lyapunov sufficient condition is not met); details: amfc.design(scenario)[\"warnings\"]``."
 );
+
+pyo3::create_exception!(
+    amfc,
+    ScenarioWarning,
+    PyUserWarning,
+    "A plausibility warning about a valid scenario (a subclass of UserWarning): a value that is\n\
+     probably not what was meant, e.g. a command beyond the largest steady speed the servo can\n\
+     drive, a plant value far outside its typical range, or a frequency beyond a sampling's\n\
+     Nyquist limit. Issued once when a :class:`Scenario` is built (and for a :class:`Sweep`'s\n\
+     base scenario), as ``amfc check`` and ``amfc run`` print ``warning: ...``; the message is\n\
+     theirs, e.g. ``scenarios/fig4a.toml: reference.velocity_m_per_s = 15 is above 0.030753\n\
+     m/s, the largest steady speed the servo can drive: ...``. :attr:`Scenario.warnings` lists\n\
+     them with their key, value and bound."
+);
+
+/// Issues each message as an `amfc.ScenarioWarning` (the CLI prints the same after `warning: `).
+pub(crate) fn warn_scenario(
+    py: Python<'_>,
+    messages: impl IntoIterator<Item = String>,
+) -> PyResult<()> {
+    let category = py.get_type::<ScenarioWarning>();
+    for m in messages {
+        let message =
+            std::ffi::CString::new(m).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        PyErr::warn(py, &category, &message, 1)?;
+    }
+    Ok(())
+}
 
 /// An [`amfc_core::Error`] on its way to Python, with what names it for a user: the scenario's
 /// origin (its path as given, or `<string>`) and the controller whose run it stopped.
@@ -182,6 +211,7 @@ fn _amfc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     interrupted.setattr("finished", 0)?;
     interrupted.setattr("case_count", 0)?;
     m.add("SweepInterrupted", interrupted)?;
+    m.add("ScenarioWarning", py.get_type::<ScenarioWarning>())?;
     m.add_class::<scenario::PyScenario>()?;
     m.add_class::<run::PyRun>()?;
     m.add_class::<sweep::PySweep>()?;
@@ -266,6 +296,10 @@ mod tests {
             let user_warning = py.get_type::<PyUserWarning>();
             assert!(py
                 .get_type::<DesignWarning>()
+                .is_subclass(&user_warning)
+                .unwrap());
+            assert!(py
+                .get_type::<ScenarioWarning>()
                 .is_subclass(&user_warning)
                 .unwrap());
             let runtime_error = py.get_type::<PyRuntimeError>();

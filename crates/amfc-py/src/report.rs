@@ -134,7 +134,9 @@ pub fn lyap<'py>(
 /// Raises
 /// ------
 /// ScenarioError
-///     When the velocity is not finite, or no current within the limit holds it.
+///     When the velocity is not finite, or no current within the limit holds it: beyond the
+///     largest steady speed the supply can drive at the current limit against the load, which
+///     the message gives.
 ///
 /// Examples
 /// --------

@@ -12,7 +12,7 @@ use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
-use crate::{no_panic, IntoPyResult};
+use crate::{no_panic, warn_scenario, IntoPyResult};
 
 /// The origin of a scenario parsed from a string, as it appears in messages.
 pub const STRING_ORIGIN: &str = "<string>";
@@ -85,13 +85,19 @@ impl PyScenario {
     ///     as given, like the command line's (``path:line:column: ...`` for a syntax error,
     ///     ``path: plant.mass_kg must be finite and > 0 (got -1)`` for a bad value).
     ///
+    /// Warns
+    /// -----
+    /// ScenarioWarning
+    ///     Once for each plausibility warning of the scenario (see :attr:`Scenario.warnings`), as
+    ///     ``amfc check`` prints them on stderr.
+    ///
     /// Examples
     /// --------
     /// >>> import amfc
     /// >>> amfc.Scenario.from_toml("scenarios/fig4a.toml").name
     /// 'fig4a'
     #[staticmethod]
-    fn from_toml(path: PathBuf) -> PyResult<Self> {
+    fn from_toml(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
         let origin = path.display().to_string();
         let text = amfc_core::files::read_text(&path, "scenario").py_at(&origin)?;
         let stem = path
@@ -99,7 +105,7 @@ impl PyScenario {
             .and_then(|s| s.to_str())
             .unwrap_or("scenario");
         let inner = no_panic(|| Scenario::parse(&text, stem, &[]).py_at(&origin))?;
-        Ok(PyScenario::new(inner, origin))
+        PyScenario::new(inner, origin).warned(py)
     }
 
     /// Parses and validates a scenario from TOML text.
@@ -118,6 +124,12 @@ impl PyScenario {
     /// ScenarioError
     ///     When the text is not a valid scenario; the message starts with ``<string>``.
     ///
+    /// Warns
+    /// -----
+    /// ScenarioWarning
+    ///     Once for each plausibility warning of the scenario (see :attr:`Scenario.warnings`), as
+    ///     ``amfc check`` prints them on stderr.
+    ///
     /// Examples
     /// --------
     /// >>> import amfc
@@ -125,9 +137,9 @@ impl PyScenario {
     /// >>> amfc.Scenario.from_toml_str(text).name
     /// 'fig4a'
     #[staticmethod]
-    fn from_toml_str(text: &str) -> PyResult<Self> {
+    fn from_toml_str(py: Python<'_>, text: &str) -> PyResult<Self> {
         let inner = no_panic(|| Scenario::from_toml_str(text).py_at(STRING_ORIGIN))?;
-        Ok(PyScenario::new(inner, STRING_ORIGIN))
+        PyScenario::new(inner, STRING_ORIGIN).warned(py)
     }
 
     /// The same scenario with some keys changed, validated again.
@@ -156,6 +168,12 @@ impl PyScenario {
     /// TypeError
     ///     When a value is not one of the types above.
     ///
+    /// Warns
+    /// -----
+    /// ScenarioWarning
+    ///     Once for each plausibility warning of the scenario (see :attr:`Scenario.warnings`), as
+    ///     ``amfc check`` prints them on stderr.
+    ///
     /// Examples
     /// --------
     /// >>> import amfc
@@ -165,10 +183,46 @@ impl PyScenario {
     /// ['amfc']
     /// >>> 'mass_kg = 60.0' in heavy.to_toml()
     /// True
-    fn with_overrides(&self, overrides: &Bound<'_, PyDict>) -> PyResult<Self> {
+    fn with_overrides(&self, py: Python<'_>, overrides: &Bound<'_, PyDict>) -> PyResult<Self> {
         let edits = edits_arg(&self.origin, Some(overrides))?;
         let inner = no_panic(|| self.inner.with_edits(&edits).py_at(&self.origin))?;
-        Ok(PyScenario::new(inner, self.origin.clone()))
+        PyScenario::new(inner, self.origin.clone()).warned(py)
+    }
+
+    /// The scenario's plausibility warnings: values that are valid but probably not what was
+    /// meant (a command beyond the largest steady speed the servo can drive, a plant value far
+    /// outside its typical range, a frequency beyond a sampling's Nyquist limit). Each was
+    /// issued as an :class:`amfc.ScenarioWarning` when the scenario was built.
+    ///
+    /// Returns
+    /// -------
+    /// list of dict
+    ///     One per warning: ``key`` (the dotted key), ``value`` (float), ``bound`` (the bound it
+    ///     is beyond, as text) and ``message`` (the line ``amfc check`` prints).
+    ///
+    /// Examples
+    /// --------
+    /// >>> import amfc, warnings
+    /// >>> s = amfc.Scenario.from_toml("scenarios/fig4a.toml")
+    /// >>> s.warnings
+    /// []
+    /// >>> with warnings.catch_warnings():
+    /// ...     warnings.simplefilter("ignore", amfc.ScenarioWarning)
+    /// ...     fast = s.with_overrides({"reference.velocity_m_per_s": 15.0})
+    /// >>> [(w["key"], w["bound"]) for w in fast.warnings]
+    /// [('reference.velocity_m_per_s', '<= 0.030753 m/s')]
+    #[getter]
+    fn warnings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for w in self.inner.warnings() {
+            let d = PyDict::new(py);
+            d.set_item("key", &w.key)?;
+            d.set_item("value", w.value)?;
+            d.set_item("bound", &w.bound)?;
+            d.set_item("message", &w.message)?;
+            list.append(d)?;
+        }
+        Ok(list)
     }
 
     /// The scenario as TOML text, with its overrides applied.
@@ -227,6 +281,21 @@ impl PyScenario {
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
         let from_str = slf.get_type().getattr("from_toml_str")?;
         Ok((from_str, (slf.get().inner.source_toml(),)))
+    }
+}
+
+impl PyScenario {
+    /// Issues the scenario's plausibility warnings as `amfc.ScenarioWarning`s (with its
+    /// origin, as `amfc check` prints them), and gives it back.
+    fn warned(self, py: Python<'_>) -> PyResult<Self> {
+        let messages = self
+            .inner
+            .warnings()
+            .iter()
+            .map(|w| amfc_core::plausibility::describe_warning(&self.origin, w))
+            .collect::<Vec<_>>();
+        warn_scenario(py, messages)?;
+        Ok(self)
     }
 }
 
@@ -433,7 +502,7 @@ mod tests {
             );
             let d = PyDict::new(py);
             d.set_item("plant.mass_kg", -1).unwrap();
-            let err = s.with_overrides(&d).unwrap_err();
+            let err = s.with_overrides(py, &d).unwrap_err();
             assert!(err.is_instance_of::<ScenarioError>(py));
             assert_eq!(
                 err.value(py).to_string(),
@@ -441,12 +510,12 @@ mod tests {
             );
             let d = PyDict::new(py);
             d.set_item("plant.mass_kg", 60).unwrap();
-            let heavy = s.with_overrides(&d).unwrap();
+            let heavy = s.with_overrides(py, &d).unwrap();
             assert!((heavy.inner.servo().params.mass_kg - 60.0).abs() < 1e-12);
             assert_eq!(heavy.origin, "scenarios/fig4a.toml");
-            let err = PyScenario::from_toml_str("name = ").unwrap_err();
+            let err = PyScenario::from_toml_str(py, "name = ").unwrap_err();
             assert!(err.value(py).to_string().starts_with("<string>:1:"));
-            let err = PyScenario::from_toml(PathBuf::from("no/such.toml")).unwrap_err();
+            let err = PyScenario::from_toml(py, PathBuf::from("no/such.toml")).unwrap_err();
             assert!(err.is_instance_of::<ScenarioError>(py));
             assert!(err
                 .value(py)

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 use std::time::Duration;
 
+use amfc_core::plausibility::describe_base_warning;
 use amfc_core::scenario::{Edit, Value};
 use amfc_core::sweep::{
     check_jobs, finished_cases, read_base, Case, Cell, ColumnKind, Marginal, Row, Sweep,
@@ -21,7 +22,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyList, PyTuple};
 
 use crate::scenario::{edits_arg, py_repr, PyScenario, STRING_ORIGIN};
-use crate::{no_panic, IntoPyResult, SimulationError, SweepInterrupted};
+use crate::{no_panic, warn_scenario, IntoPyResult, SimulationError, SweepInterrupted};
 
 /// What `Sweep.__reduce__` returns: `Sweep._from_texts` and its arguments.
 type Reduced<'py> = (Bound<'py, PyAny>, (String, String, String, String));
@@ -77,6 +78,14 @@ impl PySweep {
         let inner = no_panic(|| {
             Sweep::parse_edited(&text, |base| read_base(dir, base), edits).py_at(&origin)
         })?;
+        // The base scenario's plausibility warnings, once (as `amfc sweep` prints them).
+        let messages = inner
+            .base
+            .warnings()
+            .iter()
+            .map(|w| describe_base_warning(&origin, inner.base.name(), w))
+            .collect::<Vec<_>>();
+        Python::attach(|py| warn_scenario(py, messages))?;
         Ok(PySweep::new(inner, origin, text))
     }
 
@@ -234,6 +243,11 @@ impl PySweep {
     /// ValueError
     ///     When an override int does not fit in 64 bits.
     ///
+    /// Warns
+    /// -----
+    /// ScenarioWarning
+    ///     Once for each plausibility warning of the base scenario, as ``amfc sweep`` prints them.
+    ///
     /// Examples
     /// --------
     /// >>> import amfc
@@ -277,6 +291,11 @@ impl PySweep {
     ///     When the text or its base scenario is invalid; the message starts with ``<string>``.
     /// TypeError, ValueError
     ///     As for :meth:`Sweep.from_toml`'s overrides.
+    ///
+    /// Warns
+    /// -----
+    /// ScenarioWarning
+    ///     Once for each plausibility warning of the base scenario, as ``amfc sweep`` prints them.
     ///
     /// Examples
     /// --------

@@ -160,7 +160,7 @@ def test_design_reports_an_ultimate_bound_when_one_exists(fig4a):
 
 def test_design_errors_name_the_scenario(fig4a):
     no_amfc = fig4a.with_overrides({"controllers": ["pid"], "amfc.z2_max": 0.001})
-    with pytest.raises(amfc.ScenarioError, match=rf"^{FIG4A}: amfc.z2_max must be >= Z2min = "):
+    with pytest.raises(amfc.ScenarioError, match=rf"^{FIG4A}: amfc.z2_max = 0.001 must be >= Z2min = "):
         amfc.design(no_amfc)
 
 
@@ -190,6 +190,18 @@ def test_linearize_errors():
         amfc.linearize(s, velocity_m_per_s=float("nan"))
     with pytest.raises(amfc.ScenarioError, match=r"^operating point v\* = 1 m/s is unreachable"):
         amfc.linearize(s, velocity_m_per_s=1.0)
+    # Beyond what the supply can drive: the message gives the bound, not NaN.
+    with pytest.raises(amfc.ScenarioError) as e:
+        amfc.linearize(s, 1e3)
+    assert str(e.value) == (
+        "operating point v* = 1000 m/s is unreachable: it needs a load pressure P_l* = 3.2237e15 Pa, "
+        "beyond the supply; the largest steady "
+        "speed the supply (plant.supply_pressure_pa = 6860000 Pa) can drive against the load with the "
+        "current at plant.current_limit_ma = 15 mA is 0.030753 m/s"
+    )
+    assert "NaN" not in str(e.value)
+    # Just below the bound the current is at its limit.
+    assert abs(amfc.linearize(s, 0.030752)["operating_point"]["current_ma"] - 15.0) < 1e-3
     with pytest.raises(TypeError):
         amfc.linearize(s)
 

@@ -30,6 +30,14 @@ BAD_SCENARIOS = [
     ("bad_controller.toml", FIG4A_TEXT.replace('"model", "amfc", "pid"', '"model", "lqr"')),
     ("negative_damping.toml", FIG4A_TEXT.replace("damping_ratio = 0.72", "damping_ratio = -0.72")),
     ("not_utf8.toml", None),
+    # Issue 18: messages that name what was written.
+    ("duplicate_key.toml", FIG4A_TEXT.replace("mass_kg = 53.4", "mass_kg = 53.4\nmass_kg = 60")),
+    ("overflow.toml", FIG4A_TEXT.replace("mass_kg = 53.4", "mass_kg = 1e400")),
+    ("p_shape.toml", FIG4A_TEXT.replace("q11 = 274.0\n", "p = [[1, 0, 0], [0, 1]]\n")),
+    ("bulk_typo.toml", FIG4A_TEXT.replace("bulk_modulus_pa = 3.43e8", "bulk_modulus_pa = 343")),
+    ("blank_name.toml", FIG4A_TEXT.replace('name = "fig4a"', 'name = "  "')),
+    ("step_after_end.toml", FIG4A_TEXT.replace("velocity_m_per_s = 0.015", "velocity_m_per_s = 0.015\nstart_s = 10.0")),
+    ("not a name.toml", FIG4A_TEXT.replace('name = "fig4a"\n', "")),
 ]
 
 
@@ -275,6 +283,16 @@ def test_a_missing_file_raises_the_cli_message(cli, tmp_path):
         ("reference.velocity_m_per_s", 0.0, "0.0"),
         ("amfc.z2_max", 0.001, "0.001"),
         ("simulation.record_every", 0, "0"),
+        ("amfc.q22", -1, "-1"),
+        ("plant.bulk_modulus_pa", 343.0, "343"),
+        ("plant.total_volume_m3", 1790.0, "1790"),
+        ("plant.mass_kg", 1e300, "1e300"),
+        ("plant.mass_kg", 1e-300, "1e-300"),
+        ("plant.leakage_m5_per_n_s", 1e10, "1e10"),
+        ("amfc.p", [[1, 0, 0], [0, 1]], "[[1, 0, 0], [0, 1]]"),
+        ("name", "  ", '"  "'),
+        ("name", "a" * 300, '"' + "a" * 300 + '"'),
+        ("reference.start_s", 10.0, "10"),
     ],
 )
 def test_bad_overrides_raise_the_cli_message(cli, fig4a, key, value, cli_value):
@@ -283,3 +301,47 @@ def test_bad_overrides_raise_the_cli_message(cli, fig4a, key, value, cli_value):
     result = cli.run("check", str(FIG4A), "--set", f"{key}={cli_value}")
     assert result.returncode == 2, result.stderr
     assert str(e.value) == cli.error(result)
+
+
+def _scenario_warnings(make):
+    """(the result of make(), the messages of the ScenarioWarnings it issued)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = make()
+    assert all(w.category is amfc.ScenarioWarning for w in caught), [w.category for w in caught]
+    return result, [str(w.message) for w in caught]
+
+
+def test_plausibility_warnings_are_scenario_warnings_with_the_cli_text(cli, fig4a):
+    assert issubclass(amfc.ScenarioWarning, UserWarning) and amfc.ScenarioWarning.__module__ == "amfc"
+    _, none = _scenario_warnings(lambda: amfc.Scenario.from_toml(FIG4A))
+    assert none == [] and fig4a.warnings == []
+    for key, value, cli_value in [
+        ("reference.velocity_m_per_s", 15.0, "15"),
+        ("plant.supply_pressure_pa", 68.6, "68.6"),
+    ]:
+        s, messages = _scenario_warnings(lambda k=key, v=value: fig4a.with_overrides({k: v}))
+        result = cli.run("check", str(FIG4A), "--set", f"{key}={cli_value}")
+        assert result.returncode == 0, result.stderr
+        cli_warnings = [line[len("warning: "):] for line in result.stderr.splitlines()]
+        assert messages == cli_warnings
+        assert messages[0].startswith(f"{FIG4A}: {key} = ")
+        assert [w["message"] for w in s.warnings] == [m[len(f"{FIG4A}: "):] for m in messages]
+    fast, _ = _scenario_warnings(lambda: fig4a.with_overrides({"reference.velocity_m_per_s": 15.0}))
+    (w,) = fast.warnings
+    assert w["key"] == "reference.velocity_m_per_s" and w["value"] == 15.0
+    assert w["bound"] == "<= 0.030753 m/s"
+    # Built from a string, the origin is <string>.
+    text = FIG4A_TEXT.replace("velocity_m_per_s = 0.015", "velocity_m_per_s = 15.0")
+    _, messages = _scenario_warnings(lambda: amfc.Scenario.from_toml_str(text))
+    assert len(messages) == 1 and messages[0].startswith("<string>: reference.velocity_m_per_s = 15 is above")
+
+
+def test_a_sweep_warns_once_about_its_base_scenario():
+    grid = Path(__file__).resolve().parent / "data" / "sweep_grid.toml"
+    sw, messages = _scenario_warnings(
+        lambda: amfc.Sweep.from_toml(grid, overrides={"reference.velocity_m_per_s": 15.0})
+    )
+    assert len(messages) == 1, messages
+    assert messages[0].startswith(f"{grid}: base scenario fig4a: reference.velocity_m_per_s = 15 is above")
+    assert sw.case_count == 12

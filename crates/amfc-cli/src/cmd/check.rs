@@ -1,10 +1,11 @@
 //! `amfc check SCENARIO [--set KEY=VALUE]...`: validate a scenario (the same checks as `run`,
-//! including the AMFC design's) without simulating it. Prints `ok: <name> (<controllers>)`.
+//! including the AMFC design's) without simulating it. Prints `ok: <name> (<controllers>)`, and
+//! the scenario's plausibility warnings on stderr.
 
 use std::io::Write;
 use std::path::PathBuf;
 
-use super::{controller_list, load, Failure};
+use super::{controller_list, load, print_warnings, Failure};
 
 /// Arguments of `amfc check`.
 #[derive(Debug, clap::Args)]
@@ -21,8 +22,9 @@ pub struct CheckArgs {
 }
 
 /// Runs `amfc check`.
-pub fn check(args: &CheckArgs, out: &mut dyn Write) -> Result<(), Failure> {
+pub fn check(args: &CheckArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), Failure> {
     let loaded = load(&args.scenario, &args.sets, &args.unsets)?;
+    print_warnings(err, &loaded);
     let s = &loaded.scenario;
     writeln!(out, "ok: {} ({})", s.name(), controller_list(s)).map_err(Failure::stdout)
 }

@@ -153,6 +153,19 @@ pub fn warn_design(
     Ok(())
 }
 
+/// Prints the scenario's plausibility warnings on `err`, one line each:
+/// `warning: <origin>: <message>`.
+pub fn print_warnings(err: &mut dyn Write, loaded: &Loaded) {
+    for w in loaded.scenario.warnings() {
+        writeln!(
+            err,
+            "warning: {}",
+            amfc_core::plausibility::describe_warning(&loaded.origin, &w)
+        )
+        .ok();
+    }
+}
+
 /// The scenario's controllers as `model, amfc, pid`.
 pub fn controller_list(scenario: &Scenario) -> String {
     scenario

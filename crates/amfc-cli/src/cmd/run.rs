@@ -22,7 +22,7 @@ use anyhow::anyhow;
 use serde::Serialize;
 
 use super::interrupt::{self, StopOnInterrupt};
-use super::{load, warn_design, Failure};
+use super::{load, print_warnings, warn_design, Failure};
 use crate::write::budget::{self, Estimate, MaxOutputArg};
 use crate::write::csv::CsvWriter;
 use crate::write::mcap::McapWriter;
@@ -38,6 +38,50 @@ pub enum Format {
     Mcap,
     /// The plot: `<scenario>.svg` (the same as `--plot`).
     Svg,
+}
+
+/// [`Format`]'s value parser: clap's own, except that an empty entry of the list (`csv,`,
+/// `csv,,mcap`) is said to be one, where clap would say "a value is required".
+#[derive(Debug, Clone, Copy)]
+pub struct FormatParser;
+
+impl clap::builder::TypedValueParser for FormatParser {
+    type Value = Format;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<Format, clap::Error> {
+        if value.is_empty() {
+            let formats: Vec<String> = self
+                .possible_values()
+                .into_iter()
+                .flatten()
+                .map(|v| v.get_name().to_string())
+                .collect();
+            let message = format!(
+                "--format: an empty entry is not a format (is there a trailing or doubled comma?); the formats are {}, comma separated\n",
+                formats.join(", ")
+            );
+            return Err(
+                clap::Error::raw(clap::error::ErrorKind::InvalidValue, message).with_cmd(cmd),
+            );
+        }
+        clap::builder::EnumValueParser::<Format>::new().parse_ref(cmd, arg, value)
+    }
+
+    fn possible_values(
+        &self,
+    ) -> Option<Box<dyn Iterator<Item = clap::builder::PossibleValue> + '_>> {
+        use clap::ValueEnum;
+        Some(Box::new(
+            Format::value_variants()
+                .iter()
+                .filter_map(ValueEnum::to_possible_value),
+        ))
+    }
 }
 
 /// Arguments of `amfc run`.
@@ -61,7 +105,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "DIR")]
     pub out_dir: Option<PathBuf>,
     /// Output formats, comma separated [default with --out-dir: csv,mcap].
-    #[arg(long, value_enum, value_delimiter = ',', requires = "out_dir")]
+    #[arg(long, value_parser = FormatParser, value_delimiter = ',', requires = "out_dir")]
     pub format: Vec<Format>,
     /// Also write an SVG plot of velocity and current over time, like the paper's Fig. 4.
     #[arg(long, requires = "out_dir")]
@@ -69,7 +113,7 @@ pub struct RunArgs {
     /// Print the metrics as JSON: {"scenario": NAME, "runs": [{"controller", "metrics"}, ...]}.
     #[arg(long)]
     pub json: bool,
-    /// Do not print warnings (the AMFC design's) on stderr.
+    /// Do not print warnings (the scenario's plausibility warnings, the AMFC design's) on stderr.
     #[arg(long, short)]
     pub quiet: bool,
     /// The bound on the output files' estimated size.
@@ -122,6 +166,9 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(
     let interrupted = interrupt::flag();
     let loaded = load(&args.scenario, &args.sets, &args.unsets)?;
     let s = &loaded.scenario;
+    if !args.quiet {
+        print_warnings(err, &loaded);
+    }
     let outputs = Outputs::from_args(args);
     let dir = match &args.out_dir {
         Some(d) => Some(OutDir::prepare(d).map_err(Failure::Input)?),

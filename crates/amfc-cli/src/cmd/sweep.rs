@@ -78,6 +78,9 @@ pub struct SweepArgs {
     /// The controller whose rows the heat map shows [default: the sweep's first].
     #[arg(long, value_name = "NAME", requires = "plot")]
     pub controller: Option<String>,
+    /// Do not print the base scenario's plausibility warnings on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
     /// The bound on the output files' estimated size (the CSV with --out, the heat map).
     #[command(flatten)]
     pub budget: MaxOutputArg,
@@ -97,6 +100,10 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
     };
     let sweep = Sweep::parse_edited(&text, |base| read_base(&dir, base), &edits)
         .map_err(|e| Failure::Input(anyhow!(describe_error(&origin, &e))))?;
+    for w in sweep.base.warnings().iter().filter(|_| !args.quiet) {
+        let line = amfc_core::plausibility::describe_base_warning(&origin, sweep.base.name(), w);
+        writeln!(err, "warning: {line}").ok();
+    }
     let plot = match &args.plot {
         None => None,
         Some(file) => Some(PlotSpec::new(&sweep, args, file.as_deref(), &origin)?),

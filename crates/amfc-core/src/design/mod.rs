@@ -14,6 +14,7 @@
 //! k = theta (w_m^2 - xi_b),  G = b k p22 dt,  b = w_p^2 K_i sqrt(Ps) / A                  (4.2)
 //! ```
 
+mod diagnose;
 mod report;
 
 use nalgebra::{DMatrix, Matrix2, Vector2};
@@ -93,16 +94,18 @@ impl AmfcSettings {
                 c_p,
             ));
         }
-        let (name, m) = match &self.weight {
-            LyapunovWeight::Q(q) => ("amfc.q", q),
-            LyapunovWeight::P(p) => ("amfc.p", p),
-        };
-        check_symmetric_positive_definite(name, m)?;
-        Ok(())
+        check_positive_definite(&self.weight)
     }
 }
 
-fn check_symmetric_positive_definite(name: &str, m: &Matrix2<f64>) -> Result<()> {
+/// Q (from `amfc.q11`, `amfc.q12`, `amfc.q22`) or P (`amfc.p`) finite, symmetric and positive
+/// definite. A Q that is not names the entry that makes it so: q11 or q22 when not > 0, else
+/// q12 (q12^2 >= q11 q22).
+fn check_positive_definite(weight: &LyapunovWeight) -> Result<()> {
+    let (name, m) = match weight {
+        LyapunovWeight::Q(q) => ("amfc.q", q),
+        LyapunovWeight::P(p) => ("amfc.p", p),
+    };
     for x in m.iter() {
         check_finite(name, *x)?;
     }
@@ -118,14 +121,43 @@ fn check_symmetric_positive_definite(name: &str, m: &Matrix2<f64>) -> Result<()>
         });
     }
     let min_eig = m.symmetric_eigenvalues().min();
-    if !(min_eig > 0.0) {
-        return Err(Error::out_of_range(
-            format!("{name} (smallest eigenvalue)"),
-            "> 0 (positive definite)",
-            min_eig,
-        ));
+    if min_eig > 0.0 {
+        return Ok(());
     }
-    Ok(())
+    let n = crate::Num;
+    let shown = format!(
+        "[[{}, {}], [{}, {}]]",
+        n(m[(0, 0)]),
+        n(m[(0, 1)]),
+        n(m[(1, 0)]),
+        n(m[(1, 1)])
+    );
+    Err(match weight {
+        LyapunovWeight::Q(q) => {
+            let (field, value) = if !(q[(0, 0)] > 0.0) {
+                ("amfc.q11", q[(0, 0)])
+            } else if !(q[(1, 1)] > 0.0) {
+                ("amfc.q22", q[(1, 1)])
+            } else {
+                ("amfc.q12", q[(0, 1)])
+            };
+            Error::Culprit {
+                field: field.into(),
+                value,
+                message: format!(
+                    "makes Q = [[q11, q12], [q12, q22]] = {shown} not positive definite (smallest eigenvalue {}); Q needs q11 > 0, q22 > 0 and q12^2 < q11 q22",
+                    n(min_eig)
+                ),
+            }
+        }
+        LyapunovWeight::P(_) => Error::Inconsistent {
+            field: name.into(),
+            message: format!(
+                "P = {shown} is not positive definite (smallest eigenvalue {}); P = [[p11, p12], [p12, p22]] needs p11 > 0, p22 > 0 and p12^2 < p11 p22",
+                n(min_eig)
+            ),
+        },
+    })
 }
 
 /// Qtilde at one value of Z2, with its eigenvalues.
@@ -253,6 +285,9 @@ impl AmfcDesign {
         let w_m = model.natural_frequency_rad_per_s();
         let z_m = model.damping_ratio();
         let w_p = sp.hydraulic_natural_frequency_rad_per_s();
+        if !(w_p.is_finite() && w_p > 0.0) {
+            return Err(diagnose::w_p_not_finite(sp, w_p));
+        }
         let z1_computed = w_p / w_m;
         let z1 = settings.z1.unwrap_or(z1_computed);
         let c_p = settings.pressure_ratio_bound;
@@ -262,15 +297,23 @@ impl AmfcDesign {
         let x_max = z1 * z1 * k_q_max / area;
         let xi_b_eqn26 = k_a * (1.0 - x_min).abs().max((1.0 - x_max).abs());
         let xi_b = settings.xi_b.unwrap_or(xi_b_eqn26);
+        if !xi_b.is_finite() {
+            return Err(diagnose::xi_b_not_finite(sp, z1, k_q_max, xi_b));
+        }
         let beta = sp.bulk_modulus_pa;
         let (m, v_t) = (sp.mass_kg, sp.total_volume_m3);
-        let z_p_min = (sp.leakage_m5_per_n_s / area) * (beta * m / v_t).sqrt()
-            + (sp.viscous_damping_n_s_per_m / (4.0 * area)) * (v_t / (beta * m)).sqrt();
+        let leakage_term = (sp.leakage_m5_per_n_s / area) * (beta * m / v_t).sqrt();
+        let viscous_term =
+            (sp.viscous_damping_n_s_per_m / (4.0 * area)) * (v_t / (beta * m)).sqrt();
+        let z_p_min = leakage_term + viscous_term;
         let z2_min = z_p_min / z_m;
-        if settings.z2_max < z2_min {
-            return Err(Error::out_of_range(
-                "amfc.z2_max",
-                format!(">= Z2min = {}", crate::Num(z2_min)),
+        // Not `<`: a NaN Z2min (0 x inf in a term) is no design either.
+        if !(z2_min <= settings.z2_max) {
+            return Err(diagnose::z2_min_too_large(
+                sp,
+                z_m,
+                leakage_term,
+                viscous_term,
                 settings.z2_max,
             ));
         }
@@ -281,7 +324,11 @@ impl AmfcDesign {
                 let qd = DMatrix::from_column_slice(2, 2, q.as_slice());
                 let p = lyap(&a, &qd).map_err(|e| Error::Inconsistent {
                     field: "amfc.q".into(),
-                    message: format!("cannot solve A_m^T P + P A_m = -Q for P: {e}"),
+                    message: format!(
+                        "cannot solve A_m^T P + P A_m = -Q for P: {e} (A_m from model.natural_frequency_rad_per_s = {} and model.damping_ratio = {})",
+                        crate::Num(w_m),
+                        crate::Num(z_m)
+                    ),
                 })?;
                 let p = Matrix2::from_column_slice(p.as_slice());
                 // Symmetrise away rounding so f_e uses one p12.
@@ -777,10 +824,26 @@ mod tests {
         );
         let mut s = AmfcSettings::paper();
         s.weight = LyapunovWeight::Q(Matrix2::new(274.0, 0.0, 0.0, -1.0));
+        assert_eq!(
+            s.validate().unwrap_err().to_string(),
+            "amfc.q22 = -1 makes Q = [[q11, q12], [q12, q22]] = [[274, 0], [0, -1]] not positive definite (smallest eigenvalue -1); Q needs q11 > 0, q22 > 0 and q12^2 < q11 q22"
+        );
+        s.weight = LyapunovWeight::Q(Matrix2::new(0.0, 0.0, 0.0, 1.0));
         assert!(s
             .validate()
             .unwrap_err()
             .to_string()
-            .starts_with("amfc.q (smallest eigenvalue) must be > 0"));
+            .starts_with("amfc.q11 = 0 makes Q = "));
+        s.weight = LyapunovWeight::Q(Matrix2::new(274.0, 20.0, 20.0, 1.0));
+        assert!(s
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .starts_with("amfc.q12 = 20 makes Q = [[q11, q12], [q12, q22]] = [[274, 20], [20, 1]] not positive definite"));
+        s.weight = LyapunovWeight::P(Matrix2::new(1.0, 0.0, 0.0, -2.0));
+        assert_eq!(
+            s.validate().unwrap_err().to_string(),
+            "amfc.p: P = [[1, 0], [0, -2]] is not positive definite (smallest eigenvalue -2); P = [[p11, p12], [p12, p22]] needs p11 > 0, p22 > 0 and p12^2 < p11 p22"
+        );
     }
 }

@@ -148,7 +148,11 @@ pub struct AmfcFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub q22: Option<f64>,
     /// P given directly, `[[p11, p12], [p12, p22]]`, symmetric positive definite; excludes q11, q12, q22.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "matrix_2x2"
+    )]
     pub p: Option<[[f64; 2]; 2]>,
     /// Z1 used by the design, > 0; omit for w_p / w_m. Paper 1.1.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -362,4 +366,27 @@ fn ideal() -> String {
 }
 fn plant_acceleration() -> String {
     "plant".into()
+}
+
+/// A 2 x 2 matrix as two rows of two numbers; any other shape is refused with the shape wanted
+/// and the shape found (serde's own message for a fixed-size array is "invalid length").
+fn matrix_2x2<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<[[f64; 2]; 2]>, D::Error> {
+    let rows = Vec::<Vec<f64>>::deserialize(d)?;
+    let wanted = "must be a 2 x 2 matrix [[p11, p12], [p12, p22]] (2 rows of 2 numbers)";
+    if rows.len() != 2 {
+        return Err(serde::de::Error::custom(format!(
+            "{wanted}; it has {} row{}",
+            rows.len(),
+            if rows.len() == 1 { "" } else { "s" }
+        )));
+    }
+    if let Some((i, row)) = rows.iter().enumerate().find(|(_, r)| r.len() != 2) {
+        return Err(serde::de::Error::custom(format!(
+            "{wanted}; row {} has {} number{}",
+            i + 1,
+            row.len(),
+            if row.len() == 1 { "" } else { "s" }
+        )));
+    }
+    Ok(Some([[rows[0][0], rows[0][1]], [rows[1][0], rows[1][1]]]))
 }

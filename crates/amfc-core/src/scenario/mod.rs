@@ -41,10 +41,11 @@ pub use file::{
     AmfcFile, LoadFile, ModelFile, OpenLoopFile, PidFile, PlantFile, ReferenceFile, ScenarioFile,
     SensorFile, SimulationFile, ValveFile,
 };
-pub(crate) use overrides::line_column;
-use overrides::{apply_edit, parse_table};
+use overrides::apply_edit;
+pub(crate) use overrides::parse_table;
 pub use overrides::{describe_error, order_edits, Edit, Override};
 pub use toml::Value;
+pub use validate::MAX_NAME_CHARS;
 
 /// A controller a scenario can compare.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -352,6 +353,14 @@ impl Scenario {
             set("pid.ki", gains.ki),
             set("pid.kd", gains.kd),
         ])
+    }
+
+    /// The scenario's plausibility warnings: values that are valid but probably not meant (a
+    /// command beyond what the servo can drive, a plant value far outside its typical range, a
+    /// frequency beyond a sampling's Nyquist limit); see [`crate::plausibility`]. The CLI
+    /// prints them on stderr and Python issues them as `amfc.ScenarioWarning`.
+    pub fn warnings(&self) -> Vec<crate::plausibility::Warning> {
+        crate::plausibility::scenario_warnings(self)
     }
 
     /// The AMFC design report for this scenario (docs/model.md §3, §8).
@@ -757,7 +766,7 @@ z1 = 1.1
         assert_eq!(a.amfc.xi_b, None);
         assert_eq!(a.amfc.z1, None);
         let msg = err(FIG4A, &["name=\"a\\u0000b\""]);
-        assert!(msg.contains("control characters"), "{msg}");
+        assert!(msg.contains("contains '\\0' (character 2)"), "{msg}");
     }
 
     #[test]
@@ -1024,6 +1033,186 @@ z1 = 1.1
         let ideal = Scenario::from_toml_str(FIG4A).unwrap();
         assert!(ideal.is_ideal_loop());
         assert!(!ideal.to_toml().contains("[valve]") && !ideal.to_toml().contains("[sensor]"));
+    }
+
+    #[test]
+    fn names_are_bounded_for_file_names() {
+        let rule = "a name must be 1 to 128 of the characters A-Z, a-z, 0-9, '-', '_', '.', not starting with '.' or '-', because it names the output files (<name>-<controller>.csv, <name>.mcap)";
+        for (name, problem) in [
+            ("  ", "\"  \" is empty or blank"),
+            ("", "\"\" is empty or blank"),
+            (" fig4a", "\" fig4a\" has leading or trailing whitespace"),
+            ("fig 4a", "\"fig 4a\" contains ' ' (character 4)"),
+            ("../fig4a", "\"../fig4a\" contains '/' (character 3)"),
+            ("a\\b", "\"a\\\\b\" contains '\\\\' (character 2)"),
+            ("é", "\"é\" contains 'é' (character 1)"),
+            (".hidden", "\".hidden\" starts with '.'"),
+            ("-x", "\"-x\" starts with '-'"),
+        ] {
+            let set = format!("name={}", toml::Value::String(name.into()));
+            assert_eq!(
+                err(FIG4A, &[&set]),
+                format!("s.toml: name: {problem}; {rule}"),
+                "{name:?}"
+            );
+        }
+        let long = "a".repeat(300);
+        assert_eq!(
+            err(FIG4A, &[&format!("name=\"{long}\"")]),
+            format!("s.toml: name: \"aaaaaaaaaaaaaaaaaaaaaaaa...\" is 300 characters long; {rule}")
+        );
+        // 128 characters and every allowed character are fine.
+        let ok = format!("name=\"{}\"", "Ab0-_.".repeat(21) + "xy");
+        assert_eq!(ok.len() - 7, MAX_NAME_CHARS);
+        Scenario::parse(FIG4A, "s", &[Override::parse(&ok).unwrap()]).unwrap();
+        // A default name (the file's stem) that breaks the rule says to set `name`.
+        let unnamed = FIG4A.replace("name = \"fig4a\"\n", "");
+        let e = Scenario::parse(&unnamed, "my servo", &[]).unwrap_err();
+        assert_eq!(
+            describe_error("my servo.toml", &e),
+            format!("my servo.toml: name: the file's stem \"my servo\", the name when the file sets none, contains ' ' (character 3); set `name` in the file ({rule})")
+        );
+        assert_eq!(
+            Scenario::parse(&unnamed, "my_servo", &[]).unwrap().name(),
+            "my_servo"
+        );
+    }
+
+    #[test]
+    fn a_step_at_or_after_the_end_is_refused() {
+        assert_eq!(
+            err(FIG4A, &["reference.start_s=10"]),
+            "s.toml: reference.start_s must be < simulation.duration_s = 0.2 (a step at or after the end of the run leaves nothing after it) (got 10)"
+        );
+        assert!(err(FIG4A, &["reference.start_s=0.2"]).contains("(got 0.2)"));
+        Scenario::parse(
+            FIG4A,
+            "s",
+            &[Override::parse("reference.start_s=0.1").unwrap()],
+        )
+        .unwrap();
+    }
+
+    #[test]
+    fn a_q_entry_that_breaks_positive_definiteness_is_named() {
+        assert_eq!(
+            err(FIG4A, &["amfc.q22=-1"]),
+            "s.toml: amfc.q22 = -1 makes Q = [[q11, q12], [q12, q22]] = [[274, 0], [0, -1]] not positive definite (smallest eigenvalue -1); Q needs q11 > 0, q22 > 0 and q12^2 < q11 q22"
+        );
+        assert!(err(FIG4A, &["amfc.q11=-3"]).starts_with("s.toml: amfc.q11 = -3 makes Q = "));
+        assert!(err(FIG4A, &["amfc.q12=100"]).starts_with("s.toml: amfc.q12 = 100 makes Q = "));
+        let text = FIG4A.replace("[amfc]\n", "[amfc]\np = [[1.0, 2.0], [2.0, 1.0]]\n");
+        assert_eq!(
+            err(&text, &[]),
+            "s.toml: amfc.p: P = [[1, 2], [2, 1]] is not positive definite (smallest eigenvalue -1); P = [[p11, p12], [p12, p22]] needs p11 > 0, p22 > 0 and p12^2 < p11 p22"
+        );
+    }
+
+    #[test]
+    fn a_matrix_of_the_wrong_shape_says_the_shape_wanted() {
+        let with_p = |p: &str| {
+            let text = FIG4A.replace("[amfc]\n", &format!("[amfc]\np = {p}\n"));
+            err(&text, &[])
+        };
+        let wanted =
+            "s.toml: amfc.p: must be a 2 x 2 matrix [[p11, p12], [p12, p22]] (2 rows of 2 numbers)";
+        assert_eq!(
+            with_p("[[1, 0, 0], [0, 1]]"),
+            format!("{wanted}; row 1 has 3 numbers")
+        );
+        assert_eq!(
+            with_p("[[1, 0], [0]]"),
+            format!("{wanted}; row 2 has 1 number")
+        );
+        assert_eq!(with_p("[[1, 0]]"), format!("{wanted}; it has 1 row"));
+        assert_eq!(
+            with_p("[[1, 0], [0, 1], [0, 0]]"),
+            format!("{wanted}; it has 3 rows")
+        );
+        assert_eq!(with_p("[]"), format!("{wanted}; it has 0 rows"));
+        assert!(with_p("[[1, 0], [0, \"x\"]]").contains("invalid type: string \"x\""));
+        // The same through --set, and integers are numbers.
+        assert_eq!(
+            err(FIG4A, &["amfc.p=[[1,0,0],[0,1]]"]),
+            format!("{wanted}; row 1 has 3 numbers")
+        );
+        let ok = Scenario::parse(
+            FIG4A,
+            "s",
+            &[Override::parse("amfc.p=[[2, 0], [0, 1]]").unwrap()],
+        )
+        .unwrap();
+        assert_eq!(ok.to_file().amfc.p, Some([[2.0, 0.0], [0.0, 1.0]]));
+    }
+
+    #[test]
+    fn a_number_beyond_f64_is_one_message_in_a_file_and_in_a_set() {
+        let message = "plant.mass_kg = 1e400 is beyond the largest finite number (1.8e308)";
+        assert_eq!(
+            Override::parse("plant.mass_kg=1e400")
+                .unwrap_err()
+                .to_string(),
+            message
+        );
+        let text = FIG4A.replace("mass_kg = 53.4", "mass_kg = 1e400");
+        assert_eq!(err(&text, &[]), format!("s.toml:10:11: {message}"));
+        let text = FIG4A.replace("mass_kg = 53.4", "mass_kg = -1e400");
+        assert!(err(&text, &[]).ends_with(
+            "plant.mass_kg = -1e400 is beyond the most negative finite number (-1.8e308)"
+        ));
+        assert_eq!(
+            Override::parse("amfc.p=[[1e400, 0], [0, 1]]")
+                .unwrap_err()
+                .to_string(),
+            "amfc.p: 1e400 is beyond the largest finite number (1.8e308)"
+        );
+        let text = FIG4A.replace("[amfc]\n", "[amfc]\np = [[1.0, 0.0], [0.0, 2e999]]\n");
+        assert!(
+            err(&text, &[])
+                .ends_with(": amfc.p: 2e999 is beyond the largest finite number (1.8e308)"),
+            "{}",
+            err(&text, &[])
+        );
+        // An inline table, and a top-level key.
+        let msg = err("plant = { mass_kg = 1e400 }\n", &[]);
+        assert!(
+            msg.ends_with(": plant.mass_kg = 1e400 is beyond the largest finite number (1.8e308)"),
+            "{msg}"
+        );
+        // A string that is not a number stays the type error it was.
+        assert_eq!(
+            err(FIG4A, &["plant.mass_kg=abc"]),
+            "s.toml: plant.mass_kg: invalid type: string \"abc\", expected f64"
+        );
+    }
+
+    #[test]
+    fn a_duplicate_key_is_named_with_its_path_and_first_line() {
+        let text = FIG4A.replace("mass_kg = 53.4", "mass_kg = 53.4\nmass_kg = 60");
+        assert_eq!(
+            err(&text, &[]),
+            "s.toml:11:1: duplicate key `plant.mass_kg`: it is already set on line 10"
+        );
+        let text = FIG4A.replacen("[load]", "[plant]\nx = 1\n[load]", 1);
+        let msg = err(&text, &[]);
+        assert!(
+            msg.ends_with(": duplicate table [plant]: it is already defined on line 4"),
+            "{msg}"
+        );
+        assert_eq!(
+            err("a.b = 1\na.b = 2\n", &[]),
+            "s.toml:2:3: duplicate key `a.b`: it is already set on line 1"
+        );
+        let msg = err("[amfc]\nq = { b = 1, b = 2 }\n", &[]);
+        assert!(
+            msg.ends_with(": duplicate key `amfc.q.b`: it is already set above"),
+            "{msg}"
+        );
+        let msg = err("[plant]\n\"mass_kg\" = 1\nmass_kg = 2\n", &[]);
+        assert!(
+            msg.ends_with(": duplicate key `plant.mass_kg`: it is already set on line 2"),
+            "{msg}"
+        );
     }
 
     #[test]

@@ -31,11 +31,21 @@ impl Override {
             )));
         }
         let raw = raw.trim();
-        let value = format!("v = {raw}")
-            .parse::<toml::Table>()
-            .ok()
-            .and_then(|mut t| t.remove("v"))
-            .unwrap_or_else(|| Value::String(raw.to_string()));
+        let value = match format!("v = {raw}").parse::<toml::Table>() {
+            Ok(mut t) => t.remove("v"),
+            // A number too large for an f64 is said so, as in a file (not "invalid type: string").
+            Err(e) if is_float_overflow(&e) => {
+                let at = e.span().map_or(0, |s| s.start.saturating_sub(4));
+                let literal = number_at(raw, at);
+                return Err(Error::parse(overflow_message(
+                    path,
+                    &literal,
+                    literal == raw,
+                )));
+            }
+            Err(_) => None,
+        }
+        .unwrap_or_else(|| Value::String(raw.to_string()));
         Ok(Override {
             path: path.to_string(),
             value,
@@ -120,8 +130,11 @@ fn remove_key(table: &mut toml::Table, path: &str) -> Result<()> {
     current.remove(*last).map(|_| ()).ok_or_else(not_set)
 }
 
-/// Parses TOML text into a table; a syntax error gives its 1-based line and column.
-pub(super) fn parse_table(text: &str) -> Result<toml::Table> {
+/// Parses TOML text into a table (a scenario or a sweep file); a syntax error gives its 1-based
+/// line and column. A duplicate key is named with its dotted path and the line that set it
+/// first, and a number too large for an f64 with its key (toml says only "duplicate key" and
+/// "floating-point number overflowed").
+pub(crate) fn parse_table(text: &str) -> Result<toml::Table> {
     text.parse::<toml::Table>().map_err(|e| {
         let (line, column) = match e.span() {
             Some(span) => {
@@ -130,12 +143,181 @@ pub(super) fn parse_table(text: &str) -> Result<toml::Table> {
             }
             None => (None, None),
         };
+        let mut message = e.message().trim().to_string();
+        if let Some(span) = e.span() {
+            if message == "duplicate key" {
+                message = duplicate_key_message(text, span.start);
+            } else if is_float_overflow(&e) {
+                let literal = number_at(text, span.start);
+                let whole = value_at(text, span.start).is_some_and(|v| v == literal);
+                message = match dotted_key_at(text, span.start) {
+                    Some(key) => overflow_message(&key, &literal, whole),
+                    None => format!("{literal} {}", beyond(&literal)),
+                };
+            }
+        }
         Error::Parse {
             line,
             column,
-            message: e.message().trim().to_string(),
+            message,
         }
     })
+}
+
+fn is_float_overflow(e: &toml::de::Error) -> bool {
+    e.message().contains("floating-point number overflowed")
+}
+
+/// `is beyond the largest finite number (1.8e308)`, or the most negative for a negative literal.
+fn beyond(literal: &str) -> &'static str {
+    if literal.starts_with('-') {
+        "is beyond the most negative finite number (-1.8e308)"
+    } else {
+        "is beyond the largest finite number (1.8e308)"
+    }
+}
+
+/// `plant.mass_kg = 1e400 is beyond ...` when the literal is the key's whole value,
+/// `amfc.p: 1e400 is beyond ...` when it is inside it (an array).
+fn overflow_message(key: &str, literal: &str, whole: bool) -> String {
+    if whole {
+        format!("{key} = {literal} {}", beyond(literal))
+    } else {
+        format!("{key}: {literal} {}", beyond(literal))
+    }
+}
+
+/// The number (or bare key) that starts at byte `offset` of `text`.
+fn number_at(text: &str, offset: usize) -> String {
+    let rest = text.get(offset..).unwrap_or("");
+    rest.chars()
+        .take_while(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '+' | '.'))
+        .collect()
+}
+
+/// The line of `text` around byte `offset`: (its start, its text).
+fn line_at(text: &str, offset: usize) -> (usize, &str) {
+    let mut offset = offset.min(text.len());
+    while !text.is_char_boundary(offset) {
+        offset -= 1;
+    }
+    let start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let end = text[offset..].find('\n').map_or(text.len(), |i| offset + i);
+    (start, &text[start..end])
+}
+
+/// The value of the assignment whose value holds byte `offset`: from the last `=` before it on
+/// its line to the next `,`, `}` or comment.
+fn value_at(text: &str, offset: usize) -> Option<&str> {
+    let (start, line) = line_at(text, offset);
+    let eq = text.get(start..offset)?.rfind('=')?;
+    let value = &line[eq + 1..];
+    let end = value.find([',', '}', '#']).unwrap_or(value.len());
+    Some(value[..end].trim())
+}
+
+/// A key as written (`"a b"`, ` mass_kg `) without quotes and spaces around its dots.
+fn clean_key(key: &str) -> String {
+    key.split('.')
+        .map(|p| p.trim().trim_matches(['"', '\'']))
+        .collect::<Vec<_>>()
+        .join(".")
+}
+
+/// The table a line-based reading of `before` ends in: its last `[header]` or `[[header]]`.
+fn current_table(before: &str) -> String {
+    before.lines().rev().find_map(header).unwrap_or_default()
+}
+
+/// The dotted name of a `[table]` or `[[array]]` header line.
+fn header(line: &str) -> Option<String> {
+    let code = line.split('#').next().unwrap_or("").trim();
+    let inner = code.strip_prefix('[')?.strip_suffix(']')?;
+    let inner = inner
+        .strip_prefix('[')
+        .and_then(|i| i.strip_suffix(']'))
+        .unwrap_or(inner);
+    if inner.is_empty() || inner.contains([',', '=', '[', ']']) {
+        return None;
+    }
+    Some(clean_key(inner))
+}
+
+fn join(table: &str, key: &str) -> String {
+    if table.is_empty() {
+        key.to_string()
+    } else {
+        format!("{table}.{key}")
+    }
+}
+
+/// The dotted key of the key or value at byte `offset` of `text`, as a line-based reading finds
+/// it (`plant.mass_kg` for `mass_kg = 1e400` under `[plant]`); None where that reading fails.
+fn dotted_key_at(text: &str, offset: usize) -> Option<String> {
+    let (start, _) = line_at(text, offset);
+    let head = text.get(start..offset)?;
+    let token = number_at(text, offset);
+    if head.trim_start().starts_with('[') {
+        // A table header: the name up to the token at the offset.
+        let upto = format!("{head}{token}");
+        let inner = upto.trim_start().trim_start_matches('[');
+        return Some(clean_key(inner));
+    }
+    let table = current_table(&text[..start]);
+    let key = match head.split_once('=') {
+        // In key position: the dotted prefix on the line and the key at the offset.
+        None => format!("{}{token}", head.trim_start()),
+        Some((outer, rest)) => match rest.rfind(['{', ',']) {
+            // Inside an inline table: its key before the offset.
+            Some(i) if rest.contains('{') => {
+                let inner = &rest[i + 1..];
+                let inner_key = match inner.split_once('=') {
+                    Some((k, _)) => k.to_string(),
+                    None => format!("{inner}{token}"),
+                };
+                format!("{}.{}", outer.trim(), inner_key.trim())
+            }
+            _ => outer.to_string(),
+        },
+    };
+    Some(join(&table, &clean_key(&key)))
+}
+
+/// `duplicate key `plant.mass_kg`: it is already set on line 13` for the duplicate at `offset`.
+fn duplicate_key_message(text: &str, offset: usize) -> String {
+    let Some(key) = dotted_key_at(text, offset) else {
+        return "duplicate key".into();
+    };
+    let (start, _) = line_at(text, offset);
+    let this_line = text[..start].matches('\n').count() + 1;
+    // The first line that set the same key (a header or a `key = value` line).
+    let mut table = String::new();
+    let mut first = None;
+    for (i, line) in text.lines().enumerate().take(this_line.saturating_sub(1)) {
+        if let Some(h) = header(line) {
+            if h == key {
+                first = Some(i + 1);
+                break;
+            }
+            table = h;
+        } else if let Some((k, _)) = line.split('#').next().unwrap_or("").split_once('=') {
+            if !k.trim().is_empty() && join(&table, &clean_key(k)) == key {
+                first = Some(i + 1);
+                break;
+            }
+        }
+    }
+    let is_table = line_at(text, offset).1.trim_start().starts_with('[');
+    let what = if is_table {
+        format!("duplicate table [{key}]")
+    } else {
+        format!("duplicate key `{key}`")
+    };
+    match first {
+        Some(l) if is_table => format!("{what}: it is already defined on line {l}"),
+        Some(l) => format!("{what}: it is already set on line {l}"),
+        None => format!("{what}: it is already set above"),
+    }
 }
 
 /// 1-based line and column (in characters) of byte `offset` in `text`.

@@ -56,18 +56,7 @@ impl Scenario {
             .name
             .clone()
             .unwrap_or_else(|| default_name.to_string());
-        if name.is_empty()
-            || name.contains(['/', '\\'])
-            || name.starts_with('.')
-            || name.chars().any(char::is_control)
-        {
-            return Err(Error::Inconsistent {
-                field: "name".into(),
-                message: format!(
-                    "must be a non-empty file name without '/', '\\', control characters or a leading '.' (got {name:?})"
-                ),
-            });
-        }
+        check_name(&name, file.name.is_some())?;
         let controllers = match &file.controllers {
             None => vec![
                 ControllerKind::Model,
@@ -199,6 +188,19 @@ impl Scenario {
         if s.record_every == 0 {
             return Err(Error::out_of_range("simulation.record_every", ">= 1", 0.0));
         }
+        if let Reference::Step { start_s, .. } = reference {
+            // A step at or after the end leaves the whole run before it: nothing to measure.
+            if !(start_s < timing.duration_s) {
+                return Err(Error::out_of_range(
+                    "reference.start_s",
+                    format!(
+                        "< simulation.duration_s = {} (a step at or after the end of the run leaves nothing after it)",
+                        Num(timing.duration_s)
+                    ),
+                    start_s,
+                ));
+            }
+        }
         let valve = valve_from_file(file.valve.as_ref(), &timing)?;
         let sensor = sensor_from_file(file.sensor.as_ref(), &timing)?;
         if timing.sampling == Sampling::PerStage && !(valve.is_ideal() && sensor.is_ideal()) {
@@ -243,6 +245,55 @@ impl Scenario {
         }
         Ok(scenario)
     }
+}
+
+/// The longest scenario name (characters, all ASCII). Output files add at most 23 bytes to it
+/// (`<name>-realtime-open_loop.csv`; `<name>-<controller>.csv`, `<name>.mcap`, `<name>.svg`,
+/// `<name>-realtime-lateness.svg`, the FMU's `amfc_<name>_controller_hgmfc`), and the hidden
+/// temporary files beside them are short, so every file name stays far below the 255 bytes
+/// file systems allow.
+pub const MAX_NAME_CHARS: usize = 128;
+
+/// A scenario name names output files: 1 to [`MAX_NAME_CHARS`] of the portable file name
+/// characters `A-Z a-z 0-9 - _ .`, not starting with `.` (hidden) or `-` (read as an option).
+/// `given` is false when the name is the default (the file's stem), which the message says.
+fn check_name(name: &str, given: bool) -> Result<()> {
+    let chars = name.chars().count();
+    let bad = name
+        .chars()
+        .enumerate()
+        .find(|(_, c)| !(c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.')));
+    let problem = if name.trim().is_empty() {
+        "is empty or blank".to_string()
+    } else if name.trim() != name {
+        "has leading or trailing whitespace".to_string()
+    } else if chars > MAX_NAME_CHARS {
+        format!("is {chars} characters long")
+    } else if let Some((i, c)) = bad {
+        format!("contains {c:?} (character {})", i + 1)
+    } else if name.starts_with(['.', '-']) {
+        format!("starts with {:?}", name.chars().next().unwrap_or('.'))
+    } else {
+        return Ok(());
+    };
+    let shown: String = if chars > 40 {
+        name.chars().take(24).chain("...".chars()).collect()
+    } else {
+        name.to_string()
+    };
+    let rule = format!(
+        "a name must be 1 to {MAX_NAME_CHARS} of the characters A-Z, a-z, 0-9, '-', '_', '.', not starting with '.' or '-', because it names the output files (<name>-<controller>.csv, <name>.mcap)"
+    );
+    Err(Error::Inconsistent {
+        field: "name".into(),
+        message: if given {
+            format!("{shown:?} {problem}; {rule}")
+        } else {
+            format!(
+                "the file's stem {shown:?}, the name when the file sets none, {problem}; set `name` in the file ({rule})"
+            )
+        },
+    })
 }
 
 fn reference_from_file(r: &ReferenceFile) -> Result<Reference> {

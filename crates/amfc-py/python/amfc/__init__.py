@@ -17,8 +17,10 @@ The same engine as the ``amfc`` command line, with numpy arrays in and out:
   threads or a Dask cluster, as a DataFrame with the columns of ``amfc sweep``'s CSV; Ctrl-C
   raises :class:`SweepInterrupted` (a KeyboardInterrupt) with the rows that finished.
 - :class:`ScenarioError` (a ValueError) for bad input, :class:`SimulationError` (a RuntimeError)
-  for a failed run, and :class:`DesignWarning` (a UserWarning), which :func:`simulate` issues
-  once per scenario when its AMFC design has warnings, as ``amfc run`` prints one line.
+  for a failed run, :class:`DesignWarning` (a UserWarning), which :func:`simulate` issues once
+  per scenario when its AMFC design has warnings, as ``amfc run`` prints one line, and
+  :class:`ScenarioWarning` (a UserWarning), issued when a scenario is built for each of its
+  plausibility warnings (:attr:`Scenario.warnings`), as ``amfc check`` prints them.
 
 Examples
 --------
@@ -36,6 +38,7 @@ from amfc._amfc import (
     Run,
     Scenario,
     ScenarioError,
+    ScenarioWarning,
     SimulationError,
     Sweep,
     SweepInterrupted,
@@ -54,6 +57,7 @@ __all__ = [
     "Run",
     "Scenario",
     "ScenarioError",
+    "ScenarioWarning",
     "SimulationError",
     "Sweep",
     "SweepInterrupted",

@@ -26,6 +26,7 @@ __all__ = [
     "Run",
     "Scenario",
     "ScenarioError",
+    "ScenarioWarning",
     "SimulationError",
     "Sweep",
     "SweepInterrupted",
@@ -57,6 +58,9 @@ class SweepInterrupted(KeyboardInterrupt):
 class DesignWarning(UserWarning):
     """A warning of the AMFC design, issued by simulate() once per scenario run with amfc or hgmfc."""
 
+class ScenarioWarning(UserWarning):
+    """A plausibility warning about a valid scenario, issued once when it is built."""
+
 @final
 class Scenario:
     """A validated scenario, read from a TOML scenario file."""
@@ -75,6 +79,8 @@ class Scenario:
     def controllers(self) -> List[str]: ...
     @property
     def origin(self) -> str: ...
+    @property
+    def warnings(self) -> List[Dict[str, Any]]: ...
     def __reduce__(self) -> Tuple[Any, Tuple[str]]: ...
 
 @final

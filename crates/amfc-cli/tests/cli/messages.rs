@@ -1,0 +1,351 @@
+//! Messages that name what the user wrote (issue 18, items 8, 9, 11, 12, 14, 16): a design
+//! failure names the plant value that causes it, a bad Q entry its key, a duplicate key its path,
+//! a number beyond f64 its key, a matrix its shape; plausibility warnings on stderr, once; names
+//! bounded for file names. Snapshots of what a user reads, and the exit codes.
+
+use crate::snap::snapshot;
+use crate::{amfc, arg, files_in, repo, run, run_cmd};
+
+/// `amfc check scenarios/fig4a.toml --set SET`.
+fn check_with(set: &str) -> std::process::Command {
+    let mut c = amfc();
+    c.args(["check", "scenarios/fig4a.toml", "--set", set]);
+    c
+}
+
+#[test]
+fn design_failures_name_the_plant_value_that_causes_them() {
+    // The five of issue 18: each a unit typo of a plant value, which used to blame amfc.z2_max.
+    for (name, set) in [
+        (
+            "design_impossible_bulk_modulus",
+            "plant.bulk_modulus_pa=343",
+        ),
+        (
+            "design_impossible_total_volume",
+            "plant.total_volume_m3=1790",
+        ),
+        ("design_impossible_heavy_mass", "plant.mass_kg=1e300"),
+        ("design_impossible_light_mass", "plant.mass_kg=1e-300"),
+        ("design_impossible_leakage", "plant.leakage_m5_per_n_s=1e10"),
+    ] {
+        snapshot!(name, check_with(set));
+        let key = set.split('=').next().unwrap();
+        let out = run_cmd(&mut check_with(set));
+        assert_eq!(out.code, 2, "{set}: {}", out.stderr);
+        assert!(
+            out.stderr
+                .starts_with(&format!("error: scenarios/fig4a.toml: {key} = ")),
+            "{set}: {}",
+            out.stderr
+        );
+        assert!(
+            out.stderr.contains("makes the AMFC design impossible"),
+            "{}",
+            out.stderr
+        );
+    }
+    // A typical plant with a Z2max set too low still blames Z2max, with the plant's values.
+    snapshot!("design_impossible_z2_max", check_with("amfc.z2_max=0.001"));
+}
+
+#[test]
+fn a_q_entry_or_a_p_that_is_not_positive_definite_is_named() {
+    snapshot!("error_q22_negative", check_with("amfc.q22=-1"));
+    let out = run_cmd(&mut check_with("amfc.q12=100"));
+    assert_eq!(out.code, 2);
+    assert!(
+        out.stderr
+            .starts_with("error: scenarios/fig4a.toml: amfc.q12 = 100 makes Q = "),
+        "{}",
+        out.stderr
+    );
+}
+
+/// fig4a.toml with `from` replaced by `to`, written as `dir/name`.
+fn fig4a_edited(dir: &std::path::Path, name: &str, from: &str, to: &str) -> String {
+    let text = std::fs::read_to_string(repo().join("scenarios/fig4a.toml")).unwrap();
+    assert!(text.contains(from), "{from:?}");
+    let path = dir.join(name);
+    std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
+    arg(&path).to_string()
+}
+
+#[test]
+fn a_duplicate_key_is_named_with_its_path_and_lines() {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = fig4a_edited(
+        tmp.path(),
+        "dup.toml",
+        "mass_kg = 53.4",
+        "mass_kg = 53.4\nmass_kg = 60",
+    );
+    snapshot!("error_duplicate_key", amfc().args(["check", &path]));
+    let path = fig4a_edited(
+        tmp.path(),
+        "dup_table.toml",
+        "[load]",
+        "[plant]\nx = 1\n[load]",
+    );
+    let out = run(&["check", &path]);
+    assert_eq!(out.code, 2);
+    assert!(
+        out.stderr.ends_with(
+            "dup_table.toml:18:2: duplicate table [plant]: it is already defined on line 7\n"
+        ),
+        "{}",
+        out.stderr
+    );
+}
+
+#[test]
+fn a_number_beyond_f64_is_one_message_in_a_file_and_in_a_set() {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = fig4a_edited(tmp.path(), "big.toml", "mass_kg = 53.4", "mass_kg = 1e400");
+    snapshot!("error_overflow_in_file", amfc().args(["check", &path]));
+    snapshot!("error_overflow_in_set", check_with("plant.mass_kg=1e400"));
+    let message = "plant.mass_kg = 1e400 is beyond the largest finite number (1.8e308)\n";
+    let file = run(&["check", &path]);
+    let set = run_cmd(&mut check_with("plant.mass_kg=1e400"));
+    assert!(file.stderr.ends_with(message), "{}", file.stderr);
+    assert!(set.stderr.ends_with(message), "{}", set.stderr);
+    assert_eq!((file.code, set.code), (2, 2));
+}
+
+#[test]
+fn a_matrix_of_the_wrong_shape_says_the_shape_wanted() {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = fig4a_edited(
+        tmp.path(),
+        "p.toml",
+        "q11 = 274.0\n",
+        "p = [[1, 0, 0], [0, 1]]\n",
+    );
+    let path_s = path.clone();
+    let out = run(&["check", &path_s, "--set", "amfc.q22=1"]);
+    assert_eq!(out.code, 2);
+    // The shape is checked when the file is read, before Q and P are compared.
+    assert!(
+        out.stderr.ends_with(
+            "p.toml: amfc.p: must be a 2 x 2 matrix [[p11, p12], [p12, p22]] (2 rows of 2 numbers); row 1 has 3 numbers\n"
+        ),
+        "{}",
+        out.stderr
+    );
+    snapshot!("error_p_shape", check_with("amfc.p=[[1,0,0],[0,1]]"));
+}
+
+#[test]
+fn an_empty_format_is_said_to_be_one_and_the_formats_listed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("out");
+    let dir_s = arg(&dir).to_string();
+    snapshot!(
+        "error_format_empty_entry",
+        amfc().args([
+            "run",
+            "scenarios/fig4a.toml",
+            "--out-dir",
+            &dir_s,
+            "--format",
+            "csv,"
+        ]),
+    );
+    for list in [",csv", "csv,,mcap", ""] {
+        let out = run(&[
+            "run",
+            "scenarios/fig4a.toml",
+            "--out-dir",
+            &dir_s,
+            "--format",
+            list,
+        ]);
+        assert_eq!(out.code, 2, "{list:?}");
+        assert!(
+            out.stderr.starts_with(
+                "error: --format: an empty entry is not a format (is there a trailing or doubled comma?); the formats are csv, mcap, svg, comma separated\n"
+            ),
+            "{list:?}: {}",
+            out.stderr
+        );
+        assert!(files_in(&dir).is_empty());
+    }
+    // A good list still works, and an unknown entry keeps clap's message.
+    let out = run(&[
+        "run",
+        "scenarios/fig4a.toml",
+        "--out-dir",
+        &dir_s,
+        "--format",
+        "cssv",
+    ]);
+    assert!(
+        out.stderr.contains("invalid value 'cssv'"),
+        "{}",
+        out.stderr
+    );
+}
+
+#[test]
+fn plausibility_warnings_go_to_stderr_once_and_the_run_goes_on() {
+    snapshot!(
+        "check_warning_command_beyond_speed",
+        check_with("reference.velocity_m_per_s=15")
+    );
+    snapshot!(
+        "check_warning_low_supply",
+        check_with("plant.supply_pressure_pa=68.6")
+    );
+    // `amfc run` prints each once, before the design's warnings, and runs.
+    let out = run(&[
+        "run",
+        "scenarios/fig4a.toml",
+        "--json",
+        "--set",
+        "reference.velocity_m_per_s=0.04",
+        "--set",
+        "simulation.duration_s=0.01",
+    ]);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    let lines: Vec<&str> = out.stderr.lines().collect();
+    assert!(
+        lines[0].starts_with("warning: scenarios/fig4a.toml: reference.velocity_m_per_s = 0.04 is above 0.030753 m/s, the largest steady speed the servo can drive"),
+        "{}",
+        out.stderr
+    );
+    assert_eq!(
+        lines
+            .iter()
+            .filter(|l| l.contains("reference.velocity_m_per_s = "))
+            .count(),
+        1
+    );
+    assert!(
+        lines[1].starts_with("warning: scenarios/fig4a.toml: AMFC design: "),
+        "{}",
+        out.stderr
+    );
+    assert_eq!(lines.len(), 2, "{}", out.stderr);
+    // --quiet: no warning at all, the same run.
+    let quiet = run(&[
+        "run",
+        "scenarios/fig4a.toml",
+        "--json",
+        "--quiet",
+        "--set",
+        "reference.velocity_m_per_s=0.04",
+        "--set",
+        "simulation.duration_s=0.01",
+    ]);
+    assert_eq!((quiet.code, quiet.stderr.as_str()), (0, ""));
+    assert_eq!(quiet.stdout, out.stdout);
+    assert!(out.stdout.contains("\"runs\""));
+    // `amfc sweep` warns once about its base scenario, not per case.
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = tmp.path().join("sweep.toml");
+    let base = repo().join("scenarios/fig4a.toml");
+    std::fs::write(
+        &sweep,
+        format!(
+            "base = {:?}\ncontrollers = [\"pid\"]\n[grid]\n\"pid.kp\" = {{ values = [1e5, 2e5, 3e5] }}\n\"simulation.duration_s\" = {{ values = [0.01] }}\n",
+            arg(&base)
+        ),
+    )
+    .unwrap();
+    let out = run(&[
+        "sweep",
+        arg(&sweep),
+        "--jobs",
+        "1",
+        "--set",
+        "reference.velocity_m_per_s=15",
+    ]);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    let warnings: Vec<&str> = out
+        .stderr
+        .lines()
+        .filter(|l| l.starts_with("warning:"))
+        .collect();
+    assert_eq!(warnings.len(), 1, "{}", out.stderr);
+    assert!(
+        warnings[0].starts_with(&format!(
+            "warning: {}: base scenario fig4a: reference.velocity_m_per_s = 15 is above 0.030753 m/s",
+            arg(&sweep)
+        )),
+        "{}",
+        warnings[0]
+    );
+    // No bundled scenario warns.
+    for entry in std::fs::read_dir(repo().join("scenarios")).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        if text.contains("base =") {
+            continue;
+        }
+        let out = run(&["check", arg(&path)]);
+        assert_eq!(
+            (out.code, out.stderr.as_str()),
+            (0, ""),
+            "{}",
+            path.display()
+        );
+    }
+}
+
+#[test]
+fn a_step_after_the_end_of_the_run_is_refused() {
+    snapshot!(
+        "error_step_after_the_end",
+        check_with("reference.start_s=10")
+    );
+}
+
+#[test]
+fn names_are_bounded_at_validation_so_every_output_file_can_be_written() {
+    snapshot!("error_name_blank", check_with("name=\"  \""));
+    let long = format!("name=\"{}\"", "a".repeat(300));
+    snapshot!("error_name_too_long", check_with(&long));
+    // A run with either used to write `  -amfc.csv` or fail at the rename (exit 1); now it exits
+    // 2 before any file exists.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("out");
+    for set in ["name=\"  \"", long.as_str(), "name=\"a/b\"", "name=\"-x\""] {
+        let out = run(&[
+            "run",
+            "scenarios/fig4a.toml",
+            "--set",
+            set,
+            "--out-dir",
+            arg(&dir),
+        ]);
+        assert_eq!(out.code, 2, "{set}: {}", out.stderr);
+        assert!(
+            out.stderr
+                .starts_with("error: scenarios/fig4a.toml: name: "),
+            "{}",
+            out.stderr
+        );
+        assert!(files_in(&dir).is_empty(), "{:?}", files_in(&dir));
+    }
+    // The longest name writes every file.
+    let longest = format!(
+        "name=\"{}\"",
+        "n".repeat(amfc_core::scenario::MAX_NAME_CHARS)
+    );
+    let out = run(&[
+        "run",
+        "scenarios/fig4a.toml",
+        "--set",
+        &longest,
+        "--set",
+        "simulation.duration_s=0.01",
+        "--out-dir",
+        arg(&dir),
+        "--plot",
+    ]);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    assert_eq!(files_in(&dir).len(), 5, "{:?}", files_in(&dir));
+    // A file stem that is no name, with no `name` in the file: the message says to set one.
+    let unnamed = fig4a_edited(tmp.path(), "my servo.toml", "name = \"fig4a\"\n", "");
+    snapshot!("error_stem_not_a_name", amfc().args(["check", &unnamed]));
+}
