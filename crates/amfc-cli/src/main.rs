@@ -7,7 +7,8 @@
 //! |---|---|
 //! | `amfc run` | `cmd/run.rs`: simulate every controller of a scenario, print metrics, write files |
 //! | `amfc design` | `cmd/design.rs`: the AMFC design report (eqns 26-43, 29) |
-//! | `amfc check` | `cmd/check.rs`: validate a scenario only |
+//! | `amfc check` | `cmd/check.rs`: validate a scenario only (`--json` for machines) |
+//! | `amfc bode` | `cmd/bode.rs`: frequency responses of the loop linearised at an operating point, the PID's margins |
 //! | `amfc tune` | `cmd/tune.rs`: ISE-tune the PID by Rosenbrock's method |
 //! | `amfc reproduce` | `cmd/reproduce.rs`: regenerate the paper reproduction report |
 //! | `amfc sweep` | `cmd/sweep.rs`: grid and Monte Carlo sweeps in parallel |
@@ -53,6 +54,8 @@ enum Command {
     Design(cmd::design::DesignArgs),
     /// Validate a scenario without running it.
     Check(cmd::check::CheckArgs),
+    /// Frequency responses of the linearised loop: plant, model, PID and AMFC loops, PID margins.
+    Bode(cmd::bode::BodeArgs),
     /// Tune the PID gains by minimising ISE with Rosenbrock's rotating-coordinates search.
     Tune(cmd::tune::TuneArgs),
     /// Run the paper's scenarios and regenerate the reproduction report, figures and tables.
@@ -77,6 +80,7 @@ fn main() -> ExitCode {
         Command::Run(args) => cmd::run::run(&args, &mut out, &mut err),
         Command::Design(args) => cmd::design::design(&args, &mut out),
         Command::Check(args) => cmd::check::check(&args, &mut out, &mut err),
+        Command::Bode(args) => cmd::bode::bode(&args, &mut out, &mut err),
         Command::Tune(args) => cmd::tune::tune(&args, &mut out),
         Command::Reproduce(args) => cmd::reproduce::reproduce(&args, &mut out, &mut err),
         Command::Sweep(args) => cmd::sweep::sweep(&args, &mut out, &mut err),

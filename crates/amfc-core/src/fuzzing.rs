@@ -1,18 +1,41 @@
 //! The body of the fuzz target (`fuzz/`), here so the normal test suite runs the same code over
 //! the kept regression inputs (`fuzz/regressions/`).
 
+use std::path::Path;
+
 use crate::observe::NoObserver;
 use crate::scenario::{describe_error, Override, Scenario};
+use crate::table::{TableKeys, TimeTable};
+
+/// Where a fuzzed scenario's relative table files would be: nowhere, so a `file` key is a clean
+/// error (an absolute path still reads a real file, through the capped reader).
+const FUZZ_BASE_DIR: &str = "/nonexistent-amfc-fuzz-dir";
 
 /// Most RK4 steps a fuzz input may ask for (longer runs are valid but only slow).
 const MAX_FUZZ_STEPS: f64 = 20_000.0;
 
-/// Parses `data` as a scenario (its first line also as an override), and runs every named
-/// controller when the run is short. Panics only if amfc does (the fuzzer's finding).
+/// Parses `data` as a table CSV (each of the three headers), then as a scenario (its first line
+/// also as an override) with its inline tables, and runs every named controller when the run is
+/// short. Panics only if amfc does (the fuzzer's finding).
 pub fn check_scenario_bytes(data: &[u8]) {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
     };
+    for values in ["r_m_per_s", "coefficient", "f_n"] {
+        let keys = TableKeys {
+            times: "t_s",
+            values,
+        };
+        match TimeTable::from_csv(text, "fuzz.csv", keys) {
+            Ok(t) => {
+                // Every lookup is finite, at the points and between them.
+                for &x in t.times_s().iter().take(64) {
+                    assert!(t.at(x).is_finite() && t.at(x + 1e-3).is_finite());
+                }
+            }
+            Err(e) => assert!(e.to_string().starts_with("fuzz.csv"), "{e}"),
+        }
+    }
     let overrides: Vec<Override> = text
         .lines()
         .next()
@@ -25,7 +48,7 @@ pub fn check_scenario_bytes(data: &[u8]) {
     if too_long(text) {
         return;
     }
-    match Scenario::parse(text, "fuzz", &overrides) {
+    match Scenario::parse_in(text, "fuzz", &overrides, Some(Path::new(FUZZ_BASE_DIR))) {
         Err(e) => {
             // The message must format (no panic in Display) and name something.
             let msg = describe_error("fuzz.toml", &e);

@@ -2,7 +2,8 @@
 //!
 //! The engine of amfc: the electrohydraulic velocity servo of Yun & Cho (1988), its
 //! linearisation, the Lyapunov-based adaptive model-following controller (AMFC) and an ISE-tuned
-//! PID, a fixed-step RK4 simulation and the step-response metrics.
+//! PID, a fixed-step RK4 simulation, the metrics of a run and the frequency responses of the
+//! linearised loops.
 //!
 //! The road from a scenario to numbers is straight:
 //! TOML -> [`scenario::Scenario`] (validated) -> [`plant::ServoPlant`], [`model::ReferenceModel`],
@@ -22,8 +23,10 @@
 //! | [`plausibility`] | typical plant ranges and a scenario's plausibility warnings |
 //! | [`sensor`] | the sampled loop's sensors: delay, noise, quantisation, a differentiated acceleration |
 //! | [`linearize`] | operating point, K_q, K_c, K_e, D, w_p, z_p, A_p, B_p (eqns 5-7) |
+//! | [`frequency`] | frequency responses at an operating point (`amfc bode`): plant, model, the PID's and the AMFC's closed loops, the PID's margins |
 //! | [`model`] | the reference model (eqn 12): matrices for the design, dynamics from amfc-control |
-//! | [`reference`](mod@reference) | the command r(t): step, ramp, sine |
+//! | [`reference`](mod@reference) | the command r(t): step, ramp, sine, table |
+//! | [`table`] | tables of a value over time (a command, a load coefficient, an external force), inline or CSV |
 //! | [`lyap`] | `lyap(A, Q)`: A X + X Aᵀ + Q = 0 |
 //! | [`design`] | the AMFC design report (eqns 26-43, 29), its one serialisation and its text |
 //! | [`control`] | AMFC, HGMFC, PID, open loop (re-exported from [`amfc_control`]) |
@@ -47,6 +50,7 @@ pub mod design;
 mod error;
 pub mod files;
 pub mod format;
+pub mod frequency;
 #[doc(hidden)]
 pub mod fuzzing;
 pub mod json;
@@ -64,6 +68,7 @@ pub mod scenario;
 pub mod sensor;
 pub mod sim;
 pub mod sweep;
+pub mod table;
 pub mod testing;
 pub mod tune;
 

@@ -8,8 +8,9 @@
 //! paper:  w_p^2 = 4 beta A^2 / (V_t M),  2 z_p w_p = (B + D)/M + 4 beta K_e / V_t
 //!         B_p = [0, w_p^2 K_q / A]
 //! ```
-//! The operating point for v* is the steady state under the load C0 (C(t) without its sinusoid):
-//! P_l* = (B v* + F_l(v*)) / A, and i* solves Q_l(i*, P_l*) = A v* + C_t P_l*.
+//! The operating point for v* is the steady state under the load C0 (C(t) without its sinusoid;
+//! a coefficient table's last value) and the external force F_ext* (its table's last value, 0
+//! without one): P_l* = (B v* + F_l(v*) + F_ext*) / A, and i* solves Q_l(i*, P_l*) = A v* + C_t P_l*.
 
 use nalgebra::{Matrix2, Vector2};
 
@@ -17,7 +18,7 @@ use crate::error::{check_finite, Error, Result};
 use crate::plant::{sign, Servo};
 
 /// A steady state of the plant: velocity, load pressure and the current that holds them.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct OperatingPoint {
     /// Velocity v* (m/s).
     pub velocity_m_per_s: f64,
@@ -54,7 +55,8 @@ pub struct Linearization {
     pub b_p: Vector2<f64>,
 }
 
-/// The steady state at velocity `v_m_per_s` under the load's mean coefficient C0.
+/// The steady state at velocity `v_m_per_s` under the load's mean coefficient C0 (a table's
+/// last value) and the external force's last value.
 ///
 /// Errors with [`Error::UnreachableOperatingPoint`] when it needs |i*| > i_max or |P_l*| >= Ps.
 pub fn operating_point(servo: &Servo, v_m_per_s: f64) -> Result<OperatingPoint> {
@@ -63,7 +65,12 @@ pub fn operating_point(servo: &Servo, v_m_per_s: f64) -> Result<OperatingPoint> 
     let f_l = servo
         .load
         .force_with_coefficient_n(servo.load.coefficient, v_m_per_s);
-    let p_l = (p.viscous_damping_n_s_per_m * v_m_per_s + f_l) / p.piston_area_m2;
+    let f_ext = servo.load.nominal_external_force_n();
+    let p_l = if f_ext == 0.0 {
+        (p.viscous_damping_n_s_per_m * v_m_per_s + f_l) / p.piston_area_m2
+    } else {
+        (p.viscous_damping_n_s_per_m * v_m_per_s + f_l + f_ext) / p.piston_area_m2
+    };
     let q = p.piston_area_m2 * v_m_per_s + p.leakage_m5_per_n_s * p_l;
     let drop = p.supply_pressure_pa - sign(q) * p_l;
     let unreachable = |current_ma: f64| Error::UnreachableOperatingPoint {

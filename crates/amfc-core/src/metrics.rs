@@ -1,7 +1,8 @@
-//! Step-response metrics exactly as docs/model.md §9 defines them, computed online by
+//! The metrics of a run exactly as docs/model.md §9 defines them, computed online by
 //! [`MetricsObserver`] (constant memory, so a run of any length can be scored while it streams).
 //!
-//! Samples are k = 0..=N at t_k = k dt, all metrics on y = v / r (r the nominal reference):
+//! Samples are k = 0..=N at t_k = k dt, the step-response metrics on y = v / r (r the nominal
+//! reference):
 //! - ss error % = (r - mean v over k >= N - round(0.020/dt)) / r * 100
 //! - rise (ms) = t(first y >= 0.9) - t(first y >= 0.1); None if y never reaches 0.9
 //! - overshoot % = max(max y - 1, 0) * 100
@@ -9,11 +10,18 @@
 //! - ISE = sum (r - v)^2 dt over all N + 1 samples (a rectangle sum); ISE model likewise with v_m - v; IAE = sum |r - v| dt
 //! - saturated fraction = share of samples with |u_k| >= u_max - 1e-9
 //! - ripple % = (max y - min y over k >= N - round(0.050/dt)) * 100
+//! - rms and max |r - v| over the samples with t_k >= T/2 (T = N dt)
+//! - for a sine of frequency f: gain (dB) and phase (deg) of v relative to r at f, from their
+//!   projections on sin(2 pi f t) and cos(2 pi f t) over the last floor(f T / 2) whole periods
+//!   (ending at T), by the trapezoidal rule (the window's start interpolated between samples)
 //!
-//! Metrics that need y are None when r = 0.
+//! Metrics that need y are None when r = 0. The four step-response metrics (ss error, rise,
+//! overshoot, settling) are None for a sine or a table command ([`ReferenceKind`]); gain and
+//! phase exist only for a sine with at least one whole period in the window.
 
 use crate::error::Result;
 use crate::observe::{Observer, RunMeta, Sample};
+use crate::reference::ReferenceKind;
 
 /// The metrics of one run. `None` is a metric that does not exist (JSON null). Serialises with
 /// the field names, which are [`Metrics::NAMES`].
@@ -21,13 +29,13 @@ use crate::observe::{Observer, RunMeta, Sample};
 pub struct Metrics {
     /// v at the last sample (m/s).
     pub final_velocity_m_per_s: f64,
-    /// Steady-state error over the last 20 ms (% of r).
+    /// Steady-state error over the last 20 ms (% of r); None for a sine or a table command.
     pub ss_error_pct: Option<f64>,
-    /// 10-90 % rise time (ms).
+    /// 10-90 % rise time (ms); None for a sine or a table command.
     pub rise_time_ms: Option<f64>,
-    /// Overshoot (% of r).
+    /// Overshoot (% of r); None for a sine or a table command.
     pub overshoot_pct: Option<f64>,
-    /// 2 % settling time (ms).
+    /// 2 % settling time (ms); None for a sine or a table command.
     pub settling_time_ms: Option<f64>,
     /// ISE of r - v ((m/s)^2 s).
     pub ise: f64,
@@ -39,11 +47,41 @@ pub struct Metrics {
     pub saturated_fraction: Option<f64>,
     /// Peak-to-peak y over the last 50 ms (% of r); None for the model's own run.
     pub ripple_pct: Option<f64>,
+    /// Root mean square of r - v over the samples with t >= T/2 (m/s).
+    pub rms_error_m_per_s: f64,
+    /// Largest |r - v| over the samples with t >= T/2 (m/s).
+    pub max_abs_error_m_per_s: f64,
+    /// Gain of v relative to r at a sine command's frequency (dB); None for other commands or
+    /// when not one whole period fits in the last half of the run.
+    pub gain_db: Option<f64>,
+    /// Phase of v relative to r at a sine command's frequency (deg, in (-180, 180], negative
+    /// for a lag); None where [`Metrics::gain_db`] is.
+    pub phase_deg: Option<f64>,
 }
 
 impl Metrics {
-    /// The metric names, as JSON keys and CSV columns.
-    pub const NAMES: [&'static str; 10] = [
+    /// The metric names, as JSON keys and CSV columns. The first ten are those of the first
+    /// releases, in their order; the others follow.
+    pub const NAMES: [&'static str; 14] = [
+        "final_velocity_m_per_s",
+        "ss_error_pct",
+        "rise_time_ms",
+        "overshoot_pct",
+        "settling_time_ms",
+        "ise",
+        "ise_model",
+        "iae",
+        "saturated_fraction",
+        "ripple_pct",
+        "rms_error_m_per_s",
+        "max_abs_error_m_per_s",
+        "gain_db",
+        "phase_deg",
+    ];
+
+    /// The metrics a sweep keeps when its file names none: the first ten of
+    /// [`Metrics::NAMES`], so a sweep's CSV keeps its columns; the others are kept when named.
+    pub const SWEEP_DEFAULT: [&'static str; 10] = [
         "final_velocity_m_per_s",
         "ss_error_pct",
         "rise_time_ms",
@@ -57,7 +95,7 @@ impl Metrics {
     ];
 
     /// The values in [`Metrics::NAMES`] order.
-    pub fn values(&self) -> [Option<f64>; 10] {
+    pub fn values(&self) -> [Option<f64>; 14] {
         [
             Some(self.final_velocity_m_per_s),
             self.ss_error_pct,
@@ -69,6 +107,10 @@ impl Metrics {
             Some(self.iae),
             self.saturated_fraction,
             self.ripple_pct,
+            Some(self.rms_error_m_per_s),
+            Some(self.max_abs_error_m_per_s),
+            self.gain_db,
+            self.phase_deg,
         ]
     }
 
@@ -78,11 +120,13 @@ impl Metrics {
         Some(self.values()[i])
     }
 
-    /// Metrics of a recorded series (the same numbers as streaming it through [`MetricsObserver`]).
+    /// Metrics of a recorded series (the same numbers as streaming it through
+    /// [`MetricsObserver`]), for a command of kind `reference_kind`.
     pub fn from_samples(
         samples: &[Sample],
         dt_s: f64,
         reference_m_per_s: f64,
+        reference_kind: ReferenceKind,
         current_limit_ma: Option<f64>,
     ) -> Option<Self> {
         let n = samples.len().checked_sub(1)?;
@@ -91,6 +135,7 @@ impl Metrics {
             n_steps: n,
             dt_s,
             reference_m_per_s,
+            reference_kind,
             current_limit_ma,
             samples_expected: n + 1,
         })
@@ -102,6 +147,23 @@ impl Metrics {
     }
 }
 
+/// The window of a sine's gain and phase: the last `periods` whole periods of frequency f,
+/// [t_w, T], summed by the trapezoidal rule on the samples, the piece from t_w to the first
+/// sample in the window, k0, by the trapezoid of its ends with x(t_w) interpolated linearly
+/// between k0 - 1 and k0 (so the window's start between two samples costs no accuracy).
+#[derive(Debug, Clone, Copy, Default)]
+struct SineWindow {
+    /// 2 pi f (rad/s).
+    omega: f64,
+    /// The first sample with a weight: k0 - 1 when t_w falls between two samples, else k0.
+    k_start: usize,
+    /// The weights (s) of samples `k_start` and `k_start + 1`; the samples after them weigh dt,
+    /// the last dt / 2.
+    start_weights_s: [f64; 2],
+    /// Projections of v and r on sin and cos: [v sin, v cos, r sin, r cos].
+    sums: [f64; 4],
+}
+
 /// Scores a run as it streams by.
 #[derive(Debug, Clone, Default)]
 pub struct MetricsObserver {
@@ -110,6 +172,8 @@ pub struct MetricsObserver {
     inv_r: f64,
     window_20ms_start: usize,
     window_50ms_start: usize,
+    /// The first sample with t >= T/2.
+    half_start: usize,
     count: usize,
     last_v: f64,
     sum_v_20ms: f64,
@@ -125,6 +189,12 @@ pub struct MetricsObserver {
     ise_model: f64,
     iae: f64,
     saturated: usize,
+    /// Sum of (r - v)^2 and the count over t >= T/2, and the largest |r - v| there.
+    sum_e2_half: f64,
+    n_half: usize,
+    max_abs_e_half: f64,
+    /// A sine command's projection window (None for other commands, or when no period fits).
+    sine: Option<SineWindow>,
 }
 
 impl MetricsObserver {
@@ -141,19 +211,22 @@ impl MetricsObserver {
         }
         let r = meta.reference_m_per_s;
         let has_y = r != 0.0 && r.is_finite();
+        let step = has_y && meta.reference_kind.has_step_response();
         // A metric that is not a finite number does not exist (JSON null, Python None).
         let y = |x: f64| (has_y && x.is_finite()).then_some(x);
+        let step_y = |x: f64| if step { y(x) } else { None };
         let is_model = meta.current_limit_ma.is_none();
         let mean_v = self.sum_v_20ms / self.n_20ms.max(1) as f64;
+        let (gain_db, phase_deg) = self.gain_phase().unzip();
         Some(Metrics {
             final_velocity_m_per_s: self.last_v,
-            ss_error_pct: y((r - mean_v) / r * 100.0),
+            ss_error_pct: step_y((r - mean_v) / r * 100.0),
             rise_time_ms: match (self.first_10_t, self.first_90_t) {
-                (Some(t10), Some(t90)) if has_y => Some((t90 - t10) * 1e3),
+                (Some(t10), Some(t90)) if step => Some((t90 - t10) * 1e3),
                 _ => None,
             },
-            overshoot_pct: y(((self.y_max - 1.0) * 100.0).max(0.0)),
-            settling_time_ms: if has_y {
+            overshoot_pct: step_y(((self.y_max - 1.0) * 100.0).max(0.0)),
+            settling_time_ms: if step {
                 self.settle_t.map(|t| t * 1e3)
             } else {
                 None
@@ -169,22 +242,76 @@ impl MetricsObserver {
             } else {
                 y((self.y_max_50ms - self.y_min_50ms) * 100.0)
             },
+            rms_error_m_per_s: (self.sum_e2_half / self.n_half.max(1) as f64).sqrt(),
+            max_abs_error_m_per_s: self.max_abs_e_half,
+            gain_db,
+            phase_deg,
         })
+    }
+
+    /// (gain (dB), phase (deg)) of v relative to r over the sine window.
+    fn gain_phase(&self) -> Option<(f64, f64)> {
+        let w = self.sine?;
+        let [vs, vc, rs, rc] = w.sums;
+        // x = A sin(w t + phi) projects to (A/2) W (cos phi, sin phi) on (sin, cos).
+        let r_mag = rs.hypot(rc);
+        let v_mag = vs.hypot(vc);
+        if !(r_mag > 0.0 && r_mag.is_finite() && v_mag.is_finite()) {
+            return None;
+        }
+        let gain_db = 20.0 * (v_mag / r_mag).log10();
+        // arg(V / R) = arg(V conj(R)).
+        let re = vs * rs + vc * rc;
+        let im = vc * rs - vs * rc;
+        let mut phase = im.atan2(re).to_degrees();
+        if phase <= -180.0 {
+            phase += 360.0;
+        }
+        (gain_db.is_finite() && phase.is_finite()).then_some((gain_db, phase))
     }
 }
 
 impl Observer for MetricsObserver {
     fn on_start(&mut self, meta: &RunMeta) -> Result<()> {
         let n = meta.n_steps;
-        let window = |seconds: f64| n.saturating_sub((seconds / meta.dt_s).round() as usize);
+        let dt = meta.dt_s;
+        let window = |seconds: f64| n.saturating_sub((seconds / dt).round() as usize);
+        let sine = match meta.reference_kind {
+            ReferenceKind::Sine { frequency_hz } if frequency_hz > 0.0 => {
+                let duration = n as f64 * dt;
+                let periods = (frequency_hz * duration / 2.0).floor();
+                let t_w = duration - periods / frequency_hz;
+                // The first sample at or after t_w, and how far after it is.
+                let k0 = ((t_w / dt) * (1.0 - 1e-12)).ceil().max(0.0) as usize;
+                let delta = (k0 as f64 * dt - t_w).clamp(0.0, dt);
+                (periods >= 1.0 && k0 + 1 < n).then(|| {
+                    let (k_start, start_weights_s) = if delta > 0.0 && k0 >= 1 {
+                        // ∫ from t_w to t_k0 of x, with x(t_w) interpolated from k0 - 1 and k0.
+                        let back = delta * delta / (2.0 * dt);
+                        (k0 - 1, [back, 0.5 * dt + delta - back])
+                    } else {
+                        (k0, [0.5 * dt, dt])
+                    };
+                    SineWindow {
+                        omega: 2.0 * std::f64::consts::PI * frequency_hz,
+                        k_start,
+                        start_weights_s,
+                        sums: [0.0; 4],
+                    }
+                })
+            }
+            _ => None,
+        };
         *self = MetricsObserver {
             meta: Some(*meta),
             inv_r: 1.0 / meta.reference_m_per_s,
             window_20ms_start: window(0.020),
             window_50ms_start: window(0.050),
+            half_start: n.div_ceil(2),
             y_min_50ms: f64::INFINITY,
             y_max_50ms: f64::NEG_INFINITY,
             y_max: f64::NEG_INFINITY,
+            sine,
             ..MetricsObserver::default()
         };
         Ok(())
@@ -217,6 +344,27 @@ impl Observer for MetricsObserver {
         if k >= self.window_50ms_start {
             self.y_min_50ms = self.y_min_50ms.min(y);
             self.y_max_50ms = self.y_max_50ms.max(y);
+        }
+        if k >= self.half_start {
+            self.sum_e2_half += e * e;
+            self.n_half += 1;
+            self.max_abs_e_half = self.max_abs_e_half.max(e.abs());
+        }
+        if let Some(w) = &mut self.sine {
+            if k >= w.k_start {
+                let weight = if k == meta.n_steps {
+                    0.5 * dt
+                } else if k - w.k_start < 2 {
+                    w.start_weights_s[k - w.k_start]
+                } else {
+                    dt
+                };
+                let (sin, cos) = (w.omega * s.t_s).sin_cos();
+                w.sums[0] += weight * v * sin;
+                w.sums[1] += weight * v * cos;
+                w.sums[2] += weight * s.r_m_per_s * sin;
+                w.sums[3] += weight * s.r_m_per_s * cos;
+            }
         }
         self.y_max = self.y_max.max(y);
         if self.first_10_t.is_none() && y >= 0.1 {
@@ -263,7 +411,7 @@ mod tests {
         // v = r (1 - exp(-t/tau)): rise 10-90 % = tau ln 9, settling 2 % = tau ln 50, no overshoot.
         let (dt, n, r, tau) = (1e-5, 20000, 0.015, 0.01);
         let s = series(|t| r * (1.0 - (-t / tau).exp()), n, dt, r);
-        let m = Metrics::from_samples(&s, dt, r, Some(15.0)).unwrap();
+        let m = Metrics::from_samples(&s, dt, r, ReferenceKind::Step, Some(15.0)).unwrap();
         assert_relative_eq!(
             m.rise_time_ms.unwrap(),
             tau * 9f64.ln() * 1e3,
@@ -305,7 +453,7 @@ mod tests {
             dt,
             r,
         );
-        let m = Metrics::from_samples(&s, dt, r, Some(15.0)).unwrap();
+        let m = Metrics::from_samples(&s, dt, r, ReferenceKind::Step, Some(15.0)).unwrap();
         assert_relative_eq!(m.ripple_pct.unwrap(), 20.0, max_relative = 1e-3);
         assert_relative_eq!(m.overshoot_pct.unwrap(), 10.0, max_relative = 1e-3);
         // The last sample is at y = 1.1, outside the band.
@@ -317,7 +465,7 @@ mod tests {
     #[test]
     fn a_response_that_never_reaches_90_percent_has_no_rise_time() {
         let s = series(|_| 0.005, 100, 1e-3, 0.01);
-        let m = Metrics::from_samples(&s, 1e-3, 0.01, Some(15.0)).unwrap();
+        let m = Metrics::from_samples(&s, 1e-3, 0.01, ReferenceKind::Step, Some(15.0)).unwrap();
         assert_eq!(m.rise_time_ms, None);
         assert_relative_eq!(m.ss_error_pct.unwrap(), 50.0, max_relative = 1e-12);
     }
@@ -325,7 +473,7 @@ mod tests {
     #[test]
     fn serialised_names_are_the_metric_names() {
         let s = series(|_| 0.005, 100, 1e-3, 0.01);
-        let m = Metrics::from_samples(&s, 1e-3, 0.01, Some(15.0)).unwrap();
+        let m = Metrics::from_samples(&s, 1e-3, 0.01, ReferenceKind::Step, Some(15.0)).unwrap();
         let table = toml::Table::try_from(m).unwrap();
         let keys: Vec<&str> = table.keys().map(String::as_str).collect();
         // rise_time_ms and settling_time_ms are None here, which TOML leaves out.
@@ -350,8 +498,9 @@ mod tests {
                 ..*s
             })
             .collect();
-        let a = Metrics::from_samples(&up, 5e-5, 0.015, Some(15.0)).unwrap();
-        let b = Metrics::from_samples(&down, 5e-5, -0.015, Some(15.0)).unwrap();
+        let a = Metrics::from_samples(&up, 5e-5, 0.015, ReferenceKind::Step, Some(15.0)).unwrap();
+        let b =
+            Metrics::from_samples(&down, 5e-5, -0.015, ReferenceKind::Step, Some(15.0)).unwrap();
         assert_eq!(a.rise_time_ms, b.rise_time_ms);
         assert_relative_eq!(
             a.ss_error_pct.unwrap(),

@@ -129,6 +129,8 @@ pub struct RunMeta {
     pub dt_s: f64,
     /// Nominal reference r used to normalise y = v / r (m/s).
     pub reference_m_per_s: f64,
+    /// The kind of command (which metrics apply, docs/model.md §9).
+    pub reference_kind: crate::reference::ReferenceKind,
     /// The controller's current limit (mA), or None for the model's own run.
     pub current_limit_ma: Option<f64>,
     /// How many samples this observer will be given (N + 1, fewer behind [`Every`]).

@@ -211,9 +211,9 @@ pub(crate) fn scenario_warnings(s: &Scenario) -> Vec<Warning> {
     }
 
     let timing = s.timing();
-    let reference = *s.reference();
+    let reference = s.reference().clone();
     let v_max = max_steady_velocity_m_per_s(servo);
-    let (key, value, peak) = match reference {
+    let (key, value, peak) = match &reference {
         Reference::Step {
             velocity_m_per_s, ..
         }
@@ -221,8 +221,13 @@ pub(crate) fn scenario_warnings(s: &Scenario) -> Vec<Warning> {
             velocity_m_per_s, ..
         } => (
             "reference.velocity_m_per_s",
-            velocity_m_per_s,
+            *velocity_m_per_s,
             velocity_m_per_s.abs(),
+        ),
+        Reference::Table(table) => (
+            "reference.values_m_per_s",
+            table.max_abs_value(),
+            table.max_abs_value(),
         ),
         Reference::Sine {
             offset_m_per_s,
@@ -232,13 +237,13 @@ pub(crate) fn scenario_warnings(s: &Scenario) -> Vec<Warning> {
             if offset_m_per_s.abs() > v_max {
                 (
                     "reference.offset_m_per_s",
-                    offset_m_per_s,
+                    *offset_m_per_s,
                     offset_m_per_s.abs(),
                 )
             } else {
                 (
                     "reference.amplitude_m_per_s",
-                    amplitude_m_per_s,
+                    *amplitude_m_per_s,
                     offset_m_per_s.abs() + amplitude_m_per_s,
                 )
             }

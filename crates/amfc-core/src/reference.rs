@@ -1,9 +1,11 @@
-//! The velocity reference r(t) fed to the reference model and to the PID: [`Reference`].
+//! The velocity reference r(t) fed to the reference model and to the PID: [`Reference`], and
+//! its [`ReferenceKind`], which decides the metrics that apply (docs/model.md §9).
 
 use crate::error::{check_finite, check_non_negative, check_positive, Result};
+use crate::table::TimeTable;
 
 /// A velocity command r(t) (m/s).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Reference {
     /// r = `velocity_m_per_s` for t >= `start_s`, 0 before (the paper: 0.015 m/s from t = 0).
     Step {
@@ -28,6 +30,44 @@ pub enum Reference {
         /// Frequency f (Hz).
         frequency_hz: f64,
     },
+    /// r(t) from a table of (t (s), r (m/s)) points: linear between them, held outside, a
+    /// repeated time a jump ([`TimeTable`]).
+    Table(TimeTable),
+}
+
+/// What kind of command a run follows, without its numbers: it decides which metrics apply
+/// (the step-response metrics only for a step and a ramp; gain and phase only for a sine).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ReferenceKind {
+    /// A step.
+    Step,
+    /// A ramp to a final value.
+    Ramp,
+    /// A sine of frequency `frequency_hz` (Hz).
+    Sine {
+        /// f (Hz); 0 for a sine of zero amplitude (which has no gain or phase to measure).
+        frequency_hz: f64,
+    },
+    /// A table.
+    Table,
+}
+
+impl ReferenceKind {
+    /// True for the commands that settle at a final value after a transient (step, ramp), whose
+    /// runs the step-response metrics (rise, overshoot, settling, steady-state error) describe.
+    pub fn has_step_response(&self) -> bool {
+        matches!(self, ReferenceKind::Step | ReferenceKind::Ramp)
+    }
+
+    /// The scenario's name of the kind (`step`, `ramp`, `sine`, `table`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            ReferenceKind::Step => "step",
+            ReferenceKind::Ramp => "ramp",
+            ReferenceKind::Sine { .. } => "sine",
+            ReferenceKind::Table => "table",
+        }
+    }
 }
 
 impl Reference {
@@ -65,15 +105,38 @@ impl Reference {
                 check_non_negative("reference.amplitude_m_per_s", amplitude_m_per_s)?;
                 check_non_negative("reference.frequency_hz", frequency_hz)?;
             }
+            // A table is validated when it is built.
+            Reference::Table(_) => {}
         }
         Ok(())
+    }
+
+    /// The kind of command, for the metrics.
+    pub fn kind(&self) -> ReferenceKind {
+        match *self {
+            Reference::Step { .. } => ReferenceKind::Step,
+            Reference::Ramp { .. } => ReferenceKind::Ramp,
+            // A sine without amplitude has no phase to measure: no gain and phase window.
+            Reference::Sine {
+                frequency_hz,
+                amplitude_m_per_s,
+                ..
+            } => ReferenceKind::Sine {
+                frequency_hz: if amplitude_m_per_s > 0.0 {
+                    frequency_hz
+                } else {
+                    0.0
+                },
+            },
+            Reference::Table(_) => ReferenceKind::Table,
+        }
     }
 
     /// r(t) (m/s).
     #[inline]
     pub fn at(&self, t_s: f64) -> f64 {
-        match *self {
-            Reference::Step {
+        match self {
+            &Reference::Step {
                 velocity_m_per_s,
                 start_s,
             } => {
@@ -83,11 +146,11 @@ impl Reference {
                     0.0
                 }
             }
-            Reference::Ramp {
+            &Reference::Ramp {
                 rate_m_per_s2,
                 velocity_m_per_s,
             } => (rate_m_per_s2 * t_s).min(velocity_m_per_s.abs()) * velocity_m_per_s.signum(),
-            Reference::Sine {
+            &Reference::Sine {
                 offset_m_per_s,
                 amplitude_m_per_s,
                 frequency_hz,
@@ -95,19 +158,22 @@ impl Reference {
                 offset_m_per_s
                     + amplitude_m_per_s * (2.0 * std::f64::consts::PI * frequency_hz * t_s).sin()
             }
+            Reference::Table(table) => table.at(t_s),
         }
     }
 
-    /// The value the metrics normalise by (y = v / r): the final commanded velocity (m/s).
+    /// The value the metrics normalise by (y = v / r), and `amfc bode`'s default operating
+    /// point: the final commanded velocity (m/s); a sine's mean; a table's last value.
     pub fn nominal_m_per_s(&self) -> f64 {
-        match *self {
-            Reference::Step {
+        match self {
+            &Reference::Step {
                 velocity_m_per_s, ..
             }
-            | Reference::Ramp {
+            | &Reference::Ramp {
                 velocity_m_per_s, ..
             } => velocity_m_per_s,
-            Reference::Sine { offset_m_per_s, .. } => offset_m_per_s,
+            &Reference::Sine { offset_m_per_s, .. } => offset_m_per_s,
+            Reference::Table(table) => table.last_value(),
         }
     }
 }

@@ -217,6 +217,7 @@ impl<'a, P: Plant, C> Simulation<'a, P, C> {
             n_steps: n,
             dt_s: self.timing.dt_s,
             reference_m_per_s: self.reference.nominal_m_per_s(),
+            reference_kind: self.reference.kind(),
             current_limit_ma: Some(self.plant.current_limit_ma()),
             samples_expected: n + 1,
         })
@@ -645,6 +646,7 @@ pub fn simulate_model<O: Observer>(
         n_steps: n,
         dt_s: dt,
         reference_m_per_s: reference.nominal_m_per_s(),
+        reference_kind: reference.kind(),
         current_limit_ma: None,
         samples_expected: n + 1,
     })?;

@@ -4,7 +4,7 @@
 //! ```toml
 //! base = "fig4a.toml"                   # relative to the sweep file
 //! controllers = ["amfc", "pid"]         # default: the base's, without "model"
-//! metrics = ["ss_error_pct", "ripple_pct"]   # default: all
+//! metrics = ["ss_error_pct", "ripple_pct"]   # default: Metrics::SWEEP_DEFAULT
 //! seed = 1                              # Monte Carlo seed (default 0)
 //! [grid]                                # cartesian product, first key slowest
 //! "load.coefficient" = { linspace = [0.0, 1.2e7], num = 13 }
@@ -51,7 +51,7 @@ pub struct SweepFile {
     /// Controllers to run per case; default: the base scenario's, without `model`.
     #[serde(default)]
     pub controllers: Option<Vec<String>>,
-    /// Metrics to keep ([`Metrics::NAMES`]); default all.
+    /// Metrics to keep ([`Metrics::NAMES`]); default [`Metrics::SWEEP_DEFAULT`] (the first ten).
     #[serde(default)]
     pub metrics: Option<Vec<String>>,
     /// Seed of the Monte Carlo draws. Default 0.
@@ -232,22 +232,37 @@ pub struct Row {
 impl Sweep {
     /// Parses a sweep file's text. `read_base` is given the `base` path as written and returns
     /// the base scenario's text and default name (the caller resolves it relative to the sweep
-    /// file); `overrides` are applied to the base scenario first.
+    /// file); `overrides` are applied to the base scenario first. The base's table files are
+    /// relative to the current directory; [`Sweep::parse_in`] gives them their own.
     pub fn parse(
         text: &str,
         read_base: impl FnOnce(&str) -> Result<(String, String)>,
+        overrides: &[Override],
+    ) -> Result<Self> {
+        Self::parse_in(
+            text,
+            |base| read_base(base).map(|(t, n)| (t, n, None)),
+            overrides,
+        )
+    }
+
+    /// [`Sweep::parse`] with `read_base` also giving the directory the base scenario's table
+    /// files are relative to (as [`read_base`] does: the base file's directory).
+    pub fn parse_in(
+        text: &str,
+        read_base: impl FnOnce(&str) -> Result<(String, String, Option<std::path::PathBuf>)>,
         overrides: &[Override],
     ) -> Result<Self> {
         let edits: Vec<Edit> = overrides.iter().cloned().map(Edit::Set).collect();
         Self::parse_edited(text, read_base, &edits)
     }
 
-    /// [`Sweep::parse`] with removals too ([`Scenario::parse_edited`]). An edit of a key the
+    /// [`Sweep::parse_in`] with removals too ([`Scenario::parse_edited`]). An edit of a key the
     /// sweep varies (a grid axis, a Monte Carlo key, the draw seed, or a table holding one) is
     /// refused: every case would set the key again, and the edit would be silently lost.
     pub fn parse_edited(
         text: &str,
-        read_base: impl FnOnce(&str) -> Result<(String, String)>,
+        read_base: impl FnOnce(&str) -> Result<(String, String, Option<std::path::PathBuf>)>,
         edits: &[Edit],
     ) -> Result<Self> {
         let table = crate::scenario::parse_table(text)?;
@@ -257,8 +272,8 @@ impl Sweep {
                 Error::parse(format!("{path}: {}", e.into_inner().message()))
             })?;
         check_edits_not_swept(&file, edits)?;
-        let (base_text, base_name) = read_base(&file.base)?;
-        let base = Scenario::parse_edited(&base_text, &base_name, edits)
+        let (base_text, base_name, base_dir) = read_base(&file.base)?;
+        let base = Scenario::parse_edited_in(&base_text, &base_name, edits, base_dir.as_deref())
             .map_err(|e| Error::parse(format!("base scenario {}: {e}", file.base)))?;
         Self::validate(file, base)
     }
@@ -314,7 +329,7 @@ impl Sweep {
             .map_err(|e| Error::parse(format!("base scenario {}: {e}", file.base)))?
         };
         let metrics = match &file.metrics {
-            None => Metrics::NAMES.to_vec(),
+            None => Metrics::SWEEP_DEFAULT.to_vec(),
             Some(list) => {
                 for (i, name) in list.iter().enumerate() {
                     if !Metrics::NAMES.contains(&name.as_str()) {
@@ -813,9 +828,13 @@ fn check_key(base: &Scenario, path: &str, value: &Value, field: &str) -> Result<
 }
 
 /// Reads the base scenario a sweep file names, relative to the sweep file's directory `dir`:
-/// its text and its file stem (the scenario's name when it has no `name`). The one reader of
-/// bases, for the command line and Python alike.
-pub fn read_base(dir: &std::path::Path, base: &str) -> Result<(String, String)> {
+/// its text, its file stem (the scenario's name when it has no `name`) and its directory (which
+/// its table files are relative to). The one reader of bases, for the command line and Python
+/// alike.
+pub fn read_base(
+    dir: &std::path::Path,
+    base: &str,
+) -> Result<(String, String, Option<std::path::PathBuf>)> {
     let path = dir.join(base);
     let text = crate::files::read_text(&path, "scenario").map_err(|e| match e {
         Error::Parse { message, .. } => {
@@ -832,7 +851,7 @@ pub fn read_base(dir: &std::path::Path, base: &str) -> Result<(String, String)> 
     let stem = path
         .file_stem()
         .map_or_else(|| "scenario".into(), |s| s.to_string_lossy().into_owned());
-    Ok((text, stem))
+    Ok((text, stem, path.parent().map(std::path::Path::to_path_buf)))
 }
 
 #[cfg(test)]
@@ -933,7 +952,11 @@ draws = 2
 "plant.mass_kg" = { uniform = [50.0, 56.0] }
 "#;
         let parse = |edits: &[Edit]| {
-            Sweep::parse_edited(text, |_| Ok((BASE.to_string(), "fig4a".to_string())), edits)
+            Sweep::parse_edited(
+                text,
+                |_| Ok((BASE.to_string(), "fig4a".to_string(), None)),
+                edits,
+            )
         };
         let set = |o: &str| Edit::Set(Override::parse(o).unwrap());
         for (edit, key) in [

@@ -66,6 +66,8 @@ pub enum Signal {
     AMeasMPerS2,
     /// Valve spool position i_s, current-equivalent (mA).
     ISpoolMa,
+    /// External force F_ext on the piston (N), positive against positive motion.
+    FExtN,
 }
 
 impl Signal {
@@ -83,6 +85,7 @@ impl Signal {
             Signal::VMeasMPerS => "v_meas_m_per_s",
             Signal::AMeasMPerS2 => "a_meas_m_per_s2",
             Signal::ISpoolMa => "i_spool_ma",
+            Signal::FExtN => "f_ext_n",
         }
     }
 
@@ -93,7 +96,7 @@ impl Signal {
             Signal::AMPerS2 | Signal::AModelMPerS2 | Signal::AMeasMPerS2 => "m/s2",
             Signal::PLPa => "Pa",
             Signal::IMa | Signal::ISpoolMa => "mA",
-            Signal::FLoadN => "N",
+            Signal::FLoadN | Signal::FExtN => "N",
         }
     }
 
@@ -148,17 +151,21 @@ impl Signal {
             (Signal::ISpoolMa, _) => {
                 "valve spool position i_s of the [valve] (current-equivalent; the ideal valve's is the current i applied)"
             }
+            (Signal::FExtN, _) => {
+                "external force F_ext on the piston (positive against positive motion), held over each communication step and added to the scenario's [load.external_force]"
+            }
         }
     }
 }
 
-/// The inputs and outputs of each part, in table order; a real loop's plant adds `i_spool_ma`,
+/// The inputs and outputs of each part, in table order (the plant's inputs the current `i_ma`
+/// and the external force `f_ext_n`); a real loop's plant adds `i_spool_ma`,
 /// its loop the columns `amfc run` adds for it (`v_meas_m_per_s`, `a_meas_m_per_s2`,
 /// `i_spool_ma`, `Sample::SENSOR_COLUMNS`).
 pub fn signals(part: Part, real_loop: bool) -> (&'static [Signal], &'static [Signal]) {
     match part {
         Part::Plant if real_loop => (
-            &[Signal::IMa],
+            &[Signal::IMa, Signal::FExtN],
             &[
                 Signal::VMPerS,
                 Signal::AMPerS2,
@@ -186,7 +193,7 @@ pub fn signals(part: Part, real_loop: bool) -> (&'static [Signal], &'static [Sig
             ],
         ),
         Part::Plant => (
-            &[Signal::IMa],
+            &[Signal::IMa, Signal::FExtN],
             &[
                 Signal::VMPerS,
                 Signal::AMPerS2,
@@ -581,9 +588,10 @@ mod tests {
         let plant = export(Part::Plant, None).variables();
         let names: Vec<&str> = plant.iter().map(|v| v.name.as_str()).collect();
         assert_eq!(
-            &names[..8],
+            &names[..9],
             &[
                 "i_ma",
+                "f_ext_n",
                 "v_m_per_s",
                 "a_m_per_s2",
                 "p_l_pa",

@@ -1,6 +1,6 @@
 //! The report's figures: Fig. 4(a)-(d) and Fig. 5, the theta study, the printed P and the PIDs
-//! of nearly the same ISE, each as (file name, caption, SVG text), drawn with amfc-plot; and
-//! the design reports the report shows.
+//! of nearly the same ISE, each as (file name, caption, SVG text), drawn with amfc-plot (every
+//! velocity panel with the command r(t) dashed); and the design reports the report shows.
 
 use amfc_core::scenario::{ControllerKind, Scenario};
 use amfc_plot::panels::{self as figure, Panel, Series, PALETTE, PANEL_HEIGHT};
@@ -125,7 +125,10 @@ pub fn figures(
     for fig in [Fig::Fig4a, Fig::Fig5] {
         let s = scenarios.get(fig);
         let model = trace(s, ControllerKind::Model)?;
-        let mut v = vec![Series::new("model", PALETTE[0], model.v)];
+        let mut v = vec![
+            Series::command(model.r),
+            Series::new("model", PALETTE[0], model.v),
+        ];
         let mut currents = Vec::new();
         for (n, &theta) in settings.thetas.iter().enumerate() {
             let t = trace(&theta_variant(theta).apply(s)?, ControllerKind::Amfc)?;
@@ -157,7 +160,10 @@ pub fn figures(
         ("P of eqn 41", eqn41_variant(&design).apply(a)?),
     ];
     let model = trace(a, ControllerKind::Model)?;
-    let mut v = vec![Series::new("model", PALETTE[0], model.v)];
+    let mut v = vec![
+        Series::command(model.r),
+        Series::new("model", PALETTE[0], model.v),
+    ];
     let mut panels = Vec::new();
     let mut currents = Vec::new();
     for (n, (label, s)) in runs.iter().enumerate() {
@@ -228,8 +234,10 @@ pub fn figures(
     let mut panels = Vec::new();
     for fig in [Fig::Fig4b, Fig::Fig5] {
         let s = scenarios.get(fig);
+        let model = trace(s, ControllerKind::Model)?;
         let mut v = vec![
-            Series::new("model", PALETTE[0], trace(s, ControllerKind::Model)?.v),
+            Series::command(model.r),
+            Series::new("model", PALETTE[0], model.v),
             Series::new("amfc", PALETTE[1], trace(s, ControllerKind::Amfc)?.v).with_width(2),
         ];
         for (n, (label, gains)) in pids.iter().enumerate() {

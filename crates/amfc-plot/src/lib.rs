@@ -10,10 +10,18 @@
 //! | [`panels`] | stacked panels of labelled series over time (the theta study, the printed P, ...) |
 //! | [`heatmap`] | one metric of a sweep over two grid axes, from core's [`amfc_core::sweep::Marginal`] |
 //! | [`xy`] | panels of series over a study's own x (linear or log, either direction), with bands and markers |
+//! | [`bode`] | `amfc bode --plot`: gain and phase over a log frequency axis |
+//! | [`histogram`] | `amfc sweep --plot` of a Monte Carlo sweep: one metric's histogram per controller |
+//!
+//! Every data line is written with fractional pixel coordinates (`fine`): plotters' backends
+//! round to whole pixels, which draws a slowly varying line as a staircase.
 #![warn(missing_docs)]
 #![deny(clippy::float_cmp)]
 
+pub mod bode;
+mod fine;
 pub mod heatmap;
+pub mod histogram;
 pub mod panels;
 pub mod run_figure;
 pub mod xy;

@@ -4,6 +4,7 @@
 //! fonts or system libraries needed). The series are recorded with [`crate::run_figure::PlotRecorder`],
 //! whose min/max buckets keep a chattering current visible as a band.
 
+use crate::fine::{FineLines, LineStyle};
 use crate::run_figure::{draw_current_limits, range};
 
 use plotters::coord::Shift;
@@ -37,6 +38,8 @@ pub struct Series {
     pub color: RGBColor,
     /// Line width (px).
     pub width: u32,
+    /// Drawn dashed (the command r(t)).
+    pub dashed: bool,
     /// The points, in time order.
     pub points: Vec<(f64, f64)>,
 }
@@ -48,7 +51,16 @@ impl Series {
             label: label.into(),
             color,
             width: 1,
+            dashed: false,
             points,
+        }
+    }
+
+    /// The command r(t) of a run, as a dashed grey line labelled `command r`.
+    pub fn command(points: Vec<(f64, f64)>) -> Self {
+        Series {
+            dashed: true,
+            ..Series::new("command r", crate::run_figure::COMMAND_COLOR, points)
         }
     }
 
@@ -94,6 +106,7 @@ fn plot_error(e: impl std::fmt::Display) -> crate::PlotError {
 /// Draws `panels` one above the other over t in [0, `t_end_ms`] and returns the SVG text.
 pub fn render(panels: &[Panel], t_end_ms: f64) -> crate::Result<String> {
     let mut svg = String::new();
+    let mut lines = FineLines::new();
     {
         let height: u32 = panels.iter().map(|p| p.height).sum::<u32>().max(1);
         let root = SVGBackend::with_string(&mut svg, (WIDTH, height)).into_drawing_area();
@@ -101,18 +114,19 @@ pub fn render(panels: &[Panel], t_end_ms: f64) -> crate::Result<String> {
         let mut rest = root.clone();
         for panel in panels {
             let (area, below) = rest.split_vertically(panel.height);
-            draw(&area, panel, t_end_ms)?;
+            draw(&area, panel, t_end_ms, &mut lines)?;
             rest = below;
         }
         root.present().map_err(plot_error)?;
     }
-    Ok(svg)
+    lines.finish(svg)
 }
 
 fn draw(
     area: &DrawingArea<SVGBackend<'_>, Shift>,
     panel: &Panel,
     t_end_ms: f64,
+    lines: &mut FineLines,
 ) -> crate::Result<()> {
     let extra: Vec<f64> = panel.limit.map_or_else(Vec::new, |l| vec![-l, l]);
     let (lo, hi) = range(
@@ -140,12 +154,12 @@ fn draw(
         draw_current_limits(&mut chart, limit, t_end_ms)?;
     }
     for s in &panel.series {
-        let style = s.color.stroke_width(s.width);
-        chart
-            .draw_series(LineSeries::new(s.points.iter().copied(), style))
-            .map_err(plot_error)?
-            .label(s.label.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+        let style = if s.dashed {
+            LineStyle::dashed(s.color, s.width)
+        } else {
+            LineStyle::solid(s.color, s.width)
+        };
+        lines.line(&mut chart, &s.points, style, Some(s.label.as_str()))?;
     }
     chart
         .configure_series_labels()
@@ -188,6 +202,8 @@ mod tests {
         ];
         let svg = render(&panels, 10.0).unwrap();
         assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+        roxmltree::Document::parse(&svg).unwrap();
+        assert!(crate::fine::tests::fractional_points(&svg) > 10);
         for text in [
             "velocity",
             "theta = 100",

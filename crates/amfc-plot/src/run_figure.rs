@@ -1,5 +1,6 @@
-//! The `--plot` figure, like the paper's Fig. 4: the velocity of the model and of each controller
-//! over time (ms), and below it each controller's valve current with its +-limit lines.
+//! The `--plot` figure, like the paper's Fig. 4: the command r(t) (dashed), the velocity of the
+//! model and of each controller over time (ms), and below it each controller's valve current
+//! with its +-limit lines.
 //!
 //! [`PlotRecorder`] keeps, per bucket of consecutive samples, the minimum and the maximum of each
 //! plotted signal (about [`MAX_BUCKETS`] buckets per run). That keeps the picture honest where
@@ -12,6 +13,8 @@ use amfc_core::scenario::{ControllerKind, Scenario};
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+
+use crate::fine::{FineLines, LineStyle};
 
 /// At most this many min/max buckets per run (so at most twice as many points per line).
 pub const MAX_BUCKETS: usize = 1000;
@@ -52,6 +55,8 @@ impl MinMax {
 pub struct Trace {
     /// Which controller.
     pub controller: ControllerKind,
+    /// The command r (m/s).
+    pub r: Vec<(f64, f64)>,
     /// Piston velocity (m/s).
     pub v: Vec<(f64, f64)>,
     /// Reference-model velocity (m/s).
@@ -66,6 +71,7 @@ pub struct PlotRecorder {
     trace: Trace,
     bucket: usize,
     in_bucket: usize,
+    r: MinMax,
     v: MinMax,
     v_model: MinMax,
     i: MinMax,
@@ -77,12 +83,14 @@ impl PlotRecorder {
         PlotRecorder {
             trace: Trace {
                 controller,
+                r: Vec::new(),
                 v: Vec::new(),
                 v_model: Vec::new(),
                 i: Vec::new(),
             },
             bucket: 1,
             in_bucket: 0,
+            r: MinMax::default(),
             v: MinMax::default(),
             v_model: MinMax::default(),
             i: MinMax::default(),
@@ -95,6 +103,7 @@ impl PlotRecorder {
     }
 
     fn flush(&mut self) {
+        self.r.flush(&mut self.trace.r);
         self.v.flush(&mut self.trace.v);
         self.v_model.flush(&mut self.trace.v_model);
         self.i.flush(&mut self.trace.i);
@@ -107,6 +116,7 @@ impl Observer for PlotRecorder {
         self.bucket = meta.samples_expected.div_ceil(MAX_BUCKETS).max(1);
         let points = 2 * meta.samples_expected.div_ceil(self.bucket) + 2;
         for series in [
+            &mut self.trace.r,
             &mut self.trace.v,
             &mut self.trace.v_model,
             &mut self.trace.i,
@@ -121,6 +131,7 @@ impl Observer for PlotRecorder {
     #[inline]
     fn on_sample(&mut self, _k: usize, s: &Sample) -> amfc_core::Result<()> {
         let t_ms = s.t_s * 1e3;
+        self.r.add(t_ms, s.r_m_per_s);
         self.v.add(t_ms, s.v_m_per_s);
         self.v_model.add(t_ms, s.v_model_m_per_s);
         self.i.add(t_ms, s.i_ma);
@@ -198,18 +209,22 @@ pub(crate) fn range(points: impl Iterator<Item = f64>, extra: &[f64]) -> (f64, f
     (lo - pad, hi + pad)
 }
 
+/// The colour of the command r(t), drawn dashed.
+pub(crate) const COMMAND_COLOR: RGBColor = RGBColor(110, 110, 110);
+
 /// Draws the figure of a scenario's traces and returns the SVG text.
 pub fn render(scenario: &Scenario, traces: &[Trace]) -> crate::Result<String> {
     let mut svg = String::new();
+    let mut lines = FineLines::new();
     {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(plot_error)?;
         let (top, bottom) = root.split_vertically(SIZE.1 * 11 / 20);
-        draw_velocity(&top, scenario, traces)?;
-        draw_current(&bottom, scenario, traces)?;
+        draw_velocity(&top, scenario, traces, &mut lines)?;
+        draw_current(&bottom, scenario, traces, &mut lines)?;
         root.present().map_err(plot_error)?;
     }
-    Ok(svg)
+    lines.finish(svg)
 }
 
 fn plot_error(e: impl std::fmt::Display) -> crate::PlotError {
@@ -227,11 +242,12 @@ fn draw_velocity(
     area: &DrawingArea<SVGBackend<'_>, Shift>,
     scenario: &Scenario,
     traces: &[Trace],
+    lines: &mut FineLines,
 ) -> crate::Result<()> {
     let (lo, hi) = range(
         traces
             .iter()
-            .flat_map(|t| t.v.iter().chain(&t.v_model).map(|p| p.1)),
+            .flat_map(|t| t.v.iter().chain(&t.v_model).chain(&t.r).map(|p| p.1)),
         &[0.0],
     );
     let mut chart = ChartBuilder::on(area)
@@ -251,24 +267,33 @@ fn draw_velocity(
         .y_desc("v (m/s)")
         .draw()
         .map_err(plot_error)?;
+    // The command every run follows.
+    if let Some(first) = traces.first() {
+        lines.line(
+            &mut chart,
+            &first.r,
+            LineStyle::dashed(COMMAND_COLOR, 1),
+            Some("command r"),
+        )?;
+    }
     // The model's own response; without a model run, the v_m that every run carries.
     if !traces.iter().any(|t| t.controller == ControllerKind::Model) {
         if let Some(first) = traces.first() {
-            let c = color(ControllerKind::Model);
-            chart
-                .draw_series(LineSeries::new(first.v_model.iter().copied(), c))
-                .map_err(plot_error)?
-                .label("model")
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+            lines.line(
+                &mut chart,
+                &first.v_model,
+                LineStyle::solid(color(ControllerKind::Model), 1),
+                Some("model"),
+            )?;
         }
     }
     for t in traces {
-        let c = color(t.controller);
-        chart
-            .draw_series(LineSeries::new(t.v.iter().copied(), c.stroke_width(2)))
-            .map_err(plot_error)?
-            .label(t.controller.name())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        lines.line(
+            &mut chart,
+            &t.v,
+            LineStyle::solid(color(t.controller), 2),
+            Some(t.controller.name()),
+        )?;
     }
     chart
         .configure_series_labels()
@@ -284,6 +309,7 @@ fn draw_current(
     area: &DrawingArea<SVGBackend<'_>, Shift>,
     scenario: &Scenario,
     traces: &[Trace],
+    lines: &mut FineLines,
 ) -> crate::Result<()> {
     let limit = scenario.servo().params.current_limit_ma;
     let controlled: Vec<&Trace> = traces
@@ -311,12 +337,12 @@ fn draw_current(
         .map_err(plot_error)?;
     draw_current_limits(&mut chart, limit, t_end)?;
     for t in controlled {
-        let c = color(t.controller);
-        chart
-            .draw_series(LineSeries::new(t.i.iter().copied(), c.stroke_width(1)))
-            .map_err(plot_error)?
-            .label(t.controller.name())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        lines.line(
+            &mut chart,
+            &t.i,
+            LineStyle::solid(color(t.controller), 1),
+            Some(t.controller.name()),
+        )?;
     }
     chart
         .configure_series_labels()
@@ -338,6 +364,7 @@ mod tests {
             n_steps: n - 1,
             dt_s: 1e-3,
             reference_m_per_s: 1.0,
+            reference_kind: amfc_core::reference::ReferenceKind::Step,
             current_limit_ma: Some(15.0),
             samples_expected: n,
         })

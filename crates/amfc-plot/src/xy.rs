@@ -9,6 +9,7 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use crate::fine::{FineLines, LineStyle};
 use crate::panels::PALETTE;
 
 /// Width of a figure (px).
@@ -108,7 +109,18 @@ fn padded(values: impl Iterator<Item = f64>) -> (f64, f64) {
 /// Draws `panels` one above the other under the caption `title`, over the x axis `x`, and
 /// returns the SVG text.
 pub fn render(title: &str, x: &XAxis, panels: &[XyPanel]) -> crate::Result<String> {
+    render_with_legend(title, x, panels, SeriesLabelPosition::UpperRight)
+}
+
+/// [`render`] with every panel's legend at `legend`.
+pub fn render_with_legend(
+    title: &str,
+    x: &XAxis,
+    panels: &[XyPanel],
+    legend: SeriesLabelPosition,
+) -> crate::Result<String> {
     let mut svg = String::new();
+    let mut lines = FineLines::new();
     {
         let height = 40 + PANEL_HEIGHT * panels.len().max(1) as u32;
         let root = SVGBackend::with_string(&mut svg, (WIDTH, height)).into_drawing_area();
@@ -123,12 +135,12 @@ pub fn render(title: &str, x: &XAxis, panels: &[XyPanel]) -> crate::Result<Strin
         let (u_lo, u_hi) = padded(us.into_iter());
         for panel in panels {
             let (area, below) = rest.split_vertically(PANEL_HEIGHT);
-            draw(&area, x, panel, (u_lo, u_hi))?;
+            draw(&area, x, panel, (u_lo, u_hi), &legend, &mut lines)?;
             rest = below;
         }
         root.present().map_err(plot_error)?;
     }
-    Ok(svg)
+    lines.finish(svg)
 }
 
 fn draw(
@@ -136,6 +148,8 @@ fn draw(
     x: &XAxis,
     panel: &XyPanel,
     (u_lo, u_hi): (f64, f64),
+    legend: &SeriesLabelPosition,
+    lines: &mut FineLines,
 ) -> crate::Result<()> {
     let ys = panel
         .series
@@ -186,15 +200,13 @@ fn draw(
                 .draw_series(std::iter::once(Polygon::new(outline, s.color.mix(0.15))))
                 .map_err(plot_error)?;
         }
-        let style = s.color.stroke_width(2);
-        chart
-            .draw_series(LineSeries::new(
-                s.points.iter().map(|p| (x.u_of_x(p.0), p.1)),
-                style,
-            ))
-            .map_err(plot_error)?
-            .label(s.label.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+        let points: Vec<(f64, f64)> = s.points.iter().map(|p| (x.u_of_x(p.0), p.1)).collect();
+        lines.line(
+            &mut chart,
+            &points,
+            LineStyle::solid(s.color, 2),
+            Some(s.label.as_str()),
+        )?;
         let marked = s.points.iter().filter(|p| {
             s.markers
                 .iter()
@@ -206,7 +218,7 @@ fn draw(
     }
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
+        .position(legend.clone())
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .draw()

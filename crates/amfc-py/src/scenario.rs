@@ -73,6 +73,8 @@ impl PyScenario {
     /// ----------
     /// path : str or os.PathLike
     ///     The TOML file. Without a ``name`` key, the scenario is named after the file's stem.
+    ///     Its table files (``reference.file``, ``load.file``, ``load.external_force.file``)
+    ///     are read relative to the file's directory.
     ///
     /// Returns
     /// -------
@@ -104,7 +106,8 @@ impl PyScenario {
             .file_stem()
             .and_then(|s| s.to_str())
             .unwrap_or("scenario");
-        let inner = no_panic(|| Scenario::parse(&text, stem, &[]).py_at(&origin))?;
+        let inner =
+            no_panic(|| Scenario::parse_in(&text, stem, &[], path.parent()).py_at(&origin))?;
         PyScenario::new(inner, origin).warned(py)
     }
 
@@ -114,6 +117,8 @@ impl PyScenario {
     /// ----------
     /// text : str
     ///     The scenario, as in a file. Without a ``name`` key it is named ``"scenario"``.
+    /// base_dir : str or os.PathLike, optional
+    ///     The directory its table files are relative to (default: the current directory).
     ///
     /// Returns
     /// -------
@@ -137,8 +142,11 @@ impl PyScenario {
     /// >>> amfc.Scenario.from_toml_str(text).name
     /// 'fig4a'
     #[staticmethod]
-    fn from_toml_str(py: Python<'_>, text: &str) -> PyResult<Self> {
-        let inner = no_panic(|| Scenario::from_toml_str(text).py_at(STRING_ORIGIN))?;
+    #[pyo3(signature = (text, base_dir = None))]
+    fn from_toml_str(py: Python<'_>, text: &str, base_dir: Option<PathBuf>) -> PyResult<Self> {
+        let inner = no_panic(|| {
+            Scenario::parse_in(text, "scenario", &[], base_dir.as_deref()).py_at(STRING_ORIGIN)
+        })?;
         PyScenario::new(inner, STRING_ORIGIN).warned(py)
     }
 
@@ -148,10 +156,12 @@ impl PyScenario {
     /// ----------
     /// overrides : dict of str to value
     ///     Dotted keys as in the file (``"plant.mass_kg"``, ``"amfc.theta"``) and their new
-    ///     values: float, int, bool, str, or a list or dict of those (numpy scalars and arrays
-    ///     as their Python values: ``np.True_`` is True, a 2-D array a list of lists). They are
-    ///     applied in order, like the command line's ``--set key.path=value``. A value of None
-    ///     removes the key, like ``--unset`` (so ``{"amfc.q11": None, "amfc.q22": None,
+    ///     values: float, int, bool, str, a numpy array (a table's ``times_s`` and values), or a
+    ///     list or dict of those (numpy scalars and arrays as their Python values: ``np.True_``
+    ///     is True, a 2-D array a list of lists). They are applied in order, like the command
+    ///     line's ``--set key.path=value``; a dict replaces a whole table
+    ///     (``{"reference": {"kind": "table", "times_s": t, "values_m_per_s": r}}``). A value of
+    ///     None removes the key, like ``--unset`` (so ``{"amfc.q11": None, "amfc.q22": None,
     ///     "amfc.p": P}`` swaps Q for P); removals apply before every change.
     ///
     /// Returns
@@ -276,11 +286,23 @@ impl PyScenario {
         ))
     }
 
-    /// Pickles as its text as written (with its overrides), so a scenario can be sent to worker
-    /// processes and further overrides mean the same there.
-    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+    /// Pickles as its text as written (with its overrides) and the directory of its table
+    /// files, so a scenario can be sent to worker processes and further overrides mean the same
+    /// there.
+    #[allow(clippy::type_complexity)]
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (String, Option<String>))> {
         let from_str = slf.get_type().getattr("from_toml_str")?;
-        Ok((from_str, (slf.get().inner.source_toml(),)))
+        let inner = &slf.get().inner;
+        let base_dir = inner.base_dir().map(|d| {
+            // Absolute, so a worker in another directory reads the same files.
+            std::path::absolute(d)
+                .unwrap_or_else(|_| d.to_path_buf())
+                .to_string_lossy()
+                .into_owned()
+        });
+        Ok((from_str, (inner.source_toml(), base_dir)))
     }
 }
 
@@ -309,7 +331,8 @@ pub(crate) fn py_repr(py: Python<'_>, s: &str) -> PyResult<String> {
 pub const MAX_VALUE_DEPTH: usize = 64;
 
 /// Converts a Python override value to a TOML value: bool, int, float, str, list or tuple, dict.
-/// Other objects with `__index__` or `__float__` (numpy scalars) become integers or floats.
+/// A numpy array becomes a list of its elements (`tolist()`); other objects with `__index__` or
+/// `__float__` (numpy scalars) become integers or floats.
 /// `key` names the value in errors, and `origin` (the scenario's or sweep's path, or `<string>`)
 /// starts the message of an `amfc.ScenarioError`: for an int that does not fit in 64 bits, or
 /// lists and dicts nested more than [`MAX_VALUE_DEPTH`] levels deep.
@@ -377,9 +400,11 @@ fn convert(
         }
         return Ok(Value::Table(table));
     }
-    // numpy scalars and arrays (np.bool_, np.int64, np.float32, a 2-D array for amfc.p) as the
-    // Python values they stand for: np.True_ is a bool, not 1.0.
-    if is_numpy(obj)? {
+    // numpy scalars and arrays (np.bool_, np.int64, np.float32, a 1-D table or a 2-D amfc.p),
+    // and anything array-like with `tolist`, as the Python values they stand for: np.True_ is a
+    // bool, not 1.0.
+    let array_like = obj.hasattr("__array__")? && obj.hasattr("tolist")? && obj.hasattr("ndim")?;
+    if is_numpy(obj)? || array_like {
         if let Ok(plain) = obj.call_method0("tolist") {
             if !is_numpy(&plain)? {
                 return convert(origin, key, path, &plain, depth + 1);
@@ -513,7 +538,7 @@ mod tests {
             let heavy = s.with_overrides(py, &d).unwrap();
             assert!((heavy.inner.servo().params.mass_kg - 60.0).abs() < 1e-12);
             assert_eq!(heavy.origin, "scenarios/fig4a.toml");
-            let err = PyScenario::from_toml_str(py, "name = ").unwrap_err();
+            let err = PyScenario::from_toml_str(py, "name = ", None).unwrap_err();
             assert!(err.value(py).to_string().starts_with("<string>:1:"));
             let err = PyScenario::from_toml(py, PathBuf::from("no/such.toml")).unwrap_err();
             assert!(err.is_instance_of::<ScenarioError>(py));

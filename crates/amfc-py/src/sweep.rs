@@ -25,7 +25,10 @@ use crate::scenario::{edits_arg, py_repr, PyScenario, STRING_ORIGIN};
 use crate::{no_panic, warn_scenario, IntoPyResult, SimulationError, SweepInterrupted};
 
 /// What `Sweep.__reduce__` returns: `Sweep._from_texts` and its arguments.
-type Reduced<'py> = (Bound<'py, PyAny>, (String, String, String, String));
+type Reduced<'py> = (
+    Bound<'py, PyAny>,
+    (String, String, String, String, Option<String>),
+);
 
 /// How often the thread waiting for a sweep checks for Ctrl-C.
 const SIGNAL_CHECK_PERIOD: Duration = Duration::from_millis(50);
@@ -324,16 +327,20 @@ impl PySweep {
     }
 
     /// Rebuilds a pickled sweep from its text and its base scenario's text (with any
-    /// overrides already applied), without reading any file.
+    /// overrides already applied), without reading the sweep or base file; `base_dir` is where
+    /// the base's table files are, if it names any.
     #[staticmethod]
+    #[pyo3(signature = (text, base_text, base_name, origin, base_dir = None))]
     fn _from_texts(
         text: String,
         base_text: String,
         base_name: String,
         origin: String,
+        base_dir: Option<std::path::PathBuf>,
     ) -> PyResult<Self> {
-        let inner =
-            no_panic(|| Sweep::parse(&text, |_| Ok((base_text, base_name)), &[]).py_at(&origin))?;
+        let inner = no_panic(|| {
+            Sweep::parse_in(&text, |_| Ok((base_text, base_name, base_dir)), &[]).py_at(&origin)
+        })?;
         Ok(PySweep::new(inner, origin, text))
     }
 
@@ -595,6 +602,12 @@ impl PySweep {
                 s.inner.base.source_toml(),
                 s.inner.base.name().to_string(),
                 s.origin.clone(),
+                s.inner.base.base_dir().map(|d| {
+                    std::path::absolute(d)
+                        .unwrap_or_else(|_| d.to_path_buf())
+                        .to_string_lossy()
+                        .into_owned()
+                }),
             ),
         ))
     }
@@ -858,6 +871,7 @@ metrics = ["final_velocity_m_per_s", "rise_time_ms"]
             s.inner.base.source_toml(),
             s.inner.base.name().to_string(),
             s.origin.clone(),
+            None,
         )
         .unwrap();
         assert_eq!(again.all_cases(), s.all_cases());

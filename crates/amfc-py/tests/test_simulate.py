@@ -30,6 +30,10 @@ METRIC_NAMES = [
     "iae",
     "saturated_fraction",
     "ripple_pct",
+    "rms_error_m_per_s",
+    "max_abs_error_m_per_s",
+    "gain_db",
+    "phase_deg",
 ]
 
 

@@ -1,6 +1,7 @@
 //! The subcommands, each a thin driver over amfc-core, and what they share: loading a scenario
 //! file with its `--set` overrides ([`load`]) and the [`Failure`] that decides the exit code.
 
+pub mod bode;
 pub mod check;
 pub mod design;
 pub mod fmu;
@@ -83,7 +84,7 @@ impl Failure {
 pub struct Loaded {
     /// The validated scenario, overrides applied.
     pub scenario: Scenario,
-    /// The path as given on the command line, for messages.
+    /// The path as given on the command line (`<stdin>` for `-`), for messages.
     pub origin: String,
 }
 
@@ -100,18 +101,45 @@ pub fn edits(sets: &[String], unsets: &[String]) -> Result<Vec<Edit>, Failure> {
     unsets.chain(sets).collect()
 }
 
-/// Reads the scenario at `path`, removes the `--unset` keys, applies the `--set` assignments in
-/// order, and validates it. The scenario's name defaults to the file's stem.
+/// The scenario path that reads standard input.
+pub const STDIN_PATH: &str = "-";
+
+/// How messages name a scenario read from standard input.
+pub const STDIN_ORIGIN: &str = "<stdin>";
+
+/// Reads the scenario at `path` (`-`: standard input, capped at 10 MiB like a file), removes the
+/// `--unset` keys, applies the `--set` assignments in order, and validates it. The scenario's
+/// name defaults to the file's stem (`stdin` for standard input); its table files are relative
+/// to the file's directory (the current one for standard input).
 pub fn load(path: &Path, sets: &[String], unsets: &[String]) -> Result<Loaded, Failure> {
-    let origin = path.display().to_string();
-    let text =
-        amfc_core::files::read_text(path, "scenario").map_err(|e| Failure::core(&origin, &e))?;
+    let from_stdin = path.as_os_str() == STDIN_PATH;
+    let origin = if from_stdin {
+        STDIN_ORIGIN.to_string()
+    } else {
+        path.display().to_string()
+    };
+    let text = if from_stdin {
+        amfc_core::files::read_capped(io::stdin().lock(), "scenario").map_err(|e| {
+            Failure::core(
+                &origin,
+                &amfc_core::Error::parse(format!("cannot read scenario: {e}")),
+            )
+        })?
+    } else {
+        amfc_core::files::read_text(path, "scenario").map_err(|e| Failure::core(&origin, &e))?
+    };
     let edits = edits(sets, unsets)?;
-    let stem = path
-        .file_stem()
-        .map_or_else(|| "scenario".into(), |s| s.to_string_lossy());
-    let scenario =
-        Scenario::parse_edited(&text, &stem, &edits).map_err(|e| Failure::core(&origin, &e))?;
+    let (stem, base_dir) = if from_stdin {
+        ("stdin".into(), None)
+    } else {
+        (
+            path.file_stem()
+                .map_or_else(|| "scenario".into(), |s| s.to_string_lossy()),
+            path.parent(),
+        )
+    };
+    let scenario = Scenario::parse_edited_in(&text, &stem, &edits, base_dir)
+        .map_err(|e| Failure::core(&origin, &e))?;
     Ok(Loaded { scenario, origin })
 }
 

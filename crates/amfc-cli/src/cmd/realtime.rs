@@ -173,6 +173,7 @@ period to run",
         substeps: timing.controller_substeps,
         periods,
         reference_m_per_s: s.reference().nominal_m_per_s(),
+        reference_kind: s.reference().kind(),
         current_limit_ma: s.servo().params.current_limit_ma,
         // Set once the loop's thread knows its policy.
         spin_margin_ns: 0,

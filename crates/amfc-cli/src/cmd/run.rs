@@ -92,7 +92,7 @@ The metrics table goes to stdout, followed by the list of files written; with --
 holds only the JSON and the list of files goes to stderr."
 )]
 pub struct RunArgs {
-    /// Scenario file (TOML; every key is described in docs/scenario.md).
+    /// Scenario file (TOML; every key is described in docs/scenario.md); `-` reads standard input.
     pub scenario: PathBuf,
     /// Override a scenario key, e.g. `--set plant.mass_kg=60` (repeatable; validated like the file).
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -381,6 +381,10 @@ fn metric_row(name: &str) -> (&str, fn(f64) -> String) {
         "iae" => ("IAE r - v (m)", sci4),
         "saturated_fraction" => ("saturated fraction", fixed5),
         "ripple_pct" => ("ripple, last 50 ms (%)", fixed4),
+        "rms_error_m_per_s" => ("rms error (m/s)", sci4),
+        "max_abs_error_m_per_s" => ("max abs error (m/s)", sci4),
+        "gain_db" => ("gain at sine f (dB)", fixed4),
+        "phase_deg" => ("phase at sine f (deg)", fixed2),
         other => (other, plain),
     }
 }

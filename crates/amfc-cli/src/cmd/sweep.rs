@@ -27,14 +27,14 @@ use std::time::{Duration, Instant};
 use amfc_core::metrics::Metrics;
 use amfc_core::scenario::{describe_error, ControllerKind};
 use amfc_core::sweep::{check_jobs, finished_cases, read_base, Case, Cell, Marginal, Row, Sweep};
-use anyhow::{anyhow, Context};
+use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
 use serde::Serialize;
 
 use super::{edits, interrupt, Failure};
 use crate::write::budget::{Estimate, MaxOutputArg, SWEEP_HINT};
-use crate::write::{persist_all, OutDir, Staged};
-use amfc_plot::heatmap;
+use crate::write::{persist_all, Staged, Target};
+use amfc_plot::{heatmap, histogram};
 
 /// Arguments of `amfc sweep`.
 #[derive(Debug, clap::Args)]
@@ -60,8 +60,9 @@ pub struct SweepArgs {
     /// Write the CSV to this file instead of stdout (its directory is created if needed).
     #[arg(long, value_name = "FILE.csv")]
     pub out: Option<PathBuf>,
-    /// Also draw an SVG heat map of one metric over two grid axes [default file: the --out file
-    /// with .svg, else <sweep file stem>.svg].
+    /// Also draw an SVG heat map of one metric over two grid axes, or, for a Monte Carlo sweep
+    /// with fewer, its histogram per controller [default file: the --out file with .svg, else
+    /// <sweep file stem>.svg].
     // The help text's `<...>` reads as an HTML tag to rustdoc; it is meant as written.
     #[allow(rustdoc::invalid_html_tags)]
     #[arg(long, value_name = "FILE.svg", num_args = 0..=1)]
@@ -75,7 +76,8 @@ pub struct SweepArgs {
     /// The metric the heat map colours [default: ss_error_pct].
     #[arg(long, value_name = "NAME", requires = "plot")]
     pub metric: Option<String>,
-    /// The controller whose rows the heat map shows [default: the sweep's first].
+    /// The controller whose rows the heat map shows [default: the sweep's first]; a histogram
+    /// shows every controller unless this names one.
     #[arg(long, value_name = "NAME", requires = "plot")]
     pub controller: Option<String>,
     /// Do not print the base scenario's plausibility warnings on stderr.
@@ -162,30 +164,49 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
         None => write_csv(out, &sweep, &cases, &rows).map_err(Failure::stdout)?,
     }
     if let (Some(spec), Some(t)) = (&plot, &plot_target) {
-        let mut map = Marginal::new(&sweep, spec.x, spec.y, spec.metric, spec.controller)
-            .map_err(|e| Failure::Input(anyhow!("--plot: {e}")))?;
-        for row in &rows {
-            map.add(row);
-        }
-        let title = format!(
-            "{}: {} of {}",
-            sweep.base.name(),
-            spec.metric,
-            spec.controller
-        );
-        let svg = heatmap::render(&title, &map).map_err(|e| Failure::Run(e.into()))?;
-        let (mut file, st) = t.dir.temp_file(&t.file_name).map_err(Failure::Run)?;
-        let target = st.target().to_path_buf();
-        file.write_all(svg.as_bytes())
-            .and_then(|()| crate::write::sync(&file, &target))
-            .map_err(|e| Failure::Run(anyhow!("writing {}: {e}", target.display())))?;
-        staged.push((
-            st,
-            format!(
-                "heat map of {} for {} over {} x {}",
-                spec.metric, spec.controller, sweep.axes[spec.x].path, sweep.axes[spec.y].path
-            ),
-        ));
+        let (svg, what) = match spec.kind {
+            PlotKind::HeatMap { x, y } => {
+                let mut map = Marginal::new(&sweep, x, y, spec.metric, spec.controller)
+                    .map_err(|e| Failure::Input(anyhow!("--plot: {e}")))?;
+                for row in &rows {
+                    map.add(row);
+                }
+                let title = format!(
+                    "{}: {} of {}",
+                    sweep.base.name(),
+                    spec.metric,
+                    spec.controller
+                );
+                (
+                    heatmap::render(&title, &map).map_err(|e| Failure::Run(e.into()))?,
+                    format!(
+                        "heat map of {} for {} over {} x {}",
+                        spec.metric, spec.controller, sweep.axes[x].path, sweep.axes[y].path
+                    ),
+                )
+            }
+            PlotKind::Histogram => {
+                let kinds: Vec<ControllerKind> = if spec.controller_given {
+                    vec![spec.controller]
+                } else {
+                    sweep.controllers.clone()
+                };
+                let series = histogram_series(&rows, spec.metric, &kinds);
+                let title = format!(
+                    "{}: {} over {} cases",
+                    sweep.base.name(),
+                    spec.metric,
+                    finished_cases(&rows)
+                );
+                let names: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
+                (
+                    histogram::render(&title, spec.metric, &series)
+                        .map_err(|e| Failure::Run(e.into()))?,
+                    format!("histogram of {} for {}", spec.metric, names.join(", ")),
+                )
+            }
+        };
+        staged.push((t.stage(svg.as_bytes()).map_err(Failure::Run)?, what));
     }
     let written = persist_all(staged).map_err(Failure::Run)?;
 
@@ -301,9 +322,18 @@ fn check_budget(
         what.push(format!("the CSV {}", t.path.display()));
     }
     if let Some((spec, t)) = plot {
-        let cells = sweep.axes[spec.x].values.len() * sweep.axes[spec.y].values.len();
-        estimate.heat_map(cells as u64);
-        what.push(format!("the heat map {}", t.path.display()));
+        match spec.kind {
+            PlotKind::HeatMap { x, y } => {
+                let cells = sweep.axes[x].values.len() * sweep.axes[y].values.len();
+                estimate.heat_map(cells as u64);
+                what.push(format!("the heat map {}", t.path.display()));
+            }
+            // A histogram's size is bounded by its bins, whatever the number of cases.
+            PlotKind::Histogram => {
+                estimate.heat_map(HISTOGRAM_CELLS_BOUND);
+                what.push(format!("the histogram {}", t.path.display()));
+            }
+        }
     }
     if what.is_empty() {
         return Ok(());
@@ -313,59 +343,56 @@ fn check_budget(
         .map_err(Failure::Input)
 }
 
-/// An output file: its directory, made and proved writable before the run.
-struct Target {
-    path: PathBuf,
-    dir: OutDir,
-    file_name: String,
-    /// The file written: the path's final target ([`crate::write::resolve`]).
-    target: PathBuf,
-}
+/// An upper bound of a histogram's elements (bins per panel times panels), for its size estimate.
+const HISTOGRAM_CELLS_BOUND: u64 = 1000;
 
-impl Target {
-    fn prepare(path: &Path, option: &str) -> Result<Self, Failure> {
-        if path.is_dir() {
-            return Err(Failure::Input(anyhow!(
-                "{option} {} is a directory; give a file name",
-                path.display()
-            )));
-        }
-        let file_name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .ok_or_else(|| {
-                Failure::Input(anyhow!("{option} {}: not a file name", path.display()))
-            })?;
-        let parent = match path.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p,
-            _ => Path::new("."),
-        };
-        let (dir, target) = OutDir::prepare(parent)
-            .and_then(|d| {
-                d.check_target(&file_name)?;
-                let target = d.resolve(&file_name)?;
-                Ok((d, target))
-            })
-            .with_context(|| format!("{option} {}", path.display()))
-            .map_err(Failure::Input)?;
-        Ok(Target {
-            path: path.to_path_buf(),
-            dir,
-            file_name,
-            target,
+/// Each controller's values of `metric` over the rows, for the histogram.
+fn histogram_series(
+    rows: &[Row],
+    metric: &str,
+    kinds: &[ControllerKind],
+) -> Vec<histogram::HistogramSeries> {
+    kinds
+        .iter()
+        .map(|&kind| {
+            let mut s = histogram::HistogramSeries {
+                label: kind.name().to_string(),
+                values: Vec::new(),
+                missing: 0,
+                failed: 0,
+            };
+            for row in rows.iter().filter(|r| r.controller == kind) {
+                match &row.outcome {
+                    Ok(m) => match m.get(metric).flatten().filter(|v| v.is_finite()) {
+                        Some(v) => s.values.push(v),
+                        None => s.missing += 1,
+                    },
+                    Err(_) => s.failed += 1,
+                }
+            }
+            s
         })
-    }
+        .collect()
 }
 
 /// What `--plot`, `--x`, `--y`, `--metric` and `--controller` ask for, checked against the sweep.
 struct PlotSpec {
-    /// Index of the x axis in [`Sweep::axes`].
-    x: usize,
-    /// Index of the y axis.
-    y: usize,
+    /// A heat map over two grid axes, or a histogram per controller.
+    kind: PlotKind,
     metric: &'static str,
+    /// The heat map's controller; the histogram's only one when `--controller` names it.
     controller: ControllerKind,
+    /// `--controller` was given.
+    controller_given: bool,
     file: PathBuf,
+}
+
+/// The figure `--plot` draws.
+enum PlotKind {
+    /// A heat map over the grid axes of index `x` and `y` in [`Sweep::axes`].
+    HeatMap { x: usize, y: usize },
+    /// A Monte Carlo sweep with fewer than two grid axes: the metric's histogram per controller.
+    Histogram,
 }
 
 impl PlotSpec {
@@ -382,28 +409,42 @@ impl PlotSpec {
         } else {
             axes.join(", ")
         };
-        if axes.len() < 2 {
-            return Err(input(format!(
-                "--plot: the heat map needs a sweep with at least two [grid] axes; {origin} has {} ({listed})",
-                axes.len()
-            )));
-        }
-        let axis = |option: &str, given: Option<&String>, default: usize| match given {
-            None => Ok(default),
-            Some(key) => axes.iter().position(|a| a == key).ok_or_else(|| {
-                input(format!(
-                    "{option} {key}: not a [grid] axis of {origin}; its axes are {listed}"
-                ))
-            }),
+        let monte_carlo = !sweep.vary.is_empty() || sweep.draw_seed.is_some() || sweep.draws > 1;
+        let kind = if axes.len() < 2 && monte_carlo {
+            if let Some((option, key)) = [("--x", &args.x), ("--y", &args.y)]
+                .into_iter()
+                .find_map(|(o, k)| k.as_ref().map(|k| (o, k)))
+            {
+                return Err(input(format!(
+                    "{option} {key}: {origin} has fewer than two [grid] axes ({listed}), so --plot draws a histogram per controller, which has no {option}"
+                )));
+            }
+            PlotKind::Histogram
+        } else {
+            if axes.len() < 2 {
+                return Err(input(format!(
+                    "--plot: the heat map needs a sweep with at least two [grid] axes (or Monte Carlo draws, for a histogram); {origin} has {} ({listed})",
+                    axes.len()
+                )));
+            }
+            let axis = |option: &str, given: Option<&String>, default: usize| match given {
+                None => Ok(default),
+                Some(key) => axes.iter().position(|a| a == key).ok_or_else(|| {
+                    input(format!(
+                        "{option} {key}: not a [grid] axis of {origin}; its axes are {listed}"
+                    ))
+                }),
+            };
+            let x = axis("--x", args.x.as_ref(), 0)?;
+            let y = axis("--y", args.y.as_ref(), if x == 1 { 0 } else { 1 })?;
+            if x == y {
+                return Err(input(format!(
+                    "--x and --y are both {}; the heat map needs two different axes",
+                    axes[x]
+                )));
+            }
+            PlotKind::HeatMap { x, y }
         };
-        let x = axis("--x", args.x.as_ref(), 0)?;
-        let y = axis("--y", args.y.as_ref(), if x == 1 { 0 } else { 1 })?;
-        if x == y {
-            return Err(input(format!(
-                "--x and --y are both {}; the heat map needs two different axes",
-                axes[x]
-            )));
-        }
         let metric = args.metric.as_deref().unwrap_or("ss_error_pct");
         let metric = match sweep.metrics.iter().find(|m| **m == metric) {
             Some(m) => *m,
@@ -449,10 +490,10 @@ impl PlotSpec {
             },
         };
         Ok(PlotSpec {
-            x,
-            y,
+            kind,
             metric,
             controller,
+            controller_given: args.controller.is_some(),
             file,
         })
     }

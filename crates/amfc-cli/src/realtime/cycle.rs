@@ -16,6 +16,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use amfc_core::control::Controller;
 use amfc_core::observe::{Observer, RunMeta};
 use amfc_core::plant::Plant;
+use amfc_core::reference::ReferenceKind;
 use amfc_core::sim::PlantStepper;
 
 use super::clock::PacedClock;
@@ -33,6 +34,8 @@ pub struct Plan {
     /// The reference's nominal velocity (m/s) and the valve's current limit (mA), for the
     /// observer's [`RunMeta`].
     pub reference_m_per_s: f64,
+    /// The kind of command (which metrics apply), for the observer's [`RunMeta`].
+    pub reference_kind: ReferenceKind,
     /// See `reference_m_per_s`.
     pub current_limit_ma: f64,
     /// How long before each deadline the loop stops sleeping and spins (ns;
@@ -103,6 +106,7 @@ pub fn run<P: Plant, C: Controller, O: Observer>(
         n_steps: n,
         dt_s: plan.period_s / plan.substeps as f64,
         reference_m_per_s: plan.reference_m_per_s,
+        reference_kind: plan.reference_kind,
         current_limit_ma: Some(plan.current_limit_ma),
         samples_expected: n.saturating_add(1),
     })?;
@@ -199,6 +203,7 @@ mod tests {
             substeps: timing.controller_substeps,
             periods,
             reference_m_per_s: 0.015,
+            reference_kind: ReferenceKind::Step,
             current_limit_ma: 15.0,
             spin_margin_ns: 0,
         };
@@ -284,6 +289,7 @@ mod tests {
             substeps: 1,
             periods: 10,
             reference_m_per_s: 0.015,
+            reference_kind: ReferenceKind::Step,
             current_limit_ma: 15.0,
             spin_margin_ns: 0,
         };

@@ -34,6 +34,8 @@ use amfc_core::observe::{Observer, RunMeta, Sample};
 use anyhow::{anyhow, Context};
 use tempfile::TempPath;
 
+use crate::cmd::Failure;
+
 /// The temporary files of this process that exist now: created, and neither renamed into place
 /// nor removed yet.
 static TEMPORARY_FILES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
@@ -455,6 +457,67 @@ pub fn observer_error(path: &Path, e: impl std::fmt::Display) -> amfc_core::Erro
 pub fn sync(file: &File, path: &Path) -> io::Result<()> {
     file.sync_all()
         .map_err(|e| io::Error::new(e.kind(), format!("syncing {}: {e}", path.display())))
+}
+
+/// An output file: its directory, made and proved writable before the run.
+pub struct Target {
+    /// The path as given.
+    pub path: PathBuf,
+    /// Its directory.
+    pub dir: OutDir,
+    /// Its file name.
+    pub file_name: String,
+    /// The file written: the path's final target ([`resolve`]).
+    pub target: PathBuf,
+}
+
+impl Target {
+    /// Prepares `path`, the value of `option` (`--out`): its directory created and writable, the
+    /// path not a directory, its final target one that can become a regular file; bad input
+    /// (exit 2) otherwise.
+    pub fn prepare(path: &Path, option: &str) -> Result<Self, Failure> {
+        if path.is_dir() {
+            return Err(Failure::Input(anyhow!(
+                "{option} {} is a directory; give a file name",
+                path.display()
+            )));
+        }
+        let file_name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .ok_or_else(|| {
+                Failure::Input(anyhow!("{option} {}: not a file name", path.display()))
+            })?;
+        let parent = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        let (dir, target) = OutDir::prepare(parent)
+            .and_then(|d| {
+                d.check_target(&file_name)?;
+                let target = d.resolve(&file_name)?;
+                Ok((d, target))
+            })
+            .with_context(|| format!("{option} {}", path.display()))
+            .map_err(Failure::Input)?;
+        Ok(Target {
+            path: path.to_path_buf(),
+            dir,
+            file_name,
+            target,
+        })
+    }
+
+    /// `bytes` written to a temporary file beside the target, synced, to be renamed into place.
+    pub fn stage(&self, bytes: &[u8]) -> anyhow::Result<Staged> {
+        use std::io::Write;
+        let (mut file, staged) = self.dir.temp_file(&self.file_name)?;
+        let target = staged.target().to_path_buf();
+        file.write_all(bytes)
+            .and_then(|()| sync(&file, &target))
+            .map_err(|e| anyhow!("writing {}: {e}", target.display()))?;
+        Ok(staged)
+    }
 }
 
 #[cfg(test)]

@@ -72,6 +72,15 @@ fn the_scenario_reference_lists_every_key() {
             }
         }
     }
+    // Tables inside tables.
+    for table in ["load.external_force"] {
+        let body = section(&page, &format!("`[{table}]`"));
+        for key in keys_of(table) {
+            if !body.contains(&format!("| `{key}` |")) {
+                missing.push(format!("{table}.{key}"));
+            }
+        }
+    }
     assert!(
         missing.is_empty(),
         "keys missing from docs/scenario.md: {missing:?}"

@@ -16,6 +16,7 @@ mod snap;
 mod snapshots;
 mod sweep;
 mod symlinks;
+mod tables;
 mod tune;
 
 use std::path::{Path, PathBuf};

@@ -278,6 +278,9 @@ fn plausibility_warnings_go_to_stderr_once_and_the_run_goes_on() {
     // No bundled scenario warns.
     for entry in std::fs::read_dir(repo().join("scenarios")).unwrap() {
         let path = entry.unwrap().path();
+        if path.is_dir() {
+            continue; // scenarios/profiles: the table files
+        }
         let text = std::fs::read_to_string(&path).unwrap();
         if text.contains("base =") {
             continue;

@@ -79,7 +79,8 @@ controllers = ["amfc", "pid"]
         "amfc.theta",
         "simulation.duration_s",
     ];
-    expect.extend(Metrics::NAMES);
+    // The default metrics are the first ten: a sweep's CSV keeps the columns it always had.
+    expect.extend(Metrics::SWEEP_DEFAULT);
     expect.push("error");
     assert_eq!(header, expect);
     assert_eq!(rows.len(), 12);
@@ -106,7 +107,12 @@ controllers = ["amfc", "pid"]
             ],
             kind,
         );
-        for (j, v) in m.values().iter().enumerate() {
+        for (j, v) in m
+            .values()
+            .iter()
+            .enumerate()
+            .take(Metrics::SWEEP_DEFAULT.len())
+        {
             let cell = &row[5 + j];
             match v {
                 // Bit for bit: the CSV holds shortest round-trip floats.
@@ -158,6 +164,105 @@ draws = 4
         let m: f64 = row[3].parse().unwrap();
         assert!((42.72..=64.08).contains(&m), "{m}");
     }
+    // The metrics of any command are kept when named, in the order of the metric names.
+    let (_tmp, sweep) = sweep_dir(&format!(
+        r#"
+base = "fig4a.toml"
+controllers = ["pid"]
+metrics = ["gain_db", "rms_error_m_per_s", "ise"]
+[grid]
+{SHORT}
+"#
+    ));
+    let o = run(&["sweep", arg(&sweep)]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let (header, rows) = parse_csv(&o.stdout);
+    assert_eq!(
+        header,
+        [
+            "case",
+            "controller",
+            "simulation.duration_s",
+            "ise",
+            "rms_error_m_per_s",
+            "gain_db",
+            "error"
+        ]
+    );
+    let m = core_metrics(&["simulation.duration_s=0.02".into()], ControllerKind::Pid);
+    assert_eq!(
+        rows[0][4].parse::<f64>().unwrap().to_bits(),
+        m.rms_error_m_per_s.to_bits()
+    );
+    assert_eq!(rows[0][5], "", "no gain for a step");
+}
+
+#[test]
+fn a_monte_carlo_sweep_plots_a_histogram_per_controller() {
+    let (tmp, sweep) = sweep_dir(&format!(
+        r#"
+base = "fig4a.toml"
+controllers = ["amfc", "pid"]
+seed = 3
+[grid]
+{SHORT}
+[monte_carlo]
+draws = 12
+[monte_carlo.vary]
+"plant.mass_kg" = {{ uniform = [42.72, 64.08] }}
+"#
+    ));
+    let svg = tmp.path().join("mc.svg");
+    let o = run(&[
+        "sweep",
+        arg(&sweep),
+        "--out",
+        arg(&tmp.path().join("mc.csv")),
+        "--plot",
+        arg(&svg),
+        "--metric",
+        "ise",
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("(histogram of ise for amfc, pid)"),
+        "{}",
+        o.stderr
+    );
+    let text = svg_doc(&svg);
+    let t = texts(&text);
+    assert!(
+        t.iter().any(|x| x.starts_with("amfc: 12 cases with ise")),
+        "{t:?}"
+    );
+    assert!(
+        t.iter().any(|x| x.starts_with("pid: 12 cases with ise")),
+        "{t:?}"
+    );
+    assert!(t.iter().any(|x| x == "fig4a: ise over 12 cases"), "{t:?}");
+    // One controller when --controller names it; no --x or --y for a histogram.
+    let o = run(&[
+        "sweep",
+        arg(&sweep),
+        "--out",
+        arg(&tmp.path().join("mc.csv")),
+        "--plot",
+        arg(&svg),
+        "--controller",
+        "pid",
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let t = texts(&svg_doc(&svg));
+    assert!(!t.iter().any(|x| x.starts_with("amfc:")), "{t:?}");
+    let o = run(&["sweep", arg(&sweep), "--plot", "--x", "plant.mass_kg"]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("--x plant.mass_kg: ")
+            && o.stderr
+                .contains("draws a histogram per controller, which has no --x"),
+        "{}",
+        o.stderr
+    );
 }
 
 /// A sweep with Monte Carlo draws over a grid, for the job-count test.
@@ -258,7 +363,7 @@ controllers = ["amfc", "pid"]
     );
     let (header, rows) = parse_csv(&o.stdout);
     assert_eq!(rows.len(), 6);
-    let n_metrics = Metrics::NAMES.len();
+    let n_metrics = Metrics::SWEEP_DEFAULT.len();
     for (i, row) in rows.iter().enumerate() {
         let metrics = &row[4..4 + n_metrics];
         let error = &row[header.len() - 1];
@@ -369,7 +474,7 @@ const BAD: &[Bad] = &[
         name: "--plot with one grid axis",
         sweep: GOOD_GRID,
         args: &["--plot"],
-        expect: &["--plot: the heat map needs a sweep with at least two [grid] axes; [SWEEP] has 1 (amfc.theta)"],
+        expect: &["--plot: the heat map needs a sweep with at least two [grid] axes (or Monte Carlo draws, for a histogram); [SWEEP] has 1 (amfc.theta)"],
     },
     Bad {
         name: "--x not an axis",
@@ -637,7 +742,7 @@ controllers = ["amfc"]
     let stderr = String::from_utf8(o.stderr).unwrap();
     assert_eq!(o.status.code(), Some(code), "{stderr}");
     let (header, rows) = parse_csv(&std::fs::read_to_string(&out).unwrap());
-    assert_eq!(header.len(), 2 + 2 + Metrics::NAMES.len() + 1);
+    assert_eq!(header.len(), 2 + 2 + Metrics::SWEEP_DEFAULT.len() + 1);
     assert_eq!(
         &header[..4],
         ["case", "controller", "load.coefficient", "amfc.theta"]
@@ -720,10 +825,15 @@ fn snapshot_help() {
 
 #[test]
 fn snapshot_plot_without_two_axes() {
+    // A grid of one axis and no Monte Carlo draws: neither a heat map nor a histogram.
+    let (tmp, sweep) = sweep_dir(GOOD_GRID);
     snapshot!(
         "sweep_error_plot_without_two_axes",
-        amfc().args(["sweep", "scenarios/sweep_monte_carlo.toml", "--plot"]),
+        amfc()
+            .current_dir(tmp.path())
+            .args(["sweep", "sweep.toml", "--plot"]),
     );
+    drop(sweep);
 }
 
 #[test]

@@ -32,7 +32,8 @@ pub struct PlantOutputs {
     pub a_m_per_s2: f64,
     /// Load pressure P_l (Pa); 0 for a plant that has none.
     pub p_l_pa: f64,
-    /// Load force F_l (N); 0 for a plant that has none.
+    /// Load force F_l (N) of eqn 45 (the external force F_ext not included); 0 for a plant that
+    /// has none.
     pub f_load_n: f64,
 }
 
@@ -95,12 +96,15 @@ const SERVO_STATE_NAMES: [&str; 2] = ["piston velocity v", "load pressure P_l"];
 /// The paper's servo as a [`Plant`], with its constants folded once ([`PlantCoefficients`]) and
 /// its runaway limits: beyond 100 times the fastest free piston (full current, no load, a drop
 /// of 2 Ps) or 100 times the supply pressure, the state is a numerical blow-up, not physics.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ServoPlant {
     servo: Servo,
     k: PlantCoefficients,
     v_limit_m_per_s: f64,
     p_limit_pa: f64,
+    /// An external force held from outside (N), added to the load's F_ext(t) (an FMU's input
+    /// `f_ext_n`); None when nothing is held.
+    held_force_n: Option<f64>,
 }
 
 impl ServoPlant {
@@ -110,11 +114,44 @@ impl ServoPlant {
         let v_max = p.flow_gain * p.current_limit_ma * (2.0 * p.supply_pressure_pa).sqrt()
             / p.piston_area_m2;
         ServoPlant {
-            servo: *servo,
+            servo: servo.clone(),
             k: servo.coefficients(),
             v_limit_m_per_s: 100.0 * v_max,
             p_limit_pa: 100.0 * p.supply_pressure_pa,
+            held_force_n: None,
         }
+    }
+
+    /// Holds the external force `f_n` (N, positive against positive motion) on the piston from
+    /// now on, on top of the load's F_ext(t) if it has one: an FMU's input `f_ext_n`, set before
+    /// each communication step. A held 0 gives the same numbers as none.
+    pub fn hold_external_force_n(&mut self, f_n: f64) {
+        self.held_force_n = Some(f_n);
+    }
+
+    /// The force held by [`ServoPlant::hold_external_force_n`] (N), if any.
+    pub fn held_external_force_n(&self) -> Option<f64> {
+        self.held_force_n
+    }
+
+    /// (F_l, dv/dt) at time `t_s` and state `x` (N, m/s^2): eqn 3 with the load, the load's
+    /// external force and the held one.
+    #[inline(always)]
+    pub fn load_and_acceleration(&self, t_s: f64, x: PlantState) -> (f64, f64) {
+        let k = &self.k;
+        let f_load_n = k.load_force_n(t_s, x.v_m_per_s);
+        let a = match self.held_force_n {
+            None => k.acceleration_at_m_per_s2(t_s, x, f_load_n),
+            Some(held) => {
+                let net = k.net_force_n(x, f_load_n);
+                let net = match k.load.external_force_n(t_s) {
+                    None => net,
+                    Some(f_ext) => net - f_ext,
+                };
+                (net - held) * k.inv_mass_per_kg
+            }
+        };
+        (f_load_n, a)
     }
 
     /// The servo.
@@ -149,9 +186,7 @@ impl Plant for ServoPlant {
             v_m_per_s: x[0],
             p_l_pa: x[1],
         };
-        let a = self
-            .k
-            .acceleration_m_per_s2(state, self.k.load_force_n(t_s, x[0]));
+        let (_, a) = self.load_and_acceleration(t_s, state);
         [a, self.k.pressure_rate_held_pa_per_s(state, u)]
     }
 
@@ -162,14 +197,14 @@ impl Plant for ServoPlant {
 
     #[inline(always)]
     fn outputs(&self, t_s: f64, x: &[f64; 2]) -> PlantOutputs {
-        let f_load_n = self.k.load_force_n(t_s, x[0]);
         let state = PlantState {
             v_m_per_s: x[0],
             p_l_pa: x[1],
         };
+        let (f_load_n, a_m_per_s2) = self.load_and_acceleration(t_s, state);
         PlantOutputs {
             v_m_per_s: x[0],
-            a_m_per_s2: self.k.acceleration_m_per_s2(state, f_load_n),
+            a_m_per_s2,
             p_l_pa: x[1],
             f_load_n,
         }
@@ -230,7 +265,7 @@ pub fn stable_dt_s(servo: &Servo) -> f64 {
         + p.flow_gain * p.current_limit_ma / (2.0 * p.supply_pressure_pa.sqrt());
     // The fastest the piston can go with the valve fully open and no load (m/s).
     let v_free = p.flow_gain * p.current_limit_ma * p.supply_pressure_pa.sqrt() / p.piston_area_m2;
-    let load_damping = l.exponent * (l.coefficient + l.amplitude) * v_free.powf(l.exponent - 1.0);
+    let load_damping = l.exponent * l.max_coefficient() * v_free.powf(l.exponent - 1.0);
     let b = p.viscous_damping_n_s_per_m + load_damping;
     let a0 = stiff / p.mass_kg * (p.piston_area_m2.powi(2) + k_e * b);
     let a1 = b / p.mass_kg + stiff * k_e;

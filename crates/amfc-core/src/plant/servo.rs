@@ -7,14 +7,17 @@
 //! ```text
 //! Q_l = K_i i ssqrt(Ps - sgn(i) P_l),  |i| <= i_max                  (1)
 //! Q_l = A v + C_t P_l + V_t / (4 beta) dP_l/dt                       (2)
-//! A P_l = M dv/dt + B v + F_l                                        (3)
-//! F_l = C(t) sgn(v) |v|^n,  C(t) = C0 + C1 sin(2 pi f t)             (45)
+//! A P_l = M dv/dt + B v + F_l + F_ext                                (3)
+//! F_l = C(t) sgn(v) |v|^n,  C(t) = C0 + C1 sin(2 pi f t), or a table  (45)
 //! ```
 //! `ssqrt(x) = sgn(x) sqrt(|x|)`: when the valve's pressure drop reverses, so does the flow.
+//! F_ext(t) is an external force from a table (positive opposes positive motion), absent in the
+//! paper (docs/model.md §1).
 
 use amfc_control::Real;
 
 use crate::error::{check_non_negative, check_positive, Result};
+use crate::table::{LaneTables, TimeTable};
 
 /// Physical parameters of the servo (docs/model.md §2, Table 1 of the paper). SI units, current in mA.
 ///
@@ -101,11 +104,13 @@ pub fn signed_sqrt(x: f64) -> f64 {
     Real::signed_sqrt(x)
 }
 
-/// The load force law of eqn 45: F_l = C(t) sgn(v) |v|^n, opposing the motion,
-/// with a coefficient C(t) = C0 + C1 sin(2 pi f t).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The load of eqn 45, F_l = C(t) sgn(v) |v|^n, opposing the motion, with a coefficient
+/// C(t) = C0 + C1 sin(2 pi f t) or from a table; and an optional external force F_ext(t) (N),
+/// positive against positive motion, from a table (docs/model.md §1).
+#[derive(Debug, Clone, PartialEq)]
 pub struct LoadLaw<T = f64> {
-    /// Mean coefficient C0 (N/(m/s)^n); the paper's 4.9e6 at n = 2 is N s^2/m^2. `>= 0`.
+    /// Mean coefficient C0 (N/(m/s)^n); the paper's 4.9e6 at n = 2 is N s^2/m^2. `>= 0`. With a
+    /// coefficient table, its last value (the operating point's coefficient).
     pub coefficient: T,
     /// Exponent n of |v| (dimensionless); the paper's 2. `> 0`.
     pub exponent: T,
@@ -113,6 +118,11 @@ pub struct LoadLaw<T = f64> {
     pub amplitude: T,
     /// Frequency f of the coefficient's sinusoidal part (Hz); `>= 0`. The paper's Fig. 5 uses 20 Hz.
     pub frequency_hz: T,
+    /// C(t) (N/(m/s)^n) from a table (`[load] kind = "table"`) instead of C0 + C1 sin(2 pi f t);
+    /// None for the power law of eqn 45 (the paper's).
+    pub coefficient_table: Option<LaneTables>,
+    /// F_ext(t) (N) from a table (`[load.external_force]`); None for no external force.
+    pub external_force: Option<LaneTables>,
 }
 
 impl LoadLaw<f64> {
@@ -123,16 +133,71 @@ impl LoadLaw<f64> {
             exponent: 2.0,
             amplitude: 0.0,
             frequency_hz: 0.0,
+            coefficient_table: None,
+            external_force: None,
         }
     }
 
-    /// Validates: finite, C0 >= 0, n > 0, C1 >= 0, f >= 0. The names are the scenario's `load.*` keys.
+    /// C(t) from `table` (N/(m/s)^n, every value >= 0) with the exponent `exponent`, and C0 its
+    /// last value.
+    pub fn from_table(table: TimeTable, exponent: f64) -> Self {
+        LoadLaw {
+            coefficient: table.last_value(),
+            exponent,
+            amplitude: 0.0,
+            frequency_hz: 0.0,
+            coefficient_table: Some(LaneTables::uniform(table)),
+            external_force: None,
+        }
+    }
+
+    /// The same law with the external force F_ext(t) of `table` (N).
+    pub fn with_external_force(mut self, table: TimeTable) -> Self {
+        self.external_force = Some(LaneTables::uniform(table));
+        self
+    }
+
+    /// Validates: finite, C0 >= 0, n > 0, C1 >= 0, f >= 0, a coefficient table's values >= 0.
+    /// The names are the scenario's `load.*` keys.
     pub fn validate(&self) -> Result<()> {
         check_non_negative("load.coefficient", self.coefficient)?;
         check_positive("load.exponent", self.exponent)?;
         check_non_negative("load.amplitude", self.amplitude)?;
         check_non_negative("load.frequency_hz", self.frequency_hz)?;
+        if let Some(t) = self.coefficient_table() {
+            if let Some(i) = t.values().iter().position(|c| !(*c >= 0.0)) {
+                return Err(crate::Error::out_of_range(
+                    format!("load.coefficients[{i}]"),
+                    "finite and >= 0 (the load opposes the motion)",
+                    t.values()[i],
+                ));
+            }
+        }
         Ok(())
+    }
+
+    /// The coefficient table (`[load] kind = "table"`), if any.
+    pub fn coefficient_table(&self) -> Option<&TimeTable> {
+        self.coefficient_table.as_ref().and_then(|t| t.lane(0))
+    }
+
+    /// The external force's table (`[load.external_force]`), if any.
+    pub fn external_force_table(&self) -> Option<&TimeTable> {
+        self.external_force.as_ref().and_then(|t| t.lane(0))
+    }
+
+    /// The largest C(t) (N/(m/s)^n): C0 + C1, or the table's largest value.
+    pub fn max_coefficient(&self) -> f64 {
+        match self.coefficient_table() {
+            Some(t) => t.max_abs_value(),
+            None => self.coefficient + self.amplitude,
+        }
+    }
+
+    /// F_ext at the operating point (N): the table's last value, 0 without one.
+    pub fn nominal_external_force_n(&self) -> f64 {
+        self.external_force_table()
+            .map_or(0.0, TimeTable::last_value)
     }
 
     /// The same law in every lane of `T`.
@@ -142,6 +207,8 @@ impl LoadLaw<f64> {
             exponent: T::splat(self.exponent),
             amplitude: T::splat(self.amplitude),
             frequency_hz: T::splat(self.frequency_hz),
+            coefficient_table: self.coefficient_table.clone(),
+            external_force: self.external_force.clone(),
         }
     }
 }
@@ -150,15 +217,29 @@ impl<T: Real> LoadLaw<T> {
     /// C(t) (N/(m/s)^n).
     #[inline(always)]
     pub fn coefficient_at(&self, t_s: f64) -> T {
-        let two_pi = T::splat(2.0 * core::f64::consts::PI);
-        T::choose(
-            self.amplitude.eq(T::splat(0.0)),
-            || self.coefficient,
-            || {
-                self.coefficient
-                    + self.amplitude * (two_pi * self.frequency_hz * T::splat(t_s)).sin()
-            },
-        )
+        let law = || {
+            let two_pi = T::splat(2.0 * core::f64::consts::PI);
+            T::choose(
+                self.amplitude.eq(T::splat(0.0)),
+                || self.coefficient,
+                || {
+                    self.coefficient
+                        + self.amplitude * (two_pi * self.frequency_hz * T::splat(t_s)).sin()
+                },
+            )
+        };
+        match &self.coefficient_table {
+            None => law(),
+            Some(table) => table.value_or(t_s, law),
+        }
+    }
+
+    /// F_ext(t) (N), or None without an external force.
+    #[inline(always)]
+    pub fn external_force_n(&self, t_s: f64) -> Option<T> {
+        self.external_force
+            .as_ref()
+            .map(|f| f.value_or(t_s, || T::splat(0.0)))
     }
 
     /// F_l (N) at velocity `v_m_per_s` for the coefficient `c` (from [`LoadLaw::coefficient_at`]).
@@ -197,7 +278,7 @@ pub struct PlantState<T = f64> {
 }
 
 /// The servo: its parameters and the load that acts on it.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Servo {
     /// Physical parameters.
     pub params: ServoParams,
@@ -213,11 +294,11 @@ impl Servo {
         Ok(Servo { params, load })
     }
 
-    /// Piston acceleration dv/dt (m/s^2) from eqn 3: (A P_l - B v - F_l) / M.
+    /// Piston acceleration dv/dt (m/s^2) from eqn 3: (A P_l - B v - F_l - F_ext) / M.
     #[inline]
     pub fn acceleration_m_per_s2(&self, t_s: f64, x: PlantState) -> f64 {
         let k = self.coefficients();
-        k.acceleration_m_per_s2(x, k.load_force_n(t_s, x.v_m_per_s))
+        k.acceleration_at_m_per_s2(t_s, x, k.load_force_n(t_s, x.v_m_per_s))
     }
 
     /// Right-hand side of eqns 1-3: (dv/dt in m/s^2, dP_l/dt in Pa/s) at time `t_s`, state `x`,
@@ -227,7 +308,7 @@ impl Servo {
         let k = self.coefficients();
         let f_l = k.load_force_n(t_s, x.v_m_per_s);
         (
-            k.acceleration_m_per_s2(x, f_l),
+            k.acceleration_at_m_per_s2(t_s, x, f_l),
             k.pressure_rate_pa_per_s(x, i_ma),
         )
     }
@@ -239,7 +320,7 @@ impl Servo {
     }
 
     /// Stored energy E = M v^2 / 2 + V_t P_l^2 / (8 beta) (J): kinetic plus compressed oil.
-    /// With zero current dE/dt = -B v^2 - C_t P_l^2 - F_l v <= 0.
+    /// With zero current and no external force dE/dt = -B v^2 - C_t P_l^2 - F_l v <= 0.
     pub fn stored_energy_j(&self, x: PlantState) -> f64 {
         let p = &self.params;
         0.5 * p.mass_kg * x.v_m_per_s.powi(2)
@@ -250,7 +331,7 @@ impl Servo {
 /// The plant's right-hand side with its constants folded, over [`Real`]: what
 /// [`Servo::derivatives`] computes, split so the simulation can reuse the load force between the
 /// measurement and the stages. One value per lane for SIMD lanes ([`PlantCoefficients::gather`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct PlantCoefficients<T = f64> {
     /// Piston area A (m^2).
     pub piston_area_m2: T,
@@ -282,7 +363,7 @@ impl PlantCoefficients<f64> {
             flow_gain: params.flow_gain,
             current_limit_ma: params.current_limit_ma,
             supply_pressure_pa: params.supply_pressure_pa,
-            load: *load,
+            load: load.clone(),
             inv_mass_per_kg: 1.0 / params.mass_kg,
             stiffness_pa_per_m3: 4.0 * params.bulk_modulus_pa / params.total_volume_m3,
         }
@@ -305,6 +386,12 @@ impl<T: Real> PlantCoefficients<T> {
                 exponent: field(&|k| k.load.exponent),
                 amplitude: field(&|k| k.load.amplitude),
                 frequency_hz: field(&|k| k.load.frequency_hz),
+                coefficient_table: gather_tables(T::LANES, |i| {
+                    lane(i).load.coefficient_table().cloned()
+                }),
+                external_force: gather_tables(T::LANES, |i| {
+                    lane(i).load.external_force_table().cloned()
+                }),
             },
             inv_mass_per_kg: field(&|k| k.inv_mass_per_kg),
             stiffness_pa_per_m3: field(&|k| k.stiffness_pa_per_m3),
@@ -317,11 +404,27 @@ impl<T: Real> PlantCoefficients<T> {
         self.load.force_n(t_s, v_m_per_s)
     }
 
-    /// dv/dt = (A P_l - B v - F_l) / M (m/s^2), for the load force `f_load_n`.
+    /// The net force A P_l - B v - F_l (N) for the load force `f_load_n` (eqn 3 without F_ext).
+    #[inline(always)]
+    pub fn net_force_n(&self, x: PlantState<T>, f_load_n: T) -> T {
+        self.piston_area_m2 * x.p_l_pa - self.viscous_damping_n_s_per_m * x.v_m_per_s - f_load_n
+    }
+
+    /// dv/dt = (A P_l - B v - F_l) / M (m/s^2), for the load force `f_load_n` (no F_ext).
     #[inline(always)]
     pub fn acceleration_m_per_s2(&self, x: PlantState<T>, f_load_n: T) -> T {
-        (self.piston_area_m2 * x.p_l_pa - self.viscous_damping_n_s_per_m * x.v_m_per_s - f_load_n)
-            * self.inv_mass_per_kg
+        self.net_force_n(x, f_load_n) * self.inv_mass_per_kg
+    }
+
+    /// dv/dt = (A P_l - B v - F_l - F_ext(t)) / M (m/s^2) at time `t_s`, for the load force
+    /// `f_load_n`; without an external force exactly [`PlantCoefficients::acceleration_m_per_s2`].
+    #[inline(always)]
+    pub fn acceleration_at_m_per_s2(&self, t_s: f64, x: PlantState<T>, f_load_n: T) -> T {
+        let net = self.net_force_n(x, f_load_n);
+        match self.load.external_force_n(t_s) {
+            None => net * self.inv_mass_per_kg,
+            Some(f_ext) => (net - f_ext) * self.inv_mass_per_kg,
+        }
     }
 
     /// Valve load flow Q_l (m^3/s) of eqn 1 at current `i_ma` (clamped to +-i_max) and load
@@ -360,6 +463,15 @@ impl<T: Real> PlantCoefficients<T> {
         let losses = self.piston_area_m2 * x.v_m_per_s + self.leakage_m5_per_n_s * x.p_l_pa;
         valve.gain * root - self.stiffness_pa_per_m3 * losses
     }
+}
+
+/// The lanes' tables: None when no lane has one.
+fn gather_tables(lanes: usize, table: impl Fn(usize) -> Option<TimeTable>) -> Option<LaneTables> {
+    let tables: Vec<Option<TimeTable>> = (0..lanes).map(table).collect();
+    tables
+        .iter()
+        .any(Option::is_some)
+        .then(|| LaneTables::per_lane(tables))
 }
 
 /// The valve's terms while a current is held over a step: sgn(i) and (4 beta / V_t) K_i i, so a
@@ -469,6 +581,7 @@ mod tests {
             exponent: 2.0,
             amplitude: 0.98e6,
             frequency_hz: 20.0,
+            ..LoadLaw::quadratic(0.0)
         };
         assert_relative_eq!(load.force_n(0.0, 0.01), 490.0, max_relative = 1e-14);
         assert_relative_eq!(load.force_n(0.0, -0.01), -490.0, max_relative = 1e-14);

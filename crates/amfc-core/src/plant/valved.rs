@@ -3,7 +3,7 @@
 //! over each RK4 step (docs/model.md §11).
 //!
 //! ```text
-//! dv/dt   = (A P_l - B v - F_l) / M                                          (3)
+//! dv/dt   = (A P_l - B v - F_l - F_ext) / M                                  (3)
 //! dP_l/dt = (4 beta / V_t) (K_i i_f ssqrt(Ps - sgn(i_f) P_l) - A v - C_t P_l)    (1, 2)
 //! i_f     = clamp(i_s, -i_max, +i_max)
 //! spool   = [`Spool::derivative`] under u
@@ -20,7 +20,7 @@ use super::{Plant, PlantOutputs, ServoPlant};
 use crate::error::{Error, Result};
 
 /// The servo of [`ServoPlant`] with the spool `S` between the command and the orifice.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ValvedServoPlant<S> {
     servo: ServoPlant,
     spool: S,
@@ -36,6 +36,12 @@ impl<S: Spool> ValvedServoPlant<S> {
             spool,
             spool_limit_ma: 100.0 * servo.params.current_limit_ma,
         }
+    }
+
+    /// Holds the external force `f_n` (N) on the piston from now on, as
+    /// [`ServoPlant::hold_external_force_n`] does.
+    pub fn hold_external_force_n(&mut self, f_n: f64) {
+        self.servo.hold_external_force_n(f_n);
     }
 
     /// The servo without its spool.
@@ -77,7 +83,7 @@ impl<S: Spool> Plant for ValvedServoPlant<S> {
             v_m_per_s: x.0[0],
             p_l_pa: x.0[1],
         };
-        let a = k.acceleration_m_per_s2(state, k.load_force_n(t_s, x.0[0]));
+        let (_, a) = self.servo.load_and_acceleration(t_s, state);
         // pressure_rate_pa_per_s clamps the spool position to the stroke: i_f, and sgn(i_f).
         let dp = k.pressure_rate_pa_per_s(state, self.spool.current_ma(&x.1));
         ([a, dp], self.spool.derivative(&x.1, *u_ma))

@@ -74,28 +74,64 @@ pub struct PlantFile {
     pub bulk_modulus_pa: f64,
 }
 
-/// `[load]`: F_l = C(t) sgn(v) |v|^n, C(t) = coefficient + amplitude sin(2 pi frequency_hz t).
+/// `[load]`: F_l = C(t) sgn(v) |v|^n, C(t) = coefficient + amplitude sin(2 pi frequency_hz t)
+/// (`kind = "power_law"`, the default) or C(t) from a table (`kind = "table"`); and an optional
+/// external force (`[load.external_force]`). A key the kind does not use is rejected.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LoadFile {
-    /// C0 (N/(m/s)^n), >= 0 (required). Paper 4.9e6, 0 or 9.8e6.
-    pub coefficient: f64,
+    /// `power_law` (default, eqn 45) or `table`. Written only when given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<String>,
+    /// C0 (N/(m/s)^n), >= 0 (required by `power_law`). Paper 4.9e6, 0 or 9.8e6.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coefficient: Option<f64>,
     /// n, > 0. Default 2.
     #[serde(default = "two")]
     pub exponent: f64,
-    /// C1 (N/(m/s)^n), >= 0. Default 0; Fig. 5 uses 0.98e6.
-    #[serde(default)]
-    pub amplitude: f64,
-    /// f (Hz), >= 0. Default 0; Fig. 5 uses 20.
-    #[serde(default)]
-    pub frequency_hz: f64,
+    /// C1 (N/(m/s)^n), >= 0 (`power_law` only). Default 0; Fig. 5 uses 0.98e6.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub amplitude: Option<f64>,
+    /// f (Hz), >= 0 (`power_law` only). Default 0; Fig. 5 uses 20.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frequency_hz: Option<f64>,
+    /// The table's times (s), non-decreasing (`table` only, with `coefficients`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub times_s: Option<Vec<f64>>,
+    /// The table's C(t) (N/(m/s)^n), each finite and >= 0 (`table` only, with `times_s`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coefficients: Option<Vec<f64>>,
+    /// A CSV file with the header `t_s,coefficient`, relative to the scenario file (`table`
+    /// only, instead of `times_s` and `coefficients`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
+    /// F_ext(t) (N), positive against positive motion: `[load.external_force]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub external_force: Option<ExternalForceFile>,
+}
+
+/// `[load.external_force]`: F_ext(t) (N) in eqn 3, M dv/dt = A P_l - B v - F_l - F_ext, from
+/// `times_s` and `values_n`, or from `file`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExternalForceFile {
+    /// Times (s), non-decreasing (with `values_n`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub times_s: Option<Vec<f64>>,
+    /// F_ext (N) at those times, finite.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub values_n: Option<Vec<f64>>,
+    /// A CSV file with the header `t_s,f_n`, relative to the scenario file (instead of
+    /// `times_s` and `values_n`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
 }
 
 /// `[reference]`: the velocity command.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReferenceFile {
-    /// `step` (default), `ramp` or `sine`.
+    /// `step` (default), `ramp`, `sine` or `table`.
     #[serde(default = "step_kind")]
     pub kind: String,
     /// Step height or ramp end (m/s), finite, not 0 (the metrics divide by it). Paper 0.015.
@@ -116,6 +152,17 @@ pub struct ReferenceFile {
     /// Sine frequency (Hz), >= 0 (sine only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frequency_hz: Option<f64>,
+    /// The table's times (s), non-decreasing; a repeated time is a jump (table only, with
+    /// `values_m_per_s`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub times_s: Option<Vec<f64>>,
+    /// r at those times (m/s), finite; the last one not 0 (table only, with `times_s`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub values_m_per_s: Option<Vec<f64>>,
+    /// A CSV file with the header `t_s,r_m_per_s`, relative to the scenario file (table only,
+    /// instead of `times_s` and `values_m_per_s`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
 }
 
 /// `[model]`: the second-order reference model (eqn 12).

@@ -3,9 +3,11 @@
 //! (`plant.mass_kg=60`) are applied to the TOML table before validation, so they are type-checked
 //! and validated like the file itself.
 //!
-//! Core does no file I/O: the CLI and Python read the file and call [`Scenario::parse`], then
-//! format an error with [`describe_error`], so both print the same message. Every key, its unit,
-//! default and bound is listed in `docs/scenario.md`.
+//! The CLI and Python read the scenario file ([`crate::files::read_text`]) and call
+//! [`Scenario::parse_in`] with the file's directory, from which core reads the table files a
+//! scenario names (through the same capped reader), then format an error with
+//! [`describe_error`], so both print the same message. Every key, its unit, default and bound is
+//! listed in `docs/scenario.md`.
 
 //!
 //! | module | what |
@@ -20,6 +22,7 @@ mod overrides;
 mod toml_text;
 mod validate;
 
+use std::path::Path;
 use std::str::FromStr;
 
 use crate::control::{
@@ -38,13 +41,14 @@ use crate::sensor::{SensorSpec, Sensors};
 use crate::sim::{simulate_model, SampledController, Simulation, Timing};
 
 pub use file::{
-    AmfcFile, LoadFile, ModelFile, OpenLoopFile, PidFile, PlantFile, ReferenceFile, ScenarioFile,
-    SensorFile, SimulationFile, ValveFile,
+    AmfcFile, ExternalForceFile, LoadFile, ModelFile, OpenLoopFile, PidFile, PlantFile,
+    ReferenceFile, ScenarioFile, SensorFile, SimulationFile, ValveFile,
 };
 use overrides::apply_edit;
 pub(crate) use overrides::parse_table;
 pub use overrides::{describe_error, order_edits, Edit, Override};
 pub use toml::Value;
+use validate::TableFiles;
 pub use validate::MAX_NAME_CHARS;
 
 /// A controller a scenario can compare.
@@ -143,6 +147,8 @@ pub struct Scenario {
     /// The TOML table the scenario came from, with overrides applied: further overrides apply
     /// to the scenario as written (a key left out keeps meaning "the default").
     table: toml::Table,
+    /// The directory table files are read from, and the tables read (reused by overrides).
+    tables: TableFiles,
     /// The AMFC design, computed once during validation when an AMFC controller is compared.
     design: Option<AmfcDesign>,
 }
@@ -159,19 +165,51 @@ impl Scenario {
     }
 
     /// Parses `text`, applies `overrides` in order, and validates. `default_name` is used when
-    /// the file has no `name` key (the CLI passes the file's stem).
+    /// the file has no `name` key (the CLI passes the file's stem). A table `file` key is read
+    /// relative to the current directory: for a scenario read from a file, use
+    /// [`Scenario::parse_in`].
     pub fn parse(text: &str, default_name: &str, overrides: &[Override]) -> Result<Self> {
-        Self::parse_edited(text, default_name, &sets(overrides))
+        Self::parse_edited_in(text, default_name, &sets(overrides), None)
     }
 
     /// [`Scenario::parse`] with removals too: every [`Edit::Unset`] first, then the sets in
     /// order, then one validation.
     pub fn parse_edited(text: &str, default_name: &str, edits: &[Edit]) -> Result<Self> {
-        let table = parse_table(text)?;
-        Self::from_table(table, default_name, edits)
+        Self::parse_edited_in(text, default_name, edits, None)
     }
 
-    /// The same scenario with `overrides` applied, validated again.
+    /// [`Scenario::parse`] of a scenario whose table files (`reference.file`, `load.file`,
+    /// `load.external_force.file`) are relative to `base_dir` (the scenario file's directory;
+    /// None: the current directory). They are read through [`crate::files::read_text`], capped
+    /// at 10 MiB, and kept: a later [`Scenario::with_overrides`] that names the same file
+    /// reuses the table.
+    pub fn parse_in(
+        text: &str,
+        default_name: &str,
+        overrides: &[Override],
+        base_dir: Option<&Path>,
+    ) -> Result<Self> {
+        Self::parse_edited_in(text, default_name, &sets(overrides), base_dir)
+    }
+
+    /// [`Scenario::parse_in`] with removals too, as [`Scenario::parse_edited`].
+    pub fn parse_edited_in(
+        text: &str,
+        default_name: &str,
+        edits: &[Edit],
+        base_dir: Option<&Path>,
+    ) -> Result<Self> {
+        let table = parse_table(text)?;
+        Self::from_table(
+            table,
+            default_name,
+            edits,
+            &mut TableFiles::in_dir(base_dir),
+        )
+    }
+
+    /// The same scenario with `overrides` applied, validated again (its table files relative
+    /// to the same directory).
     pub fn with_overrides(&self, overrides: &[Override]) -> Result<Self> {
         self.with_edits(&sets(overrides))
     }
@@ -182,10 +220,20 @@ impl Scenario {
         if !table.contains_key("name") {
             table.insert("name".into(), Value::String(self.name.clone()));
         }
-        Self::from_table(table, &self.name, edits)
+        Self::from_table(table, &self.name, edits, &mut self.tables.clone())
     }
 
-    fn from_table(mut table: toml::Table, default_name: &str, edits: &[Edit]) -> Result<Self> {
+    /// The directory the scenario's table files are read from (None: the current directory).
+    pub fn base_dir(&self) -> Option<&Path> {
+        self.tables.base_dir.as_deref()
+    }
+
+    fn from_table(
+        mut table: toml::Table,
+        default_name: &str,
+        edits: &[Edit],
+        tables: &mut TableFiles,
+    ) -> Result<Self> {
         for edit in order_edits(edits) {
             apply_edit(&mut table, edit)?;
         }
@@ -199,13 +247,13 @@ impl Scenario {
                     Error::parse(format!("{path}: {inner}"))
                 }
             })?;
-        let mut scenario = Self::validate(file, default_name)?;
+        let mut scenario = Self::validate_with(file, default_name, tables)?;
         scenario.table = table;
         Ok(scenario)
     }
 
-    /// The scenario as TOML text, every key at its effective value (defaults written out);
-    /// parsing it gives the same scenario.
+    /// The scenario as TOML text, every key at its effective value (defaults written out, a
+    /// table file's points written inline); parsing it gives the same scenario, wherever it is.
     pub fn to_toml(&self) -> String {
         toml::Table::try_from(&self.file)
             .map(|t| toml_text::to_toml_text(&t))
@@ -215,7 +263,7 @@ impl Scenario {
     /// The scenario as it was written, with the overrides applied so far (and its name): the
     /// text from which [`Scenario::with_overrides`] gives the same results as on this scenario
     /// (a key left out still means its default). What a copy sent elsewhere (a pickle, a Dask
-    /// worker) is rebuilt from.
+    /// worker) is rebuilt from, with [`Scenario::base_dir`] for its table files.
     pub fn source_toml(&self) -> String {
         let mut table = self.table.clone();
         if !table.contains_key("name") {
@@ -225,7 +273,8 @@ impl Scenario {
     }
 
     /// The scenario's file mirror with every default written out: the name, the controllers,
-    /// Q (when P is not given), the step's start, every table's defaults, and for a real loop
+    /// Q (when P is not given), the step's start, every table's defaults, the points of a table
+    /// read from a file (`times_s` and its values instead of `file`), and for a real loop
     /// the `[valve]` and `[sensor]` tables with every key. Keys whose absence has a meaning of
     /// its own stay absent: `amfc.xi_b` (derived from eqn 26), `amfc.z1` (w_p / w_m),
     /// `simulation.controller_period_s` (dt), `description`, and both tables of an ideal loop
@@ -785,6 +834,14 @@ z1 = 1.1
         let again = Scenario::from_toml_str(&text).unwrap();
         assert_eq!(again.to_toml(), text);
         assert_eq!(again.to_file(), s.to_file());
+        // The load and the command are written as before tables existed: no `kind` for the
+        // power law, no table keys.
+        assert!(
+            text.contains(
+                "[load]\ncoefficient = 4900000.0\nexponent = 2.0\namplitude = 0.0\nfrequency_hz = 0.0\n\n[reference]\nkind = \"step\"\nvelocity_m_per_s = 0.015\nstart_s = 0.0\n\n[model]"
+            ),
+            "{text}"
+        );
         let values = s.scalar_values();
         let get = |k: &str| {
             values

@@ -1,9 +1,11 @@
 //! The one validation of a scenario: [`ScenarioFile`] -> [`Scenario`], every value typed and
 //! checked, with messages that name the key, the bound and the value.
 
+use std::path::{Path, PathBuf};
+
 use nalgebra::Matrix2;
 
-use super::file::{ReferenceFile, SensorFile, ValveFile};
+use super::file::{ExternalForceFile, LoadFile, ReferenceFile, SensorFile, ValveFile};
 use super::{ControllerKind, Scenario, ScenarioFile};
 use crate::control::{ConstantCurrent, Pid, PidGains};
 use crate::design::{AmfcSettings, LyapunovWeight, PAPER_Q22};
@@ -13,6 +15,7 @@ use crate::plant::{FirstOrderSpool, LoadLaw, SecondOrderSpool, Servo, ServoParam
 use crate::reference::Reference;
 use crate::sensor::{AccelerationSensor, SensorSpec};
 use crate::sim::{Sampling, Timing};
+use crate::table::{TableKeys, TimeTable};
 
 impl Scenario {
     /// `file` with the defaults that have a value written out, for [`Scenario::to_file`]. The
@@ -35,9 +38,35 @@ impl Scenario {
                 f.amfc.q22 = Some(q[(1, 1)]);
             }
         }
-        if let Reference::Step { start_s, .. } = scenario.reference {
-            f.reference.start_s = Some(start_s);
+        match &scenario.reference {
+            Reference::Step { start_s, .. } => f.reference.start_s = Some(*start_s),
+            // A table is written inline, so the TOML stands alone (an FMU's resources, a copy
+            // sent elsewhere): the file's points, not its name.
+            Reference::Table(t) => {
+                f.reference.file = None;
+                f.reference.times_s = Some(t.times_s().to_vec());
+                f.reference.values_m_per_s = Some(t.values().to_vec());
+            }
+            _ => {}
         }
+        let load = &scenario.servo.load;
+        match load.coefficient_table() {
+            None => {
+                f.load.coefficient = Some(load.coefficient);
+                f.load.amplitude = Some(load.amplitude);
+                f.load.frequency_hz = Some(load.frequency_hz);
+            }
+            Some(t) => {
+                f.load.file = None;
+                f.load.times_s = Some(t.times_s().to_vec());
+                f.load.coefficients = Some(t.values().to_vec());
+            }
+        }
+        f.load.external_force = load.external_force_table().map(|t| ExternalForceFile {
+            times_s: Some(t.times_s().to_vec()),
+            values_n: Some(t.values().to_vec()),
+            file: None,
+        });
         // An ideal loop writes neither table (absent means ideal, so the paper's scenarios keep
         // their TOML); a real loop writes both, every key at its effective value.
         if scenario.is_ideal_loop() {
@@ -50,8 +79,19 @@ impl Scenario {
         f
     }
 
-    /// Validates a [`ScenarioFile`] into a [`Scenario`].
+    /// Validates a [`ScenarioFile`] into a [`Scenario`]; a table `file` key is read relative to
+    /// the current directory.
     pub fn validate(file: ScenarioFile, default_name: &str) -> Result<Self> {
+        Self::validate_with(file, default_name, &mut TableFiles::default())
+    }
+
+    /// [`Scenario::validate`] with the table files read through `tables` (their base directory,
+    /// and the tables read before, reused while the same file is named).
+    pub(crate) fn validate_with(
+        file: ScenarioFile,
+        default_name: &str,
+        tables: &mut TableFiles,
+    ) -> Result<Self> {
         let name = file
             .name
             .clone()
@@ -94,15 +134,9 @@ impl Scenario {
             total_volume_m3: p.total_volume_m3,
             bulk_modulus_pa: p.bulk_modulus_pa,
         };
-        let l = &file.load;
-        let load = LoadLaw {
-            coefficient: l.coefficient,
-            exponent: l.exponent,
-            amplitude: l.amplitude,
-            frequency_hz: l.frequency_hz,
-        };
+        let load = load_from_file(&file.load, tables)?;
         let servo = Servo::new(params, load)?;
-        let reference = reference_from_file(&file.reference)?;
+        let reference = reference_from_file(&file.reference, tables)?;
         let model = ReferenceModel::second_order(
             file.model.natural_frequency_rad_per_s,
             file.model.damping_ratio,
@@ -226,6 +260,7 @@ impl Scenario {
             record_every: usize::try_from(s.record_every).unwrap_or(usize::MAX),
             file: file.clone(),
             table: toml::Table::new(),
+            tables: tables.finish(),
             design: None,
         };
         let normalized = Self::normalized(&file, &scenario);
@@ -296,7 +331,228 @@ fn check_name(name: &str, given: bool) -> Result<()> {
     })
 }
 
-fn reference_from_file(r: &ReferenceFile) -> Result<Reference> {
+/// The table files of a scenario: the directory a `file` key is relative to (None: the current
+/// directory), the tables read by an earlier validation of the same scenario (reused while an
+/// override keeps the file, so a sweep reads each file once), and those this one used.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct TableFiles {
+    /// The scenario file's directory.
+    pub base_dir: Option<PathBuf>,
+    /// Tables read before: (key, resolved path, table).
+    pub previous: Vec<(&'static str, PathBuf, TimeTable)>,
+    /// Tables this validation used.
+    used: Vec<(&'static str, PathBuf, TimeTable)>,
+}
+
+impl TableFiles {
+    /// Table files relative to `base_dir`.
+    pub fn in_dir(base_dir: Option<&Path>) -> Self {
+        TableFiles {
+            base_dir: base_dir.map(Path::to_path_buf),
+            ..TableFiles::default()
+        }
+    }
+
+    /// The tables used, kept for the next validation (`previous`), and the base directory.
+    fn finish(&mut self) -> TableFiles {
+        TableFiles {
+            base_dir: self.base_dir.clone(),
+            previous: std::mem::take(&mut self.used),
+            used: Vec::new(),
+        }
+    }
+
+    /// The table of the CSV `file` named by the key `key`, with the header of `columns`:
+    /// read through [`crate::files::read_text`] (capped at 10 MiB, regular files only) relative
+    /// to the base directory, or taken from a validation before that read the same file.
+    fn read(&mut self, key: &'static str, file: &str, columns: TableKeys<'_>) -> Result<TimeTable> {
+        let path = match &self.base_dir {
+            Some(dir) if !dir.as_os_str().is_empty() => dir.join(file),
+            _ => PathBuf::from(file),
+        };
+        let known = self
+            .previous
+            .iter()
+            .chain(&self.used)
+            .find(|(k, p, _)| *k == key && *p == path)
+            .map(|(_, _, t)| t.clone());
+        let table = match known {
+            Some(t) => t,
+            None => {
+                let shown = path.display().to_string();
+                let text = crate::files::read_text(&path, "table file").map_err(|e| match e {
+                    Error::Parse { message, .. } => {
+                        let why = message
+                            .strip_prefix("cannot read table file: ")
+                            .unwrap_or(&message);
+                        Error::parse(format!("{key}: cannot read {shown}: {why}"))
+                    }
+                    other => other,
+                })?;
+                TimeTable::from_csv(&text, &shown, columns).map_err(|e| match e {
+                    Error::Parse { message, .. } => Error::parse(format!("{key}: {message}")),
+                    other => other,
+                })?
+            }
+        };
+        if !self.used.iter().any(|(k, p, _)| *k == key && *p == path) {
+            self.used.push((key, path, table.clone()));
+        }
+        Ok(table)
+    }
+}
+
+/// Rejects the keys of `present` (name, given) that `kind`'s `uses` does not list, in order:
+/// `{table}.{name}: not used by a {kind} {what}`.
+fn reject_unused(
+    table: &str,
+    kind: &str,
+    what: &str,
+    present: &[(&str, bool)],
+    uses: &[&str],
+) -> Result<()> {
+    for (name, given) in present {
+        if *given && !uses.contains(name) {
+            return Err(Error::parse(format!(
+                "{table}.{name}: not used by a {kind} {what}"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// A table given inline (`times_key` and `values_key`) or as a CSV `file` (one of the two forms,
+/// not both): the keys are `{table}.times_s`, `{table}.{values}` and `{table}.file`.
+#[allow(clippy::too_many_arguments)]
+fn table_from(
+    tables: &mut TableFiles,
+    keys: [&'static str; 3],
+    kind: &str,
+    times: Option<&Vec<f64>>,
+    values: Option<&Vec<f64>>,
+    file: Option<&String>,
+    csv_value_column: &str,
+) -> Result<TimeTable> {
+    let [times_key, values_key, file_key] = keys;
+    match (times, values, file) {
+        (None, None, Some(f)) => tables.read(
+            file_key,
+            f,
+            TableKeys {
+                times: "t_s",
+                values: csv_value_column,
+            },
+        ),
+        (Some(_), _, Some(_)) | (_, Some(_), Some(_)) => Err(Error::parse(format!(
+            "{file_key}: give either {file_key} or {times_key} and {values_key}, not both"
+        ))),
+        (Some(t), Some(v), None) => TimeTable::new(
+            t.clone(),
+            v.clone(),
+            TableKeys {
+                times: times_key,
+                values: values_key,
+            },
+        ),
+        (Some(_), None, None) => Err(Error::parse(format!(
+            "{values_key}: missing, and a {kind} needs it with {times_key}"
+        ))),
+        (None, Some(_), None) => Err(Error::parse(format!(
+            "{times_key}: missing, and a {kind} needs it with {values_key}"
+        ))),
+        (None, None, None) => Err(Error::parse(format!(
+            "{times_key}: missing, and a {kind} needs it and {values_key} (or {file_key}, a CSV file)"
+        ))),
+    }
+}
+
+/// The load law of `[load]`: the power law of eqn 45 or a coefficient table, with the external
+/// force of `[load.external_force]`.
+fn load_from_file(l: &LoadFile, tables: &mut TableFiles) -> Result<LoadLaw> {
+    let kind = l.kind.as_deref().unwrap_or("power_law");
+    let present = [
+        ("coefficient", l.coefficient.is_some()),
+        ("amplitude", l.amplitude.is_some()),
+        ("frequency_hz", l.frequency_hz.is_some()),
+        ("times_s", l.times_s.is_some()),
+        ("coefficients", l.coefficients.is_some()),
+        ("file", l.file.is_some()),
+    ];
+    let mut law = match kind {
+        "power_law" => {
+            reject_unused(
+                "load",
+                kind,
+                "load",
+                &present,
+                &["coefficient", "amplitude", "frequency_hz"],
+            )?;
+            LoadLaw {
+                coefficient: l.coefficient.ok_or_else(|| {
+                    Error::parse("load.coefficient: missing, and a power_law load needs it")
+                })?,
+                exponent: l.exponent,
+                amplitude: l.amplitude.unwrap_or(0.0),
+                frequency_hz: l.frequency_hz.unwrap_or(0.0),
+                ..LoadLaw::quadratic(0.0)
+            }
+        }
+        "table" => {
+            reject_unused(
+                "load",
+                kind,
+                "load",
+                &present,
+                &["times_s", "coefficients", "file"],
+            )?;
+            let table = table_from(
+                tables,
+                ["load.times_s", "load.coefficients", "load.file"],
+                "table load",
+                l.times_s.as_ref(),
+                l.coefficients.as_ref(),
+                l.file.as_ref(),
+                "coefficient",
+            )?;
+            if let Some(i) = table.values().iter().position(|c| *c < 0.0) {
+                let at = match &l.file {
+                    Some(f) => format!("load.file: {f}, data row {}: coefficient", i + 1),
+                    None => format!("load.coefficients[{i}]"),
+                };
+                return Err(Error::out_of_range(
+                    at,
+                    ">= 0 (the load opposes the motion)",
+                    table.values()[i],
+                ));
+            }
+            LoadLaw::from_table(table, l.exponent)
+        }
+        other => {
+            return Err(Error::parse(format!(
+                "load.kind: unknown value {other:?}; expected \"power_law\" or \"table\""
+            )))
+        }
+    };
+    if let Some(f) = &l.external_force {
+        let table = table_from(
+            tables,
+            [
+                "load.external_force.times_s",
+                "load.external_force.values_n",
+                "load.external_force.file",
+            ],
+            "[load.external_force] table",
+            f.times_s.as_ref(),
+            f.values_n.as_ref(),
+            f.file.as_ref(),
+            "f_n",
+        )?;
+        law = law.with_external_force(table);
+    }
+    Ok(law)
+}
+
+fn reference_from_file(r: &ReferenceFile, tables: &mut TableFiles) -> Result<Reference> {
     let require = |name: &str, v: Option<f64>| {
         v.ok_or_else(|| {
             Error::parse(format!(
@@ -305,57 +561,60 @@ fn reference_from_file(r: &ReferenceFile) -> Result<Reference> {
             ))
         })
     };
-    let reject = |names: &[(&str, Option<f64>)]| -> Result<()> {
-        for (n, v) in names {
-            if v.is_some() {
-                return Err(Error::parse(format!(
-                    "reference.{n}: not used by a {} reference",
-                    r.kind
-                )));
-            }
-        }
-        Ok(())
-    };
+    let present = [
+        ("velocity_m_per_s", r.velocity_m_per_s.is_some()),
+        ("start_s", r.start_s.is_some()),
+        ("rate_m_per_s2", r.rate_m_per_s2.is_some()),
+        ("offset_m_per_s", r.offset_m_per_s.is_some()),
+        ("amplitude_m_per_s", r.amplitude_m_per_s.is_some()),
+        ("frequency_hz", r.frequency_hz.is_some()),
+        ("times_s", r.times_s.is_some()),
+        ("values_m_per_s", r.values_m_per_s.is_some()),
+        ("file", r.file.is_some()),
+    ];
+    let reject = |uses: &[&str]| reject_unused("reference", &r.kind, "reference", &present, uses);
     let reference = match r.kind.as_str() {
         "step" => {
-            reject(&[
-                ("rate_m_per_s2", r.rate_m_per_s2),
-                ("offset_m_per_s", r.offset_m_per_s),
-                ("amplitude_m_per_s", r.amplitude_m_per_s),
-                ("frequency_hz", r.frequency_hz),
-            ])?;
+            reject(&["velocity_m_per_s", "start_s"])?;
             Reference::Step {
                 velocity_m_per_s: require("velocity_m_per_s", r.velocity_m_per_s)?,
                 start_s: r.start_s.unwrap_or(0.0),
             }
         }
         "ramp" => {
-            reject(&[
-                ("start_s", r.start_s),
-                ("offset_m_per_s", r.offset_m_per_s),
-                ("amplitude_m_per_s", r.amplitude_m_per_s),
-                ("frequency_hz", r.frequency_hz),
-            ])?;
+            reject(&["rate_m_per_s2", "velocity_m_per_s"])?;
             Reference::Ramp {
                 rate_m_per_s2: require("rate_m_per_s2", r.rate_m_per_s2)?,
                 velocity_m_per_s: require("velocity_m_per_s", r.velocity_m_per_s)?,
             }
         }
         "sine" => {
-            reject(&[
-                ("velocity_m_per_s", r.velocity_m_per_s),
-                ("start_s", r.start_s),
-                ("rate_m_per_s2", r.rate_m_per_s2),
-            ])?;
+            reject(&["offset_m_per_s", "amplitude_m_per_s", "frequency_hz"])?;
             Reference::Sine {
                 offset_m_per_s: require("offset_m_per_s", r.offset_m_per_s)?,
                 amplitude_m_per_s: require("amplitude_m_per_s", r.amplitude_m_per_s)?,
                 frequency_hz: require("frequency_hz", r.frequency_hz)?,
             }
         }
+        "table" => {
+            reject(&["times_s", "values_m_per_s", "file"])?;
+            Reference::Table(table_from(
+                tables,
+                [
+                    "reference.times_s",
+                    "reference.values_m_per_s",
+                    "reference.file",
+                ],
+                "table reference",
+                r.times_s.as_ref(),
+                r.values_m_per_s.as_ref(),
+                r.file.as_ref(),
+                "r_m_per_s",
+            )?)
+        }
         other => {
             return Err(Error::parse(format!(
-                "reference.kind: unknown value {other:?}; expected \"step\", \"ramp\" or \"sine\""
+                "reference.kind: unknown value {other:?}; expected \"step\", \"ramp\", \"sine\" or \"table\""
             )))
         }
     };
@@ -363,16 +622,25 @@ fn reference_from_file(r: &ReferenceFile) -> Result<Reference> {
     let nominal = reference.nominal_m_per_s();
     // The metrics are of y = v / r: a zero (or subnormally small) r would make them infinite.
     if !(nominal.abs() >= 1e-9) {
-        let field = if r.kind == "sine" {
-            "reference.offset_m_per_s"
-        } else {
-            "reference.velocity_m_per_s"
+        let (field, bound) = match (&reference, &r.file) {
+            (Reference::Table(t), None) => (
+                format!("reference.values_m_per_s[{}]", t.values().len() - 1),
+                "at least 1e-9 m/s in magnitude: a table's last value is the nominal r (the metrics are of y = v / r)",
+            ),
+            (Reference::Table(_), Some(f)) => (
+                format!("reference.file: {f}: the last r_m_per_s"),
+                "at least 1e-9 m/s in magnitude: a table's last value is the nominal r (the metrics are of y = v / r)",
+            ),
+            (Reference::Sine { .. }, _) => (
+                "reference.offset_m_per_s".to_string(),
+                "at least 1e-9 m/s in magnitude (the metrics are of y = v / r)",
+            ),
+            _ => (
+                "reference.velocity_m_per_s".to_string(),
+                "at least 1e-9 m/s in magnitude (the metrics are of y = v / r)",
+            ),
         };
-        return Err(Error::out_of_range(
-            field,
-            "at least 1e-9 m/s in magnitude (the metrics are of y = v / r)",
-            nominal,
-        ));
+        return Err(Error::out_of_range(field, bound, nominal));
     }
     Ok(reference)
 }

@@ -7,4 +7,5 @@ mod paper;
 mod properties;
 mod real_loop;
 mod sweeps;
+mod tables;
 mod tune;

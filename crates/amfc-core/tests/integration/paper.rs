@@ -336,8 +336,9 @@ fn every_bundled_scenario_loads_and_runs() {
             continue; // a sweep file (amfc_core::sweep), tested with the sweeps
         }
         let stem = path.file_stem().unwrap().to_str().unwrap();
-        let s =
-            Scenario::parse(&text, stem, &[]).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        // Table files are relative to the scenario's directory.
+        let s = Scenario::parse_in(&text, stem, &[], path.parent())
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         for &kind in s.controllers() {
             let (m, _) = run(&s, kind);
             assert!(m.final_velocity_m_per_s.is_finite(), "{stem} {kind}");

@@ -39,6 +39,7 @@ fn load_law() -> impl Strategy<Value = LoadLaw> {
         exponent: n,
         amplitude: a * c,
         frequency_hz: f,
+        ..LoadLaw::quadratic(0.0)
     })
 }
 
@@ -116,7 +117,7 @@ proptest! {
         v0 in -0.05f64..0.05,
         p0 in -5e6f64..5e6,
     ) {
-        let servo = Servo::new(params, load).unwrap();
+        let servo = Servo::new(params, load.clone()).unwrap();
         let x = PlantState { v_m_per_s: v0, p_l_pa: p0 };
         let (dv, dp) = servo.derivatives(0.0, x, 0.0);
         let de_dt = params.mass_kg * v0 * dv + params.total_volume_m3 / (4.0 * params.bulk_modulus_pa) * p0 * dp;

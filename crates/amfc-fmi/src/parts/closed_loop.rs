@@ -117,6 +117,8 @@ impl<P: PartPlant> LoopPart<P> {
             Signal::VMeasMPerS => s.v_meas_m_per_s,
             Signal::AMeasMPerS2 => s.a_meas_m_per_s2,
             Signal::ISpoolMa => s.i_spool_ma,
+            // An input of the plant part only.
+            Signal::FExtN => return None,
         })
     }
 

@@ -19,7 +19,7 @@ pub mod plant;
 mod stepper;
 
 use amfc_control::Measurement;
-use amfc_core::plant::{Plant, ValveModel, ValvedServoPlant};
+use amfc_core::plant::{Plant, ServoPlant, Spool, ValveModel, ValvedServoPlant};
 use amfc_core::scenario::{ControllerKind, Scenario};
 use amfc_core::sensor::Sensors;
 
@@ -37,6 +37,8 @@ pub struct Inputs {
     pub v_m_per_s: f64,
     /// Measured piston acceleration (m/s^2): the controller's input.
     pub a_m_per_s2: f64,
+    /// External force on the piston (N): the plant's input.
+    pub f_ext_n: f64,
 }
 
 impl Inputs {
@@ -47,6 +49,7 @@ impl Inputs {
             Signal::RMPerS => Some(self.r_m_per_s),
             Signal::VMPerS => Some(self.v_m_per_s),
             Signal::AMPerS2 => Some(self.a_m_per_s2),
+            Signal::FExtN => Some(self.f_ext_n),
             _ => None,
         }
     }
@@ -58,6 +61,7 @@ impl Inputs {
             Signal::RMPerS => &mut self.r_m_per_s,
             Signal::VMPerS => &mut self.v_m_per_s,
             Signal::AMPerS2 => &mut self.a_m_per_s2,
+            Signal::FExtN => &mut self.f_ext_n,
             _ => return false,
         };
         *slot = value;
@@ -105,15 +109,29 @@ impl Clone for Box<dyn ServoPart> {
     }
 }
 
-/// What a plant type needs to be boxed behind [`ServoPart`].
+/// What a plant type needs to be boxed behind [`ServoPart`]: one of amfc-core's servo plants,
+/// which take the plant part's input `f_ext_n`.
 pub trait PartPlant:
     Plant<State: std::fmt::Debug + Send> + Clone + std::fmt::Debug + Send + 'static
 {
+    /// Holds the external force `f_n` (N) on the piston from now on.
+    fn hold_external_force_n(&mut self, f_n: f64);
 }
 
-impl<P> PartPlant for P where
-    P: Plant<State: std::fmt::Debug + Send> + Clone + std::fmt::Debug + Send + 'static
+impl PartPlant for ServoPlant {
+    fn hold_external_force_n(&mut self, f_n: f64) {
+        ServoPlant::hold_external_force_n(self, f_n);
+    }
+}
+
+impl<S> PartPlant for ValvedServoPlant<S>
+where
+    S: Spool + Clone + std::fmt::Debug + Send + 'static,
+    ValvedServoPlant<S>: Plant<State: std::fmt::Debug + Send>,
 {
+    fn hold_external_force_n(&mut self, f_n: f64) {
+        ValvedServoPlant::hold_external_force_n(self, f_n);
+    }
 }
 
 /// Something built on a plant of any type: what [`on_valve_plant`] hands the scenario's plant.

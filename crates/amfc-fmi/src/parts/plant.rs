@@ -1,7 +1,10 @@
 //! The plant part: the scenario's servo on the plant of its valve (amfc-core's `ServoPlant`, or
 //! `ValvedServoPlant` with the spool), stepped by amfc-core's `PlantStepper`, the valve current
 //! `i_ma` held over each communication step (a whole number of RK4 steps of `dt_s`) and
-//! limited to the valve's range as in `Simulation::run_sensed`.
+//! limited to the valve's range as in `Simulation::run_sensed`, and the external force
+//! `f_ext_n` held over it too (on top of the scenario's `[load.external_force]`). The outputs
+//! at a communication point depend on no input: the force they see is the one held over the
+//! step that ended there (none before the first step).
 //!
 //! The measured outputs (`v_meas_m_per_s`, `a_meas_m_per_s2`) come from one place,
 //! [`measured`]. In the paper's ideal loop they are the ideal sensors' continuous reading (v and
@@ -81,10 +84,17 @@ impl<P: PartPlant> PlantPart<P> {
     }
 
     /// Integrates over `h_s` (a whole number of dt) with the current `i_ma` held, limited to
-    /// +-current_limit_ma (a non-finite current is an error); in a real loop the sensors read
-    /// at each controller instant reached.
-    pub fn do_step(&mut self, h_s: f64, i_ma: f64) -> Result<(), StepError> {
+    /// +-current_limit_ma, and the external force `f_ext_n` (N) held; a non-finite current is an
+    /// error, and so is a non-finite force. In a real loop the sensors read at each controller
+    /// instant reached.
+    pub fn do_step(&mut self, h_s: f64, i_ma: f64, f_ext_n: f64) -> Result<(), StepError> {
         let n = whole_steps(h_s, self.dt_s(), "RK4 steps")?;
+        if !f_ext_n.is_finite() {
+            return Err(StepError::Model(amfc_core::Error::out_of_range(
+                "f_ext_n", "finite", f_ext_n,
+            )));
+        }
+        self.stepper.hold_external_force_n(f_ext_n);
         let sensors = &mut self.sensors;
         self.stepper.with(|s| {
             let u = s.limit(s.t_s(), i_ma)?;
@@ -113,7 +123,7 @@ impl<P: PartPlant> ServoPart for PlantPart<P> {
     }
 
     fn do_step(&mut self, h_s: f64, inputs: &Inputs) -> Result<(), StepError> {
-        PlantPart::do_step(self, h_s, inputs.i_ma)
+        PlantPart::do_step(self, h_s, inputs.i_ma, inputs.f_ext_n)
     }
 
     fn boxed_clone(&self) -> Box<dyn ServoPart> {

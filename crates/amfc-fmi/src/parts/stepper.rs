@@ -39,7 +39,7 @@ impl<P: Plant> OwnedStepper<P> {
         OwnedStepper {
             plant,
             model: *scenario.model(),
-            reference: *scenario.reference(),
+            reference: scenario.reference().clone(),
             dt_s: scenario.timing().dt_s,
             step: 0,
             x,
@@ -72,5 +72,13 @@ impl<P: Plant> OwnedStepper<P> {
         let mut s = PlantStepper::new(&self.plant, &self.model, &self.reference, self.dt_s, self.x);
         s.restore(self.step, self.x, self.model_state);
         f(&s)
+    }
+}
+
+impl<P: super::PartPlant> OwnedStepper<P> {
+    /// Holds the external force `f_n` (N) on the plant from now on (the plant part's input
+    /// `f_ext_n`); kept with the plant, so an FMU state keeps it too.
+    pub fn hold_external_force_n(&mut self, f_n: f64) {
+        self.plant.hold_external_force_n(f_n);
     }
 }

@@ -124,7 +124,7 @@ fn master_equals_simulate(scenario: Scenario, kind: ControllerKind, plant_by_dt:
     let timing = scenario.timing();
     let (dt, substeps) = (timing.dt_s, timing.controller_substeps);
     let period = timing.controller_period_s();
-    let reference = *scenario.reference();
+    let reference = scenario.reference().clone();
     let plant = Fmu::new(scenario.clone(), Part::Plant, None);
     let controller = Fmu::new(scenario, Part::Controller, Some(kind));
     let p = start(&plant, "plant");

@@ -70,7 +70,7 @@ fn master_equals_sampled_run(scenario: Scenario, kind: ControllerKind) {
     let timing = scenario.timing();
     let substeps = timing.controller_substeps;
     let period = timing.controller_period_s();
-    let reference = *scenario.reference();
+    let reference = scenario.reference().clone();
     let plant = Fmu::new(scenario.clone(), Part::Plant, None);
     let controller = Fmu::new(scenario, Part::Controller, Some(kind));
     let p = start(&plant, "plant");
@@ -153,4 +153,43 @@ fn a_parameter_set_before_initialisation_is_a_set_override() {
         assert_eq!(step(c, k as f64 * dt, dt), amfc_fmi::ffi::Fmi2Status::Ok);
     }
     free(c);
+}
+
+/// The plant FMU's input `f_ext_n`, held over each communication step, is the external force of
+/// eqn 3: the plant under a held 500 N moves as the scenario with a constant 500 N
+/// `[load.external_force]` does, and a held 0 as the scenario without one, bit for bit.
+#[test]
+fn the_plant_takes_the_external_force_as_its_input() {
+    let base = fig4a();
+    let pushed = with(
+        &base,
+        &["load.external_force={times_s=[0.0, 1.0], values_n=[500.0, 500.0]}"],
+    );
+    for (f_ext, scenario) in [(0.0, &base), (500.0, &pushed)] {
+        let plant = scenario.plant();
+        let mut stepper = amfc_core::sim::PlantStepper::new(
+            &plant,
+            scenario.model(),
+            scenario.reference(),
+            scenario.timing().dt_s,
+            [0.0; 2],
+        );
+        let fmu = Fmu::new(base.clone(), Part::Plant, None);
+        let p = start(&fmu, "plant");
+        let (i_in, f_in, v) = (fmu.vr("i_ma"), fmu.vr("f_ext_n"), fmu.vr("v_m_per_s"));
+        let dt = scenario.timing().dt_s;
+        for k in 0..400 {
+            let i = 6.0 + (k as f64 * 0.01).sin();
+            assert_eq!(set(p, i_in, i), amfc_fmi::ffi::Fmi2Status::Ok);
+            assert_eq!(set(p, f_in, f_ext), amfc_fmi::ffi::Fmi2Status::Ok);
+            assert_eq!(step(p, k as f64 * dt, dt), amfc_fmi::ffi::Fmi2Status::Ok);
+            stepper.step(i).unwrap();
+            assert_eq!(
+                get(p, v).to_bits(),
+                stepper.outputs().v_m_per_s.to_bits(),
+                "F_ext {f_ext} at step {k}"
+            );
+        }
+        free(p);
+    }
 }
