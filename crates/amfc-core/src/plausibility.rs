@@ -386,11 +386,14 @@ mod tests {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
         for entry in std::fs::read_dir(dir).unwrap() {
             let path = entry.unwrap().path();
+            if path.extension().is_none_or(|e| e != "toml") {
+                continue; // scenarios/profiles: table files
+            }
             let text = std::fs::read_to_string(&path).unwrap();
             if text.contains("base =") {
                 continue; // a sweep file
             }
-            let s = Scenario::parse(&text, "s", &[]).unwrap();
+            let s = Scenario::parse_in(&text, "s", &[], path.parent()).unwrap();
             assert_eq!(s.warnings(), Vec::new(), "{}", path.display());
         }
     }

@@ -82,10 +82,14 @@ mod tests {
         let mut out = Vec::new();
         for entry in std::fs::read_dir(dir).unwrap() {
             let path = entry.unwrap().path();
+            if path.extension().is_none_or(|e| e != "toml") {
+                continue; // scenarios/profiles: table files
+            }
             let text = std::fs::read_to_string(&path).unwrap();
-            let Ok(s) = crate::scenario::Scenario::parse(&text, "x", &[]) else {
+            if text.contains("base =") {
                 continue; // a sweep file
-            };
+            }
+            let s = crate::scenario::Scenario::parse_in(&text, "x", &[], path.parent()).unwrap();
             let table = Table::try_from(s.to_file()).unwrap();
             out.push((path.display().to_string(), table));
         }
