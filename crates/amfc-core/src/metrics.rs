@@ -6,7 +6,8 @@
 //! - ss error % = (r - mean v over k >= N - round(0.020/dt)) / r * 100
 //! - rise (ms) = t(first y >= 0.9) - t(first y >= 0.1); None if y never reaches 0.9
 //! - overshoot % = max(max y - 1, 0) * 100
-//! - settling (ms, 2 %) = t_k of the smallest k with |y_j - 1| <= 0.02 for all j >= k; None if the last sample is outside
+//! - settling (ms, 2 %) = t_k - t_0 for the smallest k with |y_j - 1| <= 0.02 for all j >= k, t_0
+//!   the step's time (0 for a ramp); None if the last sample is outside
 //! - ISE = sum (r - v)^2 dt over all N + 1 samples (a rectangle sum); ISE model likewise with v_m - v; IAE = sum |r - v| dt
 //! - saturated fraction = share of samples with |u_k| >= u_max - 1e-9
 //! - ripple % = (max y - min y over k >= N - round(0.050/dt)) * 100
@@ -226,8 +227,14 @@ impl MetricsObserver {
                 _ => None,
             },
             overshoot_pct: step_y(((self.y_max - 1.0) * 100.0).max(0.0)),
+            // From the step, like the rise time: a step at 0.1 s that settles at 0.1358 s
+            // settles in 35.8 ms.
             settling_time_ms: if step {
-                self.settle_t.map(|t| t * 1e3)
+                let start_s = match meta.reference_kind {
+                    ReferenceKind::Step { start_s } => start_s,
+                    _ => 0.0,
+                };
+                self.settle_t.map(|t| (t - start_s).max(0.0) * 1e3)
             } else {
                 None
             },
@@ -411,7 +418,8 @@ mod tests {
         // v = r (1 - exp(-t/tau)): rise 10-90 % = tau ln 9, settling 2 % = tau ln 50, no overshoot.
         let (dt, n, r, tau) = (1e-5, 20000, 0.015, 0.01);
         let s = series(|t| r * (1.0 - (-t / tau).exp()), n, dt, r);
-        let m = Metrics::from_samples(&s, dt, r, ReferenceKind::Step, Some(15.0)).unwrap();
+        let m = Metrics::from_samples(&s, dt, r, ReferenceKind::Step { start_s: 0.0 }, Some(15.0))
+            .unwrap();
         assert_relative_eq!(
             m.rise_time_ms.unwrap(),
             tau * 9f64.ln() * 1e3,
@@ -453,7 +461,8 @@ mod tests {
             dt,
             r,
         );
-        let m = Metrics::from_samples(&s, dt, r, ReferenceKind::Step, Some(15.0)).unwrap();
+        let m = Metrics::from_samples(&s, dt, r, ReferenceKind::Step { start_s: 0.0 }, Some(15.0))
+            .unwrap();
         assert_relative_eq!(m.ripple_pct.unwrap(), 20.0, max_relative = 1e-3);
         assert_relative_eq!(m.overshoot_pct.unwrap(), 10.0, max_relative = 1e-3);
         // The last sample is at y = 1.1, outside the band.
@@ -465,7 +474,14 @@ mod tests {
     #[test]
     fn a_response_that_never_reaches_90_percent_has_no_rise_time() {
         let s = series(|_| 0.005, 100, 1e-3, 0.01);
-        let m = Metrics::from_samples(&s, 1e-3, 0.01, ReferenceKind::Step, Some(15.0)).unwrap();
+        let m = Metrics::from_samples(
+            &s,
+            1e-3,
+            0.01,
+            ReferenceKind::Step { start_s: 0.0 },
+            Some(15.0),
+        )
+        .unwrap();
         assert_eq!(m.rise_time_ms, None);
         assert_relative_eq!(m.ss_error_pct.unwrap(), 50.0, max_relative = 1e-12);
     }
@@ -473,7 +489,14 @@ mod tests {
     #[test]
     fn serialised_names_are_the_metric_names() {
         let s = series(|_| 0.005, 100, 1e-3, 0.01);
-        let m = Metrics::from_samples(&s, 1e-3, 0.01, ReferenceKind::Step, Some(15.0)).unwrap();
+        let m = Metrics::from_samples(
+            &s,
+            1e-3,
+            0.01,
+            ReferenceKind::Step { start_s: 0.0 },
+            Some(15.0),
+        )
+        .unwrap();
         let table = toml::Table::try_from(m).unwrap();
         let keys: Vec<&str> = table.keys().map(String::as_str).collect();
         // rise_time_ms and settling_time_ms are None here, which TOML leaves out.
@@ -498,9 +521,22 @@ mod tests {
                 ..*s
             })
             .collect();
-        let a = Metrics::from_samples(&up, 5e-5, 0.015, ReferenceKind::Step, Some(15.0)).unwrap();
-        let b =
-            Metrics::from_samples(&down, 5e-5, -0.015, ReferenceKind::Step, Some(15.0)).unwrap();
+        let a = Metrics::from_samples(
+            &up,
+            5e-5,
+            0.015,
+            ReferenceKind::Step { start_s: 0.0 },
+            Some(15.0),
+        )
+        .unwrap();
+        let b = Metrics::from_samples(
+            &down,
+            5e-5,
+            -0.015,
+            ReferenceKind::Step { start_s: 0.0 },
+            Some(15.0),
+        )
+        .unwrap();
         assert_eq!(a.rise_time_ms, b.rise_time_ms);
         assert_relative_eq!(
             a.ss_error_pct.unwrap(),

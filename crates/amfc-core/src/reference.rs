@@ -39,8 +39,11 @@ pub enum Reference {
 /// (the step-response metrics only for a step and a ramp; gain and phase only for a sine).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ReferenceKind {
-    /// A step.
-    Step,
+    /// A step at `start_s`.
+    Step {
+        /// The step's time (s): the rise, overshoot and settling are measured from it.
+        start_s: f64,
+    },
     /// A ramp to a final value.
     Ramp,
     /// A sine of frequency `frequency_hz` (Hz).
@@ -56,13 +59,13 @@ impl ReferenceKind {
     /// True for the commands that settle at a final value after a transient (step, ramp), whose
     /// runs the step-response metrics (rise, overshoot, settling, steady-state error) describe.
     pub fn has_step_response(&self) -> bool {
-        matches!(self, ReferenceKind::Step | ReferenceKind::Ramp)
+        matches!(self, ReferenceKind::Step { .. } | ReferenceKind::Ramp)
     }
 
     /// The scenario's name of the kind (`step`, `ramp`, `sine`, `table`).
     pub fn name(&self) -> &'static str {
         match self {
-            ReferenceKind::Step => "step",
+            ReferenceKind::Step { .. } => "step",
             ReferenceKind::Ramp => "ramp",
             ReferenceKind::Sine { .. } => "sine",
             ReferenceKind::Table => "table",
@@ -114,7 +117,7 @@ impl Reference {
     /// The kind of command, for the metrics.
     pub fn kind(&self) -> ReferenceKind {
         match *self {
-            Reference::Step { .. } => ReferenceKind::Step,
+            Reference::Step { start_s, .. } => ReferenceKind::Step { start_s },
             Reference::Ramp { .. } => ReferenceKind::Ramp,
             // A sine without amplitude has no phase to measure: no gain and phase window.
             Reference::Sine {

@@ -97,7 +97,14 @@ pub fn model_description(export: &Export, table: &VariableTable) -> String {
     x.push_str(&model_variables(table));
     // ModelStructure indices are 1-based positions in ModelVariables.
     let index = |vr: u32| vr + 1;
-    let inputs: Vec<String> = table
+    // The index of each input signal.
+    let input_index = |signal: Signal| {
+        table
+            .iter()
+            .find(|v| v.causality == Causality::Input && v.role == Role::Signal(signal))
+            .map(|v| index(v.value_reference).to_string())
+    };
+    let all_inputs: Vec<String> = table
         .iter()
         .filter(|v| v.causality == Causality::Input)
         .map(|v| index(v.value_reference).to_string())
@@ -105,16 +112,16 @@ pub fn model_description(export: &Export, table: &VariableTable) -> String {
     writeln!(x, "  <ModelStructure>").ok();
     writeln!(x, "    <Outputs>").ok();
     for v in table.iter().filter(|v| v.causality == Causality::Output) {
-        let feedthrough = match (export.part(), &v.role) {
-            (Part::Controller, Role::Signal(Signal::IMa)) => true,
-            // The ideal valve's spool is the current applied: i_ma itself, limited.
-            (Part::Plant, Role::Signal(Signal::ISpoolMa)) => export.scenario().valve().is_ideal(),
-            _ => false,
-        };
-        let deps = if feedthrough {
-            inputs.join(" ")
-        } else {
-            String::new()
+        let deps = match (export.part(), &v.role) {
+            (Part::Controller, Role::Signal(Signal::IMa)) => all_inputs.join(" "),
+            // The ideal valve's spool is the current applied: i_ma itself, limited (not the
+            // external force f_ext_n).
+            (Part::Plant, Role::Signal(Signal::ISpoolMa))
+                if export.scenario().valve().is_ideal() =>
+            {
+                input_index(Signal::IMa).unwrap_or_default()
+            }
+            _ => String::new(),
         };
         writeln!(
             x,

@@ -364,7 +364,7 @@ mod tests {
             n_steps: n - 1,
             dt_s: 1e-3,
             reference_m_per_s: 1.0,
-            reference_kind: amfc_core::reference::ReferenceKind::Step,
+            reference_kind: amfc_core::reference::ReferenceKind::Step { start_s: 0.0 },
             current_limit_ma: Some(15.0),
             samples_expected: n,
         })

@@ -203,7 +203,7 @@ mod tests {
             substeps: timing.controller_substeps,
             periods,
             reference_m_per_s: 0.015,
-            reference_kind: ReferenceKind::Step,
+            reference_kind: ReferenceKind::Step { start_s: 0.0 },
             current_limit_ma: 15.0,
             spin_margin_ns: 0,
         };
@@ -289,7 +289,7 @@ mod tests {
             substeps: 1,
             periods: 10,
             reference_m_per_s: 0.015,
-            reference_kind: ReferenceKind::Step,
+            reference_kind: ReferenceKind::Step { start_s: 0.0 },
             current_limit_ma: 15.0,
             spin_margin_ns: 0,
         };

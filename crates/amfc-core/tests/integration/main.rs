@@ -3,6 +3,7 @@
 mod bound;
 mod discrete;
 mod fuzz_regressions;
+mod late_step;
 mod paper;
 mod properties;
 mod real_loop;
