@@ -269,7 +269,8 @@ impl Sweep {
         let file: SweepFile =
             serde_path_to_error::deserialize(Value::Table(table)).map_err(|e| {
                 let path = e.path().to_string();
-                Error::parse(format!("{path}: {}", e.into_inner().message()))
+                let message = crate::scenario::range_message(e.into_inner().message());
+                Error::parse(format!("{path}: {message}"))
             })?;
         check_edits_not_swept(&file, edits)?;
         let (base_text, base_name, base_dir) = read_base(&file.base)?;
@@ -915,6 +916,19 @@ mod tests {
                 )
             );
         }
+    }
+
+    #[test]
+    fn a_negative_seed_is_refused_with_the_range_toml_can_give() {
+        let err = sweep(
+            "base = \"fig4a.toml\"\nseed = -3\n[grid]\n\"load.coefficient\" = { values = [0.0] }\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert_eq!(
+            err,
+            "seed: must be an integer in 0 ..= 9223372036854775807 (TOML integers are 64-bit signed) (got -3)"
+        );
     }
 
     #[test]

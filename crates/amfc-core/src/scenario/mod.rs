@@ -45,8 +45,8 @@ pub use file::{
     ReferenceFile, ScenarioFile, SensorFile, SimulationFile, ValveFile,
 };
 use overrides::apply_edit;
-pub(crate) use overrides::parse_table;
 pub use overrides::{describe_error, order_edits, Edit, Override};
+pub(crate) use overrides::{parse_table, range_message};
 pub use toml::Value;
 use validate::TableFiles;
 pub use validate::MAX_NAME_CHARS;
@@ -240,7 +240,7 @@ impl Scenario {
         let file: ScenarioFile = serde_path_to_error::deserialize(Value::Table(table.clone()))
             .map_err(|e| {
                 let path = e.path().to_string();
-                let inner = e.into_inner().message().to_string();
+                let inner = overrides::range_message(e.into_inner().message());
                 if path.is_empty() || path == "." {
                     Error::parse(inner)
                 } else {
@@ -1200,6 +1200,26 @@ z1 = 1.1
         )
         .unwrap();
         assert_eq!(ok.to_file().amfc.p, Some([[2.0, 0.0], [0.0, 1.0]]));
+    }
+
+    #[test]
+    fn an_integer_beyond_toml_or_below_zero_is_said_with_its_range() {
+        assert_eq!(
+            Override::parse("sensor.seed=18446744073709551615")
+                .unwrap_err()
+                .to_string(),
+            "sensor.seed = 18446744073709551615 is beyond the largest TOML integer \
+             (9223372036854775807: TOML integers are 64-bit signed)"
+        );
+        let text = format!("{FIG4A}\n[sensor]\nseed = -1\n");
+        assert_eq!(
+            err(&text, &[]),
+            "s.toml: sensor.seed: must be an integer in 0 ..= 9223372036854775807 \
+             (TOML integers are 64-bit signed) (got -1)"
+        );
+        // The largest TOML integer is a seed like any other.
+        let o = [Override::parse("sensor.seed=9223372036854775807").unwrap()];
+        assert!(Scenario::parse(FIG4A, "s", &o).is_ok());
     }
 
     #[test]

@@ -34,7 +34,7 @@ impl Override {
         let value = match format!("v = {raw}").parse::<toml::Table>() {
             Ok(mut t) => t.remove("v"),
             // A number too large for an f64 is said so, as in a file (not "invalid type: string").
-            Err(e) if is_float_overflow(&e) => {
+            Err(e) if is_float_overflow(&e) || is_integer_overflow(&e) => {
                 let at = e.span().map_or(0, |s| s.start.saturating_sub(4));
                 let literal = number_at(raw, at);
                 return Err(Error::parse(overflow_message(
@@ -147,7 +147,7 @@ pub(crate) fn parse_table(text: &str) -> Result<toml::Table> {
         if let Some(span) = e.span() {
             if message == "duplicate key" {
                 message = duplicate_key_message(text, span.start);
-            } else if is_float_overflow(&e) {
+            } else if is_float_overflow(&e) || is_integer_overflow(&e) {
                 let literal = number_at(text, span.start);
                 let whole = value_at(text, span.start).is_some_and(|v| v == literal);
                 message = match dotted_key_at(text, span.start) {
@@ -168,12 +168,58 @@ fn is_float_overflow(e: &toml::de::Error) -> bool {
     e.message().contains("floating-point number overflowed")
 }
 
-/// `is beyond the largest finite number (1.8e308)`, or the most negative for a negative literal.
+/// An integer literal beyond TOML's 64-bit signed integers (toml says "u64 value was too
+/// large", or "invalid type: integer ... as i128").
+fn is_integer_overflow(e: &toml::de::Error) -> bool {
+    let m = e.message();
+    m.contains("u64 value was too large")
+        || (m.contains("invalid type: integer") && m.contains("as i128"))
+}
+
+/// `is beyond the largest finite number (1.8e308)`, or the most negative for a negative literal;
+/// for an integer literal, the 64-bit bounds of TOML integers.
 fn beyond(literal: &str) -> &'static str {
-    if literal.starts_with('-') {
-        "is beyond the most negative finite number (-1.8e308)"
-    } else {
-        "is beyond the largest finite number (1.8e308)"
+    let integer = literal
+        .trim_start_matches(['-', '+'])
+        .chars()
+        .all(|c| c.is_ascii_digit() || c == '_');
+    match (integer, literal.starts_with('-')) {
+        (true, true) => {
+            "is beyond the most negative TOML integer (-9223372036854775808: TOML integers are 64-bit signed)"
+        }
+        (true, false) => {
+            "is beyond the largest TOML integer (9223372036854775807: TOML integers are 64-bit signed)"
+        }
+        (false, true) => "is beyond the most negative finite number (-1.8e308)",
+        (false, false) => "is beyond the largest finite number (1.8e308)",
+    }
+}
+
+/// A serde message of a value out of an unsigned integer key's range (`invalid value: integer
+/// `-1`, expected u64`) said with the range TOML can give it; other messages as they are.
+pub(crate) fn range_message(message: &str) -> String {
+    let bounds = [
+        (
+            "u64",
+            "9223372036854775807 (TOML integers are 64-bit signed)",
+        ),
+        (
+            "usize",
+            "9223372036854775807 (TOML integers are 64-bit signed)",
+        ),
+        ("u32", "4294967295"),
+        ("u16", "65535"),
+        ("u8", "255"),
+    ];
+    let Some(rest) = message.strip_prefix("invalid value: integer `") else {
+        return message.to_string();
+    };
+    let Some((value, ty)) = rest.split_once("`, expected ") else {
+        return message.to_string();
+    };
+    match bounds.iter().find(|(t, _)| *t == ty) {
+        Some((_, max)) => format!("must be an integer in 0 ..= {max} (got {value})"),
+        None => message.to_string(),
     }
 }
 
