@@ -1,10 +1,12 @@
 //! The body of the fuzz target (`fuzz/`), here so the normal test suite runs the same code over
-//! the kept regression inputs (`fuzz/regressions/`).
+//! the kept regression inputs (`fuzz/regressions/`). Every input is tried as a table CSV, as a
+//! scenario and as a sweep file.
 
 use std::path::Path;
 
 use crate::observe::NoObserver;
 use crate::scenario::{describe_error, Override, Scenario};
+use crate::sweep::Sweep;
 use crate::table::{TableKeys, TimeTable};
 
 /// Where a fuzzed scenario's relative table files would be: nowhere, so a `file` key is a clean
@@ -13,6 +15,14 @@ const FUZZ_BASE_DIR: &str = "/nonexistent-amfc-fuzz-dir";
 
 /// Most RK4 steps a fuzz input may ask for (longer runs are valid but only slow).
 const MAX_FUZZ_STEPS: f64 = 20_000.0;
+
+/// Most cases of a fuzzed sweep that are expanded into scenarios, and of those, most that run.
+const MAX_FUZZ_CASES: usize = 64;
+const MAX_FUZZ_RUN_CASES: usize = 2;
+
+/// The base scenario of every fuzzed sweep, whatever its `base` says (the fuzzer cannot make
+/// files): the paper's fig4a, shortened so that a case runs in a few milliseconds.
+const FUZZ_SWEEP_BASE: &str = include_str!("../../../scenarios/fig4a.toml");
 
 /// Parses `data` as a table CSV (each of the three headers), then as a scenario (its first line
 /// also as an override) with its inline tables, and runs every named controller when the run is
@@ -45,6 +55,7 @@ pub fn check_scenario_bytes(data: &[u8]) {
         .filter(|o| !o.path.trim_start().starts_with("simulation"))
         .into_iter()
         .collect();
+    let _rows = check_sweep_text(text);
     if too_long(text) {
         return;
     }
@@ -67,6 +78,62 @@ pub fn check_scenario_bytes(data: &[u8]) {
     }
 }
 
+/// Parses `text` as a sweep file over [`FUZZ_SWEEP_BASE`], expands up to [`MAX_FUZZ_CASES`]
+/// cases into scenarios and runs the first short ones. Every failure must be an error with a
+/// message; a sweep that parses has a case count that fits its cases. Returns the rows run.
+fn check_sweep_text(text: &str) -> usize {
+    let read_base = |base: &str| {
+        if base.contains("missing") {
+            // A base that cannot be read is an error the parser must pass on, not a panic.
+            return Err(crate::Error::parse(format!(
+                "base: cannot read scenario {base}: no such file"
+            )));
+        }
+        let short = FUZZ_SWEEP_BASE.replace("duration_s = 0.2", "duration_s = 0.01");
+        Ok((short, "fuzz".to_string(), None))
+    };
+    let sweep = match Sweep::parse_in(text, read_base, &[]) {
+        Ok(sweep) => sweep,
+        Err(e) => {
+            let msg = describe_error("fuzz.sweep.toml", &e);
+            assert!(
+                msg.len() > "fuzz.sweep.toml: ".len(),
+                "empty message for {e:?}"
+            );
+            return 0;
+        }
+    };
+    let count = sweep.case_count();
+    if count == 0 || count > MAX_FUZZ_CASES {
+        return 0;
+    }
+    let cases = sweep.cases();
+    assert_eq!(cases.len(), count, "case_count disagrees with the cases");
+    let (mut ran, mut rows) = (0, 0);
+    for case in &cases {
+        match sweep.base.with_overrides(&case.overrides) {
+            Err(e) => assert!(!describe_error("fuzz.sweep.toml", &e).is_empty()),
+            Ok(s) if ran < MAX_FUZZ_RUN_CASES && steps(&s) <= MAX_FUZZ_STEPS => {
+                ran += 1;
+                for row in sweep.run_case(case) {
+                    rows += 1;
+                    if let Err(message) = &row.outcome {
+                        assert!(!message.is_empty(), "a failed row without a message");
+                    }
+                }
+            }
+            Ok(_) => {}
+        }
+    }
+    rows
+}
+
+/// RK4 steps of a scenario's run.
+fn steps(s: &Scenario) -> f64 {
+    let t = s.timing();
+    t.duration_s / t.dt_s
+}
+
 /// True when the text asks for more than [`MAX_FUZZ_STEPS`] steps (checked on the raw TOML).
 fn too_long(text: &str) -> bool {
     let Ok(table) = text.parse::<toml::Table>() else {
@@ -80,4 +147,18 @@ fn too_long(text: &str) -> bool {
     };
     let (dt, duration) = (get("dt_s", 5e-5), get("duration_s", 0.2));
     !(duration / dt <= MAX_FUZZ_STEPS) && dt > 0.0 && duration > 0.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_small_sweep_is_expanded_and_its_first_cases_run() {
+        let seed = include_str!("../../../fuzz/seeds/sweep_small.toml");
+        // Two cases run, each with the sweep's two controllers.
+        assert_eq!(check_sweep_text(seed), 4);
+        assert_eq!(check_sweep_text("base = \"missing.toml\"\n"), 0);
+        assert_eq!(check_sweep_text("not toml ["), 0);
+    }
 }

@@ -1,4 +1,4 @@
-//! Messages that name what the user wrote (issue 18, items 8, 9, 11, 12, 14, 16): a design
+//! Messages that name what the user wrote (issue 18, items 6, 8, 9, 11, 12, 14, 16): a design
 //! failure names the plant value that causes it, a bad Q entry its key, a duplicate key its path,
 //! a number beyond f64 its key, a matrix its shape; plausibility warnings on stderr, once; names
 //! bounded for file names. Snapshots of what a user reads, and the exit codes.
@@ -351,4 +351,39 @@ fn names_are_bounded_at_validation_so_every_output_file_can_be_written() {
     // A file stem that is no name, with no `name` in the file: the message says to set one.
     let unnamed = fig4a_edited(tmp.path(), "my servo.toml", "name = \"fig4a\"\n", "");
     snapshot!("error_stem_not_a_name", amfc().args(["check", &unnamed]));
+}
+
+#[test]
+fn a_device_or_a_file_over_10_mib_is_refused_before_it_is_read() {
+    // `/dev/zero` used to be read forever; a sweep's file and its base the same.
+    for (command, what) in [
+        ("check", "scenario"),
+        ("run", "scenario"),
+        ("sweep", "sweep file"),
+    ] {
+        let out = run(&[command, "/dev/zero"]);
+        assert_eq!(out.code, 2, "{command}: {}", out.stderr);
+        assert_eq!(
+            out.stderr,
+            format!("error: /dev/zero: cannot read {what}: not a regular file (a device, a fifo or a socket)\n"),
+            "{command}"
+        );
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let big = tmp.path().join("big.toml");
+    std::fs::write(&big, "#".repeat(10 * 1024 * 1024 + 1)).unwrap();
+    let out = run(&["check", arg(&big)]);
+    assert_eq!(out.code, 2, "{}", out.stderr);
+    assert!(
+        out.stderr.ends_with(
+            "big.toml: cannot read scenario: the scenario is larger than 10485760 bytes (10 MiB)\n"
+        ),
+        "{}",
+        out.stderr
+    );
+    // Exactly 10 MiB is read (and is then a scenario without its tables).
+    std::fs::write(&big, "#".repeat(10 * 1024 * 1024)).unwrap();
+    let out = run(&["check", arg(&big)]);
+    assert_eq!(out.code, 2, "{}", out.stderr);
+    assert!(!out.stderr.contains("larger than"), "{}", out.stderr);
 }
