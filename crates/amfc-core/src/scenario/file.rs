@@ -286,7 +286,7 @@ pub struct SimulationFile {
     pub sampling: String,
     /// Write every n-th sample to CSV/MCAP/arrays (metrics always use every sample), >= 1. Default 1.
     #[serde(default = "one")]
-    pub record_every: u64,
+    pub record_every: i64,
 }
 
 impl Default for SimulationFile {
@@ -381,7 +381,7 @@ fn five() -> f64 {
 fn hundred() -> f64 {
     100.0
 }
-fn one() -> u64 {
+fn one() -> i64 {
     1
 }
 fn paper_c_p() -> f64 {

@@ -998,11 +998,11 @@ z1 = 1.1
             ),
             (
                 &["sensor.seed=-1"],
-                "s.toml: sensor.seed: invalid value: integer `-1`, expected u64",
+                "s.toml: sensor.seed: must be an integer in 0 ..= 9223372036854775807 (TOML integers are 64-bit signed) (got -1)",
             ),
             (
                 &["sensor.seed=1.5"],
-                "s.toml: sensor.seed: invalid type: floating point `1.5`, expected u64",
+                "s.toml: sensor.seed: must be an integer in 0 ..= 9223372036854775807 (TOML integers are 64-bit signed) (got floating point `1.5`)",
             ),
             (
                 &["sensor.acceleration=\"estimate\""],

@@ -195,8 +195,9 @@ fn beyond(literal: &str) -> &'static str {
     }
 }
 
-/// A serde message of a value out of an unsigned integer key's range (`invalid value: integer
-/// `-1`, expected u64`) said with the range TOML can give it; other messages as they are.
+/// A serde message about an unsigned integer key (`invalid value: integer `-1`, expected u64`,
+/// `invalid type: floating point `1.5`, expected u64`) said with the range TOML can give it,
+/// not Rust's type names; other messages as they are.
 pub(crate) fn range_message(message: &str) -> String {
     let bounds = [
         (
@@ -211,16 +212,20 @@ pub(crate) fn range_message(message: &str) -> String {
         ("u16", "65535"),
         ("u8", "255"),
     ];
-    let Some(rest) = message.strip_prefix("invalid value: integer `") else {
+    let Some((what, ty)) = message.rsplit_once(", expected ") else {
         return message.to_string();
     };
-    let Some((value, ty)) = rest.split_once("`, expected ") else {
+    let Some((_, max)) = bounds.iter().find(|(t, _)| *t == ty) else {
         return message.to_string();
     };
-    match bounds.iter().find(|(t, _)| *t == ty) {
-        Some((_, max)) => format!("must be an integer in 0 ..= {max} (got {value})"),
-        None => message.to_string(),
-    }
+    let got = match what.strip_prefix("invalid value: integer `") {
+        Some(value) => value.trim_end_matches('`').to_string(),
+        None => what
+            .strip_prefix("invalid type: ")
+            .unwrap_or(what)
+            .to_string(),
+    };
+    format!("must be an integer in 0 ..= {max} (got {got})")
 }
 
 /// `plant.mass_kg = 1e400 is beyond ...` when the literal is the key's whole value,

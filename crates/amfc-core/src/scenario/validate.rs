@@ -219,8 +219,12 @@ impl Scenario {
                 });
             }
         }
-        if s.record_every == 0 {
-            return Err(Error::out_of_range("simulation.record_every", ">= 1", 0.0));
+        if s.record_every < 1 {
+            return Err(Error::out_of_range(
+                "simulation.record_every",
+                ">= 1",
+                s.record_every as f64,
+            ));
         }
         if let Reference::Step { start_s, .. } = reference {
             // A step at or after the end leaves the whole run before it: nothing to measure.
@@ -257,7 +261,7 @@ impl Scenario {
             timing,
             valve,
             sensor,
-            record_every: usize::try_from(s.record_every).unwrap_or(usize::MAX),
+            record_every: usize::try_from(s.record_every).unwrap_or(usize::MAX), // >= 1 here
             file: file.clone(),
             table: toml::Table::new(),
             tables: tables.finish(),
