@@ -31,7 +31,8 @@ echo "== Python: venv, module from the checkout, test packages"
 python3 -m venv .venv
 .venv/bin/python -m pip install --quiet --upgrade pip
 .venv/bin/python -m pip install --quiet ./crates/amfc-py
-.venv/bin/python -m pip install --quiet pytest scipy pandas mcap mypy "dask[distributed]" fmpy==0.3.32 ruff control
+.venv/bin/python -m pip install --quiet pytest scipy pandas mcap mypy "dask[distributed]" fmpy==0.3.32 ruff control \
+    matplotlib nbclient ipykernel nbformat
 
 echo "== Python lint (ruff) and the stubs against the module (stubtest)"
 .venv/bin/ruff check crates/amfc-py/python crates/amfc-py/tests tests benches

@@ -17,9 +17,13 @@
 //!
 //! [`Metrics::ise`]: crate::metrics::Metrics::ise
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use serde::Serialize;
+
 use crate::control::PidGains;
 use crate::error::{Error, Result};
-use crate::observe::NoObserver;
+use crate::observe::{Observer, Sample};
 use crate::optimize::{CostFunction, Minimum, NelderMead, Rosenbrock, StopReason};
 use crate::scenario::{ControllerKind, Scenario};
 
@@ -39,6 +43,19 @@ impl TuneMethod {
         match self {
             TuneMethod::Rosenbrock => "rosenbrock",
             TuneMethod::NelderMead => "nelder_mead",
+        }
+    }
+
+    /// The method named `name`: `rosenbrock`, or `nelder-mead` (the command line's spelling,
+    /// `--method nelder-mead`) or `nelder_mead` ([`TuneMethod::name`]); another name is an
+    /// input error that lists them.
+    pub fn from_name(name: &str) -> Result<TuneMethod> {
+        match name {
+            "rosenbrock" => Ok(TuneMethod::Rosenbrock),
+            "nelder-mead" | "nelder_mead" => Ok(TuneMethod::NelderMead),
+            other => Err(Error::parse(format!(
+                "unknown tuning method {other:?}; expected \"rosenbrock\" or \"nelder-mead\""
+            ))),
         }
     }
 }
@@ -76,7 +93,14 @@ impl Gain {
         }
     }
 
-    /// Parses `kp`, `ki` or `kd`.
+    /// The gain named `name`, or an input error that names the three (the message of
+    /// `amfc tune --bounds` and of Python's `amfc.tune(bounds=...)`).
+    pub fn from_name(name: &str) -> Result<Gain> {
+        Gain::parse(name)
+            .ok_or_else(|| Error::parse(format!("unknown gain {name:?} (expected kp, ki or kd)")))
+    }
+
+    /// The gain named `name` (`kp`, `ki` or `kd`), or None.
     pub fn parse(name: &str) -> Option<Gain> {
         Gain::ALL.into_iter().find(|g| g.name() == name)
     }
@@ -473,6 +497,23 @@ struct IseCost<'s> {
     scenario: Scenario,
     bounds: [GainBound; 3],
     failures: &'s mut Failures,
+    cancel: &'s AtomicBool,
+}
+
+/// How many samples of a trial pass between two looks at the cancel flag.
+const CANCEL_CHECK_EVERY: usize = 1 << 12;
+
+/// Stops a trial with [`Error::Interrupted`] once the tuning's cancel flag is set.
+struct CancelCheck<'c>(&'c AtomicBool);
+
+impl Observer for CancelCheck<'_> {
+    #[inline]
+    fn on_sample(&mut self, k: usize, sample: &Sample) -> Result<()> {
+        if k.is_multiple_of(CANCEL_CHECK_EVERY) && self.0.load(Ordering::Relaxed) {
+            return Err(Error::Interrupted { t_s: sample.t_s });
+        }
+        Ok(())
+    }
 }
 
 /// What went wrong in the trials of one tuning.
@@ -480,6 +521,8 @@ struct IseCost<'s> {
 struct Failures {
     input_error: Option<Error>,
     first_run_error: Option<Error>,
+    /// Set when the cancel flag stopped a trial: every later trial costs +inf at once.
+    interrupted: Option<Error>,
 }
 
 impl CostFunction for IseCost<'_> {
@@ -488,15 +531,21 @@ impl CostFunction for IseCost<'_> {
         let within = Gain::ALL
             .into_iter()
             .all(|g| self.bounds[g.index()].contains(g.of(&gains)));
-        if !(gains.kp.is_finite() && gains.ki.is_finite() && gains.kd.is_finite() && within) {
+        if !(gains.kp.is_finite() && gains.ki.is_finite() && gains.kd.is_finite() && within)
+            || self.failures.interrupted.is_some()
+        {
             return f64::INFINITY;
         }
-        let run = self
-            .scenario
-            .pid_with(gains)
-            .and_then(|pid| self.scenario.simulate_continuous(pid, &mut NoObserver));
+        let run = self.scenario.pid_with(gains).and_then(|pid| {
+            self.scenario
+                .simulate_continuous(pid, &mut CancelCheck(self.cancel))
+        });
         match run {
             Ok(metrics) => metrics.ise,
+            Err(e @ Error::Interrupted { .. }) => {
+                self.failures.interrupted = Some(e);
+                f64::INFINITY
+            }
             Err(e) => {
                 let slot = if e.is_input_error() {
                     &mut self.failures.input_error
@@ -524,6 +573,7 @@ fn tune_with(
     scenario: &Scenario,
     settings: &TuneSettings,
     method: TuneMethod,
+    cancel: &AtomicBool,
     search: impl FnOnce(IseCost<'_>) -> Result<Minimum>,
 ) -> Result<PidTuning> {
     // An unusable scenario (e.g. a bad current limit or time grid) fails here, once, rather
@@ -536,9 +586,13 @@ fn tune_with(
         scenario: scenario.clone(),
         bounds,
         failures: &mut failures,
+        cancel,
     };
     let min = search(cost)?;
     if let Some(e) = failures.input_error {
+        return Err(e);
+    }
+    if let Some(e) = failures.interrupted {
         return Err(e);
     }
     if !min.f.is_finite() {
@@ -573,10 +627,12 @@ fn tune_with(
 /// failed trial. Deterministic: the same scenario and
 /// settings give the same gains, bit for bit.
 pub fn tune_pid(scenario: &Scenario, settings: &TuneSettings) -> Result<PidTuning> {
-    let x0 = log10_gains(&settings.start);
-    tune_with(scenario, settings, TuneMethod::Rosenbrock, |cost| {
-        settings.rosenbrock.minimize(cost, &x0)
-    })
+    tune_pid_by(
+        scenario,
+        settings,
+        TuneMethod::Rosenbrock,
+        &AtomicBool::new(false),
+    )
 }
 
 /// The Nelder-Mead cross-check of [`tune_pid`]: the same cost, start and log10 search space.
@@ -586,15 +642,143 @@ pub fn tune_pid(scenario: &Scenario, settings: &TuneSettings) -> Result<PidTunin
 /// (m/s)^2 s, in 150 evaluations: different gains, the same ISE, because the ISE surface is
 /// flat (docs/model.md §5).
 pub fn tune_pid_nelder_mead(scenario: &Scenario, settings: &TuneSettings) -> Result<PidTuning> {
+    tune_pid_by(
+        scenario,
+        settings,
+        TuneMethod::NelderMead,
+        &AtomicBool::new(false),
+    )
+}
+
+/// [`tune_pid`] or [`tune_pid_nelder_mead`] by `method`, stopped by `cancel`: once it is set
+/// (by another thread: Ctrl-C in Python), the running trial stops within a few thousand steps,
+/// no further trial runs, and the tuning returns [`Error::Interrupted`] (with the time the
+/// trial reached). Unset, the result is the same as theirs, bit for bit.
+pub fn tune_pid_by(
+    scenario: &Scenario,
+    settings: &TuneSettings,
+    method: TuneMethod,
+    cancel: &AtomicBool,
+) -> Result<PidTuning> {
     let x0 = log10_gains(&settings.start);
-    tune_with(scenario, settings, TuneMethod::NelderMead, |cost| {
-        settings.nelder_mead.minimize(cost, &x0)
-    })
+    match method {
+        TuneMethod::Rosenbrock => tune_with(scenario, settings, method, cancel, |cost| {
+            settings.rosenbrock.minimize(cost, &x0)
+        }),
+        TuneMethod::NelderMead => tune_with(scenario, settings, method, cancel, |cost| {
+            settings.nelder_mead.minimize(cost, &x0)
+        }),
+    }
+}
+
+/// The document `amfc tune --json` prints and Python's `amfc.tune` returns, keys in this
+/// order: the scenario's name, the method, the horizon, the gains, their ISE, the evaluations
+/// and stages, why the search stopped, the anti-windup setting, the bounds, the gains that
+/// ended at a bound, and the `[pid]` block ([`PidTuning::to_toml`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct TuneReport {
+    /// The scenario tuned on.
+    pub scenario: String,
+    /// [`TuneMethod::name`].
+    pub method: &'static str,
+    /// The horizon the ISE is taken over (s).
+    pub duration_s: f64,
+    /// The best gains found.
+    pub gains: GainsReport,
+    /// Their ISE ((m/s)^2 s).
+    pub ise: f64,
+    /// Cost evaluations (simulations).
+    pub evaluations: usize,
+    /// Rosenbrock stages, or Nelder-Mead iterations.
+    pub stages: usize,
+    /// [`StopReason::name`].
+    pub stop: &'static str,
+    /// [`StopReason::converged`].
+    pub converged: bool,
+    /// The scenario's `pid.anti_windup`.
+    pub anti_windup: bool,
+    /// Each gain's `[min, max]`, in its unit.
+    pub bounds: BoundsReport,
+    /// The gains that ended at a bound.
+    pub active_bounds: Vec<ActiveBoundReport>,
+    /// The `[pid]` block to paste into a scenario file.
+    pub toml: String,
+}
+
+/// The three gains of a [`TuneReport`].
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct GainsReport {
+    /// Kp (mA/(m/s)).
+    pub kp: f64,
+    /// KI (mA/m).
+    pub ki: f64,
+    /// Kd (mA s^2/m).
+    pub kd: f64,
+}
+
+/// The bounds of a [`TuneReport`], `[min, max]` per gain.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct BoundsReport {
+    /// Kp's.
+    pub kp: [f64; 2],
+    /// KI's.
+    pub ki: [f64; 2],
+    /// Kd's.
+    pub kd: [f64; 2],
+}
+
+/// A gain at its bound, in a [`TuneReport`].
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct ActiveBoundReport {
+    /// [`Gain::name`].
+    pub gain: &'static str,
+    /// [`BoundSide::name`].
+    pub side: &'static str,
+    /// The bound.
+    pub value: f64,
+}
+
+impl PidTuning {
+    /// The tuning as [`TuneReport`], the one serialisation of a tuning, over a horizon of
+    /// `duration_s` (the scenario's `simulation.duration_s`).
+    pub fn report(&self, duration_s: f64) -> TuneReport {
+        TuneReport {
+            scenario: self.scenario.clone(),
+            method: self.method.name(),
+            duration_s,
+            gains: GainsReport {
+                kp: self.gains.kp,
+                ki: self.gains.ki,
+                kd: self.gains.kd,
+            },
+            ise: self.ise,
+            evaluations: self.evaluations,
+            stages: self.stages,
+            stop: self.stop.name(),
+            converged: self.stop.converged(),
+            anti_windup: self.anti_windup,
+            bounds: {
+                let [kp, ki, kd] = self.bounds.map(|b| [b.min(), b.max()]);
+                BoundsReport { kp, ki, kd }
+            },
+            active_bounds: self
+                .active_bounds()
+                .into_iter()
+                .map(|a| ActiveBoundReport {
+                    gain: a.gain.name(),
+                    side: a.side.name(),
+                    value: a.value,
+                })
+                .collect(),
+            toml: self.to_toml(),
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::observe::NoObserver;
     use crate::scenario::Override;
 
     const FIG4A: &str = include_str!("../../../scenarios/fig4a.toml");
@@ -734,6 +918,49 @@ mod tests {
     }
 
     #[test]
+    fn a_cancelled_tuning_stops_with_interrupted_and_an_uncancelled_one_is_unchanged() {
+        let scenario = short_fig4a();
+        let settings = TuneSettings::paper()
+            .with_rosenbrock(
+                Rosenbrock::new(vec![0.1; 3])
+                    .unwrap()
+                    .with_max_evaluations(40)
+                    .unwrap(),
+            )
+            .unwrap();
+        let cancel = AtomicBool::new(true);
+        for method in [TuneMethod::Rosenbrock, TuneMethod::NelderMead] {
+            let e = tune_pid_by(&scenario, &settings, method, &cancel).unwrap_err();
+            assert!(matches!(e, Error::Interrupted { .. }), "{e}");
+        }
+        let by = tune_pid_by(
+            &scenario,
+            &settings,
+            TuneMethod::Rosenbrock,
+            &AtomicBool::new(false),
+        )
+        .unwrap();
+        assert_eq!(by, tune_pid(&scenario, &settings).unwrap());
+        let report = by.report(0.02);
+        assert_eq!(report.method, "rosenbrock");
+        assert_eq!(report.evaluations, 40);
+        assert_eq!(report.gains.kp.to_bits(), by.gains.kp.to_bits());
+        assert_eq!(report.toml, by.to_toml());
+        assert_eq!(
+            TuneMethod::from_name("nelder-mead").unwrap(),
+            TuneMethod::NelderMead
+        );
+        assert_eq!(
+            TuneMethod::from_name("simplex").unwrap_err().to_string(),
+            "unknown tuning method \"simplex\"; expected \"rosenbrock\" or \"nelder-mead\""
+        );
+        assert_eq!(
+            Gain::from_name("kq").unwrap_err().to_string(),
+            "unknown gain \"kq\" (expected kp, ki or kd)"
+        );
+    }
+
+    #[test]
     fn failed_trials_cost_inf() {
         let mut failures = Failures::default();
         let unbounded = GainBound::new(Gain::Kp, 0.0, f64::INFINITY).unwrap();
@@ -741,6 +968,7 @@ mod tests {
             scenario: short_fig4a(),
             bounds: [unbounded; 3],
             failures: &mut failures,
+            cancel: &AtomicBool::new(false),
         };
         // 10^400 overflows; NaN stays NaN: both are failed trials, not panics.
         assert!(cost.cost(&[400.0, 4.0, 0.0]).is_infinite());

@@ -39,7 +39,7 @@ mod studies;
 
 use serde::Serialize;
 
-use amfc_core::scenario::{ControllerKind, Override, Scenario, Value};
+use amfc_core::scenario::{ControllerKind, Override, Scenario, Value, PAPER_SCENARIOS};
 use amfc_core::{Error, Result};
 
 pub use claims::claims;
@@ -518,22 +518,10 @@ pub fn reproduce(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> Re
 
 /// The paper's scenarios as built into the crate: (file name, text).
 pub const SCENARIO_FILES: [(&str, &str); 4] = [
-    (
-        "scenarios/fig4a.toml",
-        include_str!("../../../scenarios/fig4a.toml"),
-    ),
-    (
-        "scenarios/fig4b.toml",
-        include_str!("../../../scenarios/fig4b.toml"),
-    ),
-    (
-        "scenarios/fig4c.toml",
-        include_str!("../../../scenarios/fig4c.toml"),
-    ),
-    (
-        "scenarios/fig5.toml",
-        include_str!("../../../scenarios/fig5.toml"),
-    ),
+    ("scenarios/fig4a.toml", PAPER_SCENARIOS[0].1),
+    ("scenarios/fig4b.toml", PAPER_SCENARIOS[1].1),
+    ("scenarios/fig4c.toml", PAPER_SCENARIOS[2].1),
+    ("scenarios/fig5.toml", PAPER_SCENARIOS[3].1),
 ];
 
 /// Why the report could not be made: the scenarios or a run ([`Error`]), a figure, or the JSON.

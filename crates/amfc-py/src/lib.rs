@@ -8,10 +8,14 @@
 //! | Python | Rust |
 //! |---|---|
 //! | `amfc.Scenario` | [`scenario::PyScenario`] over [`amfc_core::scenario::Scenario`] |
-//! | `amfc.simulate(scenario, controller)` -> `amfc.Run` | [`run::simulate`], [`run::PyRun`] |
+//! | `Scenario.paper(name)`, `Scenario.from_dict(d)`, `scenario.to_dict()` | [`amfc_core::scenario::Scenario::paper`], [`amfc_core::scenario::Scenario::from_toml_table`], [`amfc_core::scenario::Scenario::to_table`] |
+//! | `amfc.simulate(scenario, controller)` -> `amfc.Run` | [`run::simulate`], [`run::PyRun`] (read-only arrays; pickles; `run.plot()` calls `amfc/_plot.py`) |
 //! | `amfc.design(scenario)` | [`report::design`] over [`amfc_core::design::AmfcDesign`] |
 //! | `amfc.linearize(scenario, velocity_m_per_s)` | [`report::linearize`] |
 //! | `amfc.lyap(A, Q)` | [`report::lyap`] over [`amfc_core::lyap::lyap`] |
+//! | `amfc.tune(scenario, method, bounds)` | [`tune::tune`] over [`amfc_core::tune::tune_pid_by`] |
+//! | `amfc.frequency_response(scenario, ...)` | [`report::frequency_response_table`] over [`amfc_core::frequency::frequency_response`] |
+//! | `amfc.model_statespace(scenario)`'s matrices | [`report::reference_model`] over [`amfc_core::model::ReferenceModel`] |
 //! | `amfc.AmfcController`, `amfc.PidController` | [`controller::PyAmfcController`], [`controller::PyPidController`] over amfc-control's discrete controllers |
 //! | `amfc.Sweep`, `sweep.run_cases(indices)` | [`sweep::PySweep`] over [`amfc_core::sweep::Sweep`] |
 //! | `amfc.ScenarioError`, `amfc.SimulationError` | [`CoreError`], the one mapping of [`amfc_core::Error`] |
@@ -32,6 +36,7 @@ pub mod report;
 pub mod run;
 pub mod scenario;
 pub mod sweep;
+pub mod tune;
 
 pyo3::create_exception!(
     amfc,
@@ -221,6 +226,9 @@ fn _amfc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(report::design, m)?)?;
     m.add_function(wrap_pyfunction!(report::linearize, m)?)?;
     m.add_function(wrap_pyfunction!(report::lyap, m)?)?;
+    m.add_function(wrap_pyfunction!(report::frequency_response_table, m)?)?;
+    m.add_function(wrap_pyfunction!(report::reference_model, m)?)?;
+    m.add_function(wrap_pyfunction!(tune::tune, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::check_jobs_py, m)?)?;
     Ok(())
 }

@@ -5,6 +5,7 @@
 //! Rust, the command line's reports and Python.
 
 use amfc_core::design::AmfcDesign;
+use amfc_core::frequency::{frequency_response, BodeSettings, FrequencyResponse};
 use amfc_core::linearize::Linearization;
 use amfc_core::Error;
 use nalgebra::{DMatrix, Dim, Matrix, RawStorage};
@@ -187,6 +188,43 @@ pub fn serialized_to_py<'py, T: serde::Serialize>(
     numpyify(py, parsed)
 }
 
+/// A core value in its one serialisation as plain Python objects, as `json.loads` reads the
+/// command line's `--json` (lists stay lists), but for the JSON's `"inf"`, `"-inf"` and
+/// `"nan"`, which become floats.
+pub fn serialized_to_plain_py<'py, T: serde::Serialize>(
+    py: Python<'py>,
+    value: &T,
+) -> PyResult<Bound<'py, PyAny>> {
+    let text = amfc_core::json::to_string(value)
+        .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+    let parsed = py.import("json")?.call_method1("loads", (text,))?;
+    floats(py, parsed)
+}
+
+/// `obj` (parsed JSON) with the strings of non-finite numbers as floats.
+fn floats<'py>(py: Python<'py>, obj: Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    use pyo3::types::{PyFloat, PyList, PyString};
+    if let Ok(text) = obj.cast::<PyString>() {
+        let x = match &*text.to_cow()? {
+            "inf" => f64::INFINITY,
+            "-inf" => f64::NEG_INFINITY,
+            "nan" => f64::NAN,
+            _ => return Ok(obj),
+        };
+        return Ok(PyFloat::new(py, x).into_any());
+    }
+    if let Ok(dict) = obj.cast::<PyDict>() {
+        for (k, v) in dict.iter() {
+            dict.set_item(k, floats(py, v)?)?;
+        }
+    } else if let Ok(list) = obj.cast::<PyList>() {
+        for i in 0..list.len() {
+            list.set_item(i, floats(py, list.get_item(i)?)?)?;
+        }
+    }
+    Ok(obj)
+}
+
 /// The numbers of `obj` (parsed JSON) as numpy arrays, as [`serialized_to_py`] describes.
 fn numpyify<'py>(py: Python<'py>, obj: Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     use pyo3::types::{PyBool, PyFloat, PyInt, PyList, PyString};
@@ -308,4 +346,66 @@ pub fn design<'py>(
     let s = scenario.get();
     let report: AmfcDesign = py.detach(|| no_panic(|| s.inner.design().py_at(&s.origin)))?;
     Ok(serialized_to_py(py, &report)?.cast_into::<PyDict>()?)
+}
+
+/// The frequency responses of `amfc bode` as a dict (the keys of ``amfc bode --json``, the
+/// columns as float arrays with NaN where a value does not exist, and ``columns``, the CSV's
+/// header); :func:`amfc.frequency_response` makes its DataFrame.
+#[pyfunction]
+#[pyo3(
+    name = "_frequency_response",
+    signature = (scenario, velocity_m_per_s = None, f_min_hz = 0.1, f_max_hz = 1000.0, points = 200)
+)]
+pub fn frequency_response_table<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyScenario>,
+    velocity_m_per_s: Option<f64>,
+    f_min_hz: f64,
+    f_max_hz: f64,
+    points: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let s = scenario.get();
+    let settings = BodeSettings {
+        velocity_m_per_s,
+        f_min_hz,
+        f_max_hz,
+        points,
+    };
+    settings.validate().py()?;
+    let response: FrequencyResponse =
+        py.detach(|| no_panic(|| frequency_response(&s.inner, &settings).py_at(&s.origin)))?;
+    let d = PyDict::new(py);
+    d.set_item("scenario", s.inner.name())?;
+    for (k, v) in serialized_to_py(py, &response)?
+        .cast_into::<PyDict>()?
+        .iter()
+    {
+        d.set_item(k, v)?;
+    }
+    d.set_item(
+        "columns",
+        pyo3::types::PyTuple::new(py, FrequencyResponse::COLUMNS)?,
+    )?;
+    Ok(d)
+}
+
+/// The scenario's reference model (eqn 12) as matrices: ``a_m`` (2, 2), ``b_m`` (2, 1) for the
+/// state x_m = [v_m, dv_m/dt] and the input r, with its ``natural_frequency_rad_per_s`` and
+/// ``damping_ratio``; :func:`amfc.model_statespace` makes its StateSpace.
+#[pyfunction]
+#[pyo3(name = "_reference_model")]
+pub fn reference_model<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyScenario>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let model = scenario.get().inner.model();
+    let d = PyDict::new(py);
+    d.set_item("a_m", matrix_to_py(py, &model.a_m()))?;
+    d.set_item("b_m", matrix_to_py(py, &model.b_m()))?;
+    d.set_item(
+        "natural_frequency_rad_per_s",
+        model.natural_frequency_rad_per_s(),
+    )?;
+    d.set_item("damping_ratio", model.damping_ratio())?;
+    Ok(d)
 }

@@ -10,7 +10,7 @@ use amfc_core::metrics::Metrics;
 use amfc_core::observe::{Every, MemoryRecorder, Observer, Sample};
 use amfc_core::scenario::ControllerKind;
 use amfc_core::Error;
-use numpy::PyArray1;
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::{PyImportError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -48,18 +48,37 @@ const SIGNAL_CHECK_EVERY: usize = 1 << 14;
 pub struct PyRun {
     scenario: String,
     controller: String,
-    metrics: Metrics,
-    /// One array per [`Sample::ALL_COLUMNS`].
+    /// The values of [`Metrics::NAMES`], in that order.
+    metrics: Vec<Option<f64>>,
+    /// One read-only array per [`Sample::ALL_COLUMNS`].
     columns: Vec<Py<PyArray1<f64>>>,
     len: usize,
     /// The scenario is a real loop: its CSV has the sensor columns.
     real_loop: bool,
+    /// The valve's current limit (mA), which the plots draw.
+    current_limit_ma: f64,
 }
 
 impl PyRun {
     fn column(&self, py: Python<'_>, i: usize) -> Py<PyArray1<f64>> {
         self.columns[i].clone_ref(py)
     }
+
+    /// The values of column `i`.
+    fn values(&self, py: Python<'_>, i: usize) -> PyResult<Vec<f64>> {
+        self.columns[i]
+            .bind(py)
+            .to_vec()
+            .map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+}
+
+/// A new read-only float64 array of `values` (numpy's `writeable` flag off: a Run's arrays are
+/// its record, shared by every read of the attribute).
+fn read_only(py: Python<'_>, values: Vec<f64>) -> PyResult<Py<PyArray1<f64>>> {
+    let array = PyArray1::from_vec(py, values);
+    array.getattr("flags")?.setattr("writeable", false)?;
+    Ok(array.unbind())
 }
 
 #[pymethods]
@@ -101,10 +120,17 @@ impl PyRun {
     #[getter]
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        for (name, value) in Metrics::NAMES.iter().zip(self.metrics.values()) {
+        for (name, value) in Metrics::NAMES.iter().zip(&self.metrics) {
             d.set_item(name, value)?;
         }
         Ok(d)
+    }
+
+    /// The valve's current limit (mA) in the run's scenario, ``plant.current_limit_ma``: the
+    /// current stays within plus or minus it.
+    #[getter]
+    fn current_limit_ma(&self) -> f64 {
+        self.current_limit_ma
     }
 
     /// Time t (s).
@@ -185,6 +211,9 @@ impl PyRun {
     /// The samples as a pandas DataFrame, one column per name in :attr:`Run.columns` order
     /// (the command line's CSV, read with ``pandas.read_csv``, has the same columns).
     ///
+    /// The DataFrame holds copies of the run's (read-only) arrays: changing it changes neither
+    /// the run nor another DataFrame of it.
+    ///
     /// Returns
     /// -------
     /// pandas.DataFrame
@@ -211,11 +240,195 @@ impl PyRun {
         for (name, column) in Sample::columns(self.real_loop).iter().zip(&self.columns) {
             data.set_item(name, column.bind(py))?;
         }
-        pandas.call_method1("DataFrame", (data,))
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("copy", true)?;
+        pandas.call_method("DataFrame", (data,), Some(&kwargs))
     }
 
     fn __len__(&self) -> usize {
         self.len
+    }
+
+    /// Equal when everything recorded is: the scenario's name, the controller, the metrics and
+    /// every sample of every column, bit for bit.
+    fn __eq__(&self, py: Python<'_>, other: &Bound<'_, PyRun>) -> PyResult<bool> {
+        let o = other.get();
+        let same_metrics = self.metrics.len() == o.metrics.len()
+            && self
+                .metrics
+                .iter()
+                .zip(&o.metrics)
+                .all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits));
+        if !(self.scenario == o.scenario
+            && self.controller == o.controller
+            && self.len == o.len
+            && self.real_loop == o.real_loop
+            && self.current_limit_ma.to_bits() == o.current_limit_ma.to_bits()
+            && same_metrics)
+        {
+            return Ok(false);
+        }
+        for i in 0..self.columns.len() {
+            let (a, b) = (self.values(py, i)?, o.values(py, i)?);
+            if a.iter()
+                .map(|x| x.to_bits())
+                .ne(b.iter().map(|x| x.to_bits()))
+            {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    }
+
+    /// A hash of the scenario's name, the controller, the length and the metrics, so equal runs
+    /// hash alike (a run is immutable: its arrays are read-only).
+    fn __hash__(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        (&self.scenario, &self.controller, self.len).hash(&mut h);
+        for m in &self.metrics {
+            m.map(f64::to_bits).hash(&mut h);
+        }
+        h.finish()
+    }
+
+    /// Pickles as its name, controller, metrics, columns and limit: an unpickled run is equal
+    /// to this one.
+    #[allow(clippy::type_complexity)]
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(
+        Bound<'py, PyAny>,
+        (
+            String,
+            String,
+            Bound<'py, PyDict>,
+            Vec<Py<PyArray1<f64>>>,
+            bool,
+            f64,
+        ),
+    )> {
+        let py = slf.py();
+        let r = slf.get();
+        let restore = slf.get_type().getattr("_restore")?;
+        let columns = r.columns.iter().map(|c| c.clone_ref(py)).collect();
+        Ok((
+            restore,
+            (
+                r.scenario.clone(),
+                r.controller.clone(),
+                r.metrics(py)?,
+                columns,
+                r.real_loop,
+                r.current_limit_ma,
+            ),
+        ))
+    }
+
+    /// Rebuilds a pickled run (:meth:`Run.__reduce__`); the arguments are checked.
+    #[staticmethod]
+    fn _restore(
+        py: Python<'_>,
+        scenario: String,
+        controller: String,
+        metrics: &Bound<'_, PyDict>,
+        columns: Vec<Bound<'_, PyAny>>,
+        real_loop: bool,
+        current_limit_ma: f64,
+    ) -> PyResult<Self> {
+        if metrics.len() != Metrics::NAMES.len() {
+            return Err(PyValueError::new_err(format!(
+                "Run: metrics must have the {} keys of Run.metrics (got {})",
+                Metrics::NAMES.len(),
+                metrics.len()
+            )));
+        }
+        let metrics = Metrics::NAMES
+            .iter()
+            .map(|name| match metrics.get_item(name)? {
+                Some(v) => v.extract::<Option<f64>>(),
+                None => Err(PyValueError::new_err(format!(
+                    "Run: metrics has no {name:?}"
+                ))),
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        if columns.len() != Sample::ALL_COLUMNS.len() {
+            return Err(PyValueError::new_err(format!(
+                "Run: columns must hold {} arrays (got {})",
+                Sample::ALL_COLUMNS.len(),
+                columns.len()
+            )));
+        }
+        let mut arrays = Vec::new();
+        let mut len = None;
+        for (name, column) in Sample::ALL_COLUMNS.iter().zip(&columns) {
+            let values: Vec<f64> = column
+                .extract::<numpy::PyReadonlyArray1<'_, f64>>()
+                .map_err(|_| {
+                    PyValueError::new_err(format!("Run: {name} must be a 1-D float64 array"))
+                })?
+                .as_array()
+                .to_vec();
+            if *len.get_or_insert(values.len()) != values.len() {
+                return Err(PyValueError::new_err(format!(
+                    "Run: {name} has {} samples, the columns before it {}",
+                    values.len(),
+                    len.unwrap_or(0)
+                )));
+            }
+            arrays.push(read_only(py, values)?);
+        }
+        Ok(PyRun {
+            scenario,
+            controller,
+            metrics,
+            columns: arrays,
+            len: len.unwrap_or(0),
+            real_loop,
+            current_limit_ma,
+        })
+    }
+
+    /// Plots this run: :func:`amfc.plot` of it (the velocity with the command and the model,
+    /// and the current with its limits, like ``amfc run --plot``).
+    ///
+    /// Returns
+    /// -------
+    /// matplotlib.figure.Figure
+    ///
+    /// Raises
+    /// ------
+    /// ImportError
+    ///     When matplotlib is not installed: ``pip install amfc[plot]``.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import amfc
+    /// >>> fig = amfc.simulate(amfc.Scenario.paper("fig4a"), "pid").plot()
+    /// >>> len(fig.axes), fig.axes[0].get_title()
+    /// (2, 'fig4a: piston velocity')
+    fn plot<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
+        slf.py().import("amfc._plot")?.call_method1("plot", (slf,))
+    }
+
+    /// The metrics as an HTML table, for notebooks.
+    fn _repr_html_(&self) -> String {
+        let mut html = format!(
+            "<table><caption>Run of {} by {} ({} samples)</caption>\
+             <thead><tr><th>metric</th><th>value</th></tr></thead><tbody>",
+            escape_html(&self.scenario),
+            escape_html(&self.controller),
+            self.len
+        );
+        for (name, value) in Metrics::NAMES.iter().zip(&self.metrics) {
+            let shown = value.map_or_else(
+                || "none".to_string(),
+                |x| amfc_core::format::significant(x, 6, -4..7),
+            );
+            html.push_str(&format!("<tr><td>{name}</td><td>{shown}</td></tr>"));
+        }
+        html.push_str("</tbody></table>");
+        html
     }
 
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
@@ -363,13 +576,7 @@ pub fn simulate(
         return Err(interrupt);
     }
     let result = result.py_run(&s.origin, kind.name())?;
-    Ok(PyRun::new(
-        py,
-        s,
-        kind.name().to_string(),
-        result.metrics,
-        &samples,
-    ))
+    PyRun::new(py, s, kind.name().to_string(), result.metrics, &samples)
 }
 
 /// `simulate` with a Python controller, sampled with the GIL held.
@@ -389,7 +596,15 @@ fn simulate_python(py: Python<'_>, s: &PyScenario, obj: &Bound<'_, PyAny>) -> Py
     }
     let metrics = result.py_run(&s.origin, &name)?;
     let samples = every.into_inner().samples;
-    Ok(PyRun::new(py, s, name, metrics, &samples))
+    PyRun::new(py, s, name, metrics, &samples)
+}
+
+/// `text` with HTML's special characters escaped.
+pub(crate) fn escape_html(text: &str) -> String {
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 impl PyRun {
@@ -399,20 +614,18 @@ impl PyRun {
         controller: String,
         metrics: Metrics,
         samples: &[Sample],
-    ) -> Self {
+    ) -> PyResult<Self> {
         let columns = (0..Sample::ALL_COLUMNS.len())
-            .map(|i| {
-                let column: Vec<f64> = samples.iter().map(|x| x.all_values()[i]).collect();
-                PyArray1::from_vec(py, column).unbind()
-            })
-            .collect();
-        PyRun {
+            .map(|i| read_only(py, samples.iter().map(|x| x.all_values()[i]).collect()))
+            .collect::<PyResult<_>>()?;
+        Ok(PyRun {
             scenario: s.inner.name().to_string(),
             controller,
-            metrics,
+            metrics: metrics.values().to_vec(),
             columns,
             len: samples.len(),
             real_loop: !s.inner.is_ideal_loop(),
-        }
+            current_limit_ma: s.inner.servo().params.current_limit_ma,
+        })
     }
 }

@@ -17,6 +17,9 @@ use crate::{no_panic, warn_scenario, IntoPyResult};
 /// The origin of a scenario parsed from a string, as it appears in messages.
 pub const STRING_ORIGIN: &str = "<string>";
 
+/// The origin of a scenario built from a dict (`Scenario.from_dict`).
+pub const DICT_ORIGIN: &str = "<dict>";
+
 /// A validated scenario: the servo, its load, the reference, the reference model, the controller
 /// settings and the time grid, read from a TOML scenario file.
 ///
@@ -148,6 +151,159 @@ impl PyScenario {
             Scenario::parse_in(text, "scenario", &[], base_dir.as_deref()).py_at(STRING_ORIGIN)
         })?;
         PyScenario::new(inner, STRING_ORIGIN).warned(py)
+    }
+
+    /// One of the paper's scenarios, built into the module: no file needed.
+    ///
+    /// Parameters
+    /// ----------
+    /// name : str
+    ///     ``"fig4a"``, ``"fig4b"``, ``"fig4c"`` (Fig. 4 of the paper: the step response at
+    ///     three load coefficients) or ``"fig5"`` (the sinusoidal load).
+    ///
+    /// Returns
+    /// -------
+    /// Scenario
+    ///     The same scenario as reading the repository's ``scenarios/{name}.toml``, whose path
+    ///     is its :attr:`origin` (so messages read like the command line's on that file).
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     For another name; the message lists the four.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import amfc
+    /// >>> s = amfc.Scenario.paper("fig4a")
+    /// >>> s.name, s.origin, s == amfc.Scenario.from_toml("scenarios/fig4a.toml")
+    /// ('fig4a', 'scenarios/fig4a.toml', True)
+    #[staticmethod]
+    fn paper(py: Python<'_>, name: &str) -> PyResult<Self> {
+        let inner = no_panic(|| Scenario::paper(name).py())?;
+        PyScenario::new(inner, format!("scenarios/{name}.toml")).warned(py)
+    }
+
+    /// Builds and validates a scenario from nested dicts with the structure of the TOML file.
+    ///
+    /// Parameters
+    /// ----------
+    /// d : dict
+    ///     The file's tables as dicts: ``{"name": ..., "plant": {"mass_kg": 53.4, ...},
+    ///     "load": {...}, ...}``; values as for :meth:`Scenario.with_overrides` (numbers, str,
+    ///     bool, lists, numpy arrays and scalars). :meth:`Scenario.to_dict` gives one with every
+    ///     key. Without a ``name`` key, the scenario is named ``"scenario"``.
+    /// base_dir : str or os.PathLike, optional
+    ///     The directory table files (a ``file`` key) are relative to (default: the current
+    ///     directory).
+    ///
+    /// Returns
+    /// -------
+    /// Scenario
+    ///     Its :attr:`origin` is ``"<dict>"``.
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     When a key is unknown or missing, a value has the wrong type or is out of range:
+    ///     the message of a file with the same tables, naming the dotted key
+    ///     (``<dict>: plant.mass_kg must be finite and > 0 (got -1)``).
+    /// TypeError
+    ///     When a key is not a str, or a value is not one of the types above.
+    ///
+    /// Warns
+    /// -----
+    /// ScenarioWarning
+    ///     Once for each plausibility warning of the scenario (see :attr:`Scenario.warnings`).
+    ///
+    /// Examples
+    /// --------
+    /// >>> import amfc
+    /// >>> d = amfc.Scenario.paper("fig4a").to_dict()
+    /// >>> d["plant"]["mass_kg"] = 60.0
+    /// >>> heavy = amfc.Scenario.from_dict(d)
+    /// >>> heavy.to_dict()["plant"]["mass_kg"], heavy.origin
+    /// (60.0, '<dict>')
+    #[staticmethod]
+    #[pyo3(signature = (d, base_dir = None))]
+    fn from_dict(
+        py: Python<'_>,
+        d: &Bound<'_, PyDict>,
+        base_dir: Option<PathBuf>,
+    ) -> PyResult<Self> {
+        let mut table = toml::Table::new();
+        for (key, value) in d.iter() {
+            let key: String = key.extract().map_err(|_| {
+                PyTypeError::new_err(format!(
+                    "scenario keys must be str (got {})",
+                    key.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+                ))
+            })?;
+            let value = to_toml_value(DICT_ORIGIN, &key, &value)?;
+            table.insert(key, value);
+        }
+        let inner = no_panic(|| {
+            Scenario::from_toml_table(table, "scenario", &[], base_dir.as_deref())
+                .py_at(DICT_ORIGIN)
+        })?;
+        PyScenario::new(inner, DICT_ORIGIN).warned(py)
+    }
+
+    /// The scenario as nested dicts with the structure of its TOML file, every key at its
+    /// effective value: the defaults filled in, the points of a table file written inline.
+    ///
+    /// It is the table :meth:`Scenario.to_toml` writes (``tomllib.loads(s.to_toml()) ==
+    /// s.to_dict()``), so :meth:`Scenario.from_dict` of it gives an equal scenario. Left out,
+    /// as in that text, are the keys whose default is a relation that an override keeps:
+    /// ``amfc.xi_b`` (eqn 26) and ``amfc.z1`` (w_p / w_m), whose values are in
+    /// :func:`design`, and ``simulation.controller_period_s`` (dt_s); ``description`` when
+    /// there is none; and the ``valve`` and ``sensor`` tables of the paper's ideal loop.
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     A new dict (changing it does not change the scenario): floats, ints, str, bools,
+    ///     lists and dicts.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import amfc
+    /// >>> s = amfc.Scenario.paper("fig4a")
+    /// >>> d = s.to_dict()
+    /// >>> d["plant"]["mass_kg"], d["pid"]["anti_windup"], d["simulation"]["record_every"]
+    /// (53.4, False, 1)
+    /// >>> amfc.Scenario.from_dict(d) == s
+    /// True
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        Ok(toml_to_py(py, &Value::Table(self.inner.to_table()))?.cast_into::<PyDict>()?)
+    }
+
+    /// Rebuilds a pickled scenario: :meth:`Scenario.from_toml_str` that keeps the origin.
+    #[staticmethod]
+    fn _restore(
+        py: Python<'_>,
+        text: &str,
+        base_dir: Option<PathBuf>,
+        origin: String,
+    ) -> PyResult<Self> {
+        let inner = no_panic(|| {
+            Scenario::parse_in(text, "scenario", &[], base_dir.as_deref()).py_at(&origin)
+        })?;
+        PyScenario::new(inner, origin).warned(py)
+    }
+
+    /// Equal when the values are: every key at its effective value (:meth:`Scenario.to_dict`);
+    /// the origin is not compared.
+    fn __eq__(&self, other: &Bound<'_, PyScenario>) -> bool {
+        self.inner == other.get().inner
+    }
+
+    /// The hash of the effective TOML, so equal scenarios hash alike.
+    fn __hash__(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        self.inner.to_toml().hash(&mut h);
+        h.finish()
     }
 
     /// The same scenario with some keys changed, validated again.
@@ -286,14 +442,14 @@ impl PyScenario {
         ))
     }
 
-    /// Pickles as its text as written (with its overrides) and the directory of its table
-    /// files, so a scenario can be sent to worker processes and further overrides mean the same
-    /// there.
+    /// Pickles as its text as written (with its overrides), the directory of its table files
+    /// and its origin, so a scenario can be sent to worker processes, further overrides mean
+    /// the same there, and its messages still name where it came from.
     #[allow(clippy::type_complexity)]
     fn __reduce__<'py>(
         slf: &Bound<'py, Self>,
-    ) -> PyResult<(Bound<'py, PyAny>, (String, Option<String>))> {
-        let from_str = slf.get_type().getattr("from_toml_str")?;
+    ) -> PyResult<(Bound<'py, PyAny>, (String, Option<String>, String))> {
+        let restore = slf.get_type().getattr("_restore")?;
         let inner = &slf.get().inner;
         let base_dir = inner.base_dir().map(|d| {
             // Absolute, so a worker in another directory reads the same files.
@@ -302,7 +458,10 @@ impl PyScenario {
                 .to_string_lossy()
                 .into_owned()
         });
-        Ok((from_str, (inner.source_toml(), base_dir)))
+        Ok((
+            restore,
+            (inner.source_toml(), base_dir, slf.get().origin.clone()),
+        ))
     }
 }
 
@@ -447,6 +606,32 @@ pub fn edits_arg(origin: &str, overrides: Option<&Bound<'_, PyDict>>) -> PyResul
         });
     }
     Ok(edits)
+}
+
+/// A TOML value as a Python object: float, int, str, bool, list, dict (a date-time as its
+/// text).
+pub fn toml_to_py<'py>(py: Python<'py>, value: &Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match value {
+        Value::Float(x) => PyFloat::new(py, *x).into_any(),
+        Value::Integer(i) => i.into_pyobject(py)?.into_any(),
+        Value::String(s) => PyString::new(py, s).into_any(),
+        Value::Boolean(b) => PyBool::new(py, *b).to_owned().into_any(),
+        Value::Datetime(d) => PyString::new(py, &d.to_string()).into_any(),
+        Value::Array(items) => {
+            let list = PyList::empty(py);
+            for item in items {
+                list.append(toml_to_py(py, item)?)?;
+            }
+            list.into_any()
+        }
+        Value::Table(t) => {
+            let d = PyDict::new(py);
+            for (k, v) in t {
+                d.set_item(k, toml_to_py(py, v)?)?;
+            }
+            d.into_any()
+        }
+    })
 }
 
 /// Whether `obj` is a numpy scalar or array (its type's module is numpy's).

@@ -82,3 +82,44 @@ def test_stubs_match_the_module():
         timeout=300,
     )
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+# docs/python.md, the API guide: every example in it runs, with its output checked.
+GUIDE = ROOT / "docs" / "python.md"
+
+
+def python_blocks(text):
+    """The bodies of the ```python blocks of a markdown text."""
+    blocks, inside, body = [], False, []
+    for line in text.splitlines():
+        if line.strip() == "```python":
+            inside, body = True, []
+        elif inside and line.strip() == "```":
+            inside = False
+            blocks.append("\n".join(body) + "\n")
+        elif inside:
+            body.append(line)
+    return blocks
+
+
+def test_every_python_example_of_the_guide_is_a_doctest():
+    blocks = python_blocks(GUIDE.read_text())
+    assert len(blocks) >= 10
+    for block in blocks:
+        assert block.lstrip().startswith(">>> "), f"an example that would not run:\n{block}"
+
+
+@pytest.mark.filterwarnings("ignore::amfc.DesignWarning")
+def test_the_guides_examples_run(monkeypatch):
+    pytest.importorskip("pandas")
+    pytest.importorskip("matplotlib")
+    pytest.importorskip("control")
+    monkeypatch.chdir(ROOT)
+    # One session, in order: later examples use the names of earlier ones.
+    text = "\n".join(python_blocks(GUIDE.read_text()))
+    test = doctest.DocTestParser().get_doctest(text, {}, "docs/python.md", str(GUIDE), 0)
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    out = []
+    runner.run(test, out=out.append)
+    assert runner.failures == 0, "".join(out)
+    assert runner.tries > 40

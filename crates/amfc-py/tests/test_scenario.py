@@ -97,10 +97,24 @@ def test_to_toml_writes_long_floats_with_an_exponent(fig4a):
     assert amfc.Scenario.from_toml_str(text).to_toml() == text
 
 
-def test_pickle_round_trips(fig4a):
+def test_pickle_round_trips_and_keeps_the_origin(fig4a):
     again = pickle.loads(pickle.dumps(fig4a))
     assert again.name == fig4a.name
     assert again.to_toml() == fig4a.to_toml()
+    assert again == fig4a
+    assert again.origin == fig4a.origin == str(FIG4A)
+    heavy = pickle.loads(pickle.dumps(fig4a.with_overrides({"plant.mass_kg": 60.0})))
+    assert heavy.origin == str(FIG4A)
+    with pytest.raises(amfc.ScenarioError) as e:
+        heavy.with_overrides({"plant.mass_kg": -1.0})
+    assert str(e.value) == f"{FIG4A}: plant.mass_kg must be finite and > 0 (got -1)"
+    for origin in ("<string>", "<dict>", "scenarios/fig4b.toml"):
+        s = {
+            "<string>": lambda: amfc.Scenario.from_toml_str(FIG4A_TEXT),
+            "<dict>": lambda: amfc.Scenario.from_dict(fig4a.to_dict()),
+            "scenarios/fig4b.toml": lambda: amfc.Scenario.paper("fig4b"),
+        }[origin]()
+        assert pickle.loads(pickle.dumps(s)).origin == s.origin == origin
 
 
 def test_with_overrides_returns_a_new_validated_scenario(fig4a):

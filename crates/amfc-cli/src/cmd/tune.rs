@@ -13,7 +13,6 @@ use amfc_core::tune::{
 };
 use anyhow::anyhow;
 use clap::{Args, ValueEnum};
-use serde::Serialize;
 
 use super::{load, Failure};
 
@@ -77,12 +76,7 @@ fn settings(bounds: &[String]) -> Result<TuneSettings, Failure> {
                 "expected GAIN=LO:HI, e.g. kp=0:1e6 (GAIN is kp, ki or kd)".into(),
             )
         })?;
-        let gain = Gain::parse(name.trim()).ok_or_else(|| {
-            bad(
-                entry,
-                format!("unknown gain {:?} (expected kp, ki or kd)", name.trim()),
-            )
-        })?;
+        let gain = Gain::from_name(name.trim()).map_err(|e| bad(entry, e.to_string()))?;
         let (lo, hi) = range
             .split_once(':')
             .ok_or_else(|| bad(entry, "expected LO:HI after the =, e.g. kp=0:1e6".into()))?;
@@ -112,88 +106,13 @@ pub fn tune(args: &TuneArgs, out: &mut impl Write) -> Result<(), Failure> {
     }
     .map_err(|e| Failure::core(&loaded.origin, &e))?;
     let text = if args.json {
-        amfc_core::json::to_string_pretty(&tuning_json(&t, s.timing().duration_s))
+        amfc_core::json::to_string_pretty(&t.report(s.timing().duration_s))
             .map_err(|e| Failure::Run(e.into()))?
             + "\n"
     } else {
         report(&t, s.timing().duration_s)
     };
     out.write_all(text.as_bytes()).map_err(Failure::stdout)
-}
-
-/// The `--json` document, keys in this order.
-#[derive(Serialize)]
-struct TuneJson<'a> {
-    scenario: &'a str,
-    method: &'a str,
-    duration_s: f64,
-    gains: Gains,
-    ise: f64,
-    evaluations: usize,
-    /// Rosenbrock stages, or Nelder-Mead iterations.
-    stages: usize,
-    stop: &'a str,
-    converged: bool,
-    anti_windup: bool,
-    /// Each gain's `[min, max]`, in its unit.
-    bounds: Bounds,
-    /// The gains that ended at a bound.
-    active_bounds: Vec<ActiveJson>,
-    toml: String,
-}
-
-#[derive(Serialize)]
-struct Bounds {
-    kp: [f64; 2],
-    ki: [f64; 2],
-    kd: [f64; 2],
-}
-
-#[derive(Serialize)]
-struct ActiveJson {
-    gain: &'static str,
-    side: &'static str,
-    value: f64,
-}
-
-#[derive(Serialize)]
-struct Gains {
-    kp: f64,
-    ki: f64,
-    kd: f64,
-}
-
-fn tuning_json(t: &PidTuning, duration_s: f64) -> TuneJson<'_> {
-    TuneJson {
-        scenario: &t.scenario,
-        method: t.method.name(),
-        duration_s,
-        gains: Gains {
-            kp: t.gains.kp,
-            ki: t.gains.ki,
-            kd: t.gains.kd,
-        },
-        ise: t.ise,
-        evaluations: t.evaluations,
-        stages: t.stages,
-        stop: t.stop.name(),
-        converged: t.stop.converged(),
-        anti_windup: t.anti_windup,
-        bounds: {
-            let [kp, ki, kd] = t.bounds.map(|b| [b.min(), b.max()]);
-            Bounds { kp, ki, kd }
-        },
-        active_bounds: t
-            .active_bounds()
-            .into_iter()
-            .map(|a| ActiveJson {
-                gain: a.gain.name(),
-                side: a.side.name(),
-                value: a.value,
-            })
-            .collect(),
-        toml: t.to_toml(),
-    }
 }
 
 /// `none active`, or each gain at its bound: `kp at its upper bound 5e3 mA/(m/s)`.

@@ -153,6 +153,25 @@ pub struct Scenario {
     design: Option<AmfcDesign>,
 }
 
+/// The paper's scenarios, built into the crate: (name, the text of `scenarios/{name}.toml`), for
+/// Fig. 4(a) to 4(c) and Fig. 5. [`Scenario::paper`] parses one; the reproduction runs them all.
+pub const PAPER_SCENARIOS: [(&str, &str); 4] = [
+    ("fig4a", include_str!("../../../../scenarios/fig4a.toml")),
+    ("fig4b", include_str!("../../../../scenarios/fig4b.toml")),
+    ("fig4c", include_str!("../../../../scenarios/fig4c.toml")),
+    ("fig5", include_str!("../../../../scenarios/fig5.toml")),
+];
+
+/// Two scenarios are equal when they have the same value: the same [`Scenario::to_file`], every
+/// key at its effective value (a table read from a file equals the same points given inline, a
+/// default equals the same value written out). Where the table files were read from, and how
+/// the text was laid out, are not compared.
+impl PartialEq for Scenario {
+    fn eq(&self, other: &Self) -> bool {
+        self.file == other.file
+    }
+}
+
 /// Overrides as edits.
 fn sets(overrides: &[Override]) -> Vec<Edit> {
     overrides.iter().cloned().map(Edit::Set).collect()
@@ -208,6 +227,38 @@ impl Scenario {
         )
     }
 
+    /// One of the paper's scenarios ([`PAPER_SCENARIOS`]) by name: `"fig4a"`, `"fig4b"`,
+    /// `"fig4c"` or `"fig5"`, the same as reading `scenarios/{name}.toml`. Another name is an
+    /// input error that lists them.
+    pub fn paper(name: &str) -> Result<Self> {
+        let (_, text) = PAPER_SCENARIOS
+            .iter()
+            .find(|(n, _)| *n == name)
+            .ok_or_else(|| {
+                Error::parse(format!(
+                    "unknown paper scenario {name:?}; expected one of {}",
+                    PAPER_SCENARIOS.map(|(n, _)| n).join(", ")
+                ))
+            })?;
+        Self::parse(text, name, &[])
+    }
+
+    /// [`Scenario::parse_edited_in`] of a scenario given as a TOML table rather than text (a
+    /// Python dict): the same typing, validation and messages as a file with that table.
+    pub fn from_toml_table(
+        table: toml::Table,
+        default_name: &str,
+        edits: &[Edit],
+        base_dir: Option<&Path>,
+    ) -> Result<Self> {
+        Self::from_table(
+            table,
+            default_name,
+            edits,
+            &mut TableFiles::in_dir(base_dir),
+        )
+    }
+
     /// The same scenario with `overrides` applied, validated again (its table files relative
     /// to the same directory).
     pub fn with_overrides(&self, overrides: &[Override]) -> Result<Self> {
@@ -255,9 +306,14 @@ impl Scenario {
     /// The scenario as TOML text, every key at its effective value (defaults written out, a
     /// table file's points written inline); parsing it gives the same scenario, wherever it is.
     pub fn to_toml(&self) -> String {
-        toml::Table::try_from(&self.file)
-            .map(|t| toml_text::to_toml_text(&t))
-            .unwrap_or_default()
+        toml_text::to_toml_text(&self.to_table())
+    }
+
+    /// [`Scenario::to_file`] as a TOML table: what [`Scenario::to_toml`] writes, every key at its
+    /// effective value, for a face that hands out the structure rather than text (Python's
+    /// `Scenario.to_dict`); [`Scenario::from_toml_table`] of it gives an equal scenario.
+    pub fn to_table(&self) -> toml::Table {
+        toml::Table::try_from(&self.file).unwrap_or_default()
     }
 
     /// The scenario as it was written, with the overrides applied so far (and its name): the
@@ -671,6 +727,57 @@ z1 = 1.1
             .map(|s| Override::parse(s).unwrap())
             .collect();
         describe_error("s.toml", &Scenario::parse(text, "s", &o).unwrap_err())
+    }
+
+    #[test]
+    fn the_paper_scenarios_are_the_files_and_unknown_names_are_listed() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
+        for (name, text) in PAPER_SCENARIOS {
+            let file = std::fs::read_to_string(dir.join(format!("{name}.toml"))).unwrap();
+            assert_eq!(text, file, "{name}");
+            let s = Scenario::paper(name).unwrap();
+            assert_eq!(s.name(), name);
+            assert!(s == Scenario::parse(&file, name, &[]).unwrap());
+        }
+        assert_eq!(
+            Scenario::paper("fig6").unwrap_err().to_string(),
+            "unknown paper scenario \"fig6\"; expected one of fig4a, fig4b, fig4c, fig5"
+        );
+    }
+
+    #[test]
+    fn a_table_round_trips_to_an_equal_scenario_and_is_validated_like_a_file() {
+        let s = Scenario::paper("fig4a").unwrap();
+        let again = Scenario::from_toml_table(s.to_table(), "x", &[], None).unwrap();
+        assert!(again == s);
+        assert_eq!(again.to_toml(), s.to_toml());
+        // A default written out is the same value; a different value is not.
+        let explicit = Scenario::parse(&format!("{FIG4A}theta = 100.0\n"), "s", &[]).unwrap();
+        assert!(explicit == Scenario::parse(FIG4A, "s", &[]).unwrap());
+        assert!(
+            s != s
+                .with_overrides(&[Override::parse("plant.mass_kg=60").unwrap()])
+                .unwrap()
+        );
+        let mut table = s.to_table();
+        if let Some(Value::Table(plant)) = table.get_mut("plant") {
+            plant.insert("mas_kg".into(), Value::Float(1.0));
+        }
+        let e = Scenario::from_toml_table(table, "x", &[], None).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("plant.mas_kg: unknown field `mas_kg`"),
+            "{e}"
+        );
+        let mut table = s.to_table();
+        if let Some(Value::Table(plant)) = table.get_mut("plant") {
+            plant.insert("mass_kg".into(), Value::Float(-1.0));
+        }
+        let e = Scenario::from_toml_table(table, "x", &[], None).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "plant.mass_kg must be finite and > 0 (got -1)"
+        );
     }
 
     #[test]
