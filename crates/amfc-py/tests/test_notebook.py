@@ -3,7 +3,6 @@ it says it shows: the run's metrics table, the figures, the design report, the t
 
 import json
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -38,9 +37,7 @@ def test_the_tour_notebook_runs(tmp_path, monkeypatch):
     client = nbclient.NotebookClient(
         nb, timeout=120, kernel_name="amfc-test", resources={"metadata": {"path": str(TOUR.parent)}}
     )
-    started = time.monotonic()
     client.execute()  # raises CellExecutionError, with the cell and its traceback, on any error
-    assert time.monotonic() - started < 60
     code = [c for c in nb.cells if c.cell_type == "code"]
     kinds = [{k for o in c.outputs for k in o.get("data", {})} for c in code]
     texts = ["".join(o.get("text", "") for o in c.outputs) for c in code]

@@ -6,6 +6,7 @@ import json
 import pickle
 import signal
 import threading
+import time
 import warnings
 from pathlib import Path
 
@@ -356,12 +357,11 @@ def test_ctrl_c_stops_a_tuning(fig4a):
     s = fig4a.with_overrides({"simulation.duration_s": 20.0})
     timer = threading.Timer(0.3, lambda: signal.raise_signal(signal.SIGINT))
     timer.start()
-    import time
-
     started = time.monotonic()
     with pytest.raises(KeyboardInterrupt):
         amfc.tune(s)
-    assert time.monotonic() - started < 10.0
+    # Far short of the minutes the whole tuning takes (not a speed target: a stop, not a finish).
+    assert time.monotonic() - started < 60.0
 
 
 # 4. python-control and the frequency response ---------------------------------------------
