@@ -1330,6 +1330,15 @@ z1 = 1.1
     }
 
     #[test]
+    fn a_value_where_a_table_belongs_says_a_table_is_expected() {
+        let msg = err("plant = 3\n", &[]);
+        assert_eq!(
+            msg,
+            "s.toml: plant: invalid type: integer `3`, expected a table"
+        );
+    }
+
+    #[test]
     fn a_number_beyond_f64_is_one_message_in_a_file_and_in_a_set() {
         let message = "plant.mass_kg = 1e400 is beyond the largest finite number (1.8e308)";
         assert_eq!(

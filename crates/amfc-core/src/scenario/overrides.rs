@@ -197,7 +197,8 @@ fn beyond(literal: &str) -> &'static str {
 
 /// A serde message about an unsigned integer key (`invalid value: integer `-1`, expected u64`,
 /// `invalid type: floating point `1.5`, expected u64`) said with the range TOML can give it,
-/// not Rust's type names; other messages as they are.
+/// and a value where a table belongs (`expected struct PlantFile`) as `expected a table`: not
+/// Rust's type names. Other messages as they are.
 pub(crate) fn range_message(message: &str) -> String {
     let bounds = [
         (
@@ -215,6 +216,10 @@ pub(crate) fn range_message(message: &str) -> String {
     let Some((what, ty)) = message.rsplit_once(", expected ") else {
         return message.to_string();
     };
+    // A key that holds a table (`[plant]`) given a value: say so, not the Rust type's name.
+    if ty.starts_with("struct ") {
+        return format!("{what}, expected a table");
+    }
     let Some((_, max)) = bounds.iter().find(|(t, _)| *t == ty) else {
         return message.to_string();
     };
