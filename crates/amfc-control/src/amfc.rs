@@ -86,6 +86,17 @@ impl AmfcGains<f64> {
 }
 
 impl<T: Real> AmfcGains<T> {
+    /// One lane type from one set of gains per lane: lane `i` is `lane(i)`'s.
+    pub fn gather(lane: impl Fn(usize) -> AmfcGains<f64>) -> Self {
+        AmfcGains {
+            p12: T::from_fn(|i| lane(i).p12),
+            p22: T::from_fn(|i| lane(i).p22),
+            margin: T::from_fn(|i| lane(i).margin),
+            theta: T::from_fn(|i| lane(i).theta),
+            u_max_ma: T::from_fn(|i| lane(i).u_max_ma),
+        }
+    }
+
     /// f_e = p12 e1 + p22 e2 with e = x_m - [v, dv/dt].
     #[inline(always)]
     pub fn f_e(&self, x_m: &[T; 2], v_m_per_s: T, a_m_per_s2: T) -> T {
@@ -128,6 +139,16 @@ impl<T: Real> Amfc<T> {
     /// The law, its gains and its reference model.
     pub fn new(gains: AmfcGains<T>, law: AmfcLaw, model: ReferenceModel<T>) -> Self {
         Amfc { gains, law, model }
+    }
+
+    /// One lane type from one controller per lane: lane `i`'s gains and model are `lane(i)`'s;
+    /// the law is lane 0's (a batch of lanes runs one law).
+    pub fn gather(lane: impl Fn(usize) -> Amfc<f64>) -> Self {
+        Amfc {
+            gains: AmfcGains::gather(|i| lane(i).gains),
+            law: lane(0).law,
+            model: ReferenceModel::gather(|i| lane(i).model),
+        }
     }
 
     /// The current (mA) at model state `x_m` for measured `v` and `a`.

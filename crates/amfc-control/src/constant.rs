@@ -27,6 +27,14 @@ impl ConstantCurrent<f64> {
 }
 
 impl<T: Real> ConstantCurrent<T> {
+    /// One lane type from one current per lane: lane `i` is `lane(i)`'s.
+    pub fn gather(lane: impl Fn(usize) -> ConstantCurrent<f64>) -> Self {
+        ConstantCurrent {
+            current_ma: T::from_fn(|i| lane(i).current_ma),
+            u_max_ma: T::from_fn(|i| lane(i).u_max_ma),
+        }
+    }
+
     /// The limited current (mA).
     #[inline(always)]
     pub fn limited_ma(&self) -> T {

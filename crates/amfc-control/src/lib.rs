@@ -32,6 +32,7 @@
 //! | module | what |
 //! |---|---|
 //! | [`real`] | [`Real`]: the float (or lane) type, branches as selects |
+//! | [`lanes`] | [`F64Lanes`]: N runs side by side, a [`Real`] for SIMD (2 x f64 SSE2, 4 x f64 AVX2) |
 //! | [`rk4`] | RK4 over any state of [`Real`]s |
 //! | [`measurement`] | [`Measurement`]: t, r, v, a |
 //! | [`period`] | [`Period`]: the controller period and its RK4 substeps |
@@ -54,6 +55,7 @@ pub mod amfc;
 pub mod constant;
 pub mod controller;
 pub mod error;
+pub mod lanes;
 pub mod measurement;
 pub mod model;
 pub mod period;
@@ -65,6 +67,7 @@ pub use amfc::{Amfc, AmfcController, AmfcGains, AmfcLaw};
 pub use constant::ConstantCurrent;
 pub use controller::{AnyController, ContinuousController, Controller};
 pub use error::ParamError;
+pub use lanes::{F64Lanes, LaneMask};
 pub use measurement::Measurement;
 pub use model::ReferenceModel;
 pub use period::Period;

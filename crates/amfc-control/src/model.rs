@@ -83,6 +83,15 @@ impl ReferenceModel<f64> {
 }
 
 impl<T: Real> ReferenceModel<T> {
+    /// One lane type from one model per lane: lane `i` is `lane(i)`'s.
+    pub fn gather(lane: impl Fn(usize) -> ReferenceModel<f64>) -> Self {
+        ReferenceModel {
+            a21: T::from_fn(|i| lane(i).a21),
+            a22: T::from_fn(|i| lane(i).a22),
+            b2: T::from_fn(|i| lane(i).b2),
+        }
+    }
+
     /// dx_m/dt = A_m x_m + B_m r for the command `r_m_per_s` (m/s).
     #[inline(always)]
     pub fn derivative(&self, x_m: &[T; 2], r_m_per_s: T) -> [T; 2] {

@@ -90,6 +90,20 @@ impl Pid<f64> {
 }
 
 impl<T: Real> Pid<T> {
+    /// One lane type from one law per lane: lane `i`'s gains and limit are `lane(i)`'s; the
+    /// anti-windup switch is lane 0's (a batch of lanes runs one form of the law).
+    pub fn gather(lane: impl Fn(usize) -> Pid<f64>) -> Self {
+        Pid {
+            gains: PidGains {
+                kp: T::from_fn(|i| lane(i).gains.kp),
+                ki: T::from_fn(|i| lane(i).gains.ki),
+                kd: T::from_fn(|i| lane(i).gains.kd),
+            },
+            u_max_ma: T::from_fn(|i| lane(i).u_max_ma),
+            anti_windup: lane(0).anti_windup,
+        }
+    }
+
     /// u = sat(Kp e + KI I - Kd a) (mA) for error `e_m_per_s`, integral `integral_m` and
     /// acceleration `a_m_per_s2`.
     #[inline(always)]

@@ -30,6 +30,7 @@
 //! | [`lyap`] | `lyap(A, Q)`: A X + X Aᵀ + Q = 0 |
 //! | [`design`] | the AMFC design report (eqns 26-43, 29), its one serialisation and its text |
 //! | [`control`] | AMFC, HGMFC, PID, open loop (re-exported from [`amfc_control`]) |
+//! | [`lanes`] | the lane engine: many runs of one shape per step in SIMD lanes, for sweeps and studies |
 //! | [`rk4`], [`sim`] | RK4 and the closed-loop simulation, continuous or sampled; [`sim::PlantStepper`] |
 //! | [`observe`], [`metrics`] | recording and scoring |
 //! | [`scenario`] | scenario files: the serde mirror, validation, overrides, the closed [`scenario::Scenario`] |
@@ -54,6 +55,7 @@ pub mod frequency;
 #[doc(hidden)]
 pub mod fuzzing;
 pub mod json;
+pub mod lanes;
 pub mod linearize;
 pub mod lyap;
 pub mod metrics;

@@ -20,6 +20,8 @@
 //! overshoot, settling) are None for a sine or a table command ([`ReferenceKind`]); gain and
 //! phase exist only for a sine with at least one whole period in the window.
 
+use amfc_control::Real;
+
 use crate::error::Result;
 use crate::observe::{Observer, RunMeta, Sample};
 use crate::reference::ReferenceKind;
@@ -153,7 +155,7 @@ impl Metrics {
 /// sample in the window, k0, by the trapezoid of its ends with x(t_w) interpolated linearly
 /// between k0 - 1 and k0 (so the window's start between two samples costs no accuracy).
 #[derive(Debug, Clone, Copy, Default)]
-struct SineWindow {
+struct SineWindow<T> {
     /// 2 pi f (rad/s).
     omega: f64,
     /// The first sample with a weight: k0 - 1 when t_w falls between two samples, else k0.
@@ -162,40 +164,48 @@ struct SineWindow {
     /// the last dt / 2.
     start_weights_s: [f64; 2],
     /// Projections of v and r on sin and cos: [v sin, v cos, r sin, r cos].
-    sums: [f64; 4],
+    sums: [T; 4],
 }
 
-/// Scores a run as it streams by.
+impl SineWindow<f64> {
+    /// The window of a command of kind `kind` over `n_steps` steps of `dt_s`: None but for a
+    /// sine with at least one whole period in the last half.
+    fn of(kind: ReferenceKind, n_steps: usize, dt_s: f64) -> Option<Self> {
+        let (n, dt) = (n_steps, dt_s);
+        match kind {
+            ReferenceKind::Sine { frequency_hz } if frequency_hz > 0.0 => {
+                let duration = n as f64 * dt;
+                let periods = (frequency_hz * duration / 2.0).floor();
+                let t_w = duration - periods / frequency_hz;
+                // The first sample at or after t_w, and how far after it is.
+                let k0 = ((t_w / dt) * (1.0 - 1e-12)).ceil().max(0.0) as usize;
+                let delta = (k0 as f64 * dt - t_w).clamp(0.0, dt);
+                (periods >= 1.0 && k0 + 1 < n).then(|| {
+                    let (k_start, start_weights_s) = if delta > 0.0 && k0 >= 1 {
+                        // ∫ from t_w to t_k0 of x, with x(t_w) interpolated from k0 - 1 and k0.
+                        let back = delta * delta / (2.0 * dt);
+                        (k0 - 1, [back, 0.5 * dt + delta - back])
+                    } else {
+                        (k0, [0.5 * dt, dt])
+                    };
+                    SineWindow {
+                        omega: 2.0 * std::f64::consts::PI * frequency_hz,
+                        k_start,
+                        start_weights_s,
+                        sums: [0.0; 4],
+                    }
+                })
+            }
+            _ => None,
+        }
+    }
+}
+
+/// Scores a run as it streams by: a [`MetricsAccumulator`] of one `f64` run.
 #[derive(Debug, Clone, Default)]
 pub struct MetricsObserver {
     meta: Option<RunMeta>,
-    /// 1 / r, so y = v / r is a multiply per sample.
-    inv_r: f64,
-    window_20ms_start: usize,
-    window_50ms_start: usize,
-    /// The first sample with t >= T/2.
-    half_start: usize,
-    count: usize,
-    last_v: f64,
-    sum_v_20ms: f64,
-    n_20ms: usize,
-    y_min_50ms: f64,
-    y_max_50ms: f64,
-    y_max: f64,
-    first_10_t: Option<f64>,
-    first_90_t: Option<f64>,
-    /// Time of the sample after the last one outside the 2 % band (None: never inside at the end).
-    settle_t: Option<f64>,
-    ise: f64,
-    ise_model: f64,
-    iae: f64,
-    saturated: usize,
-    /// Sum of (r - v)^2 and the count over t >= T/2, and the largest |r - v| there.
-    sum_e2_half: f64,
-    n_half: usize,
-    max_abs_e_half: f64,
-    /// A sine command's projection window (None for other commands, or when no period fits).
-    sine: Option<SineWindow>,
+    acc: MetricsAccumulator<f64>,
 }
 
 impl MetricsObserver {
@@ -207,22 +217,258 @@ impl MetricsObserver {
     /// The metrics, once the run has finished (None before any sample).
     pub fn metrics(&self) -> Option<Metrics> {
         let meta = self.meta?;
+        self.acc
+            .metrics(meta.reference_m_per_s, meta.reference_kind)
+    }
+}
+
+impl Observer for MetricsObserver {
+    fn on_start(&mut self, meta: &RunMeta) -> Result<()> {
+        self.meta = Some(*meta);
+        self.acc = MetricsAccumulator::new(
+            meta.n_steps,
+            meta.dt_s,
+            meta.reference_m_per_s,
+            meta.reference_kind,
+            meta.current_limit_ma,
+        );
+        Ok(())
+    }
+
+    #[inline(always)]
+    fn on_sample(&mut self, k: usize, s: &Sample) -> Result<()> {
+        if self.meta.is_some() {
+            self.acc.add(
+                k,
+                s.t_s,
+                s.r_m_per_s,
+                s.v_m_per_s,
+                s.v_model_m_per_s,
+                s.i_ma,
+            );
+        }
+        Ok(())
+    }
+}
+
+/// The metrics' running sums, extremes and crossing times over [`Real`]: the one
+/// implementation of the scoring, which [`MetricsObserver`] runs on one `f64` run and the lane
+/// engine ([`crate::lanes`]) on N lanes at once, each lane bitwise what its own run gives. A
+/// crossing time not yet seen is NaN (sample times are finite), the saturated samples are
+/// counted in a float (exact below 2^53), and the branches of the definitions are selects.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct MetricsAccumulator<T> {
+    /// 1 / r, so y = v / r is a multiply per sample.
+    inv_r: T,
+    /// The current limit less 1e-9 (mA); None for the model's own run.
+    saturation_ma: Option<T>,
+    dt_s: f64,
+    n_steps: usize,
+    window_20ms_start: usize,
+    window_50ms_start: usize,
+    /// The first sample with t >= T/2.
+    half_start: usize,
+    count: usize,
+    last_v: T,
+    sum_v_20ms: T,
+    n_20ms: usize,
+    y_min_50ms: T,
+    y_max_50ms: T,
+    y_max: T,
+    first_10_t: T,
+    first_90_t: T,
+    /// Time of the sample after the last one outside the 2 % band (NaN: not inside now).
+    settle_t: T,
+    ise: T,
+    ise_model: T,
+    iae: T,
+    saturated: T,
+    /// Sum of (r - v)^2 and the count over t >= T/2, and the largest |r - v| there.
+    sum_e2_half: T,
+    n_half: usize,
+    max_abs_e_half: T,
+    /// A sine command's projection window (None for other commands, or when no period fits).
+    sine: Option<SineWindow<T>>,
+}
+
+impl<T: Real> MetricsAccumulator<T> {
+    /// An empty scorer of a run of `n_steps` steps of `dt_s` (samples k = 0..=N) of a command
+    /// of kind `reference_kind`, normalised by the reference `reference_m_per_s` (m/s),
+    /// saturating at `current_limit_ma` (mA; None for the model's own run).
+    pub fn new(
+        n_steps: usize,
+        dt_s: f64,
+        reference_m_per_s: T,
+        reference_kind: ReferenceKind,
+        current_limit_ma: Option<T>,
+    ) -> Self {
+        let window = |seconds: f64| n_steps.saturating_sub((seconds / dt_s).round() as usize);
+        let zero = T::splat(0.0);
+        let none = T::splat(f64::NAN);
+        MetricsAccumulator {
+            inv_r: T::splat(1.0) / reference_m_per_s,
+            saturation_ma: current_limit_ma.map(|l| l - T::splat(1e-9)),
+            dt_s,
+            n_steps,
+            window_20ms_start: window(0.020),
+            window_50ms_start: window(0.050),
+            half_start: n_steps.div_ceil(2),
+            count: 0,
+            last_v: zero,
+            sum_v_20ms: zero,
+            n_20ms: 0,
+            y_min_50ms: T::splat(f64::INFINITY),
+            y_max_50ms: T::splat(f64::NEG_INFINITY),
+            y_max: T::splat(f64::NEG_INFINITY),
+            first_10_t: none,
+            first_90_t: none,
+            settle_t: none,
+            ise: zero,
+            ise_model: zero,
+            iae: zero,
+            saturated: zero,
+            sum_e2_half: zero,
+            n_half: 0,
+            max_abs_e_half: zero,
+            sine: SineWindow::of(reference_kind, n_steps, dt_s).map(|w| SineWindow {
+                omega: w.omega,
+                k_start: w.k_start,
+                start_weights_s: w.start_weights_s,
+                sums: [zero; 4],
+            }),
+        }
+    }
+
+    /// Scores sample `k` at time `t_s`: reference `r`, velocity `v`, model velocity `v_model`
+    /// (m/s) and current `i_ma` (mA).
+    #[inline(always)]
+    pub fn add(&mut self, k: usize, t_s: f64, r: T, v: T, v_model: T, i_ma: T) {
+        let dt = T::splat(self.dt_s);
+        let (zero, one) = (T::splat(0.0), T::splat(1.0));
+        let t = T::splat(t_s);
+        let y = v * self.inv_r;
+        self.count += 1;
+        self.last_v = v;
+        let e = r - v;
+        self.ise = self.ise + e * e * dt;
+        self.iae = self.iae + e.abs() * dt;
+        let em = v_model - v;
+        self.ise_model = self.ise_model + em * em * dt;
+        if let Some(limit) = self.saturation_ma {
+            self.saturated = self.saturated + T::select(i_ma.abs().ge(limit), one, zero);
+        }
+        if k >= self.window_20ms_start {
+            self.sum_v_20ms = self.sum_v_20ms + v;
+            self.n_20ms += 1;
+        }
+        if k >= self.window_50ms_start {
+            self.y_min_50ms = self.y_min_50ms.min(y);
+            self.y_max_50ms = self.y_max_50ms.max(y);
+        }
+        if k >= self.half_start {
+            self.sum_e2_half = self.sum_e2_half + e * e;
+            self.n_half += 1;
+            self.max_abs_e_half = self.max_abs_e_half.max(e.abs());
+        }
+        if let Some(w) = &mut self.sine {
+            if k >= w.k_start {
+                let weight = if k == self.n_steps {
+                    0.5 * self.dt_s
+                } else if k - w.k_start < 2 {
+                    w.start_weights_s[k - w.k_start]
+                } else {
+                    self.dt_s
+                };
+                let (sin, cos) = (w.omega * t_s).sin_cos();
+                let (weight, sin, cos) = (T::splat(weight), T::splat(sin), T::splat(cos));
+                w.sums[0] = w.sums[0] + weight * v * sin;
+                w.sums[1] = w.sums[1] + weight * v * cos;
+                w.sums[2] = w.sums[2] + weight * r * sin;
+                w.sums[3] = w.sums[3] + weight * r * cos;
+            }
+        }
+        self.y_max = self.y_max.max(y);
+        let unseen = |x: T| !x.eq(x);
+        self.first_10_t = T::select(
+            unseen(self.first_10_t) & y.ge(T::splat(0.1)),
+            t,
+            self.first_10_t,
+        );
+        self.first_90_t = T::select(
+            unseen(self.first_90_t) & y.ge(T::splat(0.9)),
+            t,
+            self.first_90_t,
+        );
+        let in_band = (y - one).abs().le(T::splat(0.02));
+        self.settle_t = T::select(
+            in_band,
+            T::select(unseen(self.settle_t), t, self.settle_t),
+            T::splat(f64::NAN),
+        );
+    }
+
+    /// Lane `i`'s scorer.
+    pub fn lane(&self, i: usize) -> MetricsAccumulator<f64> {
+        MetricsAccumulator {
+            inv_r: self.inv_r.lane(i),
+            saturation_ma: self.saturation_ma.map(|l| l.lane(i)),
+            dt_s: self.dt_s,
+            n_steps: self.n_steps,
+            window_20ms_start: self.window_20ms_start,
+            window_50ms_start: self.window_50ms_start,
+            half_start: self.half_start,
+            count: self.count,
+            last_v: self.last_v.lane(i),
+            sum_v_20ms: self.sum_v_20ms.lane(i),
+            n_20ms: self.n_20ms,
+            y_min_50ms: self.y_min_50ms.lane(i),
+            y_max_50ms: self.y_max_50ms.lane(i),
+            y_max: self.y_max.lane(i),
+            first_10_t: self.first_10_t.lane(i),
+            first_90_t: self.first_90_t.lane(i),
+            settle_t: self.settle_t.lane(i),
+            ise: self.ise.lane(i),
+            ise_model: self.ise_model.lane(i),
+            iae: self.iae.lane(i),
+            saturated: self.saturated.lane(i),
+            sum_e2_half: self.sum_e2_half.lane(i),
+            n_half: self.n_half,
+            max_abs_e_half: self.max_abs_e_half.lane(i),
+            sine: self.sine.map(|w| SineWindow {
+                omega: w.omega,
+                k_start: w.k_start,
+                start_weights_s: w.start_weights_s,
+                sums: w.sums.map(|x| x.lane(i)),
+            }),
+        }
+    }
+}
+
+impl MetricsAccumulator<f64> {
+    /// The metrics so far (None before any sample) for the nominal reference
+    /// `reference_m_per_s` (m/s) of a command of kind `reference_kind`.
+    pub fn metrics(
+        &self,
+        reference_m_per_s: f64,
+        reference_kind: ReferenceKind,
+    ) -> Option<Metrics> {
         if self.count == 0 {
             return None;
         }
-        let r = meta.reference_m_per_s;
+        let r = reference_m_per_s;
         let has_y = r != 0.0 && r.is_finite();
-        let step = has_y && meta.reference_kind.has_step_response();
+        let step = has_y && reference_kind.has_step_response();
         // A metric that is not a finite number does not exist (JSON null, Python None).
         let y = |x: f64| (has_y && x.is_finite()).then_some(x);
         let step_y = |x: f64| if step { y(x) } else { None };
-        let is_model = meta.current_limit_ma.is_none();
+        let seen = |t: f64| (!t.is_nan()).then_some(t);
+        let is_model = self.saturation_ma.is_none();
         let mean_v = self.sum_v_20ms / self.n_20ms.max(1) as f64;
         let (gain_db, phase_deg) = self.gain_phase().unzip();
         Some(Metrics {
             final_velocity_m_per_s: self.last_v,
             ss_error_pct: step_y((r - mean_v) / r * 100.0),
-            rise_time_ms: match (self.first_10_t, self.first_90_t) {
+            rise_time_ms: match (seen(self.first_10_t), seen(self.first_90_t)) {
                 (Some(t10), Some(t90)) if step => Some((t90 - t10) * 1e3),
                 _ => None,
             },
@@ -230,20 +476,20 @@ impl MetricsObserver {
             // From the step, like the rise time: a step at 0.1 s that settles at 0.1358 s
             // settles in 35.8 ms.
             settling_time_ms: if step {
-                let start_s = match meta.reference_kind {
+                let start_s = match reference_kind {
                     ReferenceKind::Step { start_s } => start_s,
                     _ => 0.0,
                 };
-                self.settle_t.map(|t| (t - start_s).max(0.0) * 1e3)
+                seen(self.settle_t).map(|t| (t - start_s).max(0.0) * 1e3)
             } else {
                 None
             },
             ise: self.ise,
             ise_model: (!is_model).then_some(self.ise_model),
             iae: self.iae,
-            saturated_fraction: meta
-                .current_limit_ma
-                .map(|_| self.saturated as f64 / self.count as f64),
+            saturated_fraction: self
+                .saturation_ma
+                .map(|_| self.saturated / self.count as f64),
             ripple_pct: if is_model {
                 None
             } else {
@@ -275,119 +521,6 @@ impl MetricsObserver {
             phase += 360.0;
         }
         (gain_db.is_finite() && phase.is_finite()).then_some((gain_db, phase))
-    }
-}
-
-impl Observer for MetricsObserver {
-    fn on_start(&mut self, meta: &RunMeta) -> Result<()> {
-        let n = meta.n_steps;
-        let dt = meta.dt_s;
-        let window = |seconds: f64| n.saturating_sub((seconds / dt).round() as usize);
-        let sine = match meta.reference_kind {
-            ReferenceKind::Sine { frequency_hz } if frequency_hz > 0.0 => {
-                let duration = n as f64 * dt;
-                let periods = (frequency_hz * duration / 2.0).floor();
-                let t_w = duration - periods / frequency_hz;
-                // The first sample at or after t_w, and how far after it is.
-                let k0 = ((t_w / dt) * (1.0 - 1e-12)).ceil().max(0.0) as usize;
-                let delta = (k0 as f64 * dt - t_w).clamp(0.0, dt);
-                (periods >= 1.0 && k0 + 1 < n).then(|| {
-                    let (k_start, start_weights_s) = if delta > 0.0 && k0 >= 1 {
-                        // ∫ from t_w to t_k0 of x, with x(t_w) interpolated from k0 - 1 and k0.
-                        let back = delta * delta / (2.0 * dt);
-                        (k0 - 1, [back, 0.5 * dt + delta - back])
-                    } else {
-                        (k0, [0.5 * dt, dt])
-                    };
-                    SineWindow {
-                        omega: 2.0 * std::f64::consts::PI * frequency_hz,
-                        k_start,
-                        start_weights_s,
-                        sums: [0.0; 4],
-                    }
-                })
-            }
-            _ => None,
-        };
-        *self = MetricsObserver {
-            meta: Some(*meta),
-            inv_r: 1.0 / meta.reference_m_per_s,
-            window_20ms_start: window(0.020),
-            window_50ms_start: window(0.050),
-            half_start: n.div_ceil(2),
-            y_min_50ms: f64::INFINITY,
-            y_max_50ms: f64::NEG_INFINITY,
-            y_max: f64::NEG_INFINITY,
-            sine,
-            ..MetricsObserver::default()
-        };
-        Ok(())
-    }
-
-    #[inline(always)]
-    fn on_sample(&mut self, k: usize, s: &Sample) -> Result<()> {
-        let Some(meta) = self.meta else {
-            return Ok(());
-        };
-        let dt = meta.dt_s;
-        let v = s.v_m_per_s;
-        let y = v * self.inv_r;
-        self.count += 1;
-        self.last_v = v;
-        let e = s.r_m_per_s - v;
-        self.ise += e * e * dt;
-        self.iae += e.abs() * dt;
-        let em = s.v_model_m_per_s - v;
-        self.ise_model += em * em * dt;
-        if let Some(limit) = meta.current_limit_ma {
-            if s.i_ma.abs() >= limit - 1e-9 {
-                self.saturated += 1;
-            }
-        }
-        if k >= self.window_20ms_start {
-            self.sum_v_20ms += v;
-            self.n_20ms += 1;
-        }
-        if k >= self.window_50ms_start {
-            self.y_min_50ms = self.y_min_50ms.min(y);
-            self.y_max_50ms = self.y_max_50ms.max(y);
-        }
-        if k >= self.half_start {
-            self.sum_e2_half += e * e;
-            self.n_half += 1;
-            self.max_abs_e_half = self.max_abs_e_half.max(e.abs());
-        }
-        if let Some(w) = &mut self.sine {
-            if k >= w.k_start {
-                let weight = if k == meta.n_steps {
-                    0.5 * dt
-                } else if k - w.k_start < 2 {
-                    w.start_weights_s[k - w.k_start]
-                } else {
-                    dt
-                };
-                let (sin, cos) = (w.omega * s.t_s).sin_cos();
-                w.sums[0] += weight * v * sin;
-                w.sums[1] += weight * v * cos;
-                w.sums[2] += weight * s.r_m_per_s * sin;
-                w.sums[3] += weight * s.r_m_per_s * cos;
-            }
-        }
-        self.y_max = self.y_max.max(y);
-        if self.first_10_t.is_none() && y >= 0.1 {
-            self.first_10_t = Some(s.t_s);
-        }
-        if self.first_90_t.is_none() && y >= 0.9 {
-            self.first_90_t = Some(s.t_s);
-        }
-        if (y - 1.0).abs() <= 0.02 {
-            if self.settle_t.is_none() {
-                self.settle_t = Some(s.t_s);
-            }
-        } else {
-            self.settle_t = None;
-        }
-        Ok(())
     }
 }
 

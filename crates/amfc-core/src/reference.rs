@@ -1,6 +1,8 @@
 //! The velocity reference r(t) fed to the reference model and to the PID: [`Reference`], and
 //! its [`ReferenceKind`], which decides the metrics that apply (docs/model.md §9).
 
+use amfc_control::Real;
+
 use crate::error::{check_finite, check_non_negative, check_positive, Result};
 use crate::table::TimeTable;
 
@@ -142,13 +144,7 @@ impl Reference {
             &Reference::Step {
                 velocity_m_per_s,
                 start_s,
-            } => {
-                if t_s >= start_s {
-                    velocity_m_per_s
-                } else {
-                    0.0
-                }
-            }
+            } => step_at(velocity_m_per_s, start_s, t_s),
             &Reference::Ramp {
                 rate_m_per_s2,
                 velocity_m_per_s,
@@ -179,6 +175,13 @@ impl Reference {
             Reference::Table(table) => table.last_value(),
         }
     }
+}
+
+/// The step's r(t) (m/s): `velocity_m_per_s` for t >= `start_s`, 0 before; over [`Real`], so
+/// the lane engine ([`crate::lanes`]) evaluates N steps at once with the same comparison.
+#[inline(always)]
+pub fn step_at<T: Real>(velocity_m_per_s: T, start_s: T, t_s: f64) -> T {
+    T::select(T::splat(t_s).ge(start_s), velocity_m_per_s, T::splat(0.0))
 }
 
 #[cfg(test)]

@@ -19,28 +19,37 @@
 //! "plant.flow_gain" = { log_uniform = [1.296e-9, 1.944e-9] }
 //! ```
 //!
-//! Draws come from SplitMix64 seeded by `seed`, generated in case order before any run, so the
-//! rows are the same for any number of jobs. The per-draw seeds of `draw_seed` come from a
-//! stream of their own ([`draw_seeds`]). A case that fails is a row with its error.
+//! Draws come from SplitMix64 seeded by `seed`, in case order; each case is computed on its own
+//! ([`Sweep::case`]: the generator skips to its draw), so a run makes its cases as it needs them
+//! and memory stays flat in their number ([`Sweep::stream`]). The rows are the same for any
+//! number of jobs and either [`Engine`]. The per-draw seeds of `draw_seed` come from a stream of
+//! their own ([`draw_seeds`]). A case that fails is a row with its error. Running: `runner.rs`
+//! (blocks of [`BLOCK_CASES`] cases on a thread pool, each block's runs on the lane engine,
+//! [`crate::lanes`], where their shape allows).
 
 mod marginal;
+mod runner;
 mod table;
 
-pub use marginal::{Marginal, MarginalAxis, MarginalCell};
+pub use marginal::{Marginal, MarginalAxis, MarginalCell, MAX_AXIS_CELLS};
+pub use runner::Engine;
 pub use table::{Cell, ColumnKind};
 
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+#[cfg(test)]
+use std::sync::atomic::{AtomicBool, Ordering};
 
-use rayon::prelude::*;
 use serde::Deserialize;
 
 use crate::error::{Error, Num, Result};
 use crate::metrics::Metrics;
-use crate::observe::NoObserver;
 use crate::scenario::{ControllerKind, Edit, Override, Scenario, Value};
 
 /// Most cases one sweep may expand to.
 pub const MAX_CASES: usize = 10_000_000;
+
+/// Cases per task of a run: a block's runs are grouped by shape and run in lane batches
+/// ([`crate::lanes`]); cancelling stops at a block's end.
+pub const BLOCK_CASES: usize = 64;
 
 /// The serde mirror of a sweep file.
 #[derive(Debug, Clone, Deserialize)]
@@ -118,6 +127,14 @@ pub enum Distribution {
 }
 
 impl Distribution {
+    /// How many 64-bit outputs of the generator one draw takes.
+    fn outputs_per_draw(&self) -> u64 {
+        match self {
+            Distribution::Normal(..) => 2,
+            Distribution::Uniform(..) | Distribution::LogUniform(..) => 1,
+        }
+    }
+
     fn sample(&self, rng: &mut SplitMix64) -> f64 {
         match *self {
             Distribution::Uniform(lo, hi) => lo + (hi - lo) * rng.next_f64(),
@@ -141,6 +158,15 @@ impl SplitMix64 {
     /// A generator seeded with `seed`.
     pub fn new(seed: u64) -> Self {
         SplitMix64 { state: seed }
+    }
+
+    /// The generator `n` outputs further on, as if `next_u64` had been called `n` times
+    /// (SplitMix64 is a counter: its state after n outputs is seed + n 0x9E3779B97F4A7C15,
+    /// wrapping), so the draws of any case are computed without those before it.
+    pub fn skip(&mut self, n: u64) {
+        self.state = self
+            .state
+            .wrapping_add(n.wrapping_mul(0x9E37_79B9_7F4A_7C15));
     }
 
     /// The next 64 random bits.
@@ -207,6 +233,8 @@ pub struct Sweep {
     pub draws: usize,
     /// Seed.
     pub seed: u64,
+    /// How the cases run: on the lanes (the default) or one at a time.
+    pub engine: Engine,
 }
 
 /// One case: its index and the overrides that make it.
@@ -470,6 +498,7 @@ impl Sweep {
             draw_seed,
             draws,
             seed: file.seed,
+            engine: Engine::default(),
         })
     }
 
@@ -490,132 +519,46 @@ impl Sweep {
     }
 
     /// Expands the cases: grid points in row-major order (first axis slowest), each with
-    /// `draws` draws; draw d of every grid point is the same (common random numbers).
+    /// `draws` draws; draw d of every grid point is the same (common random numbers). The same
+    /// as [`Sweep::case`] for every index, all in memory: [`Sweep::stream`] makes them as it
+    /// needs them instead.
     pub fn cases(&self) -> Vec<Case> {
-        let mut rng = SplitMix64::new(self.seed);
-        let draws: Vec<Vec<f64>> = (0..self.draws)
-            .map(|_| self.vary.iter().map(|(_, d)| d.sample(&mut rng)).collect())
-            .collect();
-        let seeds = match &self.draw_seed {
-            Some(_) => draw_seeds(self.seed, self.draws),
-            None => Vec::new(),
-        };
-        let grid_points: usize = self.axes.iter().map(|a| a.values.len()).product();
-        let mut cases = Vec::with_capacity(grid_points * self.draws);
-        for g in 0..grid_points {
-            let mut rest = g;
-            let mut grid_overrides = vec![None; self.axes.len()];
-            for (i, axis) in self.axes.iter().enumerate().rev() {
-                let n = axis.values.len();
-                grid_overrides[i] = Some(Override {
-                    path: axis.path.clone(),
-                    value: axis.values[rest % n].clone(),
-                });
-                rest /= n;
-            }
-            for (d, draw) in draws.iter().enumerate() {
-                let mut overrides: Vec<Override> =
-                    grid_overrides.iter().flatten().cloned().collect();
-                overrides.extend(self.vary.iter().zip(draw).map(|((path, _), x)| Override {
-                    path: path.clone(),
-                    value: Value::Float(*x),
-                }));
-                if let (Some(path), Some(&seed)) = (&self.draw_seed, seeds.get(d)) {
-                    overrides.push(Override {
-                        path: path.clone(),
-                        value: Value::Integer(seed),
-                    });
-                }
-                cases.push(Case {
-                    index: cases.len(),
-                    overrides,
-                });
-            }
-        }
-        cases
+        (0..self.case_count()).map(|i| self.case(i)).collect()
     }
 
-    /// Runs one case with every controller.
-    pub fn run_case(&self, case: &Case) -> Vec<Row> {
-        let scenario = self.base.with_overrides(&case.overrides);
-        self.controllers
-            .iter()
-            .map(|&controller| Row {
-                case: case.index,
-                controller,
-                outcome: scenario.as_ref().map_err(|e| e.to_string()).and_then(|s| {
-                    s.simulate(controller, &mut NoObserver)
-                        .map(|r| r.metrics)
-                        .map_err(|e| e.to_string())
-                }),
-            })
-            .collect()
-    }
-
-    /// Runs `cases` on `jobs` threads (0: one per core). `progress(done, total)` is called after
-    /// each case from the worker threads; once `cancel` is set, cases not yet started are skipped.
-    /// Rows come back in case order, whatever the number of jobs.
-    pub fn run(
-        &self,
-        cases: &[Case],
-        jobs: usize,
-        cancel: &AtomicBool,
-        progress: &(dyn Fn(usize, usize) + Sync),
-    ) -> Result<Vec<Row>> {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(jobs)
-            .build()
-            .map_err(|e| Error::Observer(format!("cannot start {jobs} worker threads: {e}")))?;
-        let done = AtomicUsize::new(0);
-        let total = cases.len();
-        let rows: Vec<Vec<Row>> = pool.install(|| {
-            cases
-                .par_iter()
-                .map(|case| {
-                    if cancel.load(Ordering::Relaxed) {
-                        return Vec::new();
-                    }
-                    let rows = self.run_case(case);
-                    progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
-                    rows
-                })
-                .collect()
-        });
-        Ok(rows.into_iter().flatten().collect())
-    }
-
-    /// [`Sweep::run`] on a worker thread while the calling thread watches: `watch(done)` is
-    /// called every `every` with the number of cases finished, and when it returns true no
-    /// further case starts (the running ones finish, and their rows come back). The command
-    /// line draws its progress bar and polls Ctrl-C this way; Python checks its signals.
-    pub fn run_watched(
-        &self,
-        cases: &[Case],
-        jobs: usize,
-        every: std::time::Duration,
-        mut watch: impl FnMut(usize) -> bool,
-    ) -> Result<Vec<Row>> {
-        let cancel = AtomicBool::new(false);
-        let done = AtomicUsize::new(0);
-        let waiter = std::thread::current();
-        std::thread::scope(|s| {
-            let worker = s.spawn(|| {
-                let rows = self.run(cases, jobs, &cancel, &|_, _| {
-                    done.fetch_add(1, Ordering::Relaxed);
-                });
-                waiter.unpark();
-                rows
+    /// Case `index` (< [`Sweep::case_count`]), computed on its own: grid point `index / draws`
+    /// (row-major, first axis slowest) and draw `index % draws`, whose values are the SplitMix64
+    /// outputs the draws before it leave off at ([`SplitMix64::skip`]), and whose seed (with
+    /// `draw_seed`) is the d-th of [`draw_seeds`].
+    pub fn case(&self, index: usize) -> Case {
+        let draws = self.draws.max(1);
+        let (g, d) = (index / draws, index % draws);
+        let mut overrides = Vec::with_capacity(self.axes.len() + self.vary.len() + 1);
+        let mut rest = g;
+        let mut grid = vec![None; self.axes.len()];
+        for (i, axis) in self.axes.iter().enumerate().rev() {
+            let n = axis.values.len();
+            grid[i] = Some(Override {
+                path: axis.path.clone(),
+                value: axis.values[rest % n].clone(),
             });
-            while !worker.is_finished() {
-                if !cancel.load(Ordering::Relaxed) && watch(done.load(Ordering::Relaxed)) {
-                    cancel.store(true, Ordering::Relaxed);
-                }
-                std::thread::park_timeout(every);
-            }
-            worker
-                .join()
-                .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
-        })
+            rest /= n;
+        }
+        overrides.extend(grid.into_iter().flatten());
+        let per_draw: u64 = self.vary.iter().map(|(_, x)| x.outputs_per_draw()).sum();
+        let mut rng = SplitMix64::new(self.seed);
+        rng.skip(per_draw.wrapping_mul(d as u64));
+        overrides.extend(self.vary.iter().map(|(path, dist)| Override {
+            path: path.clone(),
+            value: Value::Float(dist.sample(&mut rng)),
+        }));
+        if let Some(path) = &self.draw_seed {
+            overrides.push(Override {
+                path: path.clone(),
+                value: Value::Integer(draw_seed(self.seed, d)),
+            });
+        }
+        Case { index, overrides }
     }
 
     /// The value of every swept key in `case`, in [`Sweep::swept_keys`] order.
@@ -647,10 +590,14 @@ const DRAW_SEED_STREAM: u64 = 0x5EED;
 /// a TOML integer (0 ..= 2^63 - 1). A stream of its own, so adding `draw_seed` to a sweep
 /// leaves its other draws as they were.
 pub fn draw_seeds(seed: u64, draws: usize) -> Vec<i64> {
+    (0..draws).map(|d| draw_seed(seed, d)).collect()
+}
+
+/// Draw `d`'s seed of [`draw_seeds`], on its own.
+pub fn draw_seed(seed: u64, d: usize) -> i64 {
     let mut rng = SplitMix64::new(seed.wrapping_add(DRAW_SEED_STREAM));
-    (0..draws)
-        .map(|_| i64::try_from(rng.next_u64() >> 1).unwrap_or(i64::MAX))
-        .collect()
+    rng.skip(d as u64);
+    i64::try_from(rng.next_u64() >> 1).unwrap_or(i64::MAX)
 }
 
 fn axis_values(field: &str, spec: &AxisFile) -> Result<Vec<Value>> {
@@ -1204,24 +1151,24 @@ controllers = ["pid"]
     }
 
     #[test]
-    fn cancelling_mid_run_keeps_whole_finished_cases_in_order() {
+    fn cancelling_mid_run_keeps_whole_finished_blocks_in_order() {
         let s = sweep(
             r#"
 base = "fig4a.toml"
 controllers = ["amfc", "pid"]
 [grid]
-"load.coefficient" = { linspace = [0.0, 1.2e7], num = 40 }
-"simulation.duration_s" = { values = [0.005] }
+"load.coefficient" = { linspace = [0.0, 1.2e7], num = 300 }
+"simulation.duration_s" = { values = [0.001] }
 "#,
         )
         .unwrap();
         let cases = s.cases();
         for jobs in [1, 2] {
             let cancel = AtomicBool::new(false);
-            // Ctrl-C arrives while the fourth case finishes.
+            // Ctrl-C arrives while the first block finishes.
             let rows = s
                 .run(&cases, jobs, &cancel, &|done, _| {
-                    if done == 4 {
+                    if done >= 1 {
                         cancel.store(true, Ordering::Relaxed);
                     }
                 })
@@ -1236,16 +1183,227 @@ controllers = ["amfc", "pid"]
                 assert_eq!(pair[1].case, *case, "a case has all its rows");
             }
             assert!(finished.windows(2).all(|w| w[0] < w[1]), "case order");
-            // Each running worker finishes its case; no new one starts.
+            // Each running worker finishes its block of cases; no new one starts.
             assert!(
-                (4..=4 + jobs).contains(&finished.len()),
+                !finished.is_empty() && finished.len() <= jobs * BLOCK_CASES,
                 "jobs {jobs}: {} cases finished",
                 finished.len()
             );
+            assert_eq!(finished.len() % BLOCK_CASES, 0, "whole blocks");
             if jobs == 1 {
-                assert_eq!(finished, [0, 1, 2, 3]);
+                assert_eq!(finished, (0..BLOCK_CASES).collect::<Vec<_>>());
             }
         }
+    }
+
+    /// The expansion as it was first written: every draw generated in order from one
+    /// generator, before any case. [`Sweep::case`] computes each case on its own.
+    fn sequential_cases(s: &Sweep) -> Vec<Case> {
+        let mut rng = SplitMix64::new(s.seed);
+        let draws: Vec<Vec<f64>> = (0..s.draws)
+            .map(|_| s.vary.iter().map(|(_, d)| d.sample(&mut rng)).collect())
+            .collect();
+        let mut seeds_rng = SplitMix64::new(s.seed.wrapping_add(DRAW_SEED_STREAM));
+        let seeds: Vec<i64> = (0..s.draws)
+            .map(|_| (seeds_rng.next_u64() >> 1) as i64)
+            .collect();
+        let grid_points: usize = s.axes.iter().map(|a| a.values.len()).product();
+        let mut cases = Vec::new();
+        for g in 0..grid_points {
+            let mut rest = g;
+            let mut grid = vec![None; s.axes.len()];
+            for (i, axis) in s.axes.iter().enumerate().rev() {
+                let n = axis.values.len();
+                grid[i] = Some(Override {
+                    path: axis.path.clone(),
+                    value: axis.values[rest % n].clone(),
+                });
+                rest /= n;
+            }
+            for (d, draw) in draws.iter().enumerate() {
+                let mut overrides: Vec<Override> = grid.iter().flatten().cloned().collect();
+                overrides.extend(s.vary.iter().zip(draw).map(|((path, _), x)| Override {
+                    path: path.clone(),
+                    value: Value::Float(*x),
+                }));
+                if let Some(path) = &s.draw_seed {
+                    overrides.push(Override {
+                        path: path.clone(),
+                        value: Value::Integer(seeds[d]),
+                    });
+                }
+                cases.push(Case {
+                    index: cases.len(),
+                    overrides,
+                });
+            }
+        }
+        cases
+    }
+
+    #[test]
+    fn each_case_on_its_own_is_the_sequential_expansion() {
+        for text in [
+            r#"
+base = "fig4a.toml"
+seed = 42
+[grid]
+"load.coefficient" = { values = [0.0, 4.9e6, 9.8e6] }
+[monte_carlo]
+draws = 37
+draw_seed = "sensor.seed"
+[monte_carlo.vary]
+"plant.mass_kg" = { uniform = [42.72, 64.08] }
+"plant.bulk_modulus_pa" = { normal = [3.43e8, 3.43e7] }
+"plant.flow_gain" = { log_uniform = [1.296e-9, 1.944e-9] }
+"model.damping_ratio" = { normal = [0.72, 0.01] }
+"#,
+            r#"
+base = "fig4a.toml"
+[grid]
+"load.coefficient" = { linspace = [0.0, 1.2e7], num = 7 }
+"amfc.theta" = { logspace = [10.0, 1e5], num = 5 }
+"#,
+        ] {
+            let s = sweep(text).unwrap();
+            assert_eq!(s.cases(), sequential_cases(&s));
+        }
+    }
+
+    #[test]
+    fn the_lanes_give_the_scalar_engines_rows() {
+        // A subset of the bundled sweeps (their whole runs are in the release-built test,
+        // tests/integration/sweeps.rs), shortened, with a failing case among them.
+        let text = r#"
+base = "fig4a.toml"
+controllers = ["amfc", "hgmfc", "pid", "open_loop"]
+seed = 3
+[grid]
+"load.coefficient" = { linspace = [0.0, 1.2e7], num = 3 }
+"amfc.theta" = { logspace = [10.0, 1e5], num = 3 }
+"plant.total_volume_m3" = { values = [1.79e-3, 1e-8] }
+"simulation.dt_s" = { values = [5e-5, 1e-3] }
+"simulation.duration_s" = { values = [0.01] }
+[monte_carlo]
+draws = 3
+[monte_carlo.vary]
+"plant.mass_kg" = { uniform = [42.72, 64.08] }
+"load.exponent" = { uniform = [1.5, 2.5] }
+"#;
+        let lanes = sweep(text).unwrap();
+        let mut scalar = lanes.clone();
+        scalar.engine = Engine::Scalar;
+        let cases = lanes.cases();
+        let never = AtomicBool::new(false);
+        let a = lanes.run(&cases, 2, &never, &|_, _| {}).unwrap();
+        let b = scalar.run(&cases, 1, &never, &|_, _| {}).unwrap();
+        assert_eq!(format!("{a:?}"), format!("{b:?}"));
+        assert!(a.iter().any(|r| r.outcome.is_err()) && a.iter().any(|r| r.outcome.is_ok()));
+    }
+
+    #[test]
+    fn tables_real_loops_and_other_commands_give_the_scalar_engines_rows() {
+        // Shapes the lanes cover (load tables, an external force, n != 2) and shapes they
+        // leave to the scalar engine (a real loop, a ramp, a sine, a table command) in one
+        // sweep: every row is the scalar engine's, whichever engine ran it.
+        let text = r#"
+base = "fig4a.toml"
+controllers = ["amfc", "hgmfc", "pid", "open_loop"]
+[grid]
+"simulation.duration_s" = { values = [0.01] }
+"load.exponent" = { values = [2.0, 1.5] }
+"load.external_force" = { values = [
+    { times_s = [0.0, 0.002], values_n = [0.0, 0.0] },
+    { times_s = [0.0, 0.004, 0.004, 0.01], values_n = [0.0, 0.0, 400.0, 400.0] },
+] }
+"reference" = { values = [
+    { velocity_m_per_s = 0.015 },
+    { velocity_m_per_s = 0.01, start_s = 0.002 },
+    { kind = "ramp", velocity_m_per_s = 0.015, rate_m_per_s2 = 5.0 },
+    { kind = "sine", offset_m_per_s = 0.01, amplitude_m_per_s = 0.002, frequency_hz = 400.0 },
+    { kind = "table", times_s = [0.0, 0.01], values_m_per_s = [0.0, 0.015] },
+] }
+"sensor.delay_s" = { values = [0.0, 5e-5] }
+"#;
+        let lanes = sweep(text).unwrap();
+        let mut scalar = lanes.clone();
+        scalar.engine = Engine::Scalar;
+        let cases = lanes.cases();
+        assert_eq!(cases.len(), 2 * 2 * 5 * 2);
+        let never = AtomicBool::new(false);
+        let a = lanes.run(&cases, 2, &never, &|_, _| {}).unwrap();
+        let b = scalar.run(&cases, 1, &never, &|_, _| {}).unwrap();
+        assert_eq!(a.len(), cases.len() * 4);
+        assert_eq!(format!("{a:?}"), format!("{b:?}"));
+        assert!(a.iter().all(|r| r.outcome.is_ok()), "{a:?}");
+        // A coefficient table too (its kind replaces the power law's keys).
+        let table = r#"
+base = "fig4a.toml"
+controllers = ["amfc", "pid"]
+[grid]
+"simulation.duration_s" = { values = [0.01] }
+"load" = { values = [
+    { kind = "table", times_s = [0.0, 0.005, 0.01], coefficients = [0.0, 4.9e6, 9.8e6] },
+    { coefficient = 4.9e6, amplitude = 1e6, frequency_hz = 200.0 },
+    { kind = "table", times_s = [0.0, 0.01], coefficients = [2e6, 2e6], exponent = 2.5 },
+] }
+"#;
+        let lanes = sweep(table).unwrap();
+        let mut scalar = lanes.clone();
+        scalar.engine = Engine::Scalar;
+        let cases = lanes.cases();
+        let a = lanes.run(&cases, 1, &never, &|_, _| {}).unwrap();
+        let b = scalar.run(&cases, 1, &never, &|_, _| {}).unwrap();
+        assert_eq!(format!("{a:?}"), format!("{b:?}"));
+        assert!(a.iter().all(|r| r.outcome.is_ok()), "{a:?}");
+    }
+
+    #[test]
+    fn a_stream_gives_every_case_once_in_order_and_stops_when_the_sink_does() {
+        let s = sweep(
+            r#"
+base = "fig4a.toml"
+controllers = ["pid"]
+[grid]
+"load.coefficient" = { linspace = [0.0, 1.2e7], num = 200 }
+"simulation.duration_s" = { values = [0.0005] }
+"#,
+        )
+        .unwrap();
+        let every = std::time::Duration::from_millis(5);
+        let mut seen = Vec::new();
+        let n = s
+            .stream(
+                2,
+                every,
+                |_| false,
+                |case, rows| {
+                    assert_eq!(rows.len(), 1);
+                    assert_eq!(rows[0].case, case.index);
+                    seen.push(case.index);
+                    std::ops::ControlFlow::Continue(())
+                },
+            )
+            .unwrap();
+        assert_eq!(n, 200);
+        assert_eq!(seen, (0..200).collect::<Vec<_>>());
+        let mut given = 0;
+        let n = s
+            .stream(
+                1,
+                every,
+                |_| false,
+                |_, _| {
+                    given += 1;
+                    if given == 3 {
+                        std::ops::ControlFlow::Break(())
+                    } else {
+                        std::ops::ControlFlow::Continue(())
+                    }
+                },
+            )
+            .unwrap();
+        assert_eq!(n, 2);
     }
 
     #[test]

@@ -1,17 +1,20 @@
 //! How flat the PID's ISE is (docs/model.md §5): every gain set of a log grid is run at
 //! Fig. 4(a); those within a wide tolerance of the best ISE are run at C = 0 (Fig. 4(b)) to see
 //! how many oscillate, and those within a narrow tolerance at Fig. 4(c) and Fig. 5 too, to see
-//! whether any reproduces the paper's PID claims. The runs are parallel (rayon), each case on
-//! its own, so the result does not depend on the number of threads.
+//! whether any reproduces the paper's PID claims. The gain sets run on core's lane engine
+//! (several per step in SIMD lanes, each bitwise its own run), in blocks spread over rayon's
+//! threads, so the result does not depend on the number of threads.
 
 use rayon::prelude::*;
 use serde::Serialize;
 
 use super::{Fig, PaperScenarios, ReproduceSettings};
 use amfc_core::control::PidGains;
+use amfc_core::lanes::{simulate_laws, LaneLaw};
 use amfc_core::metrics::Metrics;
 use amfc_core::observe::NoObserver;
 use amfc_core::scenario::{ControllerKind, Scenario};
+use amfc_core::sweep::BLOCK_CASES;
 use amfc_core::{Error, Result};
 
 /// A log10 grid of PID gains: for each gain `[first, last, step]` in decades.
@@ -162,9 +165,23 @@ pub struct PidFamily {
     pub members: Vec<FamilyMember>,
 }
 
-fn pid_run(s: &Scenario, gains: PidGains) -> Option<Metrics> {
-    s.simulate_continuous(s.pid_with(gains).ok()?, &mut NoObserver)
-        .ok()
+/// The metrics of each gain set of `gains` in `s`, in order (None where the gains are invalid
+/// or the run failed): blocks of gain sets on the lane engine, spread over rayon's threads.
+fn pid_runs(s: &Scenario, gains: &[PidGains]) -> Vec<Option<Metrics>> {
+    gains
+        .par_chunks(BLOCK_CASES)
+        .flat_map_iter(|chunk| {
+            let laws: Vec<Option<LaneLaw>> = chunk
+                .iter()
+                .map(|&g| s.pid_with(g).ok().map(LaneLaw::Pid))
+                .collect();
+            let valid: Vec<LaneLaw> = laws.iter().flatten().copied().collect();
+            let mut results = simulate_laws(s, &valid).into_iter();
+            laws.into_iter()
+                .map(|law| law.and_then(|_| results.next().and_then(|r| r.ok())))
+                .collect::<Vec<_>>()
+        })
+        .collect()
 }
 
 /// Runs the grid of `settings.family` (docs/model.md §5, "How flat").
@@ -173,7 +190,7 @@ pub fn pid_family(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> R
     let grid = settings.family.gains();
     let fig4a = scenarios.get(Fig::Fig4a);
     let fig4a_runs: Vec<(PidGains, Option<Metrics>)> =
-        grid.par_iter().map(|&g| (g, pid_run(fig4a, g))).collect();
+        grid.iter().copied().zip(pid_runs(fig4a, &grid)).collect();
     let ok: Vec<(PidGains, Metrics)> = fig4a_runs
         .iter()
         .filter_map(|(g, m)| m.filter(|m| m.ise.is_finite()).map(|m| (*g, m)))
@@ -194,23 +211,28 @@ pub fn pid_family(scenarios: &PaperScenarios, settings: &ReproduceSettings) -> R
     let oscillates =
         |ripple: Option<f64>| ripple.is_none_or(|r| r > settings.oscillation_ripple_pct);
     let wide_set = within(wide);
-    let wide_ripple: Vec<Option<f64>> = wide_set
-        .par_iter()
-        .map(|(g, _)| pid_run(scenarios.get(Fig::Fig4b), *g).and_then(|m| m.ripple_pct))
+    let gains_of = |set: &[(PidGains, Metrics)]| set.iter().map(|(g, _)| *g).collect::<Vec<_>>();
+    let wide_ripple: Vec<Option<f64>> = pid_runs(scenarios.get(Fig::Fig4b), &gains_of(&wide_set))
+        .into_iter()
+        .map(|m| m.and_then(|m| m.ripple_pct))
         .collect();
     let narrow_set = within(narrow);
+    let narrow_gains = gains_of(&narrow_set);
+    let at = |fig: Fig| pid_runs(scenarios.get(fig), &narrow_gains);
+    let (fig4b, fig4c, fig5) = (at(Fig::Fig4b), at(Fig::Fig4c), at(Fig::Fig5));
     let mut members: Vec<FamilyMember> = narrow_set
-        .par_iter()
-        .map(|(g, m)| FamilyMember {
+        .iter()
+        .enumerate()
+        .map(|(i, (g, m))| FamilyMember {
             kp: g.kp,
             ki: g.ki,
             kd: g.kd,
             ise: m.ise,
             ise_ratio: m.ise / best.ise,
             fig4a_ss_error_pct: m.ss_error_pct,
-            fig4b_ripple_pct: pid_run(scenarios.get(Fig::Fig4b), *g).and_then(|m| m.ripple_pct),
-            fig4c_ss_error_pct: pid_run(scenarios.get(Fig::Fig4c), *g).and_then(|m| m.ss_error_pct),
-            fig5_ripple_pct: pid_run(scenarios.get(Fig::Fig5), *g).and_then(|m| m.ripple_pct),
+            fig4b_ripple_pct: fig4b[i].and_then(|m| m.ripple_pct),
+            fig4c_ss_error_pct: fig4c[i].and_then(|m| m.ss_error_pct),
+            fig5_ripple_pct: fig5[i].and_then(|m| m.ripple_pct),
         })
         .collect();
     members.sort_by(|a, b| a.ise.total_cmp(&b.ise));

@@ -467,25 +467,26 @@ impl PySweep {
         jobs: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let jobs = jobs.map_or(Ok(0), jobs_arg)?;
-        let all = self.all_cases();
+        // Each case on its own (core's `Sweep::case`), so a chunk of a huge sweep costs only its
+        // own cases' memory.
+        let n = self.inner.case_count();
         let cases = indices
             .iter()
             .map(|&i| {
                 usize::try_from(i)
                     .ok()
-                    .and_then(|i| all.get(i))
-                    .cloned()
+                    .filter(|&i| i < n)
+                    .map(|i| self.inner.case(i))
                     .ok_or_else(|| {
                         PyIndexError::new_err(format!(
-                            "case {i} is out of range: the sweep has {} cases",
-                            all.len()
+                            "case {i} is out of range: the sweep has {n} cases"
                         ))
                     })
             })
             .collect::<PyResult<Vec<Case>>>()?;
         let ran = run_interruptibly(py, &self.inner, &cases, jobs)?;
         let out = PyDict::new(py);
-        for (name, column) in columns(&self.inner, all, &ran.rows) {
+        for (name, column) in columns(&self.inner, &cases, &ran.rows) {
             out.set_item(name, column.into_py(py)?)?;
         }
         ran.finish(py, cases.len(), &out, "the columns of their rows are in")?;
@@ -511,7 +512,9 @@ impl PySweep {
     /// Returns
     /// -------
     /// dict
-    ///     ``metric``, ``controller``, ``x`` and ``y`` (dicts: ``key``, ``values``),
+    ///     ``metric``, ``controller``, ``x`` and ``y`` (dicts: ``key``, ``values``; an axis of
+    ///     more than 200 values is drawn in 200 cells at most, each over ``per_cell``
+    ///     consecutive grid values, ``values`` then holding each cell's middle),
     ///     ``cases_per_cell``, ``cells`` (an array of shape (len(y values), len(x values)), NaN
     ///     where a cell has no value) and ``status`` (the same shape: ``"value"``,
     ///     ``"no_value"``, ``"failed"`` or ``"not_run"``).
@@ -660,16 +663,18 @@ impl Column<'_> {
 /// The rows as columns, from core's sweep table: named and ordered like the command line's
 /// sweep CSV (`case,controller,<swept keys...>,<metrics...>,error`) and typed by
 /// [`Sweep::column_kinds`], so every chunk of a sweep gives the same dtypes; an empty cell is
-/// NaN in a float column and None elsewhere. `cases` is every case of the sweep, indexed by
-/// [`Row::case`].
+/// NaN in a float column and None elsewhere. `cases` holds the case of every row (each
+/// [`Row::case`] is one of their indices).
 pub fn columns<'a>(
     sweep: &'a Sweep,
     cases: &'a [Case],
     rows: &'a [Row],
 ) -> Vec<(&'a str, Column<'a>)> {
+    let by_index: std::collections::HashMap<usize, &Case> =
+        cases.iter().map(|c| (c.index, c)).collect();
     let cells: Vec<Vec<Cell<'a>>> = rows
         .iter()
-        .map(|r| sweep.cells(&cases[r.case], r))
+        .filter_map(|r| by_index.get(&r.case).map(|c| sweep.cells(c, r)))
         .collect();
     sweep
         .columns()

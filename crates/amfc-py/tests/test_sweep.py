@@ -183,6 +183,58 @@ def test_run_cases_runs_the_given_cases_in_the_given_order(grid, grid_rows):
         grid.run_cases([-1])
 
 
+def test_chunks_concatenate_to_the_whole_table(grid, grid_rows):
+    n = grid.case_count
+    for chunk_cases in (1, 4, n, n + 5):
+        chunks = [as_dict(c) for c in amfc.sweep_chunks(grid, chunk_cases, jobs=2)]
+        assert len(chunks) == -(-n // chunk_cases)
+        assert all(len(c["case"]) <= chunk_cases * len(grid.controllers) for c in chunks)
+        whole = {name: np.concatenate([c[name] for c in chunks]) for name in chunks[0]}
+        assert_same_rows(whole, grid_rows)
+
+
+def test_chunks_keep_their_dtypes_and_take_a_path_with_overrides(grid_rows):
+    set_ = {"load.exponent": 1.5}
+    chunks = list(amfc.sweep_chunks(GRID, 3, overrides=set_))
+    whole = amfc.sweep(GRID, overrides=set_)
+    for c in chunks[1:]:
+        assert list(as_dict(c)) == list(as_dict(chunks[0]))
+        if not isinstance(c, dict):
+            assert list(c.dtypes) == list(chunks[0].dtypes)
+    merged = {k: np.concatenate([as_dict(c)[k] for c in chunks]) for k in as_dict(whole)}
+    assert_same_rows(merged, whole)
+
+
+@pytest.mark.parametrize(
+    ("chunk_cases", "error"),
+    [(0, ValueError), (-3, ValueError), (2.0, TypeError), (True, TypeError), ("4", TypeError)],
+)
+def test_chunk_cases_must_be_a_positive_int(grid, chunk_cases, error):
+    with pytest.raises(error, match="chunk_cases"):
+        next(amfc.sweep_chunks(grid, chunk_cases))
+
+
+def test_run_cases_of_a_huge_sweep_makes_only_the_cases_asked_for(tmp_path):
+    # 10 million cases: expanding them all would take gigabytes; a chunk takes its own.
+    text = GRID.read_text().split("[grid]")[0] + textwrap.dedent(
+        """
+        [grid]
+        "load.coefficient" = { linspace = [0.0, 1.2e7], num = 10000 }
+        "amfc.theta" = { logspace = [10.0, 1e5], num = 1000 }
+        """
+    )
+    path = tmp_path / "huge.toml"
+    path.write_text(text.replace('base = "', f'base = "{DATA}/'))
+    sw = amfc.Sweep.from_toml(path, overrides={"simulation.duration_s": 0.0005})
+    assert sw.case_count == 10_000_000
+    first = next(amfc.sweep_chunks(sw, 3, jobs=1))
+    assert as_dict(first)["case"].tolist()[:: len(sw.controllers)] == [0, 1, 2]
+    cols = sw.run_cases([9_999_999], jobs=1)
+    assert cols["case"].tolist()[0] == 9_999_999
+    with pytest.raises(IndexError, match="10000000 cases"):
+        sw.run_cases([10_000_000], jobs=1)
+
+
 def test_integer_and_string_axes_keep_their_types():
     rows = as_dict(amfc.sweep(FAILURES, jobs=1))
     assert rows["open_loop.current_ma"].dtype == np.int64
@@ -494,8 +546,8 @@ def test_bad_overrides_raise_the_documented_exceptions(cli):
 
 # --- Ctrl-C
 
-# 2000 cases of 1 s (20,000 steps) with two controllers: a minute of work or more. The script
-# prints "started" and goes on with the lines after it.
+# 20,000 cases of 1 s (20,000 steps) with two controllers: minutes of work, on the lanes too.
+# The script prints "started" and goes on with the lines after it.
 LONG_SWEEP_START = textwrap.dedent(
     """
     import sys, time
@@ -504,7 +556,7 @@ LONG_SWEEP_START = textwrap.dedent(
     base = "fig4a.toml"
     controllers = ["amfc", "pid"]
     [grid]
-    "load.coefficient" = { linspace = [0.0, 1.2e7], num = 2000 }
+    "load.coefficient" = { linspace = [0.0, 1.2e7], num = 20000 }
     "simulation.duration_s" = { values = [1.0] }
     '''
     sw = amfc.Sweep.from_toml_str(text, base_dir=sys.argv[1])
@@ -600,9 +652,9 @@ def test_ctrl_c_keeps_the_rows_of_the_finished_cases():
     got = json.loads(out)
     assert got["keyboard_interrupt"]
     n = got["finished"]
-    assert 0 < n < 2000 and got["case_count"] == 2000, got["message"]
+    assert 0 < n < 20000 and got["case_count"] == 20000, got["message"]
     assert got["message"] == (
-        f"interrupted: {n} of 2000 cases finished; the columns of their rows are in .result"
+        f"interrupted: {n} of 20000 cases finished; the columns of their rows are in .result"
     )
     assert got["columns"] == [
         "case", "controller", "load.coefficient", "simulation.duration_s", *METRICS, "error",

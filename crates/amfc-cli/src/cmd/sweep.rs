@@ -2,31 +2,36 @@
 //! [--x KEY --y KEY --metric NAME --controller NAME] [--max-output-bytes N]`
 //!
 //! Expands a sweep file ([`amfc_core::sweep`]: a base scenario, a grid and/or Monte Carlo draws)
-//! into cases, runs them on `--jobs` threads, and writes one CSV row per case and controller:
+//! into cases as they are needed, runs them on `--jobs` threads (on core's lane engine unless
+//! `--engine scalar`), and streams one CSV row per case and controller as cases finish:
 //! `case,controller,<swept keys...>,<metrics...>,error`. A metric that does not exist, and every
 //! metric of a failed case, is an empty cell; a failed case's message is in `error`, and the sweep
 //! goes on. Rows come in case order and the draws are fixed by the seed, so the CSV is the same
-//! byte for byte whatever `--jobs` is.
+//! byte for byte whatever `--jobs` and `--engine` are. Memory stays flat in the number of cases:
+//! no row is kept.
 //!
 //! Everything that can be checked before the run is (the sweep file, its base scenario, `--set`,
 //! the `--plot` axes, the output directories, the output files' estimated size against
 //! `--max-output-bytes`): bad input exits 2 before any case runs. The CSV (to `--out`, else
-//! stdout) and the heat map ([`amfc_plot::heatmap`]) go to temporary files renamed into place
-//! once written.
+//! stdout) and the heat map ([`amfc_plot::heatmap`], aggregated online into core's
+//! [`Marginal`], one accumulator per cell) go to temporary files renamed into place once
+//! written.
 //!
 //! A progress bar with rate and ETA is drawn on stderr only when stderr is a terminal. Ctrl-C
-//! (or SIGTERM, SIGHUP: [`super::interrupt`]) stops starting new cases: the cases already running
-//! finish, their rows are written as above, and the command exits 128 + the signal's number (130
-//! for Ctrl-C) saying how many cases finished. A second signal exits at once, writing nothing.
+//! (or SIGTERM, SIGHUP: [`super::interrupt`]) stops starting new blocks of cases: the ones
+//! already running finish, their rows are written as above, and the command exits 128 + the
+//! signal's number (130 for Ctrl-C) saying how many cases finished. A second signal exits at
+//! once (the rows streamed to stdout so far stay written; a file is not renamed into place).
 
 use std::io::{IsTerminal, Write};
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use amfc_core::metrics::Metrics;
 use amfc_core::scenario::{describe_error, ControllerKind};
-use amfc_core::sweep::{check_jobs, finished_cases, read_base, Case, Cell, Marginal, Row, Sweep};
+use amfc_core::sweep::{check_jobs, read_base, Cell, Engine, Marginal, Row, Sweep};
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
 use serde::Serialize;
@@ -80,12 +85,40 @@ pub struct SweepArgs {
     /// shows every controller unless this names one.
     #[arg(long, value_name = "NAME", requires = "plot")]
     pub controller: Option<String>,
+    /// How the runs are computed: `lanes`, several runs per step in SIMD lanes where a case's
+    /// shape allows (one by one otherwise), or `scalar`, one run at a time. The rows are the
+    /// same, bit for bit.
+    #[arg(long, value_name = "ENGINE", value_enum, default_value_t = EngineArg::Lanes)]
+    pub engine: EngineArg,
     /// Do not print the base scenario's plausibility warnings on stderr.
     #[arg(long, short)]
     pub quiet: bool,
     /// The bound on the output files' estimated size (the CSV with --out, the heat map).
     #[command(flatten)]
     pub budget: MaxOutputArg,
+}
+
+/// `--engine`: core's [`Engine`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+// Plain comments on the variants: doc comments would make clap print every option's help in
+// its long form.
+pub enum EngineArg {
+    // The lane engine (SIMD, several runs per step), the scalar engine for what it does not
+    // cover.
+    #[allow(missing_docs)]
+    Lanes,
+    // One run at a time.
+    #[allow(missing_docs)]
+    Scalar,
+}
+
+impl From<EngineArg> for Engine {
+    fn from(e: EngineArg) -> Self {
+        match e {
+            EngineArg::Lanes => Engine::Lanes,
+            EngineArg::Scalar => Engine::Scalar,
+        }
+    }
 }
 
 /// Runs `amfc sweep`.
@@ -138,39 +171,68 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
         n => n,
     };
 
-    let cases = sweep.cases();
+    let mut sweep = sweep;
+    sweep.engine = args.engine.into();
+    let total = sweep.case_count();
+    // The figure aggregates online (one accumulator per heat-map cell, one value per row for
+    // a histogram): no row is kept.
+    let mut figure = match &plot {
+        Some(spec) => Some(Figure::new(&sweep, spec)?),
+        None => None,
+    };
     let started = Instant::now();
-    let rows = run_with_progress(&sweep, &cases, jobs, cancel)?;
-    let wall_s = started.elapsed().as_secs_f64();
-
-    let finished = finished_cases(&rows);
-    let interrupted = finished < cases.len();
-    let failed = rows.iter().filter(|r| r.outcome.is_err()).count();
+    let mut tally = Tally::default();
     let mut staged: Vec<(Staged, String)> = Vec::new();
+    // The rows stream to the CSV as cases finish, in case order.
     match &csv_target {
         Some(t) => {
             let (file, st) = t.dir.temp_file(&t.file_name).map_err(Failure::Run)?;
             let target = st.target().to_path_buf();
-            let mut w = std::io::BufWriter::with_capacity(1 << 16, file);
-            write_csv(&mut w, &sweep, &cases, &rows)
-                .and_then(|()| w.flush())
-                .map_err(|e| Failure::Run(anyhow!("writing {}: {e}", target.display())))?;
-            let file = w.into_inner().map_err(|e| {
-                Failure::Run(anyhow!("writing {}: {}", target.display(), e.error()))
-            })?;
+            let writing =
+                |e: anyhow::Error| Failure::Run(anyhow!("writing {}: {e:#}", target.display()));
+            let mut w = csv_writer(std::io::BufWriter::with_capacity(1 << 16, file));
+            stream_rows(
+                &sweep,
+                jobs,
+                cancel,
+                &mut w,
+                figure.as_mut(),
+                &mut tally,
+                &writing,
+            )?;
+            let file = w
+                .into_inner()
+                .map_err(|e| writing(anyhow!("{}", e.error())))?
+                .into_inner()
+                .map_err(|e| writing(anyhow!("{}", e.error())))?;
             crate::write::sync(&file, &target).map_err(|e| Failure::Run(e.into()))?;
-            staged.push((st, format!("CSV, {} rows", rows.len())));
+            staged.push((st, format!("CSV, {} rows", tally.rows)));
         }
-        None => write_csv(out, &sweep, &cases, &rows).map_err(Failure::stdout)?,
+        None => {
+            let mut w = csv_writer(&mut *out);
+            let to_stdout = |e: anyhow::Error| match e.downcast::<std::io::Error>() {
+                Ok(io) => Failure::stdout(io),
+                Err(e) => Failure::Run(e.context("writing to stdout")),
+            };
+            stream_rows(
+                &sweep,
+                jobs,
+                cancel,
+                &mut w,
+                figure.as_mut(),
+                &mut tally,
+                &to_stdout,
+            )?;
+            w.flush().map_err(Failure::stdout)?;
+        }
     }
-    if let (Some(spec), Some(t)) = (&plot, &plot_target) {
-        let (svg, what) = match spec.kind {
-            PlotKind::HeatMap { x, y } => {
-                let mut map = Marginal::new(&sweep, x, y, spec.metric, spec.controller)
-                    .map_err(|e| Failure::Input(anyhow!("--plot: {e}")))?;
-                for row in &rows {
-                    map.add(row);
-                }
+    let wall_s = started.elapsed().as_secs_f64();
+    let finished = tally.cases;
+    let interrupted = finished < total;
+    let failed = tally.failed;
+    if let (Some(spec), Some(t), Some(figure)) = (&plot, &plot_target, figure) {
+        let (svg, what) = match (spec.kind, figure) {
+            (PlotKind::HeatMap { x, y }, Figure::HeatMap(map)) => {
                 let title = format!(
                     "{}: {} of {}",
                     sweep.base.name(),
@@ -185,25 +247,25 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
                     ),
                 )
             }
-            PlotKind::Histogram => {
-                let kinds: Vec<ControllerKind> = if spec.controller_given {
-                    vec![spec.controller]
-                } else {
-                    sweep.controllers.clone()
-                };
-                let series = histogram_series(&rows, spec.metric, &kinds);
+            (_, Figure::Histogram { series, .. }) => {
                 let title = format!(
                     "{}: {} over {} cases",
                     sweep.base.name(),
                     spec.metric,
-                    finished_cases(&rows)
+                    finished
                 );
-                let names: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
+                let names: Vec<&str> = series.iter().map(|s| s.label.as_str()).collect();
+                let what = format!("histogram of {} for {}", spec.metric, names.join(", "));
                 (
                     histogram::render(&title, spec.metric, &series)
                         .map_err(|e| Failure::Run(e.into()))?,
-                    format!("histogram of {} for {}", spec.metric, names.join(", ")),
+                    what,
                 )
+            }
+            (PlotKind::Histogram, Figure::HeatMap(_)) => {
+                return Err(Failure::Run(anyhow!(
+                    "--plot: a histogram without its values"
+                )))
             }
         };
         staged.push((t.stage(svg.as_bytes()).map_err(Failure::Run)?, what));
@@ -217,15 +279,15 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
         0.0
     };
     let done = if interrupted {
-        format!("{finished} of {} cases", cases.len())
+        format!("{finished} of {total} cases")
     } else {
-        format!("{} cases", cases.len())
+        format!("{total} cases")
     };
     writeln!(
         err,
         "{origin}: {done} x {controllers} controller{} = {} rows, {failed} failed; {wall_s:.2} s on {jobs} job{} ({rate:.0} cases/s)",
         plural(controllers),
-        rows.len(),
+        tally.rows,
         plural(jobs),
     )
     .ok();
@@ -237,9 +299,8 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
             .as_ref()
             .map_or_else(|| "stdout".to_string(), |t| t.path.display().to_string());
         return Err(Failure::Interrupted(anyhow!(
-            "interrupted: {finished} of {} cases finished; their {} rows were written to {whereto}",
-            cases.len(),
-            rows.len()
+            "interrupted: {finished} of {total} cases finished; their {} rows were written to {whereto}",
+            tally.rows
         )));
     }
     Ok(())
@@ -253,17 +314,44 @@ fn plural(n: usize) -> &'static str {
     }
 }
 
-/// Runs the cases on a worker thread while this thread, which holds stderr's lock, draws the
-/// progress bar (only on a terminal) and polls Ctrl-C (`cancel`).
-fn run_with_progress(
+/// What has been written so far.
+#[derive(Debug, Default)]
+struct Tally {
+    /// Cases whose rows were written.
+    cases: usize,
+    /// Rows written.
+    rows: usize,
+    /// Of them, failed cases' rows.
+    failed: usize,
+}
+
+fn csv_writer<W: Write>(w: W) -> csv::Writer<W> {
+    csv::WriterBuilder::new().has_headers(false).from_writer(w)
+}
+
+/// Runs every case on core's stream ([`Sweep::stream`]: cases made as they are needed) while
+/// this thread, which holds stderr's lock, draws the progress bar (only on a terminal), polls
+/// Ctrl-C (`cancel`) and writes the rows as they come (core's sweep table:
+/// `case,controller,<swept keys>,<metrics>,error`), adding each to `figure`. A write error
+/// stops the run and is returned through `failure`.
+fn stream_rows<W: Write>(
     sweep: &Sweep,
-    cases: &[Case],
     jobs: usize,
     cancel: &AtomicBool,
-) -> Result<Vec<Row>, Failure> {
+    w: &mut csv::Writer<W>,
+    mut figure: Option<&mut Figure>,
+    tally: &mut Tally,
+    failure: &dyn Fn(anyhow::Error) -> Failure,
+) -> Result<(), Failure> {
+    let csv_error = |e: csv::Error| match e.into_kind() {
+        csv::ErrorKind::Io(io) => anyhow::Error::new(io),
+        other => anyhow!("{other:?}"),
+    };
+    w.write_record(sweep.columns())
+        .map_err(|e| failure(csv_error(e)))?;
+    let total = sweep.case_count();
     let bar = if std::io::stderr().is_terminal() {
-        let bar =
-            ProgressBar::with_draw_target(Some(cases.len() as u64), ProgressDrawTarget::stderr());
+        let bar = ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::stderr());
         if let Ok(style) =
             ProgressStyle::with_template("{bar:40} {pos}/{len} cases  {rate}  ETA {eta}  {msg}")
         {
@@ -278,16 +366,108 @@ fn run_with_progress(
     } else {
         ProgressBar::hidden()
     };
-    let result = sweep.run_watched(cases, jobs, Duration::from_millis(100), |done| {
-        bar.set_position(done as u64);
-        let stop = cancel.load(Ordering::Relaxed);
-        if stop {
-            bar.set_message("interrupted: finishing the running cases");
-        }
-        stop
-    });
+    let mut write_error = None;
+    let result = sweep.stream(
+        jobs,
+        Duration::from_millis(100),
+        |done| {
+            bar.set_position(done as u64);
+            let stop = cancel.load(Ordering::Relaxed);
+            if stop {
+                bar.set_message("interrupted: finishing the running cases");
+            }
+            stop
+        },
+        |case, rows| {
+            for row in rows {
+                let fields: Vec<Field> = sweep.cells(case, row).into_iter().map(Field).collect();
+                if let Err(e) = w.serialize(&fields) {
+                    write_error = Some(csv_error(e));
+                    return ControlFlow::Break(());
+                }
+                if let Some(figure) = figure.as_deref_mut() {
+                    figure.add(row);
+                }
+                tally.rows += 1;
+                tally.failed += usize::from(row.outcome.is_err());
+            }
+            tally.cases += 1;
+            ControlFlow::Continue(())
+        },
+    );
     bar.finish_and_clear();
-    result.map_err(|e| Failure::Run(anyhow!("{e}")))
+    if let Some(e) = write_error {
+        return Err(failure(e));
+    }
+    result.map(|_| ()).map_err(|e| Failure::Run(anyhow!("{e}")))
+}
+
+/// The figure of `--plot`, aggregated as the rows stream by: the heat map's marginal (one
+/// accumulator per cell, core's [`Marginal`]), or the histogram's values of the metric.
+enum Figure {
+    HeatMap(Marginal),
+    Histogram {
+        metric: &'static str,
+        series: Vec<histogram::HistogramSeries>,
+        kinds: Vec<ControllerKind>,
+    },
+}
+
+impl Figure {
+    fn new(sweep: &Sweep, spec: &PlotSpec) -> Result<Self, Failure> {
+        Ok(match spec.kind {
+            PlotKind::HeatMap { x, y } => Figure::HeatMap(
+                Marginal::new(sweep, x, y, spec.metric, spec.controller)
+                    .map_err(|e| Failure::Input(anyhow!("--plot: {e}")))?,
+            ),
+            PlotKind::Histogram => {
+                let kinds: Vec<ControllerKind> = if spec.controller_given {
+                    vec![spec.controller]
+                } else {
+                    sweep.controllers.clone()
+                };
+                Figure::Histogram {
+                    metric: spec.metric,
+                    series: kinds
+                        .iter()
+                        .map(|kind| histogram::HistogramSeries {
+                            label: kind.name().to_string(),
+                            values: Vec::new(),
+                            missing: 0,
+                            failed: 0,
+                        })
+                        .collect(),
+                    kinds,
+                }
+            }
+        })
+    }
+
+    fn add(&mut self, row: &Row) {
+        match self {
+            Figure::HeatMap(map) => map.add(row),
+            Figure::Histogram {
+                metric,
+                series,
+                kinds,
+            } => {
+                let Some(s) = kinds
+                    .iter()
+                    .position(|k| *k == row.controller)
+                    .and_then(|i| series.get_mut(i))
+                else {
+                    return;
+                };
+                match &row.outcome {
+                    Ok(m) => match m.get(metric).flatten().filter(|v| v.is_finite()) {
+                        Some(v) => s.values.push(v),
+                        None => s.missing += 1,
+                    },
+                    Err(_) => s.failed += 1,
+                }
+            }
+        }
+    }
 }
 
 /// Refuses, before any case runs, output files (the CSV to `--out`, the heat map) whose
@@ -346,35 +526,6 @@ fn check_budget(
 /// An upper bound of a histogram's elements (bins per panel times panels), for its size estimate.
 const HISTOGRAM_CELLS_BOUND: u64 = 1000;
 
-/// Each controller's values of `metric` over the rows, for the histogram.
-fn histogram_series(
-    rows: &[Row],
-    metric: &str,
-    kinds: &[ControllerKind],
-) -> Vec<histogram::HistogramSeries> {
-    kinds
-        .iter()
-        .map(|&kind| {
-            let mut s = histogram::HistogramSeries {
-                label: kind.name().to_string(),
-                values: Vec::new(),
-                missing: 0,
-                failed: 0,
-            };
-            for row in rows.iter().filter(|r| r.controller == kind) {
-                match &row.outcome {
-                    Ok(m) => match m.get(metric).flatten().filter(|v| v.is_finite()) {
-                        Some(v) => s.values.push(v),
-                        None => s.missing += 1,
-                    },
-                    Err(_) => s.failed += 1,
-                }
-            }
-            s
-        })
-        .collect()
-}
-
 /// What `--plot`, `--x`, `--y`, `--metric` and `--controller` ask for, checked against the sweep.
 struct PlotSpec {
     /// A heat map over two grid axes, or a histogram per controller.
@@ -388,6 +539,7 @@ struct PlotSpec {
 }
 
 /// The figure `--plot` draws.
+#[derive(Debug, Clone, Copy)]
 enum PlotKind {
     /// A heat map over the grid axes of index `x` and `y` in [`Sweep::axes`].
     HeatMap { x: usize, y: usize },
@@ -513,27 +665,4 @@ impl Serialize for Field<'_> {
             Cell::Empty => s.serialize_none(),
         }
     }
-}
-
-/// Writes the header and one row per [`Row`]: core's sweep table, `case,controller,<swept
-/// keys>,<metrics>,error`.
-fn write_csv(
-    out: &mut impl Write,
-    sweep: &Sweep,
-    cases: &[Case],
-    rows: &[Row],
-) -> std::io::Result<()> {
-    let mut w = csv::WriterBuilder::new()
-        .has_headers(false)
-        .from_writer(out);
-    w.write_record(sweep.columns())?;
-    for row in rows {
-        let fields: Vec<Field> = sweep
-            .cells(&cases[row.case], row)
-            .into_iter()
-            .map(Field)
-            .collect();
-        w.serialize(&fields)?;
-    }
-    w.flush()
 }

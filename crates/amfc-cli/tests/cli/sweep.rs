@@ -343,6 +343,39 @@ fn an_override_of_a_swept_key_is_refused_and_unset_works_on_the_base() {
 }
 
 #[test]
+fn the_lanes_and_the_scalar_engine_write_the_same_bytes() {
+    // Every controller, a load exponent drawn per case (powf per lane), a diverging case.
+    let (_tmp, sweep) = sweep_dir(&format!(
+        r#"
+base = "fig4a.toml"
+controllers = ["amfc", "hgmfc", "pid", "open_loop", "model"]
+seed = 7
+[grid]
+"plant.total_volume_m3" = {{ values = [1.79e-3, 1e-8] }}
+"simulation.dt_s" = {{ values = [5e-5, 1e-3] }}
+{SHORT}
+[monte_carlo]
+draws = 5
+[monte_carlo.vary]
+"load.exponent" = {{ uniform = [1.5, 2.5] }}
+"plant.mass_kg" = {{ uniform = [42.72, 64.08] }}
+"#
+    ));
+    let lanes = run(&["sweep", arg(&sweep), "--jobs", "2"]);
+    let scalar = run(&["sweep", arg(&sweep), "--jobs", "1", "--engine", "scalar"]);
+    assert_eq!(lanes.code, 0, "{}", lanes.stderr);
+    assert_eq!(scalar.code, 0, "{}", scalar.stderr);
+    assert_eq!(parse_csv(&lanes.stdout).1.len(), 20 * 5);
+    assert!(lanes.stdout.contains("diverged") || lanes.stdout.contains("not finite"));
+    assert!(
+        lanes.stdout == scalar.stdout,
+        "--engine lanes and scalar differ"
+    );
+    let bad = run(&["sweep", arg(&sweep), "--engine", "gpu"]);
+    assert_eq!(bad.code, 2, "{}", bad.stderr);
+}
+
+#[test]
 fn a_failed_case_is_a_row_with_its_error_and_the_sweep_goes_on() {
     let (_tmp, sweep) = sweep_dir(&format!(
         r#"
@@ -804,6 +837,7 @@ fn help_names_every_option() {
         "--y",
         "--metric",
         "--controller",
+        "--engine",
     ] {
         assert!(o.stdout.contains(opt), "{opt} in {}", o.stdout);
     }

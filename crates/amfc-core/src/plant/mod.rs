@@ -23,18 +23,18 @@ use crate::error::{Error, Result};
 
 /// What the sensors and the recorder read from a plant at an instant. The acceleration is the
 /// state's own (eqn 3 for the servo), never a function of the input, so reading it needs no
-/// current.
+/// current. One value per lane for SIMD lanes (the lane engine, [`crate::lanes`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct PlantOutputs {
+pub struct PlantOutputs<T = f64> {
     /// Piston velocity v (m/s).
-    pub v_m_per_s: f64,
+    pub v_m_per_s: T,
     /// Piston acceleration dv/dt (m/s^2).
-    pub a_m_per_s2: f64,
+    pub a_m_per_s2: T,
     /// Load pressure P_l (Pa); 0 for a plant that has none.
-    pub p_l_pa: f64,
+    pub p_l_pa: T,
     /// Load force F_l (N) of eqn 45 (the external force F_ext not included); 0 for a plant that
     /// has none.
-    pub f_load_n: f64,
+    pub f_load_n: T,
 }
 
 /// A plant the simulation integrates by RK4: `dx/dt = f(t, x, u)` with the valve current u held
@@ -162,6 +162,11 @@ impl ServoPlant {
     /// Its folded constants.
     pub fn coefficients(&self) -> &PlantCoefficients {
         &self.k
+    }
+
+    /// The runaway limits [`Plant::check`] holds the state to: |v| (m/s) and |P_l| (Pa).
+    pub fn runaway_limits(&self) -> (f64, f64) {
+        (self.v_limit_m_per_s, self.p_limit_pa)
     }
 }
 

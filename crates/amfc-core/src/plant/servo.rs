@@ -246,19 +246,27 @@ impl<T: Real> LoadLaw<T> {
     #[inline(always)]
     pub fn force_with_coefficient_n(&self, c: T, v_m_per_s: T) -> T {
         let zero = T::splat(0.0);
-        T::choose(
-            v_m_per_s.eq(zero),
-            || zero,
-            || {
-                // n = 2 (the paper's) takes a multiply instead of powf.
-                let magnitude = T::choose(
-                    self.exponent.eq(T::splat(2.0)),
-                    || v_m_per_s * v_m_per_s,
-                    || v_m_per_s.abs().powf(self.exponent),
-                );
-                c * v_m_per_s.sign() * magnitude
-            },
-        )
+        let at_rest = v_m_per_s.eq(zero);
+        if T::LANES == 1 {
+            // One run: a branch around the product.
+            T::choose(at_rest, || zero, || self.moving_force_n(c, v_m_per_s))
+        } else {
+            // Lanes: a select of the same values; as a `choose` closure the product is left
+            // out of line in the lanes' AVX2 loop (15 % of its time).
+            T::select(at_rest, zero, self.moving_force_n(c, v_m_per_s))
+        }
+    }
+
+    /// F_l (N) of a moving piston: `c sgn(v) |v|^n`.
+    #[inline(always)]
+    fn moving_force_n(&self, c: T, v_m_per_s: T) -> T {
+        // n = 2 (the paper's) takes a multiply instead of powf.
+        let magnitude = T::choose(
+            self.exponent.eq(T::splat(2.0)),
+            || v_m_per_s * v_m_per_s,
+            || v_m_per_s.abs().powf(self.exponent),
+        );
+        c * v_m_per_s.sign() * magnitude
     }
 
     /// F_l (N) at time `t_s` and velocity `v_m_per_s`.
@@ -442,6 +450,36 @@ impl<T: Real> PlantCoefficients<T> {
         let q_l = self.load_flow_m3_per_s(i_ma, x.p_l_pa);
         self.stiffness_pa_per_m3
             * (q_l - self.piston_area_m2 * x.v_m_per_s - self.leakage_m5_per_n_s * x.p_l_pa)
+    }
+
+    /// d[v, P_l]/dt at time `t_s` and state `x` = [v (m/s), P_l (Pa)] with the held valve terms
+    /// `valve`: eqn 3's acceleration (with F_ext(t) when the load has one) and the held form of
+    /// the pressure rate; what [`super::ServoPlant`] computes with no force held from outside,
+    /// for N lanes at once ([`crate::lanes`]).
+    #[inline(always)]
+    pub fn derivative(&self, t_s: f64, x: &[T; 2], valve: &HeldValve<T>) -> [T; 2] {
+        let state = PlantState {
+            v_m_per_s: x[0],
+            p_l_pa: x[1],
+        };
+        let a = self.acceleration_at_m_per_s2(t_s, state, self.load_force_n(t_s, x[0]));
+        [a, self.pressure_rate_held_pa_per_s(state, valve)]
+    }
+
+    /// What the sensors and the recorder read at time `t_s` and state `x` = [v, P_l].
+    #[inline(always)]
+    pub fn outputs(&self, t_s: f64, x: &[T; 2]) -> super::PlantOutputs<T> {
+        let f_load_n = self.load_force_n(t_s, x[0]);
+        let state = PlantState {
+            v_m_per_s: x[0],
+            p_l_pa: x[1],
+        };
+        super::PlantOutputs {
+            v_m_per_s: x[0],
+            a_m_per_s2: self.acceleration_at_m_per_s2(t_s, state, f_load_n),
+            p_l_pa: x[1],
+            f_load_n,
+        }
     }
 
     /// The valve terms of current `i_ma` (clamped to +-i_max).

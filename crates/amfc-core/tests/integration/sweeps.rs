@@ -58,3 +58,49 @@ fn every_bundled_sweep_parses_and_its_first_cases_run() {
     }
     assert!(count >= 2, "found {count} sweep files");
 }
+
+/// Every sweep in `scenarios/` and `benches/`, whole, on the lanes and on the scalar engine:
+/// the rows are the same, bit for bit (their Debug text gives every float in shortest
+/// round-trip form, so -0 and 0 differ). Minutes in a debug build, seconds in release:
+/// `cargo test --release -p amfc-core --test integration whole` (CI's debug run skips it).
+#[test]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "the whole sweeps take minutes unoptimised; run with cargo test --release"
+)]
+fn the_whole_bundled_sweeps_give_the_scalar_engines_rows_on_the_lanes() {
+    use amfc_core::sweep::Engine;
+    let mut count = 0;
+    for dir in [repo().join("scenarios"), repo().join("benches")] {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+                continue;
+            }
+            let text = std::fs::read_to_string(&path).unwrap();
+            if !text.parse::<toml::Table>().unwrap().contains_key("base") {
+                continue;
+            }
+            let lanes = Sweep::parse_in(&text, |base| amfc_core::sweep::read_base(&dir, base), &[])
+                .unwrap();
+            let mut scalar = lanes.clone();
+            scalar.engine = Engine::Scalar;
+            let cases = lanes.cases();
+            let never = AtomicBool::new(false);
+            let a = lanes.run(&cases, 0, &never, &|_, _| {}).unwrap();
+            let b = scalar.run(&cases, 0, &never, &|_, _| {}).unwrap();
+            assert_eq!(a.len(), cases.len() * lanes.controllers.len());
+            for (x, y) in a.iter().zip(&b) {
+                assert_eq!(
+                    format!("{x:?}"),
+                    format!("{y:?}"),
+                    "{} case {}",
+                    path.display(),
+                    x.case
+                );
+            }
+            count += 1;
+        }
+    }
+    assert!(count >= 4, "found {count} sweep files");
+}

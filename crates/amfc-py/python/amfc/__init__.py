@@ -60,7 +60,7 @@ from amfc._amfc import (
 )
 from amfc._control import frequency_response, model_statespace, statespace
 from amfc._plot import DesignReport, plot
-from amfc._sweep import sweep
+from amfc._sweep import sweep, sweep_chunks
 
 
 @functools.wraps(_amfc.design)
@@ -90,5 +90,6 @@ __all__ = [
     "simulate",
     "statespace",
     "sweep",
+    "sweep_chunks",
     "tune",
 ]

@@ -1,13 +1,13 @@
 """amfc.sweep: a sweep's rows as a DataFrame, run here on threads or on a Dask cluster."""
 
 import os
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Union
+from typing import Any, Dict, Iterator, List, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
 from amfc._amfc import Sweep, SweepInterrupted, _check_jobs
 
-__all__ = ["sweep"]
+__all__ = ["sweep", "sweep_chunks"]
 
 # With a Dask client, the cases are cut into this many chunks per worker thread: enough to keep
 # every thread busy when cases take unequal times, few enough that each task runs for a while.
@@ -34,6 +34,17 @@ def _table(columns: Dict[str, np.ndarray], names: Sequence[str]) -> Any:
     except ImportError:
         return {name: columns[name] for name in names}
     return pd.DataFrame({name: columns[name] for name in names}, columns=list(names))
+
+
+def _open(
+    sweep_or_path: Union[Sweep, str, "os.PathLike[str]"], overrides: Optional[Mapping[str, Any]]
+) -> Sweep:
+    """The sweep given, or read from its path with the overrides."""
+    if isinstance(sweep_or_path, Sweep):
+        if overrides:
+            raise TypeError("overrides go with a sweep file's path; this Sweep is already built")
+        return sweep_or_path
+    return Sweep.from_toml(sweep_or_path, overrides=dict(overrides) if overrides else None)
 
 
 def _client_threads(client: Any) -> int:
@@ -111,12 +122,7 @@ def sweep(
     ... except amfc.SweepInterrupted as stopped:
     ...     df = stopped.result   # the rows of stopped.finished of stopped.case_count cases
     """
-    if isinstance(sweep_or_path, Sweep):
-        if overrides:
-            raise TypeError("overrides go with a sweep file's path; this Sweep is already built")
-        sw = sweep_or_path
-    else:
-        sw = Sweep.from_toml(sweep_or_path, overrides=dict(overrides) if overrides else None)
+    sw = _open(sweep_or_path, overrides)
     jobs = _check_jobs(jobs)
     names = sw.columns
     if client is None:
@@ -133,3 +139,74 @@ def sweep(
         parts = client.gather(futures) if futures else [sw.run_cases([], 1)]
         columns = _concatenate(parts, names)
     return _table(columns, names)
+
+
+def sweep_chunks(
+    sweep_or_path: Union[Sweep, str, "os.PathLike[str]"],
+    chunk_cases: int = 10_000,
+    jobs: int = 0,
+    overrides: Optional[Mapping[str, Any]] = None,
+) -> Iterator[Any]:
+    """Runs a sweep chunk by chunk: the rows of :func:`sweep`, ``chunk_cases`` cases at a time.
+
+    For sweeps too large to hold at once (millions of cases): each chunk's cases are made when
+    the chunk runs and its rows are given back as a DataFrame (a dict of arrays without
+    pandas), so memory stays that of one chunk, whatever the number of cases. Concatenated, the
+    chunks are exactly :func:`sweep`'s table, with the same columns and dtypes in every chunk.
+
+    Parameters
+    ----------
+    sweep_or_path : Sweep, str or os.PathLike
+        A :class:`Sweep`, or the path of a sweep file (read with :meth:`Sweep.from_toml`).
+    chunk_cases : int, default 10000
+        Cases per chunk, >= 1 (each gives a row per controller).
+    jobs : int, default 0
+        Threads per chunk: 1 to 1024, or 0 for one per core (as ``amfc sweep --jobs``).
+    overrides : dict of str to value, optional
+        With a path, keys of the base scenario to change, like ``amfc sweep --set``.
+
+    Yields
+    ------
+    pandas.DataFrame or dict of str to numpy.ndarray
+        The rows of the next ``chunk_cases`` cases (fewer in the last chunk), in case order.
+
+    Raises
+    ------
+    ValueError
+        When ``chunk_cases`` is not >= 1, or ``jobs`` is out of range (as for :func:`sweep`).
+    TypeError
+        When ``chunk_cases`` or ``jobs`` is not an int.
+    SweepInterrupted
+        On Ctrl-C: ``result`` holds the rows of the current chunk's finished cases (the chunks
+        already yielded are the caller's).
+
+    Examples
+    --------
+    >>> import amfc
+    >>> sizes = [len(c["case"]) for c in amfc.sweep_chunks("scenarios/sweep_load_theta.toml", 50)]
+    >>> sizes
+    [100, 100, 34]
+
+    Rows to a file as they come:
+
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "rows.csv")
+    >>> for i, chunk in enumerate(amfc.sweep_chunks("scenarios/sweep_load_theta.toml", 50)):
+    ...     chunk.to_csv(path, mode="a", header=i == 0, index=False)
+    """
+    if isinstance(chunk_cases, bool) or not isinstance(chunk_cases, (int, np.integer)):
+        raise TypeError(f"chunk_cases must be an int, not {type(chunk_cases).__name__}")
+    if chunk_cases < 1:
+        raise ValueError(f"chunk_cases must be >= 1 (got {chunk_cases})")
+    sw = _open(sweep_or_path, overrides)
+    jobs = _check_jobs(jobs)
+    names = sw.columns
+    n = sw.case_count
+    step = int(chunk_cases)
+    for start in range(0, n, step):
+        try:
+            columns = sw.run_cases(range(start, min(start + step, n)), jobs)
+        except SweepInterrupted as stopped:
+            stopped.result = _table(stopped.result, names)
+            raise
+        yield _table(columns, names)

@@ -1,0 +1,498 @@
+//! SIMD lanes: [`F64Lanes`], N runs' `f64`s side by side, a [`Real`] whose every operation is the
+//! `f64` one applied lane by lane, and [`LaneMask`], its comparisons' results.
+//!
+//! The arithmetic is written once, as plain loops over `[f64; N]` that the compiler turns into
+//! vector instructions (`addpd`, `sqrtpd`, `cmppd`, bitwise blends): two lanes to an SSE2
+//! register, four to an AVX2 one. Which instructions is decided by the function the lanes are
+//! instantiated in: the lane engine (amfc-core's `lanes`) instantiates the same code once in a
+//! function compiled for the SSE2 baseline and once in one compiled for AVX2, and picks one of
+//! the two at run time, once per batch. No unsafe code, no second copy of any law.
+//!
+//! Each lane gives bitwise what one `f64` run gives:
+//! - `+ - * /`, `sqrt`, `abs`, the comparisons, `min` and `max` are IEEE 754 operations, rounded
+//!   the same way in a vector register as in a scalar one, and no operation is fused (no FMA)
+//!   or reordered (Rust never contracts or reassociates floating point);
+//! - a branch of the `f64` form (sign, dead zone, clamp, saturation) is a [`Real::select`] here,
+//!   a bitwise blend of two values computed exactly as the branch computes them;
+//! - functions without a bitwise-equal vector form (`powf`, `sin`) are the scalar call per lane
+//!   ([`Real::map`]).
+//!
+//! The tests run every method against `f64` over edge values (±0, NaN, ±inf, subnormals) in
+//! every lane position.
+
+use core::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+
+use crate::real::{sqrt, Mask, Real};
+
+/// N `f64`s advanced together, one run per lane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct F64Lanes<const N: usize>(pub [f64; N]);
+
+/// Two lanes: one SSE2 register.
+pub type F64x2 = F64Lanes<2>;
+/// Four lanes: one AVX2 register, or two SSE2 ones.
+pub type F64x4 = F64Lanes<4>;
+/// Eight lanes: two AVX2 registers, or four SSE2 ones.
+pub type F64x8 = F64Lanes<8>;
+
+/// The result of a comparison of [`F64Lanes`]: per lane, all ones (true) or all zeros (false), the
+/// form vector compares give and bitwise blends take.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LaneMask<const N: usize>(pub [u64; N]);
+
+impl<const N: usize> LaneMask<N> {
+    /// The mask whose lane `i` is `f(i)`.
+    #[inline(always)]
+    pub fn from_fn(f: impl Fn(usize) -> bool) -> Self {
+        LaneMask(core::array::from_fn(|i| if f(i) { u64::MAX } else { 0 }))
+    }
+
+    /// Lane `i` (`i < N`).
+    #[inline(always)]
+    pub fn lane(self, i: usize) -> bool {
+        self.0[i] != 0
+    }
+}
+
+#[inline(always)]
+fn lanewise<const N: usize, A: Copy, B: Copy, R: Copy + Default>(
+    a: [A; N],
+    b: [B; N],
+    f: impl Fn(A, B) -> R,
+) -> [R; N] {
+    let mut out = [R::default(); N];
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = f(a[i], b[i]);
+    }
+    out
+}
+
+#[inline(always)]
+fn bits(mask: bool) -> u64 {
+    if mask {
+        u64::MAX
+    } else {
+        0
+    }
+}
+
+impl<const N: usize> BitAnd for LaneMask<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn bitand(self, o: Self) -> Self {
+        LaneMask(lanewise(self.0, o.0, |a, b| a & b))
+    }
+}
+
+impl<const N: usize> BitOr for LaneMask<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn bitor(self, o: Self) -> Self {
+        LaneMask(lanewise(self.0, o.0, |a, b| a | b))
+    }
+}
+
+impl<const N: usize> Not for LaneMask<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn not(self) -> Self {
+        LaneMask(lanewise(self.0, self.0, |a, _| !a))
+    }
+}
+
+impl<const N: usize> LaneMask<N> {
+    /// Bit `i` set where lane `i` is true (N <= 64): each lane's sign bit, gathered, which the
+    /// compiler makes one `movmskpd` per register.
+    #[inline(always)]
+    fn sign_bits(self) -> u64 {
+        let mut out = 0u64;
+        for (i, &m) in self.0.iter().enumerate() {
+            out |= u64::from((m as i64) < 0) << i;
+        }
+        out
+    }
+}
+
+impl<const N: usize> Mask for LaneMask<N> {
+    #[inline(always)]
+    fn any(self) -> bool {
+        if N <= 64 {
+            self.sign_bits() != 0
+        } else {
+            self.0.iter().any(|&m| m != 0)
+        }
+    }
+    #[inline(always)]
+    fn all(self) -> bool {
+        if N <= 64 {
+            self.sign_bits() == u64::MAX >> (64 - N)
+        } else {
+            self.0.iter().all(|&m| m != 0)
+        }
+    }
+}
+
+macro_rules! binary {
+    ($trait:ident, $method:ident, $op:tt) => {
+        impl<const N: usize> $trait for F64Lanes<N> {
+            type Output = Self;
+            #[inline(always)]
+            fn $method(self, o: Self) -> Self {
+                F64Lanes(lanewise(self.0, o.0, |a, b| a $op b))
+            }
+        }
+    };
+}
+
+binary!(Add, add, +);
+binary!(Sub, sub, -);
+binary!(Mul, mul, *);
+binary!(Div, div, /);
+
+impl<const N: usize> Neg for F64Lanes<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        F64Lanes(lanewise(self.0, self.0, |a, _| -a))
+    }
+}
+
+impl<const N: usize> Real for F64Lanes<N> {
+    type Mask = LaneMask<N>;
+    const LANES: usize = N;
+
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        F64Lanes([x; N])
+    }
+    #[inline(always)]
+    fn lane(self, i: usize) -> f64 {
+        self.0[i]
+    }
+    #[inline(always)]
+    fn from_fn(f: impl Fn(usize) -> f64) -> Self {
+        F64Lanes(core::array::from_fn(f))
+    }
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        F64Lanes(lanewise(self.0, self.0, |a, _| f(a)))
+    }
+    #[inline(always)]
+    fn zip_map(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        F64Lanes(lanewise(self.0, other.0, f))
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> LaneMask<N> {
+        LaneMask(lanewise(self.0, o.0, |a, b| bits(a > b)))
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> LaneMask<N> {
+        LaneMask(lanewise(self.0, o.0, |a, b| bits(a >= b)))
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> LaneMask<N> {
+        LaneMask(lanewise(self.0, o.0, |a, b| bits(a < b)))
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> LaneMask<N> {
+        LaneMask(lanewise(self.0, o.0, |a, b| bits(a <= b)))
+    }
+    #[inline(always)]
+    #[allow(clippy::float_cmp)] // the IEEE comparison is the point
+    fn eq(self, o: Self) -> LaneMask<N> {
+        LaneMask(lanewise(self.0, o.0, |a, b| bits(a == b)))
+    }
+    #[inline(always)]
+    fn is_finite(self) -> LaneMask<N> {
+        LaneMask(lanewise(self.0, self.0, |a, _| bits(a.is_finite())))
+    }
+    #[inline(always)]
+    fn is_infinite(self) -> LaneMask<N> {
+        LaneMask(lanewise(self.0, self.0, |a, _| bits(a.is_infinite())))
+    }
+    /// A bitwise blend: `(mask & t) | (!mask & f)` on the bit patterns, so the value chosen is
+    /// the one given, bit for bit (a NaN's payload, a zero's sign).
+    #[inline(always)]
+    fn select(mask: LaneMask<N>, if_true: Self, if_false: Self) -> Self {
+        let mut out = [0.0; N];
+        for (i, o) in out.iter_mut().enumerate() {
+            let m = mask.0[i];
+            *o = f64::from_bits((m & if_true.0[i].to_bits()) | (!m & if_false.0[i].to_bits()));
+        }
+        F64Lanes(out)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        F64Lanes(lanewise(self.0, self.0, |a, _| sqrt(a)))
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        F64Lanes(lanewise(self.0, self.0, |a, _| f64::abs(a)))
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        F64Lanes(lanewise(self.0, o.0, f64::max))
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        F64Lanes(lanewise(self.0, o.0, f64::min))
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::float_cmp)] // exact results are the point
+mod tests {
+    use super::*;
+
+    /// ±0, ±1, NaN (both signs), ±inf, the smallest and largest subnormals and normals, and a
+    /// few ordinary values, including ones whose square root and reciprocal round.
+    const EDGES: [f64; 20] = [
+        0.0,
+        -0.0,
+        1.0,
+        -1.0,
+        f64::NAN,
+        -f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        5e-324,
+        -5e-324,
+        2.225073858507201e-308,
+        -2.225073858507201e-308,
+        f64::MIN_POSITIVE,
+        f64::MAX,
+        f64::MIN,
+        2.0,
+        3.0,
+        -0.1,
+        6.86e6,
+        1e-300,
+    ];
+
+    /// Equal bit patterns; two NaNs count as equal (IEEE leaves a NaN's payload to the
+    /// hardware and to which operand came first, which the optimiser may swap in `a + b`).
+    fn same(a: f64, b: f64) -> bool {
+        a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+    }
+
+    /// A one-lane type that keeps every provided method of [`Real`] (select-based `sign`,
+    /// `clamp`, `signed_sqrt`, `choose`, `powf`, `sin`), as a SIMD type without overrides would.
+    #[derive(Debug, Clone, Copy)]
+    struct One(f64);
+    macro_rules! one_op {
+        ($trait:ident, $method:ident, $op:tt) => {
+            impl $trait for One {
+                type Output = One;
+                fn $method(self, o: One) -> One {
+                    One(self.0 $op o.0)
+                }
+            }
+        };
+    }
+    one_op!(Add, add, +);
+    one_op!(Sub, sub, -);
+    one_op!(Mul, mul, *);
+    one_op!(Div, div, /);
+    impl Neg for One {
+        type Output = One;
+        fn neg(self) -> One {
+            One(-self.0)
+        }
+    }
+    impl Real for One {
+        type Mask = bool;
+        const LANES: usize = 1;
+        fn splat(x: f64) -> Self {
+            One(x)
+        }
+        fn lane(self, _i: usize) -> f64 {
+            self.0
+        }
+        fn from_fn(f: impl Fn(usize) -> f64) -> Self {
+            One(f(0))
+        }
+        fn map(self, f: impl Fn(f64) -> f64) -> Self {
+            One(f(self.0))
+        }
+        fn zip_map(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+            One(f(self.0, o.0))
+        }
+        fn gt(self, o: Self) -> bool {
+            self.0 > o.0
+        }
+        fn ge(self, o: Self) -> bool {
+            self.0 >= o.0
+        }
+        fn lt(self, o: Self) -> bool {
+            self.0 < o.0
+        }
+        fn le(self, o: Self) -> bool {
+            self.0 <= o.0
+        }
+        fn eq(self, o: Self) -> bool {
+            self.0 == o.0
+        }
+        fn is_finite(self) -> bool {
+            self.0.is_finite()
+        }
+        fn is_infinite(self) -> bool {
+            self.0.is_infinite()
+        }
+        fn select(m: bool, t: Self, f: Self) -> Self {
+            if m {
+                t
+            } else {
+                f
+            }
+        }
+        fn sqrt(self) -> Self {
+            One(sqrt(self.0))
+        }
+        fn abs(self) -> Self {
+            One(self.0.abs())
+        }
+        fn max(self, o: Self) -> Self {
+            One(self.0.max(o.0))
+        }
+        fn min(self, o: Self) -> Self {
+            One(self.0.min(o.0))
+        }
+    }
+
+    /// Every unary method of [`Real`], by name, in f64 form and in T's.
+    #[allow(clippy::type_complexity)]
+    fn unary<T: Real>() -> [(&'static str, fn(f64) -> f64, fn(T) -> T); 9] {
+        [
+            ("neg", |x| -x, |x| -x),
+            ("sqrt", Real::sqrt, Real::sqrt),
+            ("abs", Real::abs, Real::abs),
+            ("sign", Real::sign, Real::sign),
+            ("signed_sqrt", Real::signed_sqrt, Real::signed_sqrt),
+            ("sin", Real::sin, Real::sin),
+            ("map", |x| x * 3.0, |x| x.map(|a| a * 3.0)),
+            (
+                "clamp",
+                |x| Real::clamp(x, -15.0, 15.0),
+                |x| x.clamp(T::splat(-15.0), T::splat(15.0)),
+            ),
+            ("choose", |x| x.choose_demo(), |x| x.choose_demo()),
+        ]
+    }
+
+    /// Every binary method, likewise.
+    #[allow(clippy::type_complexity)]
+    fn binary<T: Real>() -> [(&'static str, fn(f64, f64) -> f64, fn(T, T) -> T); 8] {
+        [
+            ("add", |a, b| a + b, |a, b| a + b),
+            ("sub", |a, b| a - b, |a, b| a - b),
+            ("mul", |a, b| a * b, |a, b| a * b),
+            ("div", |a, b| a / b, |a, b| a / b),
+            ("max", Real::max, Real::max),
+            ("min", Real::min, Real::min),
+            ("powf", Real::powf, Real::powf),
+            (
+                "zip_map",
+                |a, b| a - 2.0 * b,
+                |a, b| a.zip_map(b, |x, y| x - 2.0 * y),
+            ),
+        ]
+    }
+
+    /// Every comparison, as 0/1.
+    #[allow(clippy::type_complexity)]
+    fn comparisons<T: Real>() -> [(&'static str, fn(f64, f64) -> bool, fn(T, T) -> T::Mask); 7] {
+        [
+            ("gt", Real::gt, Real::gt),
+            ("ge", Real::ge, Real::ge),
+            ("lt", Real::lt, Real::lt),
+            ("le", Real::le, Real::le),
+            ("eq", Real::eq, Real::eq),
+            ("is_finite", |a, _| Real::is_finite(a), |a, _| a.is_finite()),
+            (
+                "is_infinite",
+                |a, _| Real::is_infinite(a),
+                |a, _| a.is_infinite(),
+            ),
+        ]
+    }
+
+    trait ChooseDemo: Real {
+        /// A `choose` whose two sides differ: sqrt where x >= 0, x * 2 - 1 elsewhere.
+        fn choose_demo(self) -> Self {
+            Self::choose(
+                self.ge(Self::splat(0.0)),
+                || self.sqrt(),
+                || self * Self::splat(2.0) - Self::splat(1.0),
+            )
+        }
+    }
+    impl<T: Real> ChooseDemo for T {}
+
+    /// `T` against `f64` for every method, with the edge values placed in every lane (the
+    /// other lanes hold the values shifted by one, so a mixed mask is exercised).
+    fn agrees_with_f64<T: Real>(mask_lane: impl Fn(T::Mask, usize) -> bool) {
+        let n = EDGES.len();
+        let at = |i: usize, shift: usize| EDGES[(i + shift) % n];
+        for shift in 0..n {
+            let a = T::from_fn(|l| at(l, shift));
+            for s2 in [0, 1, 7] {
+                let b = T::from_fn(|l| at(l + s2, shift));
+                for (name, f, g) in unary::<T>() {
+                    let y = g(a);
+                    for l in 0..T::LANES {
+                        let x = at(l, shift);
+                        assert!(same(y.lane(l), f(x)), "{name}({x:e}) lane {l}");
+                    }
+                }
+                for (name, f, g) in binary::<T>() {
+                    let y = g(a, b);
+                    for l in 0..T::LANES {
+                        let (x, z) = (at(l, shift), at(l + s2, shift));
+                        assert!(same(y.lane(l), f(x, z)), "{name}({x:e}, {z:e}) lane {l}");
+                    }
+                }
+                for (name, f, g) in comparisons::<T>() {
+                    let m = g(a, b);
+                    let sel = T::select(m, a, b);
+                    for l in 0..T::LANES {
+                        let (x, z) = (at(l, shift), at(l + s2, shift));
+                        assert_eq!(mask_lane(m, l), f(x, z), "{name}({x:e}, {z:e}) lane {l}");
+                        let expect = if f(x, z) { x } else { z };
+                        assert_eq!(sel.lane(l).to_bits(), expect.to_bits(), "select {name}");
+                    }
+                    let any = (0..T::LANES).any(|l| mask_lane(m, l));
+                    let all = (0..T::LANES).all(|l| mask_lane(m, l));
+                    assert_eq!((m.any(), m.all()), (any, all), "{name} any/all");
+                    let (and, or, not) = (m & (!m), m | (!m), !m);
+                    for l in 0..T::LANES {
+                        assert!(!mask_lane(and, l) && mask_lane(or, l));
+                        assert_eq!(mask_lane(not, l), !mask_lane(m, l));
+                    }
+                }
+            }
+        }
+        assert_eq!(T::splat(-0.0).lane(0).to_bits(), (-0.0f64).to_bits());
+    }
+
+    #[test]
+    fn lanes_agree_with_f64_bit_for_bit_on_edge_values() {
+        agrees_with_f64::<F64x2>(|m, l| m.lane(l));
+        agrees_with_f64::<F64x4>(|m, l| m.lane(l));
+        agrees_with_f64::<F64x8>(|m, l| m.lane(l));
+        agrees_with_f64::<F64Lanes<3>>(|m, l| m.lane(l));
+    }
+
+    #[test]
+    fn the_provided_defaults_agree_with_f64_bit_for_bit_on_edge_values() {
+        agrees_with_f64::<One>(|m, _| m);
+    }
+
+    #[test]
+    fn masks_from_lanes_and_back() {
+        let m = LaneMask::<4>::from_fn(|i| i % 2 == 1);
+        assert_eq!(m.0, [0, u64::MAX, 0, u64::MAX]);
+        assert!(m.any() && !m.all() && m.lane(3) && !m.lane(0));
+        assert!(LaneMask::<4>::from_fn(|_| true).all());
+        assert!(!LaneMask::<4>::from_fn(|_| false).any());
+    }
+}

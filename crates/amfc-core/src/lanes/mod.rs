@@ -1,0 +1,324 @@
+//! The lane engine: many runs of one shape advanced together, one per SIMD lane, for sweeps,
+//! Monte Carlo and tuning studies ([`run_all`]).
+//!
+//! A sweep's cases share their equations and differ in their parameters, so N of them step
+//! together in a structure of arrays: every parameter and state a lane type
+//! ([`amfc_control::F64Lanes`]), the servo's right-hand side ([`crate::plant::PlantCoefficients`]),
+//! the laws ([`amfc_control::Amfc`], [`amfc_control::Pid`], [`amfc_control::ConstantCurrent`])
+//! and the scoring ([`crate::metrics::MetricsAccumulator`]) the same generic code the scalar
+//! engine runs, instantiated for the lanes. Every branch is a select and no operation is fused
+//! or reordered, so each lane's metrics are bitwise those of its scalar run
+//! ([`crate::scenario::Scenario::simulate`]); a run that diverges leaves its lane with the
+//! scalar engine's error, and the others go on.
+//!
+//! What must be the same across a batch is its [`Shape`]: the law (AMFC, HGMFC, PID with or
+//! without anti-windup, constant current), the time grid and the sampling. What the lanes cover
+//! ([`LaneRun::new`]): the paper's ideal loop (an ideal valve and sensors) with a step
+//! reference, any load law (`powf` and `sin` per lane with the scalar call; a coefficient table
+//! and an external force as a table lookup per lane), held or per-stage
+//! sampling, any controller period. Anything else (a real loop, a ramp or sine reference, the
+//! model's own run, a user's controller) is not a [`LaneRun`], and its caller runs it on the
+//! scalar engine, so every scenario still runs and gives the same row.
+//!
+//! The instruction set and the lanes per batch ([`LaneEngine`]) are chosen at run time, once
+//! per batch (never per step): AVX2 where the CPU has it, the SSE2 baseline otherwise.
+//!
+//! | module | what |
+//! |---|---|
+//! | `engine.rs` | the lane loop: [`crate::sim::Simulation::run`]'s, over a lane type |
+//! | `dispatch.rs` | [`LaneEngine`], [`Isa`], [`Width`]: the one run-time choice |
+//! | this module | [`LaneRun`], [`Shape`], grouping and batching: [`run_all`] |
+
+mod dispatch;
+mod engine;
+
+pub use dispatch::{Isa, LaneEngine, Width};
+
+use amfc_control::{Amfc, AmfcLaw, ConstantCurrent, F64Lanes, Pid, Real};
+
+use crate::error::{Error, Result};
+use crate::metrics::{Metrics, MetricsAccumulator};
+use crate::observe::NoObserver;
+use crate::plant::{Plant, PlantCoefficients, ServoPlant};
+use crate::reference::{Reference, ReferenceKind};
+use crate::scenario::{ControllerKind, Scenario};
+use crate::sim::Timing;
+use engine::{Batch, Common, Failure};
+
+/// A law the lanes run, in continuous form.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LaneLaw {
+    /// The AMFC or the HGMFC (its [`AmfcLaw`]).
+    Amfc(Amfc),
+    /// The PID.
+    Pid(Pid),
+    /// A constant current.
+    Constant(ConstantCurrent),
+}
+
+/// What every lane of a batch has in common: the law's form and the time grid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Shape {
+    law: LawShape,
+    timing: Timing,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum LawShape {
+    Amfc(AmfcLaw),
+    Pid { anti_windup: bool },
+    Constant,
+}
+
+/// One run the lanes can take: a scenario's ideal loop with a step reference, and a law.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LaneRun {
+    plant: ServoPlant,
+    /// The step's height (m/s) and time (s).
+    step: [f64; 2],
+    /// The metrics' reference r (m/s).
+    nominal_m_per_s: f64,
+    /// The command's kind, for the metrics.
+    kind: ReferenceKind,
+    model: amfc_control::ReferenceModel,
+    law: LaneLaw,
+    timing: Timing,
+}
+
+impl LaneRun {
+    /// `law` in `scenario`'s loop, when the lanes cover it (the ideal loop with a step
+    /// reference); None otherwise: then the scalar engine runs it
+    /// ([`Scenario::simulate_continuous`]).
+    pub fn new(scenario: &Scenario, law: LaneLaw) -> Option<Self> {
+        Some(LaneRun::with_step(scenario, covered_step(scenario)?, law))
+    }
+
+    /// The built-in controller `kind` in `scenario`'s loop, as [`Scenario::simulate`] builds it:
+    /// None when the lanes do not cover it (the model's own run, a real loop, a ramp or sine
+    /// reference), else the run or the error building its law (the AMFC's design, say), which is
+    /// the scalar engine's error too.
+    pub fn of(scenario: &Scenario, kind: ControllerKind) -> Option<Result<Self>> {
+        let step = covered_step(scenario)?;
+        let law = match kind {
+            ControllerKind::Model => return None,
+            ControllerKind::Amfc => scenario.amfc(AmfcLaw::Linear).map(LaneLaw::Amfc),
+            ControllerKind::Hgmfc => scenario.amfc(AmfcLaw::Relay).map(LaneLaw::Amfc),
+            ControllerKind::Pid => scenario.pid().map(LaneLaw::Pid),
+            ControllerKind::OpenLoop => scenario.constant_current().map(LaneLaw::Constant),
+        };
+        // The law's error first, then the time grid's, in the scalar engine's order.
+        let run = law.and_then(|law| {
+            scenario.timing().validate()?;
+            Ok(LaneRun::with_step(scenario, step, law))
+        });
+        Some(run)
+    }
+
+    fn with_step(scenario: &Scenario, step: [f64; 2], law: LaneLaw) -> Self {
+        LaneRun {
+            plant: scenario.plant(),
+            step,
+            nominal_m_per_s: scenario.reference().nominal_m_per_s(),
+            kind: scenario.reference().kind(),
+            model: scenario.model().dynamics(),
+            law,
+            timing: scenario.timing(),
+        }
+    }
+
+    /// What it must share with the other runs of its batch.
+    pub fn shape(&self) -> Shape {
+        Shape {
+            law: match self.law {
+                LaneLaw::Amfc(a) => LawShape::Amfc(a.law),
+                LaneLaw::Pid(p) => LawShape::Pid {
+                    anti_windup: p.anti_windup,
+                },
+                LaneLaw::Constant(_) => LawShape::Constant,
+            },
+            timing: self.timing,
+        }
+    }
+
+    /// The scalar engine's error for a check failed at `t_s` in state `x`.
+    #[cold]
+    fn failure(&self, (t_s, x): Failure) -> Error {
+        match self.plant.check(t_s, &x, self.timing.dt_s) {
+            Err(e) => e,
+            Ok(()) => Error::NonFinite {
+                t_s,
+                what: "plant state".into(),
+            },
+        }
+    }
+}
+
+/// The step [height (m/s), time (s)] of a scenario whose loop the lanes cover: the ideal loop
+/// with a step reference.
+fn covered_step(scenario: &Scenario) -> Option<[f64; 2]> {
+    match scenario.reference() {
+        &Reference::Step {
+            velocity_m_per_s,
+            start_s,
+        } if scenario.is_ideal_loop() => Some([velocity_m_per_s, start_s]),
+        _ => None,
+    }
+}
+
+/// Runs every run of `runs` on the lanes ([`LaneEngine::detect`]): the metrics of each, or its
+/// error, in order; each bitwise what [`Scenario::simulate`] (or
+/// [`Scenario::simulate_continuous`]) gives for it.
+pub fn run_all(runs: &[LaneRun]) -> Vec<Result<Metrics>> {
+    run_all_on(LaneEngine::detect(), runs)
+}
+
+/// Each of `laws` in `scenario`'s loop, in order: on the lanes when they cover the scenario,
+/// else one by one on the scalar engine; each bitwise
+/// [`Scenario::simulate_continuous`]'s metrics (or error) for it. For studies that run many
+/// gain sets of one scenario (the reproduction's PID family).
+pub fn simulate_laws(scenario: &Scenario, laws: &[LaneLaw]) -> Vec<Result<Metrics>> {
+    let runs: Option<Vec<LaneRun>> = laws.iter().map(|&l| LaneRun::new(scenario, l)).collect();
+    match runs {
+        Some(runs) => run_all(&runs),
+        None => laws
+            .iter()
+            .map(|law| {
+                let mut none = NoObserver;
+                match *law {
+                    LaneLaw::Amfc(a) => scenario.simulate_continuous(a, &mut none),
+                    LaneLaw::Pid(p) => scenario.simulate_continuous(p, &mut none),
+                    LaneLaw::Constant(c) => scenario.simulate_continuous(c, &mut none),
+                }
+            })
+            .collect(),
+    }
+}
+
+/// [`run_all`] on `engine`'s instruction set and width.
+pub fn run_all_on(engine: LaneEngine, runs: &[LaneRun]) -> Vec<Result<Metrics>> {
+    let mut groups: Vec<(Shape, Vec<usize>)> = Vec::new();
+    for (i, run) in runs.iter().enumerate() {
+        let shape = run.shape();
+        match groups.iter_mut().find(|(s, _)| *s == shape) {
+            Some((_, members)) => members.push(i),
+            None => groups.push((shape, vec![i])),
+        }
+    }
+    let mut out: Vec<Option<Result<Metrics>>> = (0..runs.len()).map(|_| None).collect();
+    for (_, members) in &groups {
+        for chunk in members.chunks(engine.width().lanes()) {
+            match engine.width() {
+                Width::X2 => run_batch::<2>(engine, runs, chunk, &mut out),
+                Width::X4 => run_batch::<4>(engine, runs, chunk, &mut out),
+                Width::X8 => run_batch::<8>(engine, runs, chunk, &mut out),
+            }
+        }
+    }
+    out.into_iter()
+        .map(|r| r.unwrap_or_else(|| Err(Error::Observer("a lane run was not run".into()))))
+        .collect()
+}
+
+/// One batch's steps: the body that [`LaneEngine::run`] compiles for its instruction set (one
+/// function per lane width and law, the whole step loop inlined into it).
+struct Steps<'a, 'c, T: Real, C> {
+    batch: Batch<'c, T, C>,
+    metrics: &'a mut MetricsAccumulator<T>,
+    failures: &'a mut [Option<Failure>],
+}
+
+impl<T: Real, C: amfc_control::ContinuousController<T>> pulp::NullaryFnOnce
+    for Steps<'_, '_, T, C>
+{
+    type Output = ();
+
+    #[inline(always)]
+    fn call(self) {
+        self.batch.run(self.metrics, self.failures);
+    }
+}
+
+/// Runs the runs `chunk` (indices into `runs`, at most N, of one shape) as one batch on
+/// `engine`'s instruction set; a short chunk's spare lanes repeat its last run, whose copies
+/// are dropped.
+fn run_batch<const N: usize>(
+    engine: LaneEngine,
+    runs: &[LaneRun],
+    chunk: &[usize],
+    out: &mut [Option<Result<Metrics>>],
+) {
+    let Some(&last) = chunk.last() else {
+        return;
+    };
+    let run = |i: usize| &runs[chunk.get(i).copied().unwrap_or(last)];
+    let lanes = |f: &dyn Fn(&LaneRun) -> f64| F64Lanes::<N>::from_fn(|i| f(run(i)));
+    let first = run(0);
+    let timing = first.timing;
+    let common = Common {
+        plant: PlantCoefficients::gather(|i| run(i).plant.coefficients().clone()),
+        limits: [
+            lanes(&|r| r.plant.runaway_limits().0),
+            lanes(&|r| r.plant.runaway_limits().1),
+        ],
+        step: [lanes(&|r| r.step[0]), lanes(&|r| r.step[1])],
+        model: amfc_control::ReferenceModel::gather(|i| run(i).model),
+        timing,
+    };
+    let mut metrics = MetricsAccumulator::new(
+        timing.n_steps(),
+        timing.dt_s,
+        lanes(&|r| r.nominal_m_per_s),
+        first.kind,
+        Some(lanes(&|r| r.plant.servo().params.current_limit_ma)),
+    );
+    let mut failures: [Option<Failure>; N] = [None; N];
+    let (metrics_ref, failures_ref) = (&mut metrics, &mut failures[..]);
+    match first.law {
+        LaneLaw::Amfc(a0) => engine.run(Steps {
+            batch: Batch {
+                common: &common,
+                controller: Amfc::<F64Lanes<N>>::gather(|i| match run(i).law {
+                    LaneLaw::Amfc(a) => a,
+                    _ => a0,
+                }),
+            },
+            metrics: metrics_ref,
+            failures: failures_ref,
+        }),
+        LaneLaw::Pid(p0) => engine.run(Steps {
+            batch: Batch {
+                common: &common,
+                controller: Pid::<F64Lanes<N>>::gather(|i| match run(i).law {
+                    LaneLaw::Pid(p) => p,
+                    _ => p0,
+                }),
+            },
+            metrics: metrics_ref,
+            failures: failures_ref,
+        }),
+        LaneLaw::Constant(c0) => engine.run(Steps {
+            batch: Batch {
+                common: &common,
+                controller: ConstantCurrent::<F64Lanes<N>>::gather(|i| match run(i).law {
+                    LaneLaw::Constant(c) => c,
+                    _ => c0,
+                }),
+            },
+            metrics: metrics_ref,
+            failures: failures_ref,
+        }),
+    }
+    for (lane, &k) in chunk.iter().enumerate() {
+        let r = &runs[k];
+        out[k] = Some(match failures[lane] {
+            Some(failure) => Err(r.failure(failure)),
+            None => metrics
+                .lane(lane)
+                .metrics(r.nominal_m_per_s, r.kind)
+                .ok_or_else(|| Error::Observer("the run recorded no sample".into())),
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests;
