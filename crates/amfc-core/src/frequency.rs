@@ -520,18 +520,9 @@ fn margins(l: impl Fn(f64) -> C64) -> Margins {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenario::Override;
     use approx::assert_relative_eq;
 
-    const FIG4A: &str = include_str!("../../../scenarios/fig4a.toml");
-
-    fn scenario(overrides: &[&str]) -> Scenario {
-        let o: Vec<Override> = overrides
-            .iter()
-            .map(|s| Override::parse(s).unwrap())
-            .collect();
-        Scenario::parse(FIG4A, "fig4a", &o).unwrap()
-    }
+    use crate::testing::fig4a as scenario;
 
     #[test]
     fn the_model_column_is_eqn_12_in_closed_form() {

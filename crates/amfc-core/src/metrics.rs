@@ -84,18 +84,7 @@ impl Metrics {
 
     /// The metrics a sweep keeps when its file names none: the first ten of
     /// [`Metrics::NAMES`], so a sweep's CSV keeps its columns; the others are kept when named.
-    pub const SWEEP_DEFAULT: [&'static str; 10] = [
-        "final_velocity_m_per_s",
-        "ss_error_pct",
-        "rise_time_ms",
-        "overshoot_pct",
-        "settling_time_ms",
-        "ise",
-        "ise_model",
-        "iae",
-        "saturated_fraction",
-        "ripple_pct",
-    ];
+    pub const SWEEP_DEFAULT: &'static [&'static str] = Metrics::NAMES.split_at(10).0;
 
     /// The values in [`Metrics::NAMES`] order.
     pub fn values(&self) -> [Option<f64>; 14] {

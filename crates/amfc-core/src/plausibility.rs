@@ -383,17 +383,7 @@ mod tests {
     #[test]
     fn the_paper_and_the_bundled_scenarios_have_no_warning() {
         assert_eq!(warnings(&[]), Vec::new());
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
-        for entry in std::fs::read_dir(dir).unwrap() {
-            let path = entry.unwrap().path();
-            if path.extension().is_none_or(|e| e != "toml") {
-                continue; // scenarios/profiles: table files
-            }
-            let text = std::fs::read_to_string(&path).unwrap();
-            if text.contains("base =") {
-                continue; // a sweep file
-            }
-            let s = Scenario::parse_in(&text, "s", &[], path.parent()).unwrap();
+        for (path, _, s) in crate::testing::bundled_scenarios() {
             assert_eq!(s.warnings(), Vec::new(), "{}", path.display());
         }
     }

@@ -75,3 +75,35 @@ pub fn mass_spring_damper() -> (MassSpringDamper, impl Fn(f64) -> (f64, f64)) {
     };
     (p, exact)
 }
+
+/// The paper's Fig. 4(a) scenario with `overrides` (`key=value`) applied: the usual starting
+/// point of a test. Panics on a bad override (a test's own mistake).
+pub fn fig4a(overrides: &[&str]) -> crate::scenario::Scenario {
+    let o: Vec<crate::scenario::Override> = overrides
+        .iter()
+        .map(|s| crate::scenario::Override::parse(s).unwrap())
+        .collect();
+    crate::scenario::Scenario::parse(crate::scenario::PAPER_SCENARIOS[0].1, "fig4a", &o).unwrap()
+}
+
+/// Every scenario file in the repository's `scenarios/` (not its sweep files, nor the table
+/// files of `scenarios/profiles/`), parsed with its tables beside it: (path, text, scenario).
+/// Panics if one does not parse: every bundled scenario must.
+pub fn bundled_scenarios() -> Vec<(std::path::PathBuf, String, crate::scenario::Scenario)> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue; // scenarios/profiles: table files
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        if text.contains("base =") {
+            continue; // a sweep file
+        }
+        let s = crate::scenario::Scenario::parse_in(&text, "s", &[], path.parent())
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        out.push((path, text, s));
+    }
+    out
+}

@@ -7,13 +7,7 @@ use crate::scenario::{Edit, Override};
 
 const FIG4A: &str = include_str!("../../../../scenarios/fig4a.toml");
 
-fn scenario(overrides: &[&str]) -> Scenario {
-    let o: Vec<Override> = overrides
-        .iter()
-        .map(|s| Override::parse(s).unwrap())
-        .collect();
-    Scenario::parse(FIG4A, "fig4a", &o).unwrap()
-}
+use crate::testing::fig4a as scenario;
 
 /// fig4a with the keys `unset` removed, then `overrides` set.
 fn edited(unset: &[&str], overrides: &[&str]) -> Scenario {

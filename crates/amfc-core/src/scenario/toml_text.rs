@@ -78,21 +78,13 @@ mod tests {
 
     /// Each bundled scenario's normalised file, as toml::to_string writes it.
     fn bundled() -> Vec<(String, Table)> {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
-        let mut out = Vec::new();
-        for entry in std::fs::read_dir(dir).unwrap() {
-            let path = entry.unwrap().path();
-            if path.extension().is_none_or(|e| e != "toml") {
-                continue; // scenarios/profiles: table files
-            }
-            let text = std::fs::read_to_string(&path).unwrap();
-            if text.contains("base =") {
-                continue; // a sweep file
-            }
-            let s = crate::scenario::Scenario::parse_in(&text, "x", &[], path.parent()).unwrap();
-            let table = Table::try_from(s.to_file()).unwrap();
-            out.push((path.display().to_string(), table));
-        }
+        let out: Vec<(String, Table)> = crate::testing::bundled_scenarios()
+            .into_iter()
+            .map(|(path, _, s)| {
+                let table = Table::try_from(s.to_file()).unwrap();
+                (path.display().to_string(), table)
+            })
+            .collect();
         assert!(out.len() >= 5, "{out:?}");
         out
     }
