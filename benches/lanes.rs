@@ -1,6 +1,6 @@
 //! Criterion benchmarks of the lane engine (issue 15): time per run-step of fig4a-sized AMFC and
 //! PID runs (4000 RK4 steps, metrics scored online) on the scalar engine and on the lanes, for
-//! each instruction set and lane width, in one group per controller.
+//! each instruction set (4 lanes on SSE2, 8 on AVX2), in one group per controller.
 //!
 //! `cargo bench -p amfc-core --bench lanes`; the figures are in docs/performance.md ("Lanes").
 //! Criterion's "time" per element is the time per run-step.
@@ -8,12 +8,12 @@
 use std::hint::black_box;
 use std::path::PathBuf;
 
-use amfc_core::lanes::{run_all_on, Isa, LaneEngine, LaneRun, Width};
+use amfc_core::lanes::{run_all_on, Isa, LaneEngine, LaneRun};
 use amfc_core::observe::NoObserver;
 use amfc_core::scenario::{ControllerKind, Override, Scenario};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
-/// Runs per measured call: a multiple of every width.
+/// Runs per measured call: a multiple of both widths.
 const RUNS: usize = 16;
 
 /// fig4a with the load coefficient spread over 0..1.2e7 (as in benches/sweep_10k.toml), so
@@ -49,14 +49,12 @@ fn lanes(c: &mut Criterion) {
             })
         });
         for isa in [Isa::Baseline, Isa::Avx2] {
-            for width in [Width::X2, Width::X4, Width::X8] {
-                let engine = LaneEngine::new(isa, width);
-                if engine.isa() != isa {
-                    continue; // no AVX2 on this CPU
-                }
-                let name = format!("lanes_{}_x{}", isa.name(), width.lanes());
-                g.bench_function(name, |b| b.iter(|| run_all_on(engine, black_box(&runs))));
+            let engine = LaneEngine::new(isa);
+            if engine.isa() != isa {
+                continue; // no AVX2 on this CPU
             }
+            let name = format!("lanes_{}_x{}", isa.name(), engine.lanes());
+            g.bench_function(name, |b| b.iter(|| run_all_on(engine, black_box(&runs))));
         }
         g.finish();
     }

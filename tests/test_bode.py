@@ -37,7 +37,7 @@ MARGIN_REL_TOL = 1e-7
 
 def amfc_bin():
     candidates = [os.environ.get("AMFC_BIN")] + [
-        str(ROOT / "target" / p / "amfc") for p in ("release", "debug")
+        str(ROOT / "target" / p / "amfc") for p in ("ci", "release", "debug")
     ]
     for c in candidates:
         if c and Path(c).is_file():

@@ -45,7 +45,7 @@ RTOL = 1e-9
 
 def amfc_bin():
     candidates = [os.environ.get("AMFC_BIN")] + [
-        str(ROOT / "target" / p / "amfc") for p in ("release", "debug")
+        str(ROOT / "target" / p / "amfc") for p in ("ci", "release", "debug")
     ]
     for c in candidates:
         if c and Path(c).is_file():

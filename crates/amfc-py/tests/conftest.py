@@ -23,14 +23,14 @@ def fig4a() -> "amfc.Scenario":
 
 
 def find_amfc_bin() -> Path:
-    """The CLI binary: $AMFC_BIN (set by scripts/test.sh), else target/release or target/debug."""
+    """The CLI binary: $AMFC_BIN (set by scripts/test.sh), else target/ci, target/release or target/debug."""
     env = os.environ.get("AMFC_BIN")
     if env:
         path = Path(env)
         if not path.is_file():
             pytest.fail(f"AMFC_BIN={env} does not exist; build it with cargo build -p amfc-cli --release")
         return path
-    for profile in ("release", "debug"):
+    for profile in ("ci", "release", "debug"):
         path = ROOT / "target" / profile / "amfc"
         if path.is_file():
             return path

@@ -1,10 +1,14 @@
-//! The one run-time choice of the lane engine: the instruction set ([`Isa`]) and the lanes per
-//! batch ([`Width`]), taken once per batch of 4000-step runs, never per step.
+//! The one run-time choice of the lane engine: the instruction set ([`Isa`]), taken once per
+//! batch of 4000-step runs, never per step. Each instruction set runs at one width, two
+//! registers of lanes (two registers in flight hide the square root's latency; the widths
+//! measured against each other are in docs/performance.md, "Lanes"): 4 runs per batch on the
+//! SSE2 baseline, 8 on AVX2. Compiling only those two keeps the batch loop to one copy per
+//! instruction set and law, a sixth of what every width on both sets cost a first build.
 //!
 //! The lane arithmetic ([`amfc_control::F64Lanes`]) is plain Rust over `[f64; N]`; what decides
-//! its instructions is the function it is inlined into. [`LaneEngine::run`] calls a batch's
-//! step loop (every function of it `#[inline(always)]`) either directly, compiled for the
-//! x86-64 baseline (SSE2: two f64 to a register), or through `pulp`'s AVX2 token, whose
+//! its instructions is the function it is inlined into. A batch's step loop (every function of
+//! it `#[inline(always)]`) runs either directly ([`Baseline`], compiled for the x86-64
+//! baseline: SSE2, two f64 to a register), or through `pulp`'s AVX2 token ([`Avx2`]), whose
 //! `vectorize` runs it in a function compiled with AVX2 enabled (four f64 to a register), after
 //! `pulp` has checked at run time that the CPU has AVX2 (and FMA, which is never used: Rust
 //! fuses no multiply-add on its own). The binary and the wheel stay portable; no unsafe code
@@ -14,10 +18,10 @@
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Isa {
     /// The build's baseline: SSE2 on x86-64 (two f64 per register), whatever the target has
-    /// elsewhere.
+    /// elsewhere; 4 runs per batch.
     Baseline,
     /// AVX2 (four f64 per register), on an x86-64 CPU that has it (pulp's `V3`: AVX2, FMA,
-    /// BMI1/2, LZCNT, ...).
+    /// BMI1/2, LZCNT, ...); 8 runs per batch.
     Avx2,
 }
 
@@ -38,56 +42,41 @@ impl Isa {
             Isa::Avx2 => "avx2",
         }
     }
-}
 
-/// Runs per batch: the lane type's N.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Width {
-    /// 2 runs: one SSE2 register.
-    X2,
-    /// 4 runs: one AVX2 register, two SSE2 ones.
-    X4,
-    /// 8 runs: two AVX2 registers, four SSE2 ones.
-    X8,
-}
-
-impl Width {
-    /// N.
+    /// Runs per batch on it: two registers of f64 lanes.
     pub fn lanes(&self) -> usize {
         match self {
-            Width::X2 => 2,
-            Width::X4 => 4,
-            Width::X8 => 8,
+            Isa::Baseline => BASELINE_LANES,
+            Isa::Avx2 => AVX2_LANES,
         }
     }
 }
+
+/// Runs per batch on the baseline: two SSE2 registers.
+pub(super) const BASELINE_LANES: usize = 4;
+/// Runs per batch on AVX2: two AVX2 registers.
+pub(super) const AVX2_LANES: usize = 8;
 
 /// How the lane engine runs its batches.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct LaneEngine {
     isa: Isa,
-    width: Width,
 }
 
 impl LaneEngine {
-    /// The fastest for this CPU (docs/performance.md, "Lanes"): AVX2 with 8 lanes (two
-    /// registers in flight hide the square root's latency), else SSE2 with 4 lanes (two
-    /// registers).
+    /// The fastest for this CPU: AVX2 where it has it, else the SSE2 baseline.
     pub fn detect() -> Self {
-        match Isa::detect() {
-            Isa::Avx2 => LaneEngine::new(Isa::Avx2, Width::X8),
-            Isa::Baseline => LaneEngine::new(Isa::Baseline, Width::X4),
-        }
+        LaneEngine::new(Isa::detect())
     }
 
-    /// `width` lanes on `isa`; AVX2 on a CPU without it is the baseline (the same numbers).
-    pub fn new(isa: Isa, width: Width) -> Self {
+    /// Batches on `isa`; AVX2 on a CPU without it is the baseline (the same numbers).
+    pub fn new(isa: Isa) -> Self {
         let isa = if isa == Isa::Avx2 && !avx2_available() {
             Isa::Baseline
         } else {
             isa
         };
-        LaneEngine { isa, width }
+        LaneEngine { isa }
     }
 
     /// The instruction set.
@@ -96,20 +85,46 @@ impl LaneEngine {
     }
 
     /// The runs per batch.
-    pub fn width(&self) -> Width {
-        self.width
+    pub fn lanes(&self) -> usize {
+        self.isa.lanes()
     }
+}
 
-    /// Runs `op` compiled for the engine's instruction set.
+/// Runs a batch's step loop compiled for one instruction set.
+pub(super) trait Exec: Copy {
+    /// Runs `op` compiled for this instruction set.
+    fn run<Op: pulp::NullaryFnOnce>(self, op: Op) -> Op::Output;
+}
+
+/// The build's baseline: the loop runs as it was compiled.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Baseline;
+
+impl Exec for Baseline {
     #[inline(always)]
-    pub(super) fn run<Op: pulp::NullaryFnOnce>(&self, op: Op) -> Op::Output {
-        #[cfg(target_arch = "x86_64")]
-        if self.isa == Isa::Avx2 {
-            if let Some(simd) = pulp::x86::V3::try_new() {
-                return simd.vectorize(op);
-            }
-        }
+    fn run<Op: pulp::NullaryFnOnce>(self, op: Op) -> Op::Output {
         op.call()
+    }
+}
+
+/// AVX2, through pulp's token (only made where the CPU has it).
+#[cfg(target_arch = "x86_64")]
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Avx2(pub pulp::x86::V3);
+
+#[cfg(target_arch = "x86_64")]
+impl Avx2 {
+    /// The token, where the CPU has AVX2.
+    pub fn try_new() -> Option<Self> {
+        pulp::x86::V3::try_new().map(Avx2)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Exec for Avx2 {
+    #[inline(always)]
+    fn run<Op: pulp::NullaryFnOnce>(self, op: Op) -> Op::Output {
+        self.0.vectorize(op)
     }
 }
 

@@ -20,19 +20,21 @@
 //! model's own run, a user's controller) is not a [`LaneRun`], and its caller runs it on the
 //! scalar engine, so every scenario still runs and gives the same row.
 //!
-//! The instruction set and the lanes per batch ([`LaneEngine`]) are chosen at run time, once
-//! per batch (never per step): AVX2 where the CPU has it, the SSE2 baseline otherwise.
+//! The instruction set ([`LaneEngine`]) is chosen at run time, once per batch (never per step):
+//! AVX2 (8 runs per batch) where the CPU has it, the SSE2 baseline (4) otherwise.
 //!
 //! | module | what |
 //! |---|---|
 //! | `engine.rs` | the lane loop: [`crate::sim::Simulation::run`]'s, over a lane type |
-//! | `dispatch.rs` | [`LaneEngine`], [`Isa`], [`Width`]: the one run-time choice |
+//! | `dispatch.rs` | [`LaneEngine`], [`Isa`]: the one run-time choice |
 //! | this module | [`LaneRun`], [`Shape`], grouping and batching: [`run_all`] |
 
 mod dispatch;
 mod engine;
 
-pub use dispatch::{Isa, LaneEngine, Width};
+pub use dispatch::{Isa, LaneEngine};
+
+use dispatch::{Baseline, Exec, BASELINE_LANES};
 
 use amfc_control::{Amfc, AmfcLaw, ConstantCurrent, F64Lanes, Pid, Real};
 
@@ -194,7 +196,7 @@ pub fn simulate_laws(scenario: &Scenario, laws: &[LaneLaw]) -> Vec<Result<Metric
     }
 }
 
-/// [`run_all`] on `engine`'s instruction set and width.
+/// [`run_all`] on `engine`'s instruction set.
 pub fn run_all_on(engine: LaneEngine, runs: &[LaneRun]) -> Vec<Result<Metrics>> {
     let mut groups: Vec<(Shape, Vec<usize>)> = Vec::new();
     for (i, run) in runs.iter().enumerate() {
@@ -206,12 +208,8 @@ pub fn run_all_on(engine: LaneEngine, runs: &[LaneRun]) -> Vec<Result<Metrics>> 
     }
     let mut out: Vec<Option<Result<Metrics>>> = (0..runs.len()).map(|_| None).collect();
     for (_, members) in &groups {
-        for chunk in members.chunks(engine.width().lanes()) {
-            match engine.width() {
-                Width::X2 => run_batch::<2>(engine, runs, chunk, &mut out),
-                Width::X4 => run_batch::<4>(engine, runs, chunk, &mut out),
-                Width::X8 => run_batch::<8>(engine, runs, chunk, &mut out),
-            }
+        for chunk in members.chunks(engine.lanes()) {
+            run_chunk(engine, runs, chunk, &mut out);
         }
     }
     out.into_iter()
@@ -219,8 +217,28 @@ pub fn run_all_on(engine: LaneEngine, runs: &[LaneRun]) -> Vec<Result<Metrics>> 
         .collect()
 }
 
-/// One batch's steps: the body that [`LaneEngine::run`] compiles for its instruction set (one
-/// function per lane width and law, the whole step loop inlined into it).
+/// Runs the runs `chunk` on `engine`: at its instruction set's one width, compiled for it.
+#[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
+fn run_chunk(
+    engine: LaneEngine,
+    runs: &[LaneRun],
+    chunk: &[usize],
+    out: &mut [Option<Result<Metrics>>],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if engine.isa() == Isa::Avx2 {
+        if let Some(avx2) = dispatch::Avx2::try_new() {
+            return run_batch::<{ dispatch::AVX2_LANES }, _>(avx2, runs, chunk, out);
+        }
+    }
+    // The baseline (and, were the AVX2 token refused, the same runs in baseline batches).
+    for part in chunk.chunks(BASELINE_LANES) {
+        run_batch::<BASELINE_LANES, _>(Baseline, runs, part, out);
+    }
+}
+
+/// One batch's steps: the body that an [`Exec`] compiles for its instruction set (one function
+/// per instruction set and law, the whole step loop inlined into it).
 struct Steps<'a, 'c, T: Real, C> {
     batch: Batch<'c, T, C>,
     metrics: &'a mut MetricsAccumulator<T>,
@@ -241,8 +259,8 @@ impl<T: Real, C: amfc_control::ContinuousController<T>> pulp::NullaryFnOnce
 /// Runs the runs `chunk` (indices into `runs`, at most N, of one shape) as one batch on
 /// `engine`'s instruction set; a short chunk's spare lanes repeat its last run, whose copies
 /// are dropped.
-fn run_batch<const N: usize>(
-    engine: LaneEngine,
+fn run_batch<const N: usize, E: Exec>(
+    engine: E,
     runs: &[LaneRun],
     chunk: &[usize],
     out: &mut [Option<Result<Metrics>>],

@@ -1,5 +1,5 @@
-//! Every lane bitwise its scalar run: each law, load law, sampling and width, on both
-//! instruction sets, with failing lanes among good ones.
+//! Every lane bitwise its scalar run: each law, load law and sampling, on both instruction sets
+//! (4 and 8 lanes), with failing lanes among good ones.
 
 use super::*;
 use crate::observe::NoObserver;
@@ -28,13 +28,7 @@ fn bits(m: &Result<Metrics>) -> std::result::Result<Vec<Option<u64>>, String> {
 }
 
 fn engines() -> Vec<LaneEngine> {
-    let mut out = Vec::new();
-    for isa in [Isa::Baseline, Isa::Avx2] {
-        for width in [Width::X2, Width::X4, Width::X8] {
-            out.push(LaneEngine::new(isa, width));
-        }
-    }
-    out
+    [Isa::Baseline, Isa::Avx2].map(LaneEngine::new).to_vec()
 }
 
 /// Runs `cases` (scenario, controller) on the scalar engine and on every lane engine, and
@@ -173,11 +167,9 @@ fn uncovered_shapes_are_left_to_the_scalar_engine() {
 #[test]
 fn the_detected_engine_is_a_valid_choice() {
     let e = LaneEngine::detect();
-    assert!(matches!(e.width(), Width::X4 | Width::X8));
-    assert_eq!(
-        LaneEngine::new(Isa::Baseline, Width::X2).isa(),
-        Isa::Baseline
-    );
+    assert_eq!(e.lanes(), if e.isa() == Isa::Avx2 { 8 } else { 4 });
+    assert_eq!(LaneEngine::new(Isa::Baseline).isa(), Isa::Baseline);
+    assert_eq!(LaneEngine::new(Isa::Baseline).lanes(), 4);
     assert!(["sse2", "avx2"].contains(&e.isa().name()));
 }
 
