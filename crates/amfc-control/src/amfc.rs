@@ -15,7 +15,7 @@ use crate::error::{finite, non_negative, positive, ParamError};
 use crate::measurement::Measurement;
 use crate::model::ReferenceModel;
 use crate::period::Period;
-use crate::real::Real;
+use crate::real::{Float, Real};
 
 /// Which of the two min-max laws.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -41,26 +41,26 @@ pub struct AmfcGains<T = f64> {
     pub u_max_ma: T,
 }
 
-impl AmfcGains<f64> {
+impl<F: Float> AmfcGains<F> {
     /// The gains from P's `p12` and `p22`, `w_m2` = w_m^2 (1/s^2), `xi_b` (1/s^2, >= 0), `theta`
     /// (> 0, inf for the relay) and `u_max_ma` (mA, > 0).
     pub fn new(
-        p12: f64,
-        p22: f64,
-        w_m2: f64,
-        xi_b: f64,
-        theta: f64,
-        u_max_ma: f64,
+        p12: F,
+        p22: F,
+        w_m2: F,
+        xi_b: F,
+        theta: F,
+        u_max_ma: F,
     ) -> Result<Self, ParamError> {
         finite("amfc.p12", p12)?;
         finite("amfc.p22", p22)?;
         finite("model.w_m^2", w_m2)?;
         non_negative("amfc.xi_b", xi_b)?;
-        if !(theta > 0.0) {
+        if !(theta > F::lit(0.0)) {
             return Err(ParamError {
                 field: "amfc.theta",
                 bound: "> 0 (inf for the relay)",
-                value: theta,
+                value: theta.to_f64(),
             });
         }
         positive("plant.current_limit_ma", u_max_ma)?;
@@ -73,8 +73,20 @@ impl AmfcGains<f64> {
         })
     }
 
+    /// The gains with the margin w_m^2 - xi_b given, unchecked: for constants known to be valid
+    /// (a firmware's gains, from `amfc design --json`).
+    pub const fn from_parts(p12: F, p22: F, margin: F, theta: F, u_max_ma: F) -> Self {
+        AmfcGains {
+            p12,
+            p22,
+            margin,
+            theta,
+            u_max_ma,
+        }
+    }
+
     /// The same gains in every lane of `T`.
-    pub fn splat<T: Real>(&self) -> AmfcGains<T> {
+    pub fn splat<T: Real<Scalar = F>>(&self) -> AmfcGains<T> {
         AmfcGains {
             p12: T::splat(self.p12),
             p22: T::splat(self.p22),
@@ -85,9 +97,22 @@ impl AmfcGains<f64> {
     }
 }
 
+impl AmfcGains<f64> {
+    /// The same gains in the float type `G` (each rounded to it).
+    pub fn cast<G: Float>(&self) -> AmfcGains<G> {
+        AmfcGains {
+            p12: G::from_f64(self.p12),
+            p22: G::from_f64(self.p22),
+            margin: G::from_f64(self.margin),
+            theta: G::from_f64(self.theta),
+            u_max_ma: G::from_f64(self.u_max_ma),
+        }
+    }
+}
+
 impl<T: Real> AmfcGains<T> {
     /// One lane type from one set of gains per lane: lane `i` is `lane(i)`'s.
-    pub fn gather(lane: impl Fn(usize) -> AmfcGains<f64>) -> Self {
+    pub fn gather(lane: impl Fn(usize) -> AmfcGains<T::Scalar>) -> Self {
         AmfcGains {
             p12: T::from_fn(|i| lane(i).p12),
             p22: T::from_fn(|i| lane(i).p22),
@@ -108,7 +133,7 @@ impl<T: Real> AmfcGains<T> {
     /// The current (mA) of `law` for the switching function `f_e`, limited to +-u_max.
     #[inline(always)]
     pub fn current_ma(&self, law: AmfcLaw, f_e: T) -> T {
-        let zero = T::splat(0.0);
+        let zero = T::lit(0.0);
         match law {
             AmfcLaw::Relay => T::select(self.margin.gt(zero), self.u_max_ma * f_e.sign(), zero),
             AmfcLaw::Linear => {
@@ -135,15 +160,26 @@ pub struct Amfc<T = f64> {
     pub model: ReferenceModel<T>,
 }
 
+impl Amfc<f64> {
+    /// The same controller in the float type `G` (gains and model rounded to it).
+    pub fn cast<G: Float>(&self) -> Amfc<G> {
+        Amfc {
+            gains: self.gains.cast(),
+            law: self.law,
+            model: self.model.cast(),
+        }
+    }
+}
+
 impl<T: Real> Amfc<T> {
     /// The law, its gains and its reference model.
-    pub fn new(gains: AmfcGains<T>, law: AmfcLaw, model: ReferenceModel<T>) -> Self {
+    pub const fn new(gains: AmfcGains<T>, law: AmfcLaw, model: ReferenceModel<T>) -> Self {
         Amfc { gains, law, model }
     }
 
     /// One lane type from one controller per lane: lane `i`'s gains and model are `lane(i)`'s;
     /// the law is lane 0's (a batch of lanes runs one law).
-    pub fn gather(lane: impl Fn(usize) -> Amfc<f64>) -> Self {
+    pub fn gather(lane: impl Fn(usize) -> Amfc<T::Scalar>) -> Self {
         Amfc {
             gains: AmfcGains::gather(|i| lane(i).gains),
             law: lane(0).law,
@@ -164,7 +200,7 @@ impl<T: Real> ContinuousController<T> for Amfc<T> {
 
     #[inline(always)]
     fn initial_state(&self) -> [T; 2] {
-        [T::splat(0.0); 2]
+        [T::lit(0.0); 2]
     }
 
     #[inline(always)]
@@ -188,44 +224,47 @@ impl<T: Real> ContinuousController<T> for Amfc<T> {
 ///
 /// A measurement with a non-finite value is dropped: `output` holds the last output (0 before
 /// the first) and `advance` leaves x_m as it was.
+///
+/// In the float type `F`: f64 in the simulator, f32 on a single-precision FPU (every update in
+/// f32, nothing through f64).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AmfcController {
-    amfc: Amfc<f64>,
-    period: Period,
-    x_m: [f64; 2],
-    last_u_ma: f64,
+pub struct AmfcController<F = f64> {
+    amfc: Amfc<F>,
+    period: Period<F>,
+    x_m: [F; 2],
+    last_u_ma: F,
 }
 
-impl AmfcController {
+impl<F: Float> AmfcController<F> {
     /// The controller `amfc` at `period`, from x_m = 0.
-    pub fn new(amfc: Amfc<f64>, period: Period) -> Self {
+    pub fn new(amfc: Amfc<F>, period: Period<F>) -> Self {
         AmfcController {
             amfc,
             period,
-            x_m: [0.0; 2],
-            last_u_ma: 0.0,
+            x_m: [F::lit(0.0); 2],
+            last_u_ma: F::lit(0.0),
         }
     }
 
     /// The reference model's state x_m = [v_m (m/s), dv_m/dt (m/s^2)] at this instant.
-    pub fn model_state(&self) -> [f64; 2] {
+    pub fn model_state(&self) -> [F; 2] {
         self.x_m
     }
 
     /// The law, gains and model.
-    pub fn amfc(&self) -> &Amfc<f64> {
+    pub fn amfc(&self) -> &Amfc<F> {
         &self.amfc
     }
 
     /// The period.
-    pub fn period(&self) -> Period {
+    pub fn period(&self) -> Period<F> {
         self.period
     }
 }
 
-impl Controller for AmfcController {
+impl<F: Float> Controller<F> for AmfcController<F> {
     #[inline]
-    fn output(&self, m: &Measurement) -> f64 {
+    fn output(&self, m: &Measurement<F>) -> F {
         if !m.is_finite() {
             return self.last_u_ma;
         }
@@ -233,7 +272,7 @@ impl Controller for AmfcController {
     }
 
     #[inline]
-    fn advance(&mut self, m: &Measurement, u_ma: f64) {
+    fn advance(&mut self, m: &Measurement<F>, u_ma: F) {
         if u_ma.is_finite() {
             self.last_u_ma = u_ma;
         }
@@ -249,8 +288,8 @@ impl Controller for AmfcController {
     }
 
     fn reset(&mut self) {
-        self.x_m = [0.0; 2];
-        self.last_u_ma = 0.0;
+        self.x_m = [F::lit(0.0); 2];
+        self.last_u_ma = F::lit(0.0);
     }
 }
 

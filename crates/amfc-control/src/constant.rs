@@ -3,7 +3,7 @@
 use crate::controller::{ContinuousController, Controller};
 use crate::error::{finite, positive, ParamError};
 use crate::measurement::Measurement;
-use crate::real::Real;
+use crate::real::{Float, Real};
 
 /// A constant current, limited to +-u_max; no state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -14,9 +14,9 @@ pub struct ConstantCurrent<T = f64> {
     pub u_max_ma: T,
 }
 
-impl ConstantCurrent<f64> {
+impl<F: Float> ConstantCurrent<F> {
     /// Constant `current_ma` (finite), limited to +-`u_max_ma` (> 0).
-    pub fn new(current_ma: f64, u_max_ma: f64) -> Result<Self, ParamError> {
+    pub fn new(current_ma: F, u_max_ma: F) -> Result<Self, ParamError> {
         finite("open_loop.current_ma", current_ma)?;
         positive("plant.current_limit_ma", u_max_ma)?;
         Ok(ConstantCurrent {
@@ -28,7 +28,7 @@ impl ConstantCurrent<f64> {
 
 impl<T: Real> ConstantCurrent<T> {
     /// One lane type from one current per lane: lane `i` is `lane(i)`'s.
-    pub fn gather(lane: impl Fn(usize) -> ConstantCurrent<f64>) -> Self {
+    pub fn gather(lane: impl Fn(usize) -> ConstantCurrent<T::Scalar>) -> Self {
         ConstantCurrent {
             current_ma: T::from_fn(|i| lane(i).current_ma),
             u_max_ma: T::from_fn(|i| lane(i).u_max_ma),
@@ -61,14 +61,14 @@ impl<T: Real> ContinuousController<T> for ConstantCurrent<T> {
     }
 }
 
-impl Controller for ConstantCurrent<f64> {
+impl<F: Float> Controller<F> for ConstantCurrent<F> {
     #[inline]
-    fn output(&self, _m: &Measurement) -> f64 {
+    fn output(&self, _m: &Measurement<F>) -> F {
         self.limited_ma()
     }
 
     #[inline]
-    fn advance(&mut self, _m: &Measurement, _u_ma: f64) {}
+    fn advance(&mut self, _m: &Measurement<F>, _u_ma: F) {}
 
     fn reset(&mut self) {}
 }

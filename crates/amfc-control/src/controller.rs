@@ -12,23 +12,24 @@ use crate::amfc::AmfcController;
 use crate::constant::ConstantCurrent;
 use crate::measurement::Measurement;
 use crate::pid::PidController;
-use crate::real::Real;
+use crate::real::{Float, Real};
 use crate::rk4::OdeState;
 
 /// A discrete-time controller with its own states, sampled once per fixed period T (given at
-/// its construction; the measurement's `t_s` is information, not the step).
-pub trait Controller {
+/// its construction; the measurement's `t_s` is information, not the step), computing in the
+/// float type `F` (f64, or f32 on a single-precision target).
+pub trait Controller<F: Float = f64> {
     /// The valve current (mA, already limited) for measurement `m` at this sample, from the
     /// state here; the state does not change.
-    fn output(&self, m: &Measurement) -> f64;
+    fn output(&self, m: &Measurement<F>) -> F;
 
     /// Advances the states over one period from this sample, `u_ma` being the current applied
     /// over it.
-    fn advance(&mut self, m: &Measurement, u_ma: f64);
+    fn advance(&mut self, m: &Measurement<F>, u_ma: F);
 
     /// [`Controller::output`], then [`Controller::advance`] with that output; returns it.
     #[inline]
-    fn update(&mut self, m: &Measurement) -> f64 {
+    fn update(&mut self, m: &Measurement<F>) -> F {
         let u = self.output(m);
         self.advance(m, u);
         u
@@ -38,17 +39,17 @@ pub trait Controller {
     fn reset(&mut self);
 }
 
-impl<C: Controller + ?Sized> Controller for &mut C {
+impl<F: Float, C: Controller<F> + ?Sized> Controller<F> for &mut C {
     #[inline]
-    fn output(&self, m: &Measurement) -> f64 {
+    fn output(&self, m: &Measurement<F>) -> F {
         (**self).output(m)
     }
     #[inline]
-    fn advance(&mut self, m: &Measurement, u_ma: f64) {
+    fn advance(&mut self, m: &Measurement<F>, u_ma: F) {
         (**self).advance(m, u_ma)
     }
     #[inline]
-    fn update(&mut self, m: &Measurement) -> f64 {
+    fn update(&mut self, m: &Measurement<F>) -> F {
         (**self).update(m)
     }
     fn reset(&mut self) {
@@ -82,18 +83,18 @@ pub trait ContinuousController<T: Real = f64> {
 
 /// One of the built-in discrete controllers, chosen at run time (dispatch is one `match`).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum AnyController {
+pub enum AnyController<F = f64> {
     /// The AMFC or HGMFC.
-    Amfc(AmfcController),
+    Amfc(AmfcController<F>),
     /// The PID.
-    Pid(PidController),
+    Pid(PidController<F>),
     /// A constant current.
-    Constant(ConstantCurrent),
+    Constant(ConstantCurrent<F>),
 }
 
-impl Controller for AnyController {
+impl<F: Float> Controller<F> for AnyController<F> {
     #[inline]
-    fn output(&self, m: &Measurement) -> f64 {
+    fn output(&self, m: &Measurement<F>) -> F {
         match self {
             AnyController::Amfc(c) => c.output(m),
             AnyController::Pid(c) => c.output(m),
@@ -102,7 +103,7 @@ impl Controller for AnyController {
     }
 
     #[inline]
-    fn advance(&mut self, m: &Measurement, u_ma: f64) {
+    fn advance(&mut self, m: &Measurement<F>, u_ma: F) {
         match self {
             AnyController::Amfc(c) => c.advance(m, u_ma),
             AnyController::Pid(c) => c.advance(m, u_ma),

@@ -3,6 +3,8 @@
 
 use core::fmt;
 
+use crate::real::Float;
+
 /// A parameter outside the range the law allows.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ParamError {
@@ -10,7 +12,7 @@ pub struct ParamError {
     pub field: &'static str,
     /// The bound it violates, as a comparison (`finite and > 0`).
     pub bound: &'static str,
-    /// The value given.
+    /// The value given (widened to f64 for a single-precision parameter).
     pub value: f64,
 }
 
@@ -28,40 +30,40 @@ impl fmt::Display for ParamError {
 impl std::error::Error for ParamError {}
 
 /// `value` if it is finite and `> 0`.
-pub(crate) fn positive(field: &'static str, value: f64) -> Result<f64, ParamError> {
-    if value.is_finite() && value > 0.0 {
+pub(crate) fn positive<F: Float>(field: &'static str, value: F) -> Result<F, ParamError> {
+    if value.is_finite() && value > F::lit(0.0) {
         Ok(value)
     } else {
         Err(ParamError {
             field,
             bound: "finite and > 0",
-            value,
+            value: value.to_f64(),
         })
     }
 }
 
 /// `value` if it is finite and `>= 0`.
-pub(crate) fn non_negative(field: &'static str, value: f64) -> Result<f64, ParamError> {
-    if value.is_finite() && value >= 0.0 {
+pub(crate) fn non_negative<F: Float>(field: &'static str, value: F) -> Result<F, ParamError> {
+    if value.is_finite() && value >= F::lit(0.0) {
         Ok(value)
     } else {
         Err(ParamError {
             field,
             bound: "finite and >= 0",
-            value,
+            value: value.to_f64(),
         })
     }
 }
 
 /// `value` if it is finite.
-pub(crate) fn finite(field: &'static str, value: f64) -> Result<f64, ParamError> {
+pub(crate) fn finite<F: Float>(field: &'static str, value: F) -> Result<F, ParamError> {
     if value.is_finite() {
         Ok(value)
     } else {
         Err(ParamError {
             field,
             bound: "finite",
-            value,
+            value: value.to_f64(),
         })
     }
 }

@@ -158,6 +158,7 @@ impl<const N: usize> Neg for F64Lanes<N> {
 }
 
 impl<const N: usize> Real for F64Lanes<N> {
+    type Scalar = f64;
     type Mask = LaneMask<N>;
     const LANES: usize = N;
 
@@ -243,6 +244,7 @@ impl<const N: usize> Real for F64Lanes<N> {
 #[allow(clippy::float_cmp)] // exact results are the point
 mod tests {
     use super::*;
+    use crate::real::Real64;
 
     /// ±0, ±1, NaN (both signs), ±inf, the smallest and largest subnormals and normals, and a
     /// few ordinary values, including ones whose square root and reciprocal round.
@@ -300,6 +302,7 @@ mod tests {
         }
     }
     impl Real for One {
+        type Scalar = f64;
         type Mask = bool;
         const LANES: usize = 1;
         fn splat(x: f64) -> Self {
@@ -361,7 +364,7 @@ mod tests {
 
     /// Every unary method of [`Real`], by name, in f64 form and in T's.
     #[allow(clippy::type_complexity)]
-    fn unary<T: Real>() -> [(&'static str, fn(f64) -> f64, fn(T) -> T); 9] {
+    fn unary<T: Real64>() -> [(&'static str, fn(f64) -> f64, fn(T) -> T); 9] {
         [
             ("neg", |x| -x, |x| -x),
             ("sqrt", Real::sqrt, Real::sqrt),
@@ -381,7 +384,7 @@ mod tests {
 
     /// Every binary method, likewise.
     #[allow(clippy::type_complexity)]
-    fn binary<T: Real>() -> [(&'static str, fn(f64, f64) -> f64, fn(T, T) -> T); 8] {
+    fn binary<T: Real64>() -> [(&'static str, fn(f64, f64) -> f64, fn(T, T) -> T); 8] {
         [
             ("add", |a, b| a + b, |a, b| a + b),
             ("sub", |a, b| a - b, |a, b| a - b),
@@ -400,7 +403,7 @@ mod tests {
 
     /// Every comparison, as 0/1.
     #[allow(clippy::type_complexity)]
-    fn comparisons<T: Real>() -> [(&'static str, fn(f64, f64) -> bool, fn(T, T) -> T::Mask); 7] {
+    fn comparisons<T: Real64>() -> [(&'static str, fn(f64, f64) -> bool, fn(T, T) -> T::Mask); 7] {
         [
             ("gt", Real::gt, Real::gt),
             ("ge", Real::ge, Real::ge),
@@ -416,7 +419,7 @@ mod tests {
         ]
     }
 
-    trait ChooseDemo: Real {
+    trait ChooseDemo: Real64 {
         /// A `choose` whose two sides differ: sqrt where x >= 0, x * 2 - 1 elsewhere.
         fn choose_demo(self) -> Self {
             Self::choose(
@@ -426,11 +429,11 @@ mod tests {
             )
         }
     }
-    impl<T: Real> ChooseDemo for T {}
+    impl<T: Real64> ChooseDemo for T {}
 
     /// `T` against `f64` for every method, with the edge values placed in every lane (the
     /// other lanes hold the values shifted by one, so a mixed mask is exercised).
-    fn agrees_with_f64<T: Real>(mask_lane: impl Fn(T::Mask, usize) -> bool) {
+    fn agrees_with_f64<T: Real64>(mask_lane: impl Fn(T::Mask, usize) -> bool) {
         let n = EDGES.len();
         let at = |i: usize, shift: usize| EDGES[(i + shift) % n];
         for shift in 0..n {

@@ -72,4 +72,4 @@ pub use measurement::Measurement;
 pub use model::ReferenceModel;
 pub use period::Period;
 pub use pid::{Pid, PidController, PidGains};
-pub use real::{Mask, Real};
+pub use real::{Float, Mask, Real, Real64};

@@ -17,7 +17,7 @@
 //! paper's z_m = 0.72), plus RK4's own error.
 
 use crate::error::{finite, positive, ParamError};
-use crate::real::Real;
+use crate::real::{Float, Real};
 use crate::rk4::rk4_step;
 
 /// A Hurwitz second-order reference model in companion form (first row of A_m is [0, 1]).
@@ -31,19 +31,19 @@ pub struct ReferenceModel<T = f64> {
     pub b2: T,
 }
 
-impl ReferenceModel<f64> {
+impl<F: Float> ReferenceModel<F> {
     /// `s^2 + 2 z_m w_m s + w_m^2` with unit DC gain: natural frequency `w_m_rad_per_s` (rad/s,
     /// finite, > 0; paper 165.44) and damping ratio `z_m` (finite, > 0; paper 0.72).
-    pub fn second_order(w_m_rad_per_s: f64, z_m: f64) -> Result<Self, ParamError> {
+    pub fn second_order(w_m_rad_per_s: F, z_m: F) -> Result<Self, ParamError> {
         positive("model.natural_frequency_rad_per_s", w_m_rad_per_s)?;
         positive("model.damping_ratio", z_m)?;
         let k_a = w_m_rad_per_s * w_m_rad_per_s;
-        let k_b = 2.0 * z_m * w_m_rad_per_s;
-        if !(k_a.is_finite() && k_a >= f64::MIN_POSITIVE && k_b.is_finite()) {
+        let k_b = F::lit(2.0) * z_m * w_m_rad_per_s;
+        if !(k_a.is_finite() && k_a >= F::MIN_POSITIVE && k_b.is_finite()) {
             return Err(ParamError {
                 field: "model.natural_frequency_rad_per_s",
-                bound: "such that w_m^2 and 2 z_m w_m are finite normal numbers (about 1e-150 .. 1e150)",
-                value: w_m_rad_per_s,
+                bound: F::NORMAL_SQUARES,
+                value: w_m_rad_per_s.to_f64(),
             });
         }
         Self::companion(-k_a, -k_b, k_a)
@@ -51,29 +51,29 @@ impl ReferenceModel<f64> {
 
     /// The companion-form model with second rows `a21`, `a22` and `b2`, each finite; Hurwitz
     /// (both eigenvalues in the left half plane) exactly when `a21 < 0` and `a22 < 0`.
-    pub fn companion(a21: f64, a22: f64, b2: f64) -> Result<Self, ParamError> {
+    pub fn companion(a21: F, a22: F, b2: F) -> Result<Self, ParamError> {
         finite("model A_m[1][0]", a21)?;
         finite("model A_m[1][1]", a22)?;
         finite("model B_m[1]", b2)?;
-        if !(a21 < 0.0) {
+        if !(a21 < F::lit(0.0)) {
             return Err(ParamError {
                 field: "model A_m[1][0]",
                 bound: "< 0 (Hurwitz)",
-                value: a21,
+                value: a21.to_f64(),
             });
         }
-        if !(a22 < 0.0) {
+        if !(a22 < F::lit(0.0)) {
             return Err(ParamError {
                 field: "model A_m[1][1]",
                 bound: "< 0 (Hurwitz)",
-                value: a22,
+                value: a22.to_f64(),
             });
         }
         Ok(ReferenceModel { a21, a22, b2 })
     }
 
     /// The same model in every lane of `T`.
-    pub fn splat<T: Real>(&self) -> ReferenceModel<T> {
+    pub fn splat<T: Real<Scalar = F>>(&self) -> ReferenceModel<T> {
         ReferenceModel {
             a21: T::splat(self.a21),
             a22: T::splat(self.a22),
@@ -82,9 +82,20 @@ impl ReferenceModel<f64> {
     }
 }
 
+impl ReferenceModel<f64> {
+    /// The same model in the float type `G` (each coefficient rounded to it).
+    pub fn cast<G: Float>(&self) -> ReferenceModel<G> {
+        ReferenceModel {
+            a21: G::from_f64(self.a21),
+            a22: G::from_f64(self.a22),
+            b2: G::from_f64(self.b2),
+        }
+    }
+}
+
 impl<T: Real> ReferenceModel<T> {
     /// One lane type from one model per lane: lane `i` is `lane(i)`'s.
-    pub fn gather(lane: impl Fn(usize) -> ReferenceModel<f64>) -> Self {
+    pub fn gather(lane: impl Fn(usize) -> ReferenceModel<T::Scalar>) -> Self {
         ReferenceModel {
             a21: T::from_fn(|i| lane(i).a21),
             a22: T::from_fn(|i| lane(i).a22),
@@ -104,11 +115,18 @@ impl<T: Real> ReferenceModel<T> {
     /// x_m one period later: `substeps` RK4 steps of `step_s` from `x_m`, with the command held
     /// at `r_m_per_s` (the value sampled at the period's start).
     #[inline(always)]
-    pub fn advance_held(&self, x_m: &[T; 2], r_m_per_s: T, step_s: f64, substeps: u32) -> [T; 2] {
+    pub fn advance_held(
+        &self,
+        x_m: &[T; 2],
+        r_m_per_s: T,
+        step_s: T::Scalar,
+        substeps: u32,
+    ) -> [T; 2] {
         let mut x = *x_m;
-        let mut f = |_t: f64, x: &[T; 2]| self.derivative(x, r_m_per_s);
+        let mut f = |_t: T::Scalar, x: &[T; 2]| self.derivative(x, r_m_per_s);
+        let zero = <T::Scalar as Float>::from_f32(0.0);
         for _ in 0..substeps {
-            x = rk4_step(&mut f, 0.0, &x, step_s);
+            x = rk4_step(&mut f, zero, &x, step_s);
         }
         x
     }

@@ -20,7 +20,7 @@
 use crate::controller::{ContinuousController, Controller};
 use crate::error::{non_negative, positive, ParamError};
 use crate::measurement::Measurement;
-use crate::real::Real;
+use crate::real::{Float, Real};
 
 /// PID gains.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,9 +55,9 @@ pub struct Pid<T = f64> {
     pub anti_windup: bool,
 }
 
-impl Pid<f64> {
+impl<F: Float> Pid<F> {
     /// A PID with `gains` (each finite and >= 0) saturating at `u_max_ma` (> 0), no anti-windup.
-    pub fn new(gains: PidGains, u_max_ma: f64) -> Result<Self, ParamError> {
+    pub fn new(gains: PidGains<F>, u_max_ma: F) -> Result<Self, ParamError> {
         non_negative("pid.kp", gains.kp)?;
         non_negative("pid.ki", gains.ki)?;
         non_negative("pid.kd", gains.kd)?;
@@ -76,7 +76,7 @@ impl Pid<f64> {
     }
 
     /// The same law in every lane of `T`.
-    pub fn splat<T: Real>(&self) -> Pid<T> {
+    pub fn splat<T: Real<Scalar = F>>(&self) -> Pid<T> {
         Pid {
             gains: PidGains {
                 kp: T::splat(self.gains.kp),
@@ -89,10 +89,25 @@ impl Pid<f64> {
     }
 }
 
+impl Pid<f64> {
+    /// The same law in the float type `G` (gains and limit rounded to it).
+    pub fn cast<G: Float>(&self) -> Pid<G> {
+        Pid {
+            gains: PidGains {
+                kp: G::from_f64(self.gains.kp),
+                ki: G::from_f64(self.gains.ki),
+                kd: G::from_f64(self.gains.kd),
+            },
+            u_max_ma: G::from_f64(self.u_max_ma),
+            anti_windup: self.anti_windup,
+        }
+    }
+}
+
 impl<T: Real> Pid<T> {
     /// One lane type from one law per lane: lane `i`'s gains and limit are `lane(i)`'s; the
     /// anti-windup switch is lane 0's (a batch of lanes runs one form of the law).
-    pub fn gather(lane: impl Fn(usize) -> Pid<f64>) -> Self {
+    pub fn gather(lane: impl Fn(usize) -> Pid<T::Scalar>) -> Self {
         Pid {
             gains: PidGains {
                 kp: T::from_fn(|i| lane(i).gains.kp),
@@ -117,7 +132,7 @@ impl<T: Real> Pid<T> {
     /// `e_m_per_s` of the sign that would drive it further.
     #[inline(always)]
     pub fn clamped(&self, e_m_per_s: T, u_ma: T) -> T::Mask {
-        let zero = T::splat(0.0);
+        let zero = T::lit(0.0);
         let on = u_ma.abs().ge(self.u_max_ma) & (e_m_per_s * u_ma).gt(zero);
         if self.anti_windup {
             on
@@ -130,7 +145,7 @@ impl<T: Real> Pid<T> {
     #[inline(always)]
     pub fn integral_rate(&self, e_m_per_s: T, u_ma: T) -> T {
         if self.anti_windup {
-            T::select(self.clamped(e_m_per_s, u_ma), T::splat(0.0), e_m_per_s)
+            T::select(self.clamped(e_m_per_s, u_ma), T::lit(0.0), e_m_per_s)
         } else {
             e_m_per_s
         }
@@ -142,7 +157,7 @@ impl<T: Real> ContinuousController<T> for Pid<T> {
 
     #[inline(always)]
     fn initial_state(&self) -> [T; 1] {
-        [T::splat(0.0)]
+        [T::lit(0.0)]
     }
 
     #[inline(always)]
@@ -161,54 +176,54 @@ impl<T: Real> ContinuousController<T> for Pid<T> {
 /// A measurement with a non-finite value is dropped: `output` holds the last output (0 before
 /// the first) and `advance` leaves the integral and the previous error as they were.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PidController {
-    pid: Pid<f64>,
-    period_s: f64,
+pub struct PidController<F = f64> {
+    pid: Pid<F>,
+    period_s: F,
     /// I_(k-1) (m).
-    integral_m: f64,
+    integral_m: F,
     /// e_(k-1) (m/s), or None before the first sample.
-    last_error_m_per_s: Option<f64>,
+    last_error_m_per_s: Option<F>,
     /// u_(k-1) (mA), held on a dropped measurement.
-    last_u_ma: f64,
+    last_u_ma: F,
 }
 
-impl PidController {
+impl<F: Float> PidController<F> {
     /// The controller `pid` sampling every `period_s` seconds (finite, > 0).
-    pub fn new(pid: Pid<f64>, period_s: f64) -> Result<Self, ParamError> {
+    pub fn new(pid: Pid<F>, period_s: F) -> Result<Self, ParamError> {
         positive("simulation.controller_period_s", period_s)?;
         Ok(PidController {
             pid,
             period_s,
-            integral_m: 0.0,
+            integral_m: F::lit(0.0),
             last_error_m_per_s: None,
-            last_u_ma: 0.0,
+            last_u_ma: F::lit(0.0),
         })
     }
 
     /// The integral ∫e dt (m) up to the last sample advanced over.
-    pub fn integral_m(&self) -> f64 {
+    pub fn integral_m(&self) -> F {
         self.integral_m
     }
 
     /// The law.
-    pub fn pid(&self) -> &Pid<f64> {
+    pub fn pid(&self) -> &Pid<F> {
         &self.pid
     }
 
     /// I_k for error `e` at this sample.
     #[inline]
-    fn integral_at(&self, e: f64) -> f64 {
+    fn integral_at(&self, e: F) -> F {
         match self.last_error_m_per_s {
             None => self.integral_m,
             Some(_) if self.pid.clamped(e, self.last_u_ma) => self.integral_m,
-            Some(e_prev) => self.integral_m + 0.5 * self.period_s * (e_prev + e),
+            Some(e_prev) => self.integral_m + F::lit(0.5) * self.period_s * (e_prev + e),
         }
     }
 }
 
-impl Controller for PidController {
+impl<F: Float> Controller<F> for PidController<F> {
     #[inline]
-    fn output(&self, m: &Measurement) -> f64 {
+    fn output(&self, m: &Measurement<F>) -> F {
         if !m.is_finite() {
             return self.last_u_ma;
         }
@@ -217,7 +232,7 @@ impl Controller for PidController {
     }
 
     #[inline]
-    fn advance(&mut self, m: &Measurement, u_ma: f64) {
+    fn advance(&mut self, m: &Measurement<F>, u_ma: F) {
         if !m.is_finite() {
             if u_ma.is_finite() {
                 self.last_u_ma = u_ma;
@@ -233,9 +248,9 @@ impl Controller for PidController {
     }
 
     fn reset(&mut self) {
-        self.integral_m = 0.0;
+        self.integral_m = F::lit(0.0);
         self.last_error_m_per_s = None;
-        self.last_u_ma = 0.0;
+        self.last_u_ma = F::lit(0.0);
     }
 }
 

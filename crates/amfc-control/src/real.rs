@@ -1,5 +1,6 @@
 //! The numbers the laws are written over: [`Real`], a small float trait whose branches are
-//! selects, and its first implementation, `f64`.
+//! selects; [`Float`], one float (`f64`, or `f32` for a single-precision FPU); [`Real64`], what
+//! has f64 lanes (the simulator's numbers).
 //!
 //! Every law, the reference model and the plant's right-hand side are written once over `T:
 //! Real`. A SIMD lane type (L runs side by side) implements the same trait, so the lanes run the
@@ -33,7 +34,9 @@ impl Mask for bool {
 }
 
 /// A float, or a bundle of floats advanced together (SIMD lanes), with the operations the laws
-/// and the plant need. Arithmetic is IEEE 754 double precision in every lane.
+/// and the plant need. Arithmetic is IEEE 754 in every lane, in the precision of
+/// [`Real::Scalar`] (f64, or f32 for a controller on a single-precision FPU): nothing is computed
+/// in another type along the way.
 pub trait Real:
     Copy
     + Debug
@@ -43,26 +46,30 @@ pub trait Real:
     + Div<Output = Self>
     + Neg<Output = Self>
 {
+    /// The float of one lane: `f64` or `f32` (for the floats themselves, `Self`). Times and
+    /// steps, which every lane shares, are of this type.
+    type Scalar: Float;
+
     /// A comparison's result.
     type Mask: Mask;
 
-    /// How many runs one value holds (1 for `f64`).
+    /// How many runs one value holds (1 for a float).
     const LANES: usize;
 
     /// `x` in every lane.
-    fn splat(x: f64) -> Self;
+    fn splat(x: Self::Scalar) -> Self;
 
     /// Lane `i`'s value (`i < LANES`).
-    fn lane(self, i: usize) -> f64;
+    fn lane(self, i: usize) -> Self::Scalar;
 
     /// The value whose lane `i` is `f(i)`.
-    fn from_fn(f: impl Fn(usize) -> f64) -> Self;
+    fn from_fn(f: impl Fn(usize) -> Self::Scalar) -> Self;
 
     /// `f` applied to each lane with the scalar call (for `powf`, `sin`, a table lookup).
-    fn map(self, f: impl Fn(f64) -> f64) -> Self;
+    fn map(self, f: impl Fn(Self::Scalar) -> Self::Scalar) -> Self;
 
     /// `f` applied to each pair of lanes with the scalar call.
-    fn zip_map(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self;
+    fn zip_map(self, other: Self, f: impl Fn(Self::Scalar, Self::Scalar) -> Self::Scalar) -> Self;
 
     /// `self > other`, per lane.
     fn gt(self, other: Self) -> Self::Mask;
@@ -82,8 +89,9 @@ pub trait Real:
     /// Per lane: `if_true` where `mask` holds, `if_false` elsewhere.
     fn select(mask: Self::Mask, if_true: Self, if_false: Self) -> Self;
 
-    /// Per lane, `if_true()` where `mask` holds and `if_false()` elsewhere; a branch for `f64`,
-    /// so only the side taken is computed. Lanes compute a side only when some lane takes it.
+    /// Per lane, `if_true()` where `mask` holds and `if_false()` elsewhere; a branch for a
+    /// float, so only the side taken is computed. Lanes compute a side only when some lane
+    /// takes it.
     #[inline(always)]
     fn choose(
         mask: Self::Mask,
@@ -108,27 +116,35 @@ pub trait Real:
     /// The smaller of the two (the other one when one is NaN).
     fn min(self, other: Self) -> Self;
 
-    /// `x^n`, per lane with the scalar `powf`.
+    /// A constant: `x` in every lane, in this type's precision. For literals the law needs (0,
+    /// ±1, 2, 0.5, ...): they are exact in f32, so they are the same number in every type (the
+    /// workspace lint `lossy_float_literal` refuses a literal that is not).
     #[inline(always)]
-    fn powf(self, n: Self) -> Self {
-        self.zip_map(n, powf)
+    fn lit(x: f32) -> Self {
+        Self::splat(<Self::Scalar as Float>::from_f32(x))
     }
 
-    /// `sin(x)`, per lane with the scalar `sin`.
+    /// `x^n`, per lane with the scalar type's `powf`.
+    #[inline(always)]
+    fn powf(self, n: Self) -> Self {
+        self.zip_map(n, Float::scalar_powf)
+    }
+
+    /// `sin(x)`, per lane with the scalar type's `sin`.
     #[inline(always)]
     fn sin(self) -> Self {
-        self.map(sin)
+        self.map(Float::scalar_sin)
     }
 
     /// `sgn(x)`: 1 for x > 0, -1 for x < 0, 0 for 0 (and for NaN), unlike `f64::signum`, which
     /// gives 1 at +0.
     #[inline(always)]
     fn sign(self) -> Self {
-        let zero = Self::splat(0.0);
+        let zero = Self::lit(0.0);
         Self::select(
             self.gt(zero),
-            Self::splat(1.0),
-            Self::select(self.lt(zero), Self::splat(-1.0), zero),
+            Self::lit(1.0),
+            Self::select(self.lt(zero), Self::lit(-1.0), zero),
         )
     }
 
@@ -141,123 +157,218 @@ pub trait Real:
     /// `sgn(x) sqrt(|x|)`: the orifice law's root, which reverses the flow with the pressure drop.
     #[inline(always)]
     fn signed_sqrt(self) -> Self {
-        let zero = Self::splat(0.0);
+        let zero = Self::lit(0.0);
         Self::choose(self.ge(zero), || self.sqrt(), || -(-self).sqrt())
     }
 }
 
-impl Real for f64 {
-    type Mask = bool;
-    const LANES: usize = 1;
+/// A [`Real`] whose lanes are f64: what the plant, the simulation and the metrics compute in
+/// (f64 itself, or f64 lanes).
+pub trait Real64: Real<Scalar = f64> {}
 
+impl<T: Real<Scalar = f64>> Real64 for T {}
+
+/// One float, `f64` or `f32`: a [`Real`] of one lane whose comparisons are `bool`s, so laws
+/// that keep state across samples (the discrete controllers) can branch on them.
+pub trait Float: Real<Scalar = Self, Mask = bool> + PartialOrd {
+    /// The smallest positive normal number.
+    const MIN_POSITIVE: Self;
+    /// The range of a number whose square is a finite normal number, as a message says it.
+    const NORMAL_SQUARES: &'static str;
+    /// The float nearest `x` (exact: every f32 is an f64).
+    fn from_f32(x: f32) -> Self;
+    /// The float nearest `x` (f64: `x` itself; f32: rounded to nearest).
+    fn from_f64(x: f64) -> Self;
+    /// The value as an f64 (exact).
+    fn to_f64(self) -> f64;
+    /// `x^n` in this precision (libm's `pow` or `powf`, the standard library's with `std`).
+    fn scalar_powf(x: Self, n: Self) -> Self;
+    /// `sin(x)` in this precision.
+    fn scalar_sin(x: Self) -> Self;
+}
+
+/// The [`Real`] of one float type: its operations are the type's own, and every branch a branch.
+macro_rules! float_real {
+    ($t:ty, $sqrt:path, $powf:path, $sin:path) => {
+        impl Real for $t {
+            type Scalar = $t;
+            type Mask = bool;
+            const LANES: usize = 1;
+
+            #[inline(always)]
+            fn splat(x: $t) -> Self {
+                x
+            }
+            #[inline(always)]
+            fn lane(self, _i: usize) -> $t {
+                self
+            }
+            #[inline(always)]
+            fn from_fn(f: impl Fn(usize) -> $t) -> Self {
+                f(0)
+            }
+            #[inline(always)]
+            fn map(self, f: impl Fn($t) -> $t) -> Self {
+                f(self)
+            }
+            #[inline(always)]
+            fn zip_map(self, other: Self, f: impl Fn($t, $t) -> $t) -> Self {
+                f(self, other)
+            }
+            #[inline(always)]
+            fn gt(self, other: Self) -> bool {
+                self > other
+            }
+            #[inline(always)]
+            fn ge(self, other: Self) -> bool {
+                self >= other
+            }
+            #[inline(always)]
+            fn lt(self, other: Self) -> bool {
+                self < other
+            }
+            #[inline(always)]
+            fn le(self, other: Self) -> bool {
+                self <= other
+            }
+            #[inline(always)]
+            #[allow(clippy::float_cmp)] // the IEEE comparison is the point
+            fn eq(self, other: Self) -> bool {
+                self == other
+            }
+            #[inline(always)]
+            fn is_finite(self) -> bool {
+                <$t>::is_finite(self)
+            }
+            #[inline(always)]
+            fn is_infinite(self) -> bool {
+                <$t>::is_infinite(self)
+            }
+            #[inline(always)]
+            fn select(mask: bool, if_true: Self, if_false: Self) -> Self {
+                if mask {
+                    if_true
+                } else {
+                    if_false
+                }
+            }
+            #[inline(always)]
+            fn choose(
+                mask: bool,
+                if_true: impl FnOnce() -> Self,
+                if_false: impl FnOnce() -> Self,
+            ) -> Self {
+                if mask {
+                    if_true()
+                } else {
+                    if_false()
+                }
+            }
+            #[inline(always)]
+            fn sqrt(self) -> Self {
+                $sqrt(self)
+            }
+            #[inline(always)]
+            fn abs(self) -> Self {
+                <$t>::abs(self)
+            }
+            #[inline(always)]
+            fn max(self, other: Self) -> Self {
+                <$t>::max(self, other)
+            }
+            #[inline(always)]
+            fn min(self, other: Self) -> Self {
+                <$t>::min(self, other)
+            }
+            #[inline(always)]
+            fn lit(x: f32) -> Self {
+                <$t as Float>::from_f32(x)
+            }
+            #[inline(always)]
+            fn powf(self, n: Self) -> Self {
+                $powf(self, n)
+            }
+            #[inline(always)]
+            fn sin(self) -> Self {
+                $sin(self)
+            }
+            #[inline(always)]
+            fn sign(self) -> Self {
+                if self > 0.0 {
+                    1.0
+                } else if self < 0.0 {
+                    -1.0
+                } else {
+                    0.0
+                }
+            }
+            #[inline(always)]
+            fn clamp(self, lo: Self, hi: Self) -> Self {
+                if self < lo {
+                    lo
+                } else if self > hi {
+                    hi
+                } else {
+                    self
+                }
+            }
+        }
+    };
+}
+
+float_real!(f64, sqrt, powf, sin);
+float_real!(f32, sqrt_f32, powf_f32, sin_f32);
+
+impl Float for f64 {
+    const MIN_POSITIVE: Self = f64::MIN_POSITIVE;
+    const NORMAL_SQUARES: &'static str =
+        "such that w_m^2 and 2 z_m w_m are finite normal numbers (about 1e-150 .. 1e150)";
     #[inline(always)]
-    fn splat(x: f64) -> Self {
+    fn from_f32(x: f32) -> Self {
+        f64::from(x)
+    }
+    #[inline(always)]
+    fn from_f64(x: f64) -> Self {
         x
     }
     #[inline(always)]
-    fn lane(self, _i: usize) -> f64 {
+    fn to_f64(self) -> f64 {
         self
     }
     #[inline(always)]
-    fn from_fn(f: impl Fn(usize) -> f64) -> Self {
-        f(0)
+    fn scalar_powf(x: Self, n: Self) -> Self {
+        powf(x, n)
     }
     #[inline(always)]
-    fn map(self, f: impl Fn(f64) -> f64) -> Self {
-        f(self)
+    fn scalar_sin(x: Self) -> Self {
+        sin(x)
+    }
+}
+
+impl Float for f32 {
+    const MIN_POSITIVE: Self = f32::MIN_POSITIVE;
+    const NORMAL_SQUARES: &'static str =
+        "such that w_m^2 and 2 z_m w_m are finite normal f32 numbers (about 1e-19 .. 1e19)";
+    #[inline(always)]
+    fn from_f32(x: f32) -> Self {
+        x
     }
     #[inline(always)]
-    fn zip_map(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self {
-        f(self, other)
+    #[allow(clippy::cast_possible_truncation)] // rounding to f32 is the point
+    fn from_f64(x: f64) -> Self {
+        x as f32
     }
     #[inline(always)]
-    fn gt(self, other: Self) -> bool {
-        self > other
+    fn to_f64(self) -> f64 {
+        f64::from(self)
     }
     #[inline(always)]
-    fn ge(self, other: Self) -> bool {
-        self >= other
+    fn scalar_powf(x: Self, n: Self) -> Self {
+        powf_f32(x, n)
     }
     #[inline(always)]
-    fn lt(self, other: Self) -> bool {
-        self < other
-    }
-    #[inline(always)]
-    fn le(self, other: Self) -> bool {
-        self <= other
-    }
-    #[inline(always)]
-    #[allow(clippy::float_cmp)] // the IEEE comparison is the point
-    fn eq(self, other: Self) -> bool {
-        self == other
-    }
-    #[inline(always)]
-    fn is_finite(self) -> bool {
-        f64::is_finite(self)
-    }
-    #[inline(always)]
-    fn is_infinite(self) -> bool {
-        f64::is_infinite(self)
-    }
-    #[inline(always)]
-    fn select(mask: bool, if_true: Self, if_false: Self) -> Self {
-        if mask {
-            if_true
-        } else {
-            if_false
-        }
-    }
-    #[inline(always)]
-    fn choose(mask: bool, if_true: impl FnOnce() -> Self, if_false: impl FnOnce() -> Self) -> Self {
-        if mask {
-            if_true()
-        } else {
-            if_false()
-        }
-    }
-    #[inline(always)]
-    fn sqrt(self) -> Self {
-        sqrt(self)
-    }
-    #[inline(always)]
-    fn abs(self) -> Self {
-        f64::abs(self)
-    }
-    #[inline(always)]
-    fn max(self, other: Self) -> Self {
-        f64::max(self, other)
-    }
-    #[inline(always)]
-    fn min(self, other: Self) -> Self {
-        f64::min(self, other)
-    }
-    #[inline(always)]
-    fn powf(self, n: Self) -> Self {
-        powf(self, n)
-    }
-    #[inline(always)]
-    fn sin(self) -> Self {
-        sin(self)
-    }
-    #[inline(always)]
-    fn sign(self) -> Self {
-        if self > 0.0 {
-            1.0
-        } else if self < 0.0 {
-            -1.0
-        } else {
-            0.0
-        }
-    }
-    #[inline(always)]
-    fn clamp(self, lo: Self, hi: Self) -> Self {
-        if self < lo {
-            lo
-        } else if self > hi {
-            hi
-        } else {
-            self
-        }
+    fn scalar_sin(x: Self) -> Self {
+        sin_f32(x)
     }
 }
 
@@ -297,6 +408,46 @@ pub fn sin(x: f64) -> f64 {
     #[cfg(not(feature = "std"))]
     {
         libm::sin(x)
+    }
+}
+
+/// Square root in single precision: the standard library's with `std`, libm's without (both
+/// correctly rounded).
+#[inline(always)]
+pub fn sqrt_f32(x: f32) -> f32 {
+    #[cfg(feature = "std")]
+    {
+        std::primitive::f32::sqrt(x)
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::sqrtf(x)
+    }
+}
+
+/// `x^n` in single precision: the standard library's with `std`, libm's without.
+#[inline(always)]
+pub fn powf_f32(x: f32, n: f32) -> f32 {
+    #[cfg(feature = "std")]
+    {
+        std::primitive::f32::powf(x, n)
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::powf(x, n)
+    }
+}
+
+/// `sin(x)` in single precision: the standard library's with `std`, libm's without.
+#[inline(always)]
+pub fn sin_f32(x: f32) -> f32 {
+    #[cfg(feature = "std")]
+    {
+        std::primitive::f32::sin(x)
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::sinf(x)
     }
 }
 

@@ -8,7 +8,10 @@
 //! `x + ((k1 + (k2 + k3) 2) + k4) (h/6)` for the step, so a state split into parts (the plant,
 //! a controller, a monitor) integrates to bitwise the same numbers as the parts joined.
 
-use crate::real::Real;
+use crate::real::{Float, Real};
+
+/// The time (and step) type of a state `S`: its lanes' float (every lane shares the time grid).
+pub type Time<S> = <<S as OdeState>::Scalar as Real>::Scalar;
 
 /// A state RK4 can integrate: a fixed set of numbers of type [`OdeState::Scalar`].
 pub trait OdeState: Copy {
@@ -39,7 +42,7 @@ impl<T: Real, const N: usize> OdeState for [T; N] {
 
     #[inline(always)]
     fn rk4_combine(&self, k1: &Self, k2: &Self, k3: &Self, k4: &Self, h6: T) -> Self {
-        let two = T::splat(2.0);
+        let two = T::lit(2.0);
         let mut out = *self;
         for i in 0..N {
             out[i] = self[i] + ((k1[i] + (k2[i] + k3[i]) * two) + k4[i]) * h6;
@@ -49,7 +52,7 @@ impl<T: Real, const N: usize> OdeState for [T; N] {
 
     #[inline(always)]
     fn is_finite(&self) -> T::Mask {
-        let zero = T::splat(0.0);
+        let zero = T::lit(0.0);
         self.iter()
             .fold(zero.eq(zero), |all, x| all & x.is_finite())
     }
@@ -78,29 +81,36 @@ impl<A: OdeState, B: OdeState<Scalar = A::Scalar>> OdeState for (A, B) {
 }
 
 /// A right-hand side `f(t, x)` of `dx/dt = f(t, x)`; closures implement it. Stage times are one
-/// `f64` for every lane (lanes share the time grid).
+/// float for every lane (lanes share the time grid): [`Time`].
 pub trait Rhs<S: OdeState> {
     /// dx/dt at (t, x).
-    fn eval(&mut self, t_s: f64, x: &S) -> S;
+    fn eval(&mut self, t_s: Time<S>, x: &S) -> S;
 }
 
-impl<S: OdeState, F: FnMut(f64, &S) -> S> Rhs<S> for F {
+impl<S: OdeState, F: FnMut(Time<S>, &S) -> S> Rhs<S> for F {
     #[inline(always)]
-    fn eval(&mut self, t_s: f64, x: &S) -> S {
+    fn eval(&mut self, t_s: Time<S>, x: &S) -> S {
         self(t_s, x)
     }
 }
 
-/// One RK4 step of `dx/dt = f(t, x)` from `(t_s, x)` over `h_s` seconds.
+/// One RK4 step of `dx/dt = f(t, x)` from `(t_s, x)` over `h_s` seconds, in the state's own
+/// precision.
 #[inline(always)]
-pub fn rk4_step<S: OdeState, F: Rhs<S>>(f: &mut F, t_s: f64, x: &S, h_s: f64) -> S {
-    let half = 0.5 * h_s;
+pub fn rk4_step<S: OdeState, F: Rhs<S>>(f: &mut F, t_s: Time<S>, x: &S, h_s: Time<S>) -> S {
+    let half = <Time<S> as Float>::from_f32(0.5) * h_s;
     let half_t = S::Scalar::splat(half);
     let k1 = f.eval(t_s, x);
     let k2 = f.eval(t_s + half, &x.add_scaled(&k1, half_t));
     let k3 = f.eval(t_s + half, &x.add_scaled(&k2, half_t));
     let k4 = f.eval(t_s + h_s, &x.add_scaled(&k3, S::Scalar::splat(h_s)));
-    x.rk4_combine(&k1, &k2, &k3, &k4, S::Scalar::splat(h_s / 6.0))
+    x.rk4_combine(
+        &k1,
+        &k2,
+        &k3,
+        &k4,
+        S::Scalar::splat(h_s / <Time<S> as Float>::from_f32(6.0)),
+    )
 }
 
 #[cfg(test)]

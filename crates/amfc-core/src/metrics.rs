@@ -20,7 +20,7 @@
 //! overshoot, settling) are None for a sine or a table command ([`ReferenceKind`]); gain and
 //! phase exist only for a sine with at least one whole period in the window.
 
-use amfc_control::Real;
+use amfc_control::Real64;
 
 use crate::error::Result;
 use crate::observe::{Observer, RunMeta, Sample};
@@ -280,7 +280,7 @@ pub struct MetricsAccumulator<T> {
     sine: Option<SineWindow<T>>,
 }
 
-impl<T: Real> MetricsAccumulator<T> {
+impl<T: Real64> MetricsAccumulator<T> {
     /// An empty scorer of a run of `n_steps` steps of `dt_s` (samples k = 0..=N) of a command
     /// of kind `reference_kind`, normalised by the reference `reference_m_per_s` (m/s),
     /// saturating at `current_limit_ma` (mA; None for the model's own run).

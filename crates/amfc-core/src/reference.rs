@@ -1,7 +1,7 @@
 //! The velocity reference r(t) fed to the reference model and to the PID: [`Reference`], and
 //! its [`ReferenceKind`], which decides the metrics that apply (docs/model.md §9).
 
-use amfc_control::Real;
+use amfc_control::Real64;
 
 use crate::error::{check_finite, check_non_negative, check_positive, Result};
 use crate::table::TimeTable;
@@ -180,7 +180,7 @@ impl Reference {
 /// The step's r(t) (m/s): `velocity_m_per_s` for t >= `start_s`, 0 before; over [`Real`], so
 /// the lane engine ([`crate::lanes`]) evaluates N steps at once with the same comparison.
 #[inline(always)]
-pub fn step_at<T: Real>(velocity_m_per_s: T, start_s: T, t_s: f64) -> T {
+pub fn step_at<T: Real64>(velocity_m_per_s: T, start_s: T, t_s: f64) -> T {
     T::select(T::splat(t_s).ge(start_s), velocity_m_per_s, T::splat(0.0))
 }
 

@@ -166,6 +166,26 @@ impl<C: Controller> SampledController for C {
     }
 }
 
+/// A discrete controller that computes in f32 (as on a single-precision FPU, e.g. a Cortex-M4F),
+/// sampled by the f64 simulation: each measurement is rounded to f32 (t, r, v and a), the law
+/// runs in f32 throughout, and its output is widened back to f64 exactly.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SinglePrecision<C>(pub C);
+
+impl<C: Controller<f32>> SampledController for SinglePrecision<C> {
+    #[inline(always)]
+    fn sample(&mut self, m: &Measurement) -> Result<f64> {
+        use amfc_control::Float;
+        let m32 = Measurement::new(
+            f32::from_f64(m.t_s),
+            f32::from_f64(m.r_m_per_s),
+            f32::from_f64(m.v_m_per_s),
+            f32::from_f64(m.a_m_per_s2),
+        );
+        Ok(f64::from(self.0.update(&m32)))
+    }
+}
+
 /// A plant, a reference, a reference model (recorded as the model velocity) and a controller
 /// on a time grid.
 #[derive(Debug, Clone, Copy)]

@@ -14,7 +14,7 @@
 
 use std::sync::Arc;
 
-use amfc_control::Real;
+use amfc_control::Real64;
 
 use crate::error::{Error, Num, Result};
 
@@ -296,7 +296,7 @@ impl LaneTables {
     /// Per lane, the table's value at `t_s`, or `otherwise`'s lane where the lane has no table
     /// (each lane a scalar lookup, as [`Real::map`] does for `sin`).
     #[inline(always)]
-    pub fn value_or<T: Real>(&self, t_s: f64, otherwise: impl FnOnce() -> T) -> T {
+    pub fn value_or<T: Real64>(&self, t_s: f64, otherwise: impl FnOnce() -> T) -> T {
         if let [only] = &*self.0 {
             return match only {
                 Some(t) => T::splat(t.at(t_s)),

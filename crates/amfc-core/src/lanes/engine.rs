@@ -11,7 +11,7 @@
 //! unchanged.
 
 use amfc_control::rk4::{rk4_step, Rhs};
-use amfc_control::{ContinuousController, Mask, Measurement, Real, ReferenceModel};
+use amfc_control::{ContinuousController, Mask, Measurement, Real64, ReferenceModel};
 
 use crate::metrics::MetricsAccumulator;
 use crate::plant::{HeldValve, PlantCoefficients};
@@ -22,7 +22,7 @@ use crate::sim::{Sampling, Timing};
 pub(super) type Failure = (f64, [f64; 2]);
 
 /// What N lanes of one shape share and what each has of its own, but the law.
-pub(super) struct Common<T: Real> {
+pub(super) struct Common<T: Real64> {
     /// The servo's folded constants, per lane.
     pub plant: PlantCoefficients<T>,
     /// The runaway limits |v| (m/s) and |P_l| (Pa), per lane.
@@ -37,7 +37,7 @@ pub(super) struct Common<T: Real> {
 }
 
 /// A batch: the lanes' common part and their law.
-pub(super) struct Batch<'c, T: Real, C> {
+pub(super) struct Batch<'c, T: Real64, C> {
     /// The plant, reference, model and grid.
     pub common: &'c Common<T>,
     /// The law, per lane.
@@ -47,7 +47,7 @@ pub(super) struct Batch<'c, T: Real, C> {
 /// The closed loop's state: the plant's [v, P_l] and the controller's.
 type LoopState<T, C> = ([T; 2], <C as ContinuousController<T>>::State);
 
-impl<T: Real, C: ContinuousController<T>> Batch<'_, T, C> {
+impl<T: Real64, C: ContinuousController<T>> Batch<'_, T, C> {
     /// r(t) in every lane.
     #[inline(always)]
     fn reference(&self, t_s: f64) -> T {
@@ -135,7 +135,7 @@ impl<T: Real, C: ContinuousController<T>> Batch<'_, T, C> {
 /// same test as the mask's, in f64 (a mask's lanes are not readable through [`Real`]).
 #[cold]
 #[inline(never)]
-fn record_failures<T: Real>(
+fn record_failures<T: Real64>(
     t_s: f64,
     v: T,
     p: T,
@@ -155,13 +155,13 @@ fn record_failures<T: Real>(
 }
 
 /// The loop with the current held over the step.
-struct HeldRhs<'b, 'c, T: Real, C> {
+struct HeldRhs<'b, 'c, T: Real64, C> {
     batch: &'b Batch<'c, T, C>,
     input: HeldValve<T>,
     u_ma: T,
 }
 
-impl<T: Real, C: ContinuousController<T>> Rhs<LoopState<T, C>> for HeldRhs<'_, '_, T, C> {
+impl<T: Real64, C: ContinuousController<T>> Rhs<LoopState<T, C>> for HeldRhs<'_, '_, T, C> {
     #[inline(always)]
     fn eval(&mut self, t_s: f64, x: &LoopState<T, C>) -> LoopState<T, C> {
         self.batch.derivative(t_s, x, &self.input, self.u_ma)
@@ -169,11 +169,11 @@ impl<T: Real, C: ContinuousController<T>> Rhs<LoopState<T, C>> for HeldRhs<'_, '
 }
 
 /// The loop with the controller evaluated in every stage.
-struct PerStageRhs<'b, 'c, T: Real, C> {
+struct PerStageRhs<'b, 'c, T: Real64, C> {
     batch: &'b Batch<'c, T, C>,
 }
 
-impl<T: Real, C: ContinuousController<T>> Rhs<LoopState<T, C>> for PerStageRhs<'_, '_, T, C> {
+impl<T: Real64, C: ContinuousController<T>> Rhs<LoopState<T, C>> for PerStageRhs<'_, '_, T, C> {
     #[inline(always)]
     fn eval(&mut self, t_s: f64, x: &LoopState<T, C>) -> LoopState<T, C> {
         let b = self.batch;
@@ -185,11 +185,11 @@ impl<T: Real, C: ContinuousController<T>> Rhs<LoopState<T, C>> for PerStageRhs<'
 }
 
 /// The scenario's reference model driven by r(t).
-struct ModelRhs<'b, 'c, T: Real, C> {
+struct ModelRhs<'b, 'c, T: Real64, C> {
     batch: &'b Batch<'c, T, C>,
 }
 
-impl<T: Real, C: ContinuousController<T>> Rhs<[T; 2]> for ModelRhs<'_, '_, T, C> {
+impl<T: Real64, C: ContinuousController<T>> Rhs<[T; 2]> for ModelRhs<'_, '_, T, C> {
     #[inline(always)]
     fn eval(&mut self, t_s: f64, x: &[T; 2]) -> [T; 2] {
         self.batch

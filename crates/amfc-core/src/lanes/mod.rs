@@ -36,7 +36,7 @@ pub use dispatch::{Isa, LaneEngine};
 
 use dispatch::{Baseline, Exec, BASELINE_LANES};
 
-use amfc_control::{Amfc, AmfcLaw, ConstantCurrent, F64Lanes, Pid, Real};
+use amfc_control::{Amfc, AmfcLaw, ConstantCurrent, F64Lanes, Pid, Real, Real64};
 
 use crate::error::{Error, Result};
 use crate::metrics::{Metrics, MetricsAccumulator};
@@ -239,13 +239,13 @@ fn run_chunk(
 
 /// One batch's steps: the body that an [`Exec`] compiles for its instruction set (one function
 /// per instruction set and law, the whole step loop inlined into it).
-struct Steps<'a, 'c, T: Real, C> {
+struct Steps<'a, 'c, T: Real64, C> {
     batch: Batch<'c, T, C>,
     metrics: &'a mut MetricsAccumulator<T>,
     failures: &'a mut [Option<Failure>],
 }
 
-impl<T: Real, C: amfc_control::ContinuousController<T>> pulp::NullaryFnOnce
+impl<T: Real64, C: amfc_control::ContinuousController<T>> pulp::NullaryFnOnce
     for Steps<'_, '_, T, C>
 {
     type Output = ();

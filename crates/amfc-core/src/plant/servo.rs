@@ -14,7 +14,7 @@
 //! F_ext(t) is an external force from a table (positive opposes positive motion), absent in the
 //! paper (docs/model.md §1).
 
-use amfc_control::Real;
+use amfc_control::{Real, Real64};
 
 use crate::error::{check_non_negative, check_positive, Result};
 use crate::table::{LaneTables, TimeTable};
@@ -201,7 +201,7 @@ impl LoadLaw<f64> {
     }
 
     /// The same law in every lane of `T`.
-    pub fn splat<T: Real>(&self) -> LoadLaw<T> {
+    pub fn splat<T: Real64>(&self) -> LoadLaw<T> {
         LoadLaw {
             coefficient: T::splat(self.coefficient),
             exponent: T::splat(self.exponent),
@@ -213,7 +213,7 @@ impl LoadLaw<f64> {
     }
 }
 
-impl<T: Real> LoadLaw<T> {
+impl<T: Real64> LoadLaw<T> {
     /// C(t) (N/(m/s)^n).
     #[inline(always)]
     pub fn coefficient_at(&self, t_s: f64) -> T {
@@ -378,7 +378,7 @@ impl PlantCoefficients<f64> {
     }
 }
 
-impl<T: Real> PlantCoefficients<T> {
+impl<T: Real64> PlantCoefficients<T> {
     /// One lane type from one set of constants per lane: lane `i` of every field is `lane(i)`'s.
     pub fn gather(lane: impl Fn(usize) -> PlantCoefficients<f64>) -> Self {
         let field = |f: &dyn Fn(&PlantCoefficients<f64>) -> f64| T::from_fn(|i| f(&lane(i)));

@@ -17,7 +17,7 @@
 //! stability region, so a scenario keeps |lambda| dt <= 2.5 ([`ValveModel::validate`]).
 
 use amfc_control::rk4::OdeState;
-use amfc_control::Real;
+use amfc_control::Real64;
 
 use crate::error::{check_positive, Error, Num, Result};
 
@@ -27,7 +27,7 @@ pub const RK4_STABLE_LAMBDA_DT: f64 = 2.5;
 
 /// The spool's dynamics: its states, the current-equivalent spool position i_s they give, and
 /// their time derivative under the held command u.
-pub trait Spool<T: Real = f64>: Copy {
+pub trait Spool<T: Real64 = f64>: Copy {
     /// The spool's states (`[i_s]`, or `[i_s, di_s/dt]`).
     type State: OdeState<Scalar = T>;
 
@@ -59,14 +59,14 @@ impl FirstOrderSpool<f64> {
     }
 
     /// The same spool in every lane of `T`.
-    pub fn splat<T: Real>(&self) -> FirstOrderSpool<T> {
+    pub fn splat<T: Real64>(&self) -> FirstOrderSpool<T> {
         FirstOrderSpool {
             time_constant_s: T::splat(self.time_constant_s),
         }
     }
 }
 
-impl<T: Real> Spool<T> for FirstOrderSpool<T> {
+impl<T: Real64> Spool<T> for FirstOrderSpool<T> {
     type State = [T; 1];
 
     #[inline(always)]
@@ -116,7 +116,7 @@ impl SecondOrderSpool<f64> {
     }
 
     /// The same spool in every lane of `T`.
-    pub fn splat<T: Real>(&self) -> SecondOrderSpool<T> {
+    pub fn splat<T: Real64>(&self) -> SecondOrderSpool<T> {
         SecondOrderSpool {
             natural_frequency_rad_per_s: T::splat(self.natural_frequency_rad_per_s),
             damping_ratio: T::splat(self.damping_ratio),
@@ -124,7 +124,7 @@ impl SecondOrderSpool<f64> {
     }
 }
 
-impl<T: Real> Spool<T> for SecondOrderSpool<T> {
+impl<T: Real64> Spool<T> for SecondOrderSpool<T> {
     type State = [T; 2];
 
     #[inline(always)]

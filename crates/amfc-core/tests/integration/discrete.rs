@@ -364,3 +364,39 @@ fn a_sampled_output_is_limited_and_a_non_finite_one_is_an_error() {
     );
     assert!(rec.samples.iter().take(3).all(|x| x.i_ma == 15.0));
 }
+
+/// The AMFC computing in f32 (every update in single precision, as on a Cortex-M4F) follows the
+/// f64 one at Fig. 4(a): max |v_f32 - v_f64| <= 0.005 r over the run (measured: printed, and in
+/// docs/performance.md "Controllers in f32").
+#[test]
+#[allow(clippy::print_stdout)] // the figure, for docs/performance.md (`-- --nocapture`)
+fn the_f32_amfc_follows_the_f64_one_at_fig4a() {
+    use amfc_core::control::{AmfcController, AnyController};
+    use amfc_core::sim::SinglePrecision;
+    let s = scenario("fig4a", &[]);
+    let Some(AnyController::Amfc(c64)) = s.controller(ControllerKind::Amfc).unwrap() else {
+        panic!("fig4a has an AMFC")
+    };
+    let c32: AmfcController<f32> = AmfcController::new(c64.amfc().cast(), c64.period().cast());
+    let (mut rec64, mut rec32) = (MemoryRecorder::new(), MemoryRecorder::new());
+    let m64 = s.simulate_with(&mut c64.clone(), &mut rec64).unwrap();
+    let m32 = s
+        .simulate_with(&mut SinglePrecision(c32), &mut rec32)
+        .unwrap();
+    let r = 0.015;
+    let worst = rec64
+        .samples
+        .iter()
+        .zip(&rec32.samples)
+        .map(|(a, b)| (a.v_m_per_s - b.v_m_per_s).abs())
+        .fold(0.0, f64::max);
+    println!(
+        "f32 AMFC at fig4a: max |v_f32 - v_f64| = {worst:e} m/s = {:e} r; ss error {:?} vs {:?} %",
+        worst / r,
+        m32.ss_error_pct,
+        m64.ss_error_pct
+    );
+    assert!(worst <= 0.005 * r, "{worst:e}");
+    // And it is a different computation: single precision shows in the last digits.
+    assert!(worst > 0.0);
+}
