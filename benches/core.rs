@@ -63,7 +63,7 @@ fn bench_step<P: Plant, C: ContinuousController + Copy>(
     controller: C,
     mid: LoopState<P, C>,
 ) {
-    let sim = Simulation::new(plant, s.model(), s.reference(), controller, s.timing());
+    let sim = Simulation::new(plant, *s.model(), s.reference(), controller, s.timing());
     c.bench_function(&format!("closed_loop_rk4_step_{kind}_state5"), |b| {
         b.iter_batched(
             || mid,

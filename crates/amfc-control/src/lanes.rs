@@ -46,12 +46,6 @@ impl<const N: usize> LaneMask<N> {
     pub fn from_fn(f: impl Fn(usize) -> bool) -> Self {
         LaneMask(core::array::from_fn(|i| if f(i) { u64::MAX } else { 0 }))
     }
-
-    /// Lane `i` (`i < N`).
-    #[inline(always)]
-    pub fn lane(self, i: usize) -> bool {
-        self.0[i] != 0
-    }
 }
 
 #[inline(always)]
@@ -114,6 +108,10 @@ impl<const N: usize> LaneMask<N> {
 }
 
 impl<const N: usize> Mask for LaneMask<N> {
+    #[inline(always)]
+    fn lane(self, i: usize) -> bool {
+        self.0[i] != 0
+    }
     #[inline(always)]
     fn any(self) -> bool {
         if N <= 64 {

@@ -20,6 +20,8 @@ pub trait Mask: Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output
     fn any(self) -> bool;
     /// True when the comparison holds in every lane.
     fn all(self) -> bool;
+    /// True when it holds in lane `i` (`i` below the number of lanes).
+    fn lane(self, i: usize) -> bool;
 }
 
 impl Mask for bool {
@@ -29,6 +31,10 @@ impl Mask for bool {
     }
     #[inline(always)]
     fn all(self) -> bool {
+        self
+    }
+    #[inline(always)]
+    fn lane(self, _i: usize) -> bool {
         self
     }
 }

@@ -14,7 +14,7 @@ use crate::real::{Float, Real};
 pub type Time<S> = <<S as OdeState>::Scalar as Real>::Scalar;
 
 /// A state RK4 can integrate: a fixed set of numbers of type [`OdeState::Scalar`].
-pub trait OdeState: Copy {
+pub trait OdeState: Copy + core::fmt::Debug {
     /// The numbers it is made of.
     type Scalar: Real;
 

@@ -10,4 +10,5 @@
 pub use amfc_control::{
     Amfc, AmfcController, AmfcGains, AmfcLaw, AnyController, ConstantCurrent, ContinuousController,
     Controller, Measurement, ParamError, Period, Pid, PidController, PidGains, Real,
+    ReferenceModel,
 };

@@ -28,6 +28,7 @@ use serde::Serialize;
 
 use crate::error::{check_positive, Error, Num, Result};
 use crate::linearize::{Linearization, OperatingPoint};
+use crate::model::ModelMatrices;
 use crate::plant::ValveModel;
 use crate::scenario::Scenario;
 use crate::sensor::AccelerationSensor;

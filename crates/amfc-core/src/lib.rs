@@ -66,6 +66,7 @@ pub mod plant;
 pub mod plausibility;
 pub mod reference;
 pub mod rk4;
+pub mod sampled;
 pub mod scenario;
 pub mod sensor;
 pub mod sim;

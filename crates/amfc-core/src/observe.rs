@@ -8,35 +8,36 @@
 use crate::error::{Error, Result};
 
 /// One recorded instant of a run. For the reference model's own run, v and a are the model's.
+/// One value per lane in the lane engine (`T` = f64 lanes), which scores it and records nothing.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Sample {
+pub struct Sample<T = f64> {
     /// Time t (s).
     pub t_s: f64,
     /// Reference velocity r (m/s).
-    pub r_m_per_s: f64,
+    pub r_m_per_s: T,
     /// Reference-model velocity v_m (m/s).
-    pub v_model_m_per_s: f64,
+    pub v_model_m_per_s: T,
     /// Piston velocity v (m/s).
-    pub v_m_per_s: f64,
+    pub v_m_per_s: T,
     /// Piston acceleration dv/dt (m/s^2), eqn 3 at this state.
-    pub a_m_per_s2: f64,
+    pub a_m_per_s2: T,
     /// Load pressure P_l (Pa).
-    pub p_l_pa: f64,
+    pub p_l_pa: T,
     /// Valve current computed at this sample (mA); it is applied over the step that starts here.
-    pub i_ma: f64,
+    pub i_ma: T,
     /// Load force F_l (N).
-    pub f_load_n: f64,
+    pub f_load_n: T,
     /// Reference-model acceleration dv_m/dt (m/s^2).
-    pub a_model_m_per_s2: f64,
+    pub a_model_m_per_s2: T,
     /// The velocity the controller read at its last sample, v_meas (m/s): delayed, noisy and
     /// quantised in a real loop (docs/model.md §11); v itself in the ideal loop.
-    pub v_meas_m_per_s: f64,
+    pub v_meas_m_per_s: T,
     /// The acceleration the controller read at its last sample, a_meas (m/s^2): delayed, or
     /// differentiated from v_meas, in a real loop; dv/dt itself in the ideal loop.
-    pub a_meas_m_per_s2: f64,
+    pub a_meas_m_per_s2: T,
     /// The valve spool's current-equivalent position i_s (mA) at this sample; the current i
     /// itself for an ideal valve (0 in the model's own run).
-    pub i_spool_ma: f64,
+    pub i_spool_ma: T,
 }
 
 impl Sample {

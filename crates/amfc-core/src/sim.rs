@@ -1,36 +1,31 @@
-//! The simulation: classical RK4 at a fixed step dt over any [`Plant`] and a controller, driving
-//! an [`Observer`].
+//! The continuous loop: classical RK4 at a fixed step dt over any [`Plant`] and a controller in
+//! continuous form ([`ContinuousController`]), written once over [`Real64`]: the scalar engine
+//! runs it with f64 and an [`Observer`] ([`Simulation::run`]), the lane engine
+//! ([`crate::lanes`]) with f64 lanes and the runs' online scoring ([`Simulation::run_into`]).
 //!
-//! Two ways to close the loop:
-//! - [`Simulation::run`]: a controller in continuous form ([`ContinuousController`]), whose
-//!   states (the AMFC's reference model, the PID's ∫e) are integrated with the plant in the same
-//!   RK4 step (docs/model.md §1). This is the paper's loop and keeps its numbers. Controller
-//!   sampling ([`Sampling`]): `Held` computes u once at the start of each controller period from
-//!   the state there (a digital controller) and holds it through the RK4 stages; `PerStage`
-//!   recomputes u inside every stage (a continuous-time controller).
-//! - [`Simulation::run_sampled`]: a discrete controller ([`SampledController`]: any
-//!   [`amfc_control::Controller`], a user's own, a Python object) sampled once per controller
-//!   period with what the sensors read, its output limited to the valve's range and held;
-//!   [`Simulation::run_sensed`] puts a sensor layer ([`Sensors`]: delay, noise, quantisation,
-//!   a differentiated acceleration) between the plant and the controller, the real loop of
-//!   docs/model.md §11.
+//! The controller's states (the AMFC's reference model, the PID's ∫e) are integrated with the
+//! plant in the same RK4 step (docs/model.md §1): the paper's loop, which keeps its numbers.
+//! Controller sampling ([`Sampling`]): `Held` computes u once at the start of each controller
+//! period from the state there (a digital controller) and holds it through the RK4 stages;
+//! `PerStage` recomputes u inside every stage (a continuous-time controller). The controller
+//! period is an integer number of RK4 steps ([`Timing::controller_substeps`]). The recorded
+//! model velocity is the controller's own reference model when it has one, and otherwise the
+//! scenario's reference model integrated beside the plant.
 //!
-//! The controller period is an integer number of RK4 steps ([`Timing::controller_substeps`]).
-//! The recorded model velocity is the controller's own reference model when it has one, and
-//! otherwise the scenario's reference model integrated beside the plant.
+//! A discrete controller sampled through sensors, the real loop of docs/model.md §11, runs in
+//! [`crate::sampled`] (one period's code for the simulator, the wall clock and the FMUs).
 //!
-//! The step loop allocates nothing and does no I/O; a non-finite or runaway state ends the run
-//! with an error that gives the time (and, for the servo, a time step that keeps RK4 stable).
+//! The step loop allocates nothing and does no I/O; a state that fails the plant's check
+//! ([`Plant::is_valid`]) ends the run with the plant's error (the time and, for the servo, a time
+//! step that keeps RK4 stable), or in the lanes, ends that lane's run.
 
 use amfc_control::rk4::{rk4_step, Rhs};
-use amfc_control::{ContinuousController, Controller, Measurement};
+use amfc_control::{ContinuousController, Controller, Mask, Measurement, Real64, ReferenceModel};
 
 use crate::error::{check_positive, Error, Result};
-use crate::model::ReferenceModel;
 use crate::observe::{Observer, RunMeta, Sample};
 use crate::plant::{Plant, PlantOutputs};
 use crate::reference::Reference;
-use crate::sensor::Sensors;
 
 pub use crate::plant::stable_dt_s;
 
@@ -186,31 +181,129 @@ impl<C: Controller<f32>> SampledController for SinglePrecision<C> {
     }
 }
 
-/// A plant, a reference, a reference model (recorded as the model velocity) and a controller
-/// on a time grid.
+/// A command r(t) (m/s), one value per lane: [`Reference`] for one run, the lanes' steps for
+/// many ([`crate::lanes`]).
+pub trait Command<T: Real64> {
+    /// r at time `t_s` (s).
+    fn at(&self, t_s: f64) -> T;
+}
+
+impl Command<f64> for Reference {
+    #[inline(always)]
+    fn at(&self, t_s: f64) -> f64 {
+        Reference::at(self, t_s)
+    }
+}
+
+/// What the continuous loop gives its samples to, and what a failed check does: an
+/// [`Observer`] of one run ([`ObserverSink`]: the run ends with the plant's error), or the lane
+/// engine's scoring of N runs (a lane that fails is recorded and left, the others go on).
+pub trait LoopSink<T: Real64, P: Plant<T>> {
+    /// Before the first sample: the run has `n_steps` steps of `dt_s` (samples k = 0..=N).
+    fn start(&mut self, n_steps: usize, dt_s: f64) -> Result<()>;
+    /// Sample `k`.
+    fn sample(&mut self, k: usize, sample: &Sample<T>) -> Result<()>;
+    /// The plant's state `x` after the step to `t_s` (of `dt_s`) is valid only where `valid`
+    /// holds: an error ends the run, `Ok(false)` ends it without one (no lane left), `Ok(true)`
+    /// goes on.
+    fn failed(
+        &mut self,
+        plant: &P,
+        t_s: f64,
+        x: &P::State,
+        valid: T::Mask,
+        dt_s: f64,
+    ) -> Result<bool>;
+    /// After the last sample of a run that finished.
+    fn finish(&mut self) -> Result<()>;
+}
+
+/// The scalar engine's [`LoopSink`]: every sample to an [`Observer`]; a failed check is the
+/// plant's error.
+#[derive(Debug)]
+pub struct ObserverSink<'o, O> {
+    observer: &'o mut O,
+    meta: RunMeta,
+}
+
+impl<'o, O: Observer> ObserverSink<'o, O> {
+    /// Gives `observer` the samples of a run of `reference` whose controller saturates at
+    /// `current_limit_ma` (mA; None for no limit to score).
+    pub fn new(observer: &'o mut O, reference: &Reference, current_limit_ma: Option<f64>) -> Self {
+        ObserverSink {
+            observer,
+            meta: RunMeta {
+                n_steps: 0,
+                dt_s: 0.0,
+                reference_m_per_s: reference.nominal_m_per_s(),
+                reference_kind: reference.kind(),
+                current_limit_ma,
+                samples_expected: 0,
+            },
+        }
+    }
+}
+
+impl<O: Observer, P: Plant> LoopSink<f64, P> for ObserverSink<'_, O> {
+    fn start(&mut self, n_steps: usize, dt_s: f64) -> Result<()> {
+        self.meta.n_steps = n_steps;
+        self.meta.dt_s = dt_s;
+        self.meta.samples_expected = n_steps + 1;
+        self.observer.on_start(&self.meta)
+    }
+
+    #[inline(always)]
+    fn sample(&mut self, k: usize, sample: &Sample) -> Result<()> {
+        self.observer.on_sample(k, sample)
+    }
+
+    #[cold]
+    fn failed(
+        &mut self,
+        plant: &P,
+        t_s: f64,
+        x: &P::State,
+        _valid: bool,
+        dt_s: f64,
+    ) -> Result<bool> {
+        Err(plant.failure(t_s, x, 0, dt_s))
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        self.observer.on_finish()
+    }
+}
+
+/// A plant, a command, a reference model (recorded as the model velocity when the controller
+/// has none of its own) and a controller in continuous form on a time grid, in f64 (`T`, one
+/// run) or f64 lanes (one run per lane).
 #[derive(Debug, Clone, Copy)]
-pub struct Simulation<'a, P: Plant, C> {
+pub struct Simulation<'a, P: Plant<T>, C, R = Reference, T: Real64 = f64> {
     /// The plant.
     pub plant: &'a P,
     /// The reference model whose velocity is recorded (when the controller has none of its own).
-    pub model: &'a ReferenceModel,
+    pub model: ReferenceModel<T>,
     /// r(t).
-    pub reference: &'a Reference,
+    pub reference: &'a R,
     /// The controller.
     pub controller: C,
     /// The time grid.
     pub timing: Timing,
     /// The plant's state at t = 0.
     pub initial_state: P::State,
+    /// The controller's current limit (mA) the metrics count saturation against; None when
+    /// there is none to count.
+    pub current_limit_ma: Option<f64>,
 }
 
-impl<'a, P: Plant, C> Simulation<'a, P, C> {
+impl<'a, T: Real64, P: Plant<T>, C, R: Command<T>> Simulation<'a, P, C, R, T> {
     /// `plant` driven by `controller` to follow `reference` on `timing`, from the plant's own
-    /// initial state (zero for the servo).
+    /// initial state, with `model` the reference model recorded beside a controller that has
+    /// none (the PID).
     pub fn new(
         plant: &'a P,
-        model: &'a ReferenceModel,
-        reference: &'a Reference,
+        model: ReferenceModel<T>,
+        reference: &'a R,
         controller: C,
         timing: Timing,
     ) -> Self {
@@ -221,6 +314,7 @@ impl<'a, P: Plant, C> Simulation<'a, P, C> {
             controller,
             timing,
             initial_state: plant.initial_state(),
+            current_limit_ma: None,
         }
     }
 
@@ -230,24 +324,17 @@ impl<'a, P: Plant, C> Simulation<'a, P, C> {
         self
     }
 
-    fn meta(&self) -> Result<RunMeta> {
-        self.timing.validate()?;
-        let n = self.timing.n_steps();
-        Ok(RunMeta {
-            n_steps: n,
-            dt_s: self.timing.dt_s,
-            reference_m_per_s: self.reference.nominal_m_per_s(),
-            reference_kind: self.reference.kind(),
-            current_limit_ma: Some(self.plant.current_limit_ma()),
-            samples_expected: n + 1,
-        })
+    /// The same simulation, its samples scored for saturation at `limit_ma` (mA).
+    pub fn with_current_limit_ma(mut self, limit_ma: f64) -> Self {
+        self.current_limit_ma = Some(limit_ma);
+        self
     }
 
     /// The scenario's reference model one step of dt later (RK4 with r(t) at the stage times).
     #[inline(always)]
-    fn step_monitor(&self, t_s: f64, x: &[f64; 2]) -> [f64; 2] {
+    fn step_monitor(&self, t_s: f64, x: &[T; 2]) -> [T; 2] {
         let mut rhs = ModelRhs {
-            model: self.model.dynamics(),
+            model: self.model,
             reference: self.reference,
         };
         rk4_step(&mut rhs, t_s, x, self.timing.dt_s)
@@ -255,12 +342,15 @@ impl<'a, P: Plant, C> Simulation<'a, P, C> {
 }
 
 /// The closed loop's integrated state: the plant's and the controller's.
-pub type LoopState<P, C> = (<P as Plant>::State, <C as ContinuousController>::State);
+pub type LoopState<P, C, T = f64> = (
+    <P as Plant<T>>::State,
+    <C as ContinuousController<T>>::State,
+);
 
-impl<P: Plant, C: ContinuousController> Simulation<'_, P, C> {
+impl<T: Real64, P: Plant<T>, C: ContinuousController<T>, R: Command<T>> Simulation<'_, P, C, R, T> {
     /// What the controller measures at (t, x): r(t), and the plant's v and dv/dt.
     #[inline(always)]
-    pub fn measure(&self, t_s: f64, x: &LoopState<P, C>) -> (Measurement, PlantOutputs) {
+    pub fn measure(&self, t_s: f64, x: &LoopState<P, C, T>) -> (Measurement<T>, PlantOutputs<T>) {
         let out = self.plant.outputs(t_s, &x.0);
         (
             Measurement::new(t_s, self.reference.at(t_s), out.v_m_per_s, out.a_m_per_s2),
@@ -269,21 +359,15 @@ impl<P: Plant, C: ContinuousController> Simulation<'_, P, C> {
     }
 
     /// The closed loop's state at t = 0.
-    pub fn initial_loop_state(&self) -> LoopState<P, C> {
+    pub fn initial_loop_state(&self) -> LoopState<P, C, T> {
         (self.initial_state, self.controller.initial_state())
     }
 
-    /// d/dt of the loop state at a stage, with the plant input `input` of the current `u_ma`.
+    /// d/dt of the loop state at a stage, with the current `u_ma` held.
     #[inline(always)]
-    fn derivative(
-        &self,
-        t_s: f64,
-        x: &LoopState<P, C>,
-        input: &P::Input,
-        u_ma: f64,
-    ) -> LoopState<P, C> {
-        let dxp = self.plant.derivative(t_s, &x.0, input);
-        let (v, a) = self.plant.sensed(&x.0, &dxp);
+    fn derivative(&self, t_s: f64, x: &LoopState<P, C, T>, u_ma: T) -> LoopState<P, C, T> {
+        let dxp = self.plant.derivative(t_s, &x.0, u_ma);
+        let (v, a) = self.plant.sensed(t_s, &x.0, &dxp);
         let m = Measurement::new(t_s, self.reference.at(t_s), v, a);
         (dxp, self.controller.derivative(&x.1, &m, u_ma))
     }
@@ -292,29 +376,23 @@ impl<P: Plant, C: ContinuousController> Simulation<'_, P, C> {
     /// controller at the start of the controller period) is applied in all four stages; with
     /// per-stage sampling the controller is evaluated in each stage and `u_ma` is ignored.
     #[inline(always)]
-    pub fn step(&self, t_s: f64, x: &LoopState<P, C>, u_ma: f64) -> LoopState<P, C> {
+    pub fn step(&self, t_s: f64, x: &LoopState<P, C, T>, u_ma: T) -> LoopState<P, C, T> {
         let dt = self.timing.dt_s;
         match self.timing.sampling {
-            Sampling::Held => {
-                let mut rhs = HeldRhs {
-                    sim: self,
-                    input: self.plant.input(u_ma),
-                    u_ma,
-                };
-                rk4_step(&mut rhs, t_s, x, dt)
-            }
+            Sampling::Held => rk4_step(&mut HeldRhs { sim: self, u_ma }, t_s, x, dt),
             Sampling::PerStage => rk4_step(&mut PerStageRhs { sim: self }, t_s, x, dt),
         }
     }
 
-    /// Runs from the initial state over the grid, giving `observer` samples k = 0..=N.
-    pub fn run<O: Observer>(&self, observer: &mut O) -> Result<FinalState<P::State>>
+    /// Runs from the initial state over the grid, giving `sink` samples k = 0..=N; the plant
+    /// and the controller are copied into the loop first (the sink's calls are opaque, and the
+    /// optimiser must otherwise assume they change what the references point to, and reload
+    /// the constants every step).
+    pub fn run_into<S: LoopSink<T, P>>(&self, sink: &mut S) -> Result<FinalState<P::State>>
     where
         P: Clone,
         C: Clone,
     {
-        // Local copies: the observer's calls are opaque, and the optimiser must otherwise assume
-        // they change what the references point to, and reload the constants every step.
         let plant = self.plant.clone();
         let local = Simulation {
             plant: &plant,
@@ -323,26 +401,31 @@ impl<P: Plant, C: ContinuousController> Simulation<'_, P, C> {
             controller: self.controller.clone(),
             timing: self.timing,
             initial_state: self.initial_state,
+            current_limit_ma: self.current_limit_ma,
         };
-        local.run_local(observer)
+        local.run_loop(sink)
     }
 
-    #[inline(always)]
-    fn run_local<O: Observer>(&self, observer: &mut O) -> Result<FinalState<P::State>> {
-        let meta = self.meta()?;
-        observer.on_start(&meta)?;
+    /// The loop itself (inlined where it is instantiated: the lane engine compiles it for each
+    /// instruction set).
+    #[cfg_attr(not(debug_assertions), inline(always))]
+    pub(crate) fn run_loop<S: LoopSink<T, P>>(&self, sink: &mut S) -> Result<FinalState<P::State>> {
+        self.timing.validate()?;
         let dt = self.timing.dt_s;
-        let n = meta.n_steps;
+        let n = self.timing.n_steps();
+        sink.start(n, dt)?;
         let substeps = self.timing.controller_substeps;
         let per_stage = self.timing.sampling == Sampling::PerStage;
         let mut x = self.initial_loop_state();
         // The scenario's reference model, integrated only when the controller has none.
         let own_model = self.controller.reference_model_state(&x.1).is_some();
-        let mut monitor = [0.0; 2];
-        let mut u = 0.0;
+        let zero = T::lit(0.0);
+        let mut monitor = [zero; 2];
+        let mut u = zero;
         // Steps left until the controller's next update (a counter, not k % substeps: the
         // divider is shared with the square roots).
         let mut until_update = 0usize;
+        let mut t_end = n as f64 * dt;
         for step in 0..=n {
             let t = step as f64 * dt;
             let (m, out) = self.measure(t, &x);
@@ -355,8 +438,7 @@ impl<P: Plant, C: ContinuousController> Simulation<'_, P, C> {
                 .controller
                 .reference_model_state(&x.1)
                 .unwrap_or(monitor);
-            let spool = self.plant.valve_spool_ma(&x.0).unwrap_or(u);
-            observer.on_sample(step, &sample(&m, &out, u, x_model, spool))?;
+            sink.sample(step, &Sample::of(&m, &out, u, x_model))?;
             if step == n {
                 break;
             }
@@ -365,210 +447,46 @@ impl<P: Plant, C: ContinuousController> Simulation<'_, P, C> {
                 monitor = self.step_monitor(t, &monitor);
             }
             // A non-finite controller state shows in the current, and so in the plant's state.
-            self.plant.check(t + dt, &x.0, dt)?;
-        }
-        observer.on_finish()?;
-        Ok(FinalState {
-            t_s: n as f64 * dt,
-            x: x.0,
-        })
-    }
-}
-
-impl<P: Plant, C: SampledController> Simulation<'_, P, C> {
-    /// Runs the discrete controller from the initial state over the grid: at each controller
-    /// instant it is given the measurement (t, r(t), v, dv/dt), its output is limited to the
-    /// valve's +-u_max and held over the period's RK4 steps. Samples k = 0..=N go to `observer`.
-    ///
-    /// A controller error abandons the run with it; a non-finite output is an error naming the
-    /// time. Held sampling only (a discrete controller has no per-stage reading). The plant is
-    /// stepped by [`PlantStepper`], as it is on a wall clock and in an FMU. The same as
-    /// [`Simulation::run_sensed`] with [`Sensors::ideal`].
-    pub fn run_sampled<O: Observer>(&mut self, observer: &mut O) -> Result<FinalState<P::State>> {
-        self.run_sensed(&mut Sensors::ideal(), observer)
-    }
-
-    /// [`Simulation::run_sampled`] with `sensors` between the plant and the controller: at each
-    /// controller instant the true measurement goes through [`Sensors::measure`] (reset to
-    /// k = 0 first), and the controller gets what it returns. The samples keep the true v and
-    /// dv/dt (the metrics are of the true velocity) and record what the controller read
-    /// (`v_meas_m_per_s`, `a_meas_m_per_s2`, held between controller instants) and the valve
-    /// spool (`i_spool_ma`).
-    pub fn run_sensed<O: Observer>(
-        &mut self,
-        sensors: &mut Sensors,
-        observer: &mut O,
-    ) -> Result<FinalState<P::State>> {
-        if self.timing.sampling == Sampling::PerStage {
-            return Err(Error::Inconsistent {
-                field: "simulation.sampling".into(),
-                message: "per_stage sampling needs a controller in continuous form; a sampled controller is held over its period".into(),
-            });
-        }
-        let meta = self.meta()?;
-        observer.on_start(&meta)?;
-        sensors.reset();
-        let n = meta.n_steps;
-        let substeps = self.timing.controller_substeps;
-        let mut stepper = PlantStepper::new(
-            self.plant,
-            self.model,
-            self.reference,
-            self.timing.dt_s,
-            self.initial_state,
-        );
-        let mut u = 0.0;
-        let mut read = Measurement::default();
-        let mut until_update = 0usize;
-        for step in 0..=n {
-            let truth = stepper.measurement();
-            if until_update == 0 {
-                read = sensors.measure(&truth);
-                u = stepper.limit(truth.t_s, self.controller.sample(&read)?)?;
-                until_update = substeps;
-            }
-            until_update -= 1;
-            // This step's t and r, with what the controller read at its last instant.
-            let shown =
-                Measurement::new(truth.t_s, truth.r_m_per_s, read.v_m_per_s, read.a_m_per_s2);
-            observer.on_sample(step, &stepper.sample(&shown, u))?;
-            if step == n {
+            let valid = self.plant.is_valid(&x.0);
+            if !valid.all() && !sink.failed(self.plant, t + dt, &x.0, valid, dt)? {
+                t_end = t + dt;
                 break;
             }
-            stepper.step(u)?;
         }
-        observer.on_finish()?;
-        Ok(FinalState {
-            t_s: stepper.t_s(),
-            x: *stepper.state(),
-        })
+        sink.finish()?;
+        Ok(FinalState { t_s: t_end, x: x.0 })
     }
 }
 
-/// A plant on the simulation's time grid, stepped one RK4 step of dt at a time with the current
-/// held, beside the scenario's reference model (for the recorded model velocity): the loop
-/// body of [`Simulation::run_sampled`], for loops that are driven from outside (a wall clock,
-/// an FMU's `doStep`). Time is kept as a step count, t_k = k dt, as in every run.
-#[derive(Debug, Clone)]
-pub struct PlantStepper<'a, P: Plant> {
-    plant: &'a P,
-    model: amfc_control::ReferenceModel,
-    reference: &'a Reference,
-    dt_s: f64,
-    step: u64,
-    x: P::State,
-    monitor: [f64; 2],
+impl<P: Plant + Clone, C: ContinuousController + Clone> Simulation<'_, P, C> {
+    /// Runs from the initial state over the grid, giving `observer` samples k = 0..=N; a state
+    /// that fails the plant's check ends the run with the plant's error.
+    pub fn run<O: Observer>(&self, observer: &mut O) -> Result<FinalState<P::State>> {
+        let mut sink = ObserverSink::new(observer, self.reference, self.current_limit_ma);
+        self.run_into(&mut sink)
+    }
 }
 
-impl<'a, P: Plant> PlantStepper<'a, P> {
-    /// `plant` at t = 0 in state `x0`, stepped by `dt_s`, the command `reference` and the model
-    /// `model` (at rest) beside it.
-    pub fn new(
-        plant: &'a P,
-        model: &ReferenceModel,
-        reference: &'a Reference,
-        dt_s: f64,
-        x0: P::State,
-    ) -> Self {
-        PlantStepper {
-            plant,
-            model: model.dynamics(),
-            reference,
-            dt_s,
-            step: 0,
-            x: x0,
-            monitor: [0.0; 2],
+impl<T: Real64> Sample<T> {
+    /// The sample of measurement `m` (t, r and what the controller read), the plant's outputs
+    /// `out`, the current `u_ma` and the model state `x_model` ([v_m, dv_m/dt]); the spool is
+    /// the current itself where the plant has none.
+    #[inline(always)]
+    pub fn of(m: &Measurement<T>, out: &PlantOutputs<T>, u_ma: T, x_model: [T; 2]) -> Self {
+        Sample {
+            t_s: m.t_s,
+            r_m_per_s: m.r_m_per_s,
+            v_model_m_per_s: x_model[0],
+            v_m_per_s: out.v_m_per_s,
+            a_m_per_s2: out.a_m_per_s2,
+            p_l_pa: out.p_l_pa,
+            i_ma: u_ma,
+            f_load_n: out.f_load_n,
+            a_model_m_per_s2: x_model[1],
+            v_meas_m_per_s: m.v_m_per_s,
+            a_meas_m_per_s2: m.a_m_per_s2,
+            i_spool_ma: out.i_spool_ma.unwrap_or(u_ma),
         }
-    }
-
-    /// The time t_k = k dt (s).
-    #[inline(always)]
-    pub fn t_s(&self) -> f64 {
-        self.step as f64 * self.dt_s
-    }
-
-    /// Steps taken, k.
-    pub fn steps(&self) -> u64 {
-        self.step
-    }
-
-    /// The plant's state.
-    pub fn state(&self) -> &P::State {
-        &self.x
-    }
-
-    /// The reference model's state [v_m (m/s), dv_m/dt (m/s^2)].
-    pub fn model_state(&self) -> [f64; 2] {
-        self.monitor
-    }
-
-    /// Back to t = 0 with the plant in state `x0` and the model at rest.
-    pub fn reset(&mut self, x0: P::State) {
-        self.step = 0;
-        self.x = x0;
-        self.monitor = [0.0; 2];
-    }
-
-    /// Puts back a state saved from this stepper: step count, plant and model state.
-    pub fn restore(&mut self, step: u64, x: P::State, model_state: [f64; 2]) {
-        self.step = step;
-        self.x = x;
-        self.monitor = model_state;
-    }
-
-    /// What the sensors read now.
-    #[inline(always)]
-    pub fn outputs(&self) -> PlantOutputs {
-        self.plant.outputs(self.t_s(), &self.x)
-    }
-
-    /// The ideal sensors' measurement now: t, r(t), v and dv/dt.
-    #[inline(always)]
-    pub fn measurement(&self) -> Measurement {
-        let t = self.t_s();
-        let out = self.outputs();
-        Measurement::new(t, self.reference.at(t), out.v_m_per_s, out.a_m_per_s2)
-    }
-
-    /// A controller's output `raw_ma` at time `t_s` limited to the valve's +-u_max, or the
-    /// error of a non-finite one.
-    #[inline(always)]
-    pub fn limit(&self, t_s: f64, raw_ma: f64) -> Result<f64> {
-        if !raw_ma.is_finite() {
-            return Err(Error::ControllerOutput { t_s, value: raw_ma });
-        }
-        let limit = self.plant.current_limit_ma();
-        Ok(raw_ma.clamp(-limit, limit))
-    }
-
-    /// The sample recorded now, for the measurement `m` the controller read (its t and r are
-    /// now's; its v and a are recorded as `v_meas_m_per_s` and `a_meas_m_per_s2`, the plant's
-    /// own as `v_m_per_s` and `a_m_per_s2`) and the applied current `u_ma`.
-    #[inline(always)]
-    pub fn sample(&self, m: &Measurement, u_ma: f64) -> Sample {
-        let spool = self.plant.valve_spool_ma(&self.x).unwrap_or(u_ma);
-        sample(m, &self.outputs(), u_ma, self.monitor, spool)
-    }
-
-    /// One RK4 step of dt with the current `u_ma` held; the model steps beside it. A state that
-    /// is non-finite or runs away is an error with the time.
-    #[inline(always)]
-    pub fn step(&mut self, u_ma: f64) -> Result<()> {
-        let t = self.t_s();
-        let mut rhs = PlantRhs {
-            plant: self.plant,
-            input: self.plant.input(u_ma),
-        };
-        let x = rk4_step(&mut rhs, t, &self.x, self.dt_s);
-        let mut model = ModelRhs {
-            model: self.model,
-            reference: self.reference,
-        };
-        self.monitor = rk4_step(&mut model, t, &self.monitor, self.dt_s);
-        self.step += 1;
-        self.plant.check(self.t_s(), &x, self.dt_s)?;
-        self.x = x;
-        Ok(())
     }
 }
 
@@ -577,76 +495,59 @@ impl<'a, P: Plant> PlantStepper<'a, P> {
 // it measurably declined: 78 ns against 54 ns per AMFC step).
 
 /// The closed loop with the current held over the step.
-struct HeldRhs<'s, 'a, P: Plant, C> {
-    sim: &'s Simulation<'a, P, C>,
-    input: P::Input,
-    u_ma: f64,
+struct HeldRhs<'s, 'a, P: Plant<T>, C, R, T: Real64> {
+    sim: &'s Simulation<'a, P, C, R, T>,
+    u_ma: T,
 }
 
-impl<P: Plant, C: ContinuousController> Rhs<LoopState<P, C>> for HeldRhs<'_, '_, P, C> {
+impl<T: Real64, P: Plant<T>, C: ContinuousController<T>, R: Command<T>> Rhs<LoopState<P, C, T>>
+    for HeldRhs<'_, '_, P, C, R, T>
+{
     #[inline(always)]
-    fn eval(&mut self, t_s: f64, x: &LoopState<P, C>) -> LoopState<P, C> {
-        self.sim.derivative(t_s, x, &self.input, self.u_ma)
+    fn eval(&mut self, t_s: f64, x: &LoopState<P, C, T>) -> LoopState<P, C, T> {
+        self.sim.derivative(t_s, x, self.u_ma)
     }
 }
 
 /// The closed loop with the controller evaluated in every stage.
-struct PerStageRhs<'s, 'a, P: Plant, C> {
-    sim: &'s Simulation<'a, P, C>,
+struct PerStageRhs<'s, 'a, P: Plant<T>, C, R, T: Real64> {
+    sim: &'s Simulation<'a, P, C, R, T>,
 }
 
-impl<P: Plant, C: ContinuousController> Rhs<LoopState<P, C>> for PerStageRhs<'_, '_, P, C> {
+impl<T: Real64, P: Plant<T>, C: ContinuousController<T>, R: Command<T>> Rhs<LoopState<P, C, T>>
+    for PerStageRhs<'_, '_, P, C, R, T>
+{
     #[inline(always)]
-    fn eval(&mut self, t_s: f64, x: &LoopState<P, C>) -> LoopState<P, C> {
+    fn eval(&mut self, t_s: f64, x: &LoopState<P, C, T>) -> LoopState<P, C, T> {
         let (m, _) = self.sim.measure(t_s, x);
         let u = self.sim.controller.output(&x.1, &m);
-        self.sim.derivative(t_s, x, &self.sim.plant.input(u), u)
+        self.sim.derivative(t_s, x, u)
     }
 }
 
-/// The plant alone with its input held (a sampled controller's loop).
-struct PlantRhs<'p, P: Plant> {
-    plant: &'p P,
-    input: P::Input,
+/// The plant alone with its input held (the sampled loop's).
+pub(crate) struct PlantRhs<'p, P> {
+    pub(crate) plant: &'p P,
+    pub(crate) u_ma: f64,
 }
 
 impl<P: Plant> Rhs<P::State> for PlantRhs<'_, P> {
     #[inline(always)]
     fn eval(&mut self, t_s: f64, x: &P::State) -> P::State {
-        self.plant.derivative(t_s, x, &self.input)
+        self.plant.derivative(t_s, x, self.u_ma)
     }
 }
 
 /// The reference model driven by r(t).
-struct ModelRhs<'r> {
-    model: amfc_control::ReferenceModel,
-    reference: &'r Reference,
+pub(crate) struct ModelRhs<'r, R, T: Real64> {
+    pub(crate) model: ReferenceModel<T>,
+    pub(crate) reference: &'r R,
 }
 
-impl Rhs<[f64; 2]> for ModelRhs<'_> {
+impl<T: Real64, R: Command<T>> Rhs<[T; 2]> for ModelRhs<'_, R, T> {
     #[inline(always)]
-    fn eval(&mut self, t_s: f64, x: &[f64; 2]) -> [f64; 2] {
+    fn eval(&mut self, t_s: f64, x: &[T; 2]) -> [T; 2] {
         self.model.derivative(x, self.reference.at(t_s))
-    }
-}
-
-/// The sample of measurement `m` (t, r and what the controller read), the plant's outputs
-/// `out`, the current `u`, the model state `x_model` and the spool position `spool_ma`.
-#[inline(always)]
-fn sample(m: &Measurement, out: &PlantOutputs, u: f64, x_model: [f64; 2], spool_ma: f64) -> Sample {
-    Sample {
-        t_s: m.t_s,
-        r_m_per_s: m.r_m_per_s,
-        v_model_m_per_s: x_model[0],
-        v_m_per_s: out.v_m_per_s,
-        a_m_per_s2: out.a_m_per_s2,
-        p_l_pa: out.p_l_pa,
-        i_ma: u,
-        f_load_n: out.f_load_n,
-        a_model_m_per_s2: x_model[1],
-        v_meas_m_per_s: m.v_m_per_s,
-        a_meas_m_per_s2: m.a_m_per_s2,
-        i_spool_ma: spool_ma,
     }
 }
 
@@ -670,7 +571,7 @@ pub fn simulate_model<O: Observer>(
         current_limit_ma: None,
         samples_expected: n + 1,
     })?;
-    let dynamics = model.dynamics();
+    let dynamics = *model;
     let mut x = [0.0; 2];
     let mut f = |t: f64, x: &[f64; 2]| dynamics.derivative(x, reference.at(t));
     for k in 0..=n {
@@ -734,7 +635,7 @@ mod tests {
         let reference = Reference::step(0.015);
         let sim = Simulation::new(
             &plant,
-            &model,
+            model,
             &reference,
             Pid::new(PidGains::paper(), 15.0).unwrap(),
             Timing::new(1e-3, 0.2).unwrap(),

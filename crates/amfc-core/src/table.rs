@@ -245,11 +245,6 @@ impl TimeTable {
     pub fn max_abs_value(&self) -> f64 {
         self.values.iter().fold(0.0, |m, x| m.max(x.abs()))
     }
-
-    /// The smallest value.
-    pub fn min_value(&self) -> f64 {
-        self.values.iter().copied().fold(f64::INFINITY, f64::min)
-    }
 }
 
 fn check_len(n: usize, key: &str) -> Result<()> {

@@ -1,5 +1,7 @@
-//! The step loop allocates nothing: a counting global allocator around a whole fig4a run.
-//! (Its own test binary, because a global allocator applies to the whole binary.)
+//! The step loops allocate nothing: a counting global allocator around whole fig4a runs of the
+//! continuous loop (the scalar engine and the lanes) and of the sampled loop (ideal and real,
+//! with the sensors' noise and delay). (Its own test binary, because a global allocator applies
+//! to the whole binary.)
 // A counting allocator must implement the unsafe GlobalAlloc trait; it only forwards to System.
 #![allow(unsafe_code)]
 
@@ -9,10 +11,12 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use amfc_core::control::{AmfcLaw, ContinuousController};
+use amfc_core::lanes::{run_all, LaneRun};
 use amfc_core::metrics::MetricsObserver;
 use amfc_core::observe::{Every, MemoryRecorder};
 use amfc_core::plant::ServoPlant;
-use amfc_core::scenario::{ControllerKind, Scenario};
+use amfc_core::sampled::SampledRun;
+use amfc_core::scenario::{ControllerKind, Override, Scenario};
 use amfc_core::sim::Simulation;
 
 struct Counting;
@@ -76,22 +80,65 @@ fn a_whole_run_allocates_only_the_recorder_buffer() {
     );
     assert_no_allocation("amfc", &scenario, &plant, continuous.0);
     assert_no_allocation("pid", &scenario, &plant, continuous.1);
-    // The discrete controllers, sampled: no allocation either.
-    for kind in [ControllerKind::Amfc, ControllerKind::Pid] {
-        let mut controller = scenario.controller(kind).unwrap().unwrap();
-        let mut sim = Simulation::new(
-            &plant,
-            scenario.model(),
-            scenario.reference(),
-            &mut controller,
-            scenario.timing(),
-        );
-        let mut metrics = MetricsObserver::new();
-        let during = allocations_in(|| {
-            sim.run_sampled(&mut metrics).unwrap();
-        });
-        assert_eq!(during, 0, "sampled {kind}: {during} allocations");
+    // The discrete controllers in the sampled loop, through ideal sensors and through noisy,
+    // delayed ones (the delay line is allocated when the run is made): no allocation either.
+    let real = with(
+        &scenario,
+        &[
+            "sensor.velocity_noise_std_m_per_s=7.5e-5",
+            "sensor.delay_s=1e-4",
+        ],
+    );
+    for s in [&scenario, &real] {
+        for kind in [ControllerKind::Amfc, ControllerKind::Pid] {
+            let controller = s.controller(kind).unwrap().unwrap();
+            let mut run =
+                SampledRun::new(s.stepper(s.plant()), s.sampled_loop(controller).unwrap());
+            let mut metrics = MetricsObserver::new();
+            let during = allocations_in(|| {
+                run.run(&s.timing(), &mut metrics).unwrap();
+            });
+            assert_eq!(during, 0, "sampled {kind}: {during} allocations");
+            assert!(metrics.metrics().is_some());
+        }
     }
+}
+
+/// `scenario` with `sets` applied.
+fn with(scenario: &Scenario, sets: &[&str]) -> Scenario {
+    let o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
+    scenario.with_overrides(&o).unwrap()
+}
+
+#[test]
+fn the_lanes_allocate_per_batch_never_per_step() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/fig4a.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    let base = Scenario::parse(&text, "fig4a", &[]).unwrap();
+    // 16 runs (two batches of 8, four of 4), each of 4000 and of 8000 steps: the lanes
+    // allocate their results and groups, the same number whatever the number of steps.
+    let count = |duration: &str| {
+        let runs: Vec<LaneRun> = (0..16)
+            .map(|i| {
+                let c = format!("load.coefficient={}", 1e6 * i as f64);
+                let s = with(&base, &[&c, duration]);
+                LaneRun::of(&s, ControllerKind::Amfc).unwrap().unwrap()
+            })
+            .collect();
+        allocations_in(|| {
+            let out = run_all(&runs);
+            assert!(out.iter().all(Result::is_ok));
+        })
+    };
+    let (short, long) = (
+        count("simulation.duration_s=0.2"),
+        count("simulation.duration_s=0.4"),
+    );
+    assert_eq!(
+        short, long,
+        "allocations grow with the steps: {short} vs {long}"
+    );
+    assert!(short <= 8, "{short} allocations for 16 runs");
 }
 
 fn assert_no_allocation<C: ContinuousController + Copy>(
@@ -102,7 +149,7 @@ fn assert_no_allocation<C: ContinuousController + Copy>(
 ) {
     let sim = Simulation::new(
         plant,
-        scenario.model(),
+        *scenario.model(),
         scenario.reference(),
         controller,
         scenario.timing(),

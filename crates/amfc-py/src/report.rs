@@ -7,6 +7,7 @@
 use amfc_core::design::AmfcDesign;
 use amfc_core::frequency::{frequency_response, BodeSettings, FrequencyResponse};
 use amfc_core::linearize::Linearization;
+use amfc_core::model::ModelMatrices;
 use amfc_core::Error;
 use nalgebra::{DMatrix, Dim, Matrix, RawStorage};
 use numpy::ndarray::Array2;

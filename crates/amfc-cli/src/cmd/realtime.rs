@@ -21,10 +21,14 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::sync::mpsc;
 
-use amfc_core::observe::{Every, Sample};
-use amfc_core::plant::Plant;
+use std::sync::atomic::AtomicBool;
+
+use amfc_core::control::AnyController;
+use amfc_core::observe::{Every, Observer, Sample};
+use amfc_core::plant::{ServoFamily, WithPlant};
+use amfc_core::sampled::{SampledLoop, SampledRun};
 use amfc_core::scenario::{ControllerKind, Scenario};
-use amfc_core::sim::{PlantStepper, Sampling};
+use amfc_core::sim::Sampling;
 use anyhow::anyhow;
 
 use super::run::{print_written, Written};
@@ -150,12 +154,6 @@ pub fn realtime(
 amfc realtime runs the discrete controller, held over its period (use \"held\")"
         )));
     }
-    if !s.is_ideal_loop() {
-        return Err(Failure::Input(anyhow!(
-            "{origin}: amfc realtime runs the paper's ideal loop; this scenario has a [valve] or \
-[sensor] model (remove them, or run it offline with amfc run)"
-        )));
-    }
     let period_s = timing.controller_period_s();
     let periods = (duration_s / period_s).round();
     if periods < 1.0 {
@@ -178,10 +176,14 @@ period to run",
         // Set once the loop's thread knows its policy.
         spin_margin_ns: 0,
     };
-    let mut controller = s
+    let controller = s
         .controller(kind)
         .map_err(|e| Failure::core(origin, &e))?
         .ok_or_else(|| Failure::Input(anyhow!("{kind} has no discrete controller")))?;
+    let control = s
+        .sampled_loop(controller)
+        .map_err(|e| Failure::core(origin, &e))?;
+    let real_loop = !s.is_ideal_loop();
     warn_design(&loaded, &args.sets, &args.unsets, &[kind], args.quiet, err)?;
 
     let dir = match &args.out_dir {
@@ -196,13 +198,13 @@ period to run",
             let mut estimate = Estimate::new();
             estimate.csv(
                 budget::decimated_rows(plan.n_steps(), s.record_every() as u64),
-                &Sample::COLUMNS,
+                Sample::columns(real_loop),
             );
             estimate.lateness_plot();
             estimate
                 .check_run_files(path, args.budget.max_output_bytes)
                 .map_err(Failure::Input)?;
-            Some(CsvWriter::create(d, &name, false).map_err(Failure::Input)?)
+            Some(CsvWriter::create(d, &name, real_loop).map_err(Failure::Input)?)
         }
         _ => None,
     };
@@ -213,15 +215,12 @@ period to run",
         .as_ref()
         .map(|_| LatenessRecorder::new(periods, period_s));
     let mut observer = Every::new(s.record_every(), Opt(csv));
-    let plant = s.plant();
     let rt = !args.no_rt;
 
     let (result, settings) = std::thread::scope(|scope| {
         let (warned, warnings) = mpsc::channel::<Vec<u8>>();
         let observer = &mut observer;
         let lateness = &mut lateness;
-        let controller = &mut controller;
-        let plant = &plant;
         let handle = std::thread::Builder::new()
             .name("amfc-realtime".into())
             .spawn_scoped(scope, move || {
@@ -233,27 +232,21 @@ period to run",
                     spin_margin_ns: clock::spin_margin_ns(granted.settings().policy.is_some()),
                     ..plan
                 };
-                let mut stepper = PlantStepper::new(
-                    plant,
-                    s.model(),
-                    s.reference(),
-                    timing.dt_s,
-                    plant.initial_state(),
-                );
                 let mut on_period = |t: cycle::PeriodTiming| {
                     if let Some(l) = lateness.as_mut() {
                         l.add(t.k, t.lateness_ns);
                     }
                 };
-                let result = cycle::run(
-                    &mut stepper,
-                    controller,
+                // The scenario's plant with its valve, the loop's period through its sensors.
+                let result = s.on_valve_plant(Live {
+                    scenario: s,
+                    control,
                     plan,
                     observer,
                     timings,
-                    &mut on_period,
-                    interrupted,
-                );
+                    on_period: &mut on_period,
+                    stop: interrupted,
+                });
                 (result, granted.settings())
             })
             .map_err(|e| Failure::Run(anyhow!("cannot start the realtime loop's thread: {e}")))?;
@@ -333,6 +326,33 @@ fn print_report(
     } else {
         writeln!(out, "{}: {kind} on the wall clock", s.name()).map_err(Failure::stdout)?;
         report.print_table(out).map_err(Failure::stdout)
+    }
+}
+
+/// The wall-clock loop on the plant of the scenario's valve ([`Scenario::on_valve_plant`]).
+struct Live<'a, O> {
+    scenario: &'a Scenario,
+    control: SampledLoop<AnyController>,
+    plan: Plan,
+    observer: &'a mut O,
+    timings: Timings,
+    on_period: &'a mut dyn FnMut(cycle::PeriodTiming),
+    stop: &'a AtomicBool,
+}
+
+impl<O: Observer> WithPlant for Live<'_, O> {
+    type Output = amfc_core::Result<cycle::Outcome>;
+
+    fn with<P: ServoFamily>(self, plant: P) -> Self::Output {
+        let mut run = SampledRun::new(self.scenario.stepper(plant), self.control);
+        cycle::run(
+            &mut run,
+            self.plan,
+            self.observer,
+            self.timings,
+            self.on_period,
+            self.stop,
+        )
     }
 }
 

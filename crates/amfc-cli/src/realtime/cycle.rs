@@ -1,23 +1,23 @@
-//! The loop itself ([`run`]): a discrete controller paced by a [`PacedClock`], closing the loop
-//! around a simulated plant stepped in lockstep by a [`PlantStepper`], on one thread.
+//! The loop itself ([`run`]): amfc-core's sampled loop ([`SampledRun`]: the sensors, the
+//! discrete controller, the valve's limit, the plant stepped in lockstep) paced by a
+//! [`PacedClock`], on one thread.
 //!
-//! Period k: wait for deadline k; read the measurement; compute the output (`update`: output,
-//! then the state's advance; timed as the *compute*); limit it to the valve's range and apply it
-//! to the plant over the period's RK4 substeps, recording each substep's sample first (the
-//! observer: CSV rows); the time from wake-up to here is the period's *work*, and work that ends
-//! after deadline k + 1 is a *missed deadline*. The schedule is absolute and no period is
-//! skipped: a stall shows as a run of late periods that then catch up, and the trajectory stays
-//! exactly the offline one ([`amfc_core::sim::Simulation::run_sampled`] does the same
-//! operations in the same order). After the last period the final sample is recorded as the
-//! offline run records it.
+//! Period k: wait for deadline k; the loop's period (`SampledRun::arrive`: the sensors read the
+//! plant, the controller decides, its output is limited and held; timed as the *compute*);
+//! the period's RK4 substeps of the plant, recording each substep's sample first (the observer:
+//! CSV rows); the time from wake-up to here is the period's *work*, and work that ends after
+//! deadline k + 1 is a *missed deadline*. The schedule is absolute and no period is skipped: a
+//! stall shows as a run of late periods that then catch up, and the trajectory stays exactly the
+//! offline one (`SampledRun::run` calls the same code in the same order). After the last period
+//! the final sample is recorded as the offline run records it.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use amfc_core::control::Controller;
 use amfc_core::observe::{Observer, RunMeta};
 use amfc_core::plant::Plant;
 use amfc_core::reference::ReferenceKind;
-use amfc_core::sim::PlantStepper;
+use amfc_core::sampled::SampledRun;
+use amfc_core::sim::SampledController;
 
 use super::clock::PacedClock;
 use super::stats::Timings;
@@ -57,7 +57,7 @@ pub struct PeriodTiming {
     pub k: u64,
     /// Wake-up lateness: the instant the loop woke minus deadline k (ns).
     pub lateness_ns: u64,
-    /// The controller's `update` (ns).
+    /// The loop's period: the sensors' reading, the controller's update and the limit (ns).
     pub compute_ns: u64,
     /// Wake-up to the end of the period's recording (ns).
     pub work_ns: u64,
@@ -85,15 +85,14 @@ pub struct Outcome {
     pub timings: Timings,
 }
 
-/// Runs `plan` on the wall clock: `controller` sampled once per period, its output applied to
-/// `stepper`'s plant; every sample goes to `observer` (k = 0..=n_steps, as offline), every
-/// period's timing to `timings` and `on_period`. Stops before a period when `stop` is set.
+/// Runs `plan` on the wall clock: `run`'s loop, one period per deadline; every sample goes to
+/// `observer` (k = 0..=n_steps, as offline), every period's timing to `timings` and
+/// `on_period`. Stops before a period when `stop` is set.
 ///
 /// An error of the plant (a state that runs away), of the controller (a non-finite output) or of
 /// the observer ends the loop with it.
-pub fn run<P: Plant, C: Controller, O: Observer>(
-    stepper: &mut PlantStepper<'_, P>,
-    controller: &mut C,
+pub fn run<P: Plant, C: SampledController, O: Observer>(
+    run: &mut SampledRun<P, C>,
     plan: Plan,
     observer: &mut O,
     mut timings: Timings,
@@ -123,18 +122,12 @@ pub fn run<P: Plant, C: Controller, O: Observer>(
         }
         let deadline_ns = clock.deadline_ns(k);
         let woke_ns = clock.wait_until(deadline_ns);
-        let m = stepper.measurement();
         let compute_start_ns = clock.now_ns();
-        let raw_ma = controller.update(&m);
+        run.arrive()?;
         let compute_end_ns = clock.now_ns();
-        let u_ma = stepper.limit(m.t_s, raw_ma)?;
-        observer.on_sample(row, &stepper.sample(&m, u_ma))?;
-        stepper.step(u_ma)?;
-        row += 1;
-        for _ in 1..plan.substeps {
-            let m = stepper.measurement();
-            observer.on_sample(row, &stepper.sample(&m, u_ma))?;
-            stepper.step(u_ma)?;
+        for _ in 0..plan.substeps {
+            observer.on_sample(row, &run.sample()?)?;
+            run.advance()?;
             row += 1;
         }
         let end_ns = clock.now_ns();
@@ -155,9 +148,7 @@ pub fn run<P: Plant, C: Controller, O: Observer>(
     }
     if ended == Ended::Finished {
         // The last sample, t = N dt, as the offline run gives it: the controller sampled there.
-        let m = stepper.measurement();
-        let u_ma = stepper.limit(m.t_s, controller.update(&m))?;
-        observer.on_sample(row, &stepper.sample(&m, u_ma))?;
+        observer.on_sample(row, &run.sample()?)?;
         observer.on_finish()?;
     }
     Ok(Outcome {
@@ -188,15 +179,8 @@ mod tests {
     fn both(sets: &[&str], kind: ControllerKind, periods: u64) -> (Vec<f64>, Vec<f64>, Outcome) {
         let s = fig4a(sets);
         let timing = s.timing();
-        let plant = s.plant();
-        let mut stepper = PlantStepper::new(
-            &plant,
-            s.model(),
-            s.reference(),
-            timing.dt_s,
-            plant.initial_state(),
-        );
-        let mut c = s.controller(kind).unwrap().unwrap();
+        let c = s.controller(kind).unwrap().unwrap();
+        let mut run = SampledRun::new(s.stepper(s.plant()), s.sampled_loop(c).unwrap());
         let mut live = MemoryRecorder::new();
         let plan = Plan {
             period_s: timing.controller_period_s(),
@@ -209,9 +193,8 @@ mod tests {
         };
         let stop = AtomicBool::new(false);
         let mut seen = 0u64;
-        let outcome = run(
-            &mut stepper,
-            &mut c,
+        let outcome = super::run(
+            &mut run,
             plan,
             &mut live,
             Timings::new().unwrap(),
@@ -273,15 +256,8 @@ mod tests {
     #[test]
     fn a_stop_before_the_first_period_runs_nothing_and_records_no_last_sample() {
         let s = fig4a(&[]);
-        let plant = s.plant();
-        let mut stepper = PlantStepper::new(
-            &plant,
-            s.model(),
-            s.reference(),
-            5e-5,
-            plant.initial_state(),
-        );
-        let mut c = s.controller(ControllerKind::Pid).unwrap().unwrap();
+        let c = s.controller(ControllerKind::Pid).unwrap().unwrap();
+        let mut run = SampledRun::new(s.stepper(s.plant()), s.sampled_loop(c).unwrap());
         let mut rec = MemoryRecorder::new();
         let stop = AtomicBool::new(true);
         let plan = Plan {
@@ -293,9 +269,8 @@ mod tests {
             current_limit_ma: 15.0,
             spin_margin_ns: 0,
         };
-        let o = run(
-            &mut stepper,
-            &mut c,
+        let o = super::run(
+            &mut run,
             plan,
             &mut rec,
             Timings::new().unwrap(),

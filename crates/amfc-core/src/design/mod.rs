@@ -23,7 +23,7 @@ use crate::control::AmfcGains;
 use crate::error::{check_finite, check_non_negative, check_positive, Error, Result};
 use crate::format::Num;
 use crate::lyap::lyap;
-use crate::model::ReferenceModel;
+use crate::model::{ModelMatrices, ReferenceModel};
 use crate::plant::Servo;
 use crate::reference::Reference;
 use crate::rk4::rk4_step;
@@ -584,7 +584,7 @@ fn model_extent(
     duration_s: f64,
 ) -> (f64, f64) {
     let steps = (duration_s / dt_s).round() as usize;
-    let dynamics = model.dynamics();
+    let dynamics = *model;
     let mut x = [0.0; 2];
     let mut f = |t: f64, x: &[f64; 2]| dynamics.derivative(x, reference.at(t));
     let mut xi_r = reference.at(0.0).abs();

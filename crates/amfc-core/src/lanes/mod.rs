@@ -41,11 +41,12 @@ use amfc_control::{Amfc, AmfcLaw, ConstantCurrent, F64Lanes, Pid, Real, Real64};
 use crate::error::{Error, Result};
 use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::observe::NoObserver;
-use crate::plant::{Plant, PlantCoefficients, ServoPlant};
+use crate::plant::ServoPlant;
 use crate::reference::{Reference, ReferenceKind};
 use crate::scenario::{ControllerKind, Scenario};
+use crate::sim::Simulation;
 use crate::sim::Timing;
-use engine::{Batch, Common, Failure};
+use engine::{LaneScoring, StepLanes};
 
 /// A law the lanes run, in continuous form.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -122,7 +123,7 @@ impl LaneRun {
             step,
             nominal_m_per_s: scenario.reference().nominal_m_per_s(),
             kind: scenario.reference().kind(),
-            model: scenario.model().dynamics(),
+            model: *scenario.model(),
             law,
             timing: scenario.timing(),
         }
@@ -139,18 +140,6 @@ impl LaneRun {
                 LaneLaw::Constant(_) => LawShape::Constant,
             },
             timing: self.timing,
-        }
-    }
-
-    /// The scalar engine's error for a check failed at `t_s` in state `x`.
-    #[cold]
-    fn failure(&self, (t_s, x): Failure) -> Error {
-        match self.plant.check(t_s, &x, self.timing.dt_s) {
-            Err(e) => e,
-            Ok(()) => Error::NonFinite {
-                t_s,
-                what: "plant state".into(),
-            },
         }
     }
 }
@@ -240,19 +229,20 @@ fn run_chunk(
 /// One batch's steps: the body that an [`Exec`] compiles for its instruction set (one function
 /// per instruction set and law, the whole step loop inlined into it).
 struct Steps<'a, 'c, T: Real64, C> {
-    batch: Batch<'c, T, C>,
-    metrics: &'a mut MetricsAccumulator<T>,
-    failures: &'a mut [Option<Failure>],
+    sim: Simulation<'c, ServoPlant<T>, C, StepLanes<T>, T>,
+    sink: LaneScoring<'a, T>,
 }
 
-impl<T: Real64, C: amfc_control::ContinuousController<T>> pulp::NullaryFnOnce
+impl<T: Real64, C: amfc_control::ContinuousController<T> + Clone> pulp::NullaryFnOnce
     for Steps<'_, '_, T, C>
 {
     type Output = ();
 
     #[inline(always)]
-    fn call(self) {
-        self.batch.run(self.metrics, self.failures);
+    fn call(mut self) {
+        // Every failure is a lane's, recorded in the sink; the loop itself fails only on a bad
+        // grid, which the runs were checked for when they were made.
+        let _ = self.sim.run_loop(&mut self.sink);
     }
 }
 
@@ -272,64 +262,71 @@ fn run_batch<const N: usize, E: Exec>(
     let lanes = |f: &dyn Fn(&LaneRun) -> f64| F64Lanes::<N>::from_fn(|i| f(run(i)));
     let first = run(0);
     let timing = first.timing;
-    let common = Common {
-        plant: PlantCoefficients::gather(|i| run(i).plant.coefficients().clone()),
-        limits: [
-            lanes(&|r| r.plant.runaway_limits().0),
-            lanes(&|r| r.plant.runaway_limits().1),
-        ],
-        step: [lanes(&|r| r.step[0]), lanes(&|r| r.step[1])],
-        model: amfc_control::ReferenceModel::gather(|i| run(i).model),
-        timing,
+    let plant = ServoPlant::<F64Lanes<N>>::gather(|i| run(i).plant.clone());
+    let step = StepLanes {
+        height_m_per_s: lanes(&|r| r.step[0]),
+        start_s: lanes(&|r| r.step[1]),
     };
+    let model = amfc_control::ReferenceModel::gather(|i| run(i).model);
     let mut metrics = MetricsAccumulator::new(
         timing.n_steps(),
         timing.dt_s,
         lanes(&|r| r.nominal_m_per_s),
         first.kind,
-        Some(lanes(&|r| r.plant.servo().params.current_limit_ma)),
+        Some(lanes(&|r| r.plant.coefficients().current_limit_ma)),
     );
-    let mut failures: [Option<Failure>; N] = [None; N];
-    let (metrics_ref, failures_ref) = (&mut metrics, &mut failures[..]);
+    let mut failures: [Option<Error>; N] = core::array::from_fn(|_| None);
+    let zero = F64Lanes::<N>::splat(0.0);
+    let sink = LaneScoring {
+        metrics: &mut metrics,
+        failures: &mut failures[..],
+        failed: zero.gt(zero),
+    };
     match first.law {
         LaneLaw::Amfc(a0) => engine.run(Steps {
-            batch: Batch {
-                common: &common,
-                controller: Amfc::<F64Lanes<N>>::gather(|i| match run(i).law {
+            sim: Simulation::new(
+                &plant,
+                model,
+                &step,
+                Amfc::<F64Lanes<N>>::gather(|i| match run(i).law {
                     LaneLaw::Amfc(a) => a,
                     _ => a0,
                 }),
-            },
-            metrics: metrics_ref,
-            failures: failures_ref,
+                timing,
+            ),
+            sink,
         }),
         LaneLaw::Pid(p0) => engine.run(Steps {
-            batch: Batch {
-                common: &common,
-                controller: Pid::<F64Lanes<N>>::gather(|i| match run(i).law {
+            sim: Simulation::new(
+                &plant,
+                model,
+                &step,
+                Pid::<F64Lanes<N>>::gather(|i| match run(i).law {
                     LaneLaw::Pid(p) => p,
                     _ => p0,
                 }),
-            },
-            metrics: metrics_ref,
-            failures: failures_ref,
+                timing,
+            ),
+            sink,
         }),
         LaneLaw::Constant(c0) => engine.run(Steps {
-            batch: Batch {
-                common: &common,
-                controller: ConstantCurrent::<F64Lanes<N>>::gather(|i| match run(i).law {
+            sim: Simulation::new(
+                &plant,
+                model,
+                &step,
+                ConstantCurrent::<F64Lanes<N>>::gather(|i| match run(i).law {
                     LaneLaw::Constant(c) => c,
                     _ => c0,
                 }),
-            },
-            metrics: metrics_ref,
-            failures: failures_ref,
+                timing,
+            ),
+            sink,
         }),
     }
     for (lane, &k) in chunk.iter().enumerate() {
         let r = &runs[k];
-        out[k] = Some(match failures[lane] {
-            Some(failure) => Err(r.failure(failure)),
+        out[k] = Some(match failures[lane].take() {
+            Some(error) => Err(error),
             None => metrics
                 .lane(lane)
                 .metrics(r.nominal_m_per_s, r.kind)

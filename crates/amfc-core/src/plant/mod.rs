@@ -1,23 +1,24 @@
 //! The plant seam: [`Plant`], what the simulation needs of any plant (its state, the state's
-//! derivative under a held input, what its sensors read), and the paper's servo
-//! ([`servo`]: [`ServoParams`], [`LoadLaw`], [`Servo`]) as its first implementation, with an
-//! ideal valve ([`ServoPlant`]) or a valve with spool dynamics ([`valve`]: [`ValveModel`],
+//! derivative under a held input, what its sensors read, whether the state still means
+//! something), over f64 for one run and f64 lanes for many; and the paper's servo ([`servo`]:
+//! [`ServoParams`], [`LoadLaw`], [`Servo`]) as its first implementation, with an ideal valve
+//! ([`ServoPlant`]) or a valve with spool dynamics ([`valve`]: [`ValveModel`],
 //! [`FirstOrderSpool`], [`SecondOrderSpool`]; [`valved`]: [`ValvedServoPlant`]).
 //!
-//! A user's own plant implements [`Plant`] and runs on the scalar engine ([`crate::sim`]) with
-//! any controller; see `examples/custom_controller.rs` and the tests of [`crate::sim`].
+//! A user's own plant implements [`Plant`] and runs with any controller: the continuous loop
+//! ([`crate::sim::Simulation`]) and the sampled one ([`crate::sampled::SampledRun`]) take it as
+//! they take the servo; see `crates/amfc-core/examples/custom_plant.rs`.
 
 pub mod servo;
 pub mod valve;
 pub mod valved;
 
-pub use servo::{
-    sign, signed_sqrt, HeldValve, LoadLaw, PlantCoefficients, PlantState, Servo, ServoParams,
-};
+pub use servo::{sign, LoadLaw, PlantCoefficients, PlantState, Servo, ServoParams};
 pub use valve::{FirstOrderSpool, SecondOrderSpool, Spool, ValveModel};
 pub use valved::ValvedServoPlant;
 
 use amfc_control::rk4::OdeState;
+use amfc_control::Real64;
 
 use crate::error::{Error, Result};
 
@@ -35,89 +36,133 @@ pub struct PlantOutputs<T = f64> {
     /// Load force F_l (N) of eqn 45 (the external force F_ext not included); 0 for a plant that
     /// has none.
     pub f_load_n: T,
+    /// The valve spool's current-equivalent position i_s (mA) when the plant models the spool
+    /// ([`ValvedServoPlant`]); None when the input acts at once (the recorder then takes the
+    /// input itself).
+    pub i_spool_ma: Option<T>,
 }
 
-/// A plant the simulation integrates by RK4: `dx/dt = f(t, x, u)` with the valve current u held
-/// over each step.
-pub trait Plant {
-    /// The state x (an array of f64, or parts of one).
-    type State: OdeState<Scalar = f64>;
-
-    /// The held current in the form the derivative wants it (for the servo, the valve terms of
-    /// a clamped current, computed once per step; for a simple plant, the current itself).
-    type Input: Copy;
+/// A plant the simulation integrates by RK4: `dx/dt = f(t, x, u)` with the input u (the valve
+/// current, mA, for the servo) held over each step, in f64 or in f64 lanes (`T`, one run per
+/// lane).
+///
+/// What a plant must say is its state, its derivative and its outputs; the rest has defaults:
+/// `sensed` reads the outputs, `is_valid` asks for a finite state.
+pub trait Plant<T: Real64 = f64> {
+    /// The state x (an array of `T`, or parts of one).
+    type State: OdeState<Scalar = T>;
 
     /// The state at t = 0 unless the caller gives another.
     fn initial_state(&self) -> Self::State;
 
-    /// The held form of the current `u_ma` (mA).
-    fn input(&self, u_ma: f64) -> Self::Input;
-
-    /// dx/dt at time `t_s` and state `x` with the held input `u`.
-    fn derivative(&self, t_s: f64, x: &Self::State, u: &Self::Input) -> Self::State;
-
-    /// What a velocity and an acceleration sensor read at state `x`, whose derivative is `dxdt`
-    /// (v (m/s), dv/dt (m/s^2)): used inside the RK4 stages, where the derivative is at hand.
-    fn sensed(&self, x: &Self::State, dxdt: &Self::State) -> (f64, f64);
+    /// dx/dt at time `t_s` and state `x` with the input `u_ma` held.
+    fn derivative(&self, t_s: f64, x: &Self::State, u_ma: T) -> Self::State;
 
     /// What the sensors and the recorder read at time `t_s` and state `x`.
-    fn outputs(&self, t_s: f64, x: &Self::State) -> PlantOutputs;
+    fn outputs(&self, t_s: f64, x: &Self::State) -> PlantOutputs<T>;
 
-    /// The valve spool's current-equivalent position i_s (mA) at state `x` when the plant
-    /// models the spool ([`ValvedServoPlant`]); None (the default) when the valve follows the
-    /// held current at once, so the recorder takes the current itself.
+    /// What a velocity and an acceleration sensor read at time `t_s` and state `x`, whose
+    /// derivative `dxdt` is at hand (inside the RK4 stages): (v (m/s), dv/dt (m/s^2)). The
+    /// default reads [`Plant::outputs`]; a plant whose dv/dt is an entry of `dxdt` says so.
     #[inline(always)]
-    fn valve_spool_ma(&self, _x: &Self::State) -> Option<f64> {
-        None
+    fn sensed(&self, t_s: f64, x: &Self::State, dxdt: &Self::State) -> (T, T) {
+        let _ = dxdt;
+        let out = self.outputs(t_s, x);
+        (out.v_m_per_s, out.a_m_per_s2)
     }
 
-    /// The valve's current limit (mA): a sampled controller's output is limited to it.
-    fn current_limit_ma(&self) -> f64;
+    /// True, per lane, where the state `x` after a step is still a physical state; the default
+    /// asks for every entry to be finite. Where it is false the run ends with
+    /// [`Plant::failure`].
+    #[inline(always)]
+    fn is_valid(&self, x: &Self::State) -> T::Mask {
+        x.is_finite()
+    }
 
-    /// Checks the state after a step to `t_s` taken with step `dt_s`: an error (with the time)
-    /// when it is non-finite or has left every physically meaningful range. The default checks
-    /// that every entry is finite.
-    fn check(&self, t_s: f64, x: &Self::State, dt_s: f64) -> Result<()> {
-        let _ = dt_s;
-        if x.is_finite() {
-            Ok(())
-        } else {
-            Err(Error::NonFinite {
-                t_s,
-                what: "plant state".into(),
-            })
+    /// The error for lane `lane` (0 for one run) of `x`, a state that failed
+    /// [`Plant::is_valid`] after a step to `t_s` taken with step `dt_s`: the time, what went
+    /// wrong, and where it can, a step that would do.
+    #[cold]
+    fn failure(&self, t_s: f64, x: &Self::State, lane: usize, dt_s: f64) -> Error {
+        let _ = (x, lane, dt_s);
+        Error::NonFinite {
+            t_s,
+            what: "plant state".into(),
         }
+    }
+}
+
+/// The paper's servo on any of its valves as a [`Plant`] a driver can hold and send across
+/// threads ([`ServoPlant`], [`ValvedServoPlant`]), with the one input from outside a servo takes
+/// besides the current: an external force (an FMU's `f_ext_n`).
+pub trait ServoFamily: Plant<State: Send> + Clone + std::fmt::Debug + Send + 'static {
+    /// Holds the external force `f_n` (N) on the piston from now on.
+    fn hold_external_force_n(&mut self, f_n: f64);
+}
+
+impl ServoFamily for ServoPlant {
+    fn hold_external_force_n(&mut self, f_n: f64) {
+        ServoPlant::hold_external_force_n(self, f_n);
+    }
+}
+
+impl<S: Spool<State: Send> + std::fmt::Debug + Send + 'static> ServoFamily for ValvedServoPlant<S> {
+    fn hold_external_force_n(&mut self, f_n: f64) {
+        ValvedServoPlant::hold_external_force_n(self, f_n);
+    }
+}
+
+/// Something built or run on the plant of a scenario's valve, whichever it is
+/// ([`crate::scenario::Scenario::on_valve_plant`] matches the valve once and hands it here).
+pub trait WithPlant {
+    /// What it gives.
+    type Output;
+    /// It, on `plant`.
+    fn with<P: ServoFamily>(self, plant: P) -> Self::Output;
+}
+
+/// The check of one run's state `x` after a step to `t_s` of `dt_s`: Ok where
+/// [`Plant::is_valid`] holds, else its [`Plant::failure`].
+#[inline(always)]
+pub fn check<P: Plant>(plant: &P, t_s: f64, x: &P::State, dt_s: f64) -> Result<()> {
+    if plant.is_valid(x) {
+        Ok(())
+    } else {
+        Err(plant.failure(t_s, x, 0, dt_s))
     }
 }
 
 /// Names of the servo's states, for error messages.
 const SERVO_STATE_NAMES: [&str; 2] = ["piston velocity v", "load pressure P_l"];
 
-/// The paper's servo as a [`Plant`], with its constants folded once ([`PlantCoefficients`]) and
-/// its runaway limits: beyond 100 times the fastest free piston (full current, no load, a drop
-/// of 2 Ps) or 100 times the supply pressure, the state is a numerical blow-up, not physics.
+/// The paper's servo as a [`Plant`] over f64 (one run) or f64 lanes (one run per lane), with
+/// its constants folded once ([`PlantCoefficients`]) and its runaway limits: beyond 100 times
+/// the fastest free piston (full current, no load, a drop of 2 Ps) or 100 times the supply
+/// pressure, the state is a numerical blow-up, not physics.
 #[derive(Debug, Clone, PartialEq)]
-pub struct ServoPlant {
-    servo: Servo,
-    k: PlantCoefficients,
-    v_limit_m_per_s: f64,
-    p_limit_pa: f64,
+pub struct ServoPlant<T = f64> {
+    k: PlantCoefficients<T>,
+    v_limit_m_per_s: T,
+    p_limit_pa: T,
+    /// A step that keeps RK4 stable on this servo ([`stable_dt_s`]), for the message of a run
+    /// that blows up (s).
+    stable_dt_s: T,
     /// An external force held from outside (N), added to the load's F_ext(t) (an FMU's input
     /// `f_ext_n`); None when nothing is held.
-    held_force_n: Option<f64>,
+    held_force_n: Option<T>,
 }
 
-impl ServoPlant {
+impl ServoPlant<f64> {
     /// The plant of `servo` (validated by [`Servo::new`]).
     pub fn new(servo: &Servo) -> Self {
         let p = &servo.params;
         let v_max = p.flow_gain * p.current_limit_ma * (2.0 * p.supply_pressure_pa).sqrt()
             / p.piston_area_m2;
         ServoPlant {
-            servo: servo.clone(),
             k: servo.coefficients(),
             v_limit_m_per_s: 100.0 * v_max,
             p_limit_pa: 100.0 * p.supply_pressure_pa,
+            stable_dt_s: stable_dt_s(servo),
             held_force_n: None,
         }
     }
@@ -128,16 +173,26 @@ impl ServoPlant {
     pub fn hold_external_force_n(&mut self, f_n: f64) {
         self.held_force_n = Some(f_n);
     }
+}
 
-    /// The force held by [`ServoPlant::hold_external_force_n`] (N), if any.
-    pub fn held_external_force_n(&self) -> Option<f64> {
-        self.held_force_n
+impl<T: Real64> ServoPlant<T> {
+    /// One lane type from one plant per lane: lane `i` is `lane(i)`'s (a force held from
+    /// outside is not carried: the lanes run scenarios, not FMUs).
+    pub fn gather(lane: impl Fn(usize) -> ServoPlant<f64>) -> Self {
+        let field = |f: &dyn Fn(&ServoPlant<f64>) -> f64| T::from_fn(|i| f(&lane(i)));
+        ServoPlant {
+            k: PlantCoefficients::gather(|i| lane(i).k),
+            v_limit_m_per_s: field(&|p| p.v_limit_m_per_s),
+            p_limit_pa: field(&|p| p.p_limit_pa),
+            stable_dt_s: field(&|p| p.stable_dt_s),
+            held_force_n: None,
+        }
     }
 
     /// (F_l, dv/dt) at time `t_s` and state `x` (N, m/s^2): eqn 3 with the load, the load's
     /// external force and the held one.
     #[inline(always)]
-    pub fn load_and_acceleration(&self, t_s: f64, x: PlantState) -> (f64, f64) {
+    pub fn load_and_acceleration(&self, t_s: f64, x: PlantState<T>) -> (T, T) {
         let k = &self.k;
         let f_load_n = k.load_force_n(t_s, x.v_m_per_s);
         let a = match self.held_force_n {
@@ -154,54 +209,47 @@ impl ServoPlant {
         (f_load_n, a)
     }
 
-    /// The servo.
-    pub fn servo(&self) -> &Servo {
-        &self.servo
-    }
-
-    /// Its folded constants.
-    pub fn coefficients(&self) -> &PlantCoefficients {
+    /// The folded constants.
+    pub fn coefficients(&self) -> &PlantCoefficients<T> {
         &self.k
     }
 
-    /// The runaway limits [`Plant::check`] holds the state to: |v| (m/s) and |P_l| (Pa).
-    pub fn runaway_limits(&self) -> (f64, f64) {
+    /// The runaway limits [`Plant::is_valid`] holds the state to: |v| (m/s) and |P_l| (Pa).
+    pub fn runaway_limits(&self) -> (T, T) {
         (self.v_limit_m_per_s, self.p_limit_pa)
     }
 }
 
-impl Plant for ServoPlant {
+impl<T: Real64> Plant<T> for ServoPlant<T> {
     /// [v (m/s), P_l (Pa)].
-    type State = [f64; 2];
-    type Input = HeldValve;
+    type State = [T; 2];
 
     #[inline(always)]
-    fn initial_state(&self) -> [f64; 2] {
-        [0.0; 2]
+    fn initial_state(&self) -> [T; 2] {
+        [T::lit(0.0); 2]
     }
 
+    /// Eqn 3's acceleration and the pressure rate of eqns 1-2 with the valve terms of the
+    /// current `u_ma` ([`PlantCoefficients::held_valve`]: the same in every stage of a step, so
+    /// the optimiser computes them once).
     #[inline(always)]
-    fn input(&self, u_ma: f64) -> HeldValve {
-        self.k.held_valve(u_ma)
-    }
-
-    #[inline(always)]
-    fn derivative(&self, t_s: f64, x: &[f64; 2], u: &HeldValve) -> [f64; 2] {
+    fn derivative(&self, t_s: f64, x: &[T; 2], u_ma: T) -> [T; 2] {
         let state = PlantState {
             v_m_per_s: x[0],
             p_l_pa: x[1],
         };
         let (_, a) = self.load_and_acceleration(t_s, state);
-        [a, self.k.pressure_rate_held_pa_per_s(state, u)]
+        let valve = self.k.held_valve(u_ma);
+        [a, self.k.pressure_rate_held_pa_per_s(state, &valve)]
     }
 
     #[inline(always)]
-    fn sensed(&self, x: &[f64; 2], dxdt: &[f64; 2]) -> (f64, f64) {
+    fn sensed(&self, _t_s: f64, x: &[T; 2], dxdt: &[T; 2]) -> (T, T) {
         (x[0], dxdt[0])
     }
 
     #[inline(always)]
-    fn outputs(&self, t_s: f64, x: &[f64; 2]) -> PlantOutputs {
+    fn outputs(&self, t_s: f64, x: &[T; 2]) -> PlantOutputs<T> {
         let state = PlantState {
             v_m_per_s: x[0],
             p_l_pa: x[1],
@@ -212,32 +260,26 @@ impl Plant for ServoPlant {
             a_m_per_s2,
             p_l_pa: x[1],
             f_load_n,
+            i_spool_ma: None,
         }
     }
 
-    fn current_limit_ma(&self) -> f64 {
-        self.servo.params.current_limit_ma
-    }
-
-    /// Non-finite or beyond the runaway limits: an error with the time and a time step that
-    /// keeps RK4 stable.
+    /// Finite and within the runaway limits.
     #[inline(always)]
-    fn check(&self, t_s: f64, x: &[f64; 2], dt_s: f64) -> Result<()> {
-        if x[0].is_finite()
-            && x[1].is_finite()
-            && x[0].abs() <= self.v_limit_m_per_s
-            && x[1].abs() <= self.p_limit_pa
-        {
-            return Ok(());
-        }
-        Err(self.diagnose(t_s, x, dt_s))
+    fn is_valid(&self, x: &[T; 2]) -> T::Mask {
+        let [v, p] = *x;
+        v.is_finite()
+            & p.is_finite()
+            & v.abs().le(self.v_limit_m_per_s)
+            & p.abs().le(self.p_limit_pa)
     }
-}
 
-impl ServoPlant {
+    /// Non-finite or beyond the runaway limits: the time, the state, and a time step that keeps
+    /// RK4 stable.
     #[cold]
-    fn diagnose(&self, t_s: f64, x: &[f64; 2], dt_s: f64) -> Error {
-        let (v_max, p_max) = (self.v_limit_m_per_s, self.p_limit_pa);
+    fn failure(&self, t_s: f64, x: &[T; 2], lane: usize, dt_s: f64) -> Error {
+        let x = [x[0].lane(lane), x[1].lane(lane)];
+        let (v_max, p_max) = (self.v_limit_m_per_s.lane(lane), self.p_limit_pa.lane(lane));
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
             return Error::NonFinite {
                 t_s,
@@ -254,7 +296,7 @@ impl ServoPlant {
             what: what.into(),
             value,
             limit,
-            suggested_dt_s: stable_dt_s(&self.servo).min(dt_s / 2.0),
+            suggested_dt_s: self.stable_dt_s.lane(lane).min(dt_s / 2.0),
         }
     }
 }

@@ -98,12 +98,6 @@ pub fn sign(x: f64) -> f64 {
     Real::sign(x)
 }
 
-/// `sgn(x) sqrt(|x|)`: the orifice law's root that reverses the flow with the pressure drop.
-#[inline]
-pub fn signed_sqrt(x: f64) -> f64 {
-    Real::signed_sqrt(x)
-}
-
 /// The load of eqn 45, F_l = C(t) sgn(v) |v|^n, opposing the motion, with a coefficient
 /// C(t) = C0 + C1 sin(2 pi f t) or from a table; and an optional external force F_ext(t) (N),
 /// positive against positive motion, from a table (docs/model.md §1).
@@ -450,36 +444,6 @@ impl<T: Real64> PlantCoefficients<T> {
         let q_l = self.load_flow_m3_per_s(i_ma, x.p_l_pa);
         self.stiffness_pa_per_m3
             * (q_l - self.piston_area_m2 * x.v_m_per_s - self.leakage_m5_per_n_s * x.p_l_pa)
-    }
-
-    /// d[v, P_l]/dt at time `t_s` and state `x` = [v (m/s), P_l (Pa)] with the held valve terms
-    /// `valve`: eqn 3's acceleration (with F_ext(t) when the load has one) and the held form of
-    /// the pressure rate; what [`super::ServoPlant`] computes with no force held from outside,
-    /// for N lanes at once ([`crate::lanes`]).
-    #[inline(always)]
-    pub fn derivative(&self, t_s: f64, x: &[T; 2], valve: &HeldValve<T>) -> [T; 2] {
-        let state = PlantState {
-            v_m_per_s: x[0],
-            p_l_pa: x[1],
-        };
-        let a = self.acceleration_at_m_per_s2(t_s, state, self.load_force_n(t_s, x[0]));
-        [a, self.pressure_rate_held_pa_per_s(state, valve)]
-    }
-
-    /// What the sensors and the recorder read at time `t_s` and state `x` = [v, P_l].
-    #[inline(always)]
-    pub fn outputs(&self, t_s: f64, x: &[T; 2]) -> super::PlantOutputs<T> {
-        let f_load_n = self.load_force_n(t_s, x[0]);
-        let state = PlantState {
-            v_m_per_s: x[0],
-            p_l_pa: x[1],
-        };
-        super::PlantOutputs {
-            v_m_per_s: x[0],
-            a_m_per_s2: self.acceleration_at_m_per_s2(t_s, state, f_load_n),
-            p_l_pa: x[1],
-            f_load_n,
-        }
     }
 
     /// The valve terms of current `i_ma` (clamped to +-i_max).

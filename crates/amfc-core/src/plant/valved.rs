@@ -17,7 +17,7 @@ use amfc_control::rk4::OdeState;
 use super::servo::{PlantCoefficients, PlantState, Servo};
 use super::valve::Spool;
 use super::{Plant, PlantOutputs, ServoPlant};
-use crate::error::{Error, Result};
+use crate::error::Error;
 
 /// The servo of [`ServoPlant`] with the spool `S` between the command and the orifice.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,6 +26,8 @@ pub struct ValvedServoPlant<S> {
     spool: S,
     /// Beyond this |i_s| (100 i_max) the spool state is a numerical blow-up (mA).
     spool_limit_ma: f64,
+    /// A step that keeps RK4 stable on the servo (s), for the message of a runaway spool.
+    servo_stable_dt_s: f64,
 }
 
 impl<S: Spool> ValvedServoPlant<S> {
@@ -35,6 +37,7 @@ impl<S: Spool> ValvedServoPlant<S> {
             servo: ServoPlant::new(servo),
             spool,
             spool_limit_ma: 100.0 * servo.params.current_limit_ma,
+            servo_stable_dt_s: super::stable_dt_s(servo),
         }
     }
 
@@ -42,11 +45,6 @@ impl<S: Spool> ValvedServoPlant<S> {
     /// [`ServoPlant::hold_external_force_n`] does.
     pub fn hold_external_force_n(&mut self, f_n: f64) {
         self.servo.hold_external_force_n(f_n);
-    }
-
-    /// The servo without its spool.
-    pub fn servo_plant(&self) -> &ServoPlant {
-        &self.servo
     }
 
     /// The spool.
@@ -63,21 +61,16 @@ impl<S: Spool> ValvedServoPlant<S> {
 impl<S: Spool> Plant for ValvedServoPlant<S> {
     /// ([v (m/s), P_l (Pa)], the spool's states: i_s (mA) and, second order, di_s/dt (mA/s)).
     type State = ([f64; 2], S::State);
-    /// The held command u (mA).
-    type Input = f64;
 
     #[inline(always)]
     fn initial_state(&self) -> Self::State {
         ([0.0; 2], self.spool.initial_state())
     }
 
+    /// The servo's rates with the orifice at the spool's position, and the spool's under the
+    /// command `u_ma`.
     #[inline(always)]
-    fn input(&self, u_ma: f64) -> f64 {
-        u_ma
-    }
-
-    #[inline(always)]
-    fn derivative(&self, t_s: f64, x: &Self::State, u_ma: &f64) -> Self::State {
+    fn derivative(&self, t_s: f64, x: &Self::State, u_ma: f64) -> Self::State {
         let k = self.k();
         let state = PlantState {
             v_m_per_s: x.0[0],
@@ -86,42 +79,36 @@ impl<S: Spool> Plant for ValvedServoPlant<S> {
         let (_, a) = self.servo.load_and_acceleration(t_s, state);
         // pressure_rate_pa_per_s clamps the spool position to the stroke: i_f, and sgn(i_f).
         let dp = k.pressure_rate_pa_per_s(state, self.spool.current_ma(&x.1));
-        ([a, dp], self.spool.derivative(&x.1, *u_ma))
+        ([a, dp], self.spool.derivative(&x.1, u_ma))
     }
 
     #[inline(always)]
-    fn sensed(&self, x: &Self::State, dxdt: &Self::State) -> (f64, f64) {
+    fn sensed(&self, _t_s: f64, x: &Self::State, dxdt: &Self::State) -> (f64, f64) {
         (x.0[0], dxdt.0[0])
     }
 
     #[inline(always)]
     fn outputs(&self, t_s: f64, x: &Self::State) -> PlantOutputs {
-        self.servo.outputs(t_s, &x.0)
-    }
-
-    #[inline(always)]
-    fn valve_spool_ma(&self, x: &Self::State) -> Option<f64> {
-        Some(self.spool.current_ma(&x.1))
-    }
-
-    fn current_limit_ma(&self) -> f64 {
-        self.servo.current_limit_ma()
+        PlantOutputs {
+            i_spool_ma: Some(self.spool.current_ma(&x.1)),
+            ..self.servo.outputs(t_s, &x.0)
+        }
     }
 
     /// The servo's checks (non-finite, runaway) and the spool's: finite, |i_s| <= 100 i_max.
-    fn check(&self, t_s: f64, x: &Self::State, dt_s: f64) -> Result<()> {
-        self.servo.check(t_s, &x.0, dt_s)?;
-        let i_s = self.spool.current_ma(&x.1);
-        if x.1.is_finite() && i_s.abs() <= self.spool_limit_ma {
-            return Ok(());
-        }
-        Err(self.diagnose_spool(t_s, i_s, dt_s))
+    #[inline(always)]
+    fn is_valid(&self, x: &Self::State) -> bool {
+        self.servo.is_valid(&x.0)
+            && x.1.is_finite()
+            && self.spool.current_ma(&x.1).abs() <= self.spool_limit_ma
     }
-}
 
-impl<S: Spool> ValvedServoPlant<S> {
     #[cold]
-    fn diagnose_spool(&self, t_s: f64, i_s: f64, dt_s: f64) -> Error {
+    fn failure(&self, t_s: f64, x: &Self::State, lane: usize, dt_s: f64) -> Error {
+        if !self.servo.is_valid(&x.0) {
+            return self.servo.failure(t_s, &x.0, lane, dt_s);
+        }
+        let i_s = self.spool.current_ma(&x.1);
         if !i_s.is_finite() {
             return Error::NonFinite {
                 t_s,
@@ -134,9 +121,7 @@ impl<S: Spool> ValvedServoPlant<S> {
             what: "valve spool i_s (mA)".into(),
             value: i_s,
             limit: self.spool_limit_ma,
-            suggested_dt_s: super::stable_dt_s(self.servo.servo())
-                .min(rk4)
-                .min(dt_s / 2.0),
+            suggested_dt_s: self.servo_stable_dt_s.min(rk4).min(dt_s / 2.0),
         }
     }
 }
@@ -145,7 +130,7 @@ impl<S: Spool> ValvedServoPlant<S> {
 #[allow(clippy::float_cmp)] // exact results are compared exactly
 mod tests {
     use super::*;
-    use crate::plant::{FirstOrderSpool, LoadLaw, SecondOrderSpool, ServoParams};
+    use crate::plant::{check, FirstOrderSpool, LoadLaw, SecondOrderSpool, ServoParams};
 
     fn servo() -> Servo {
         Servo::new(ServoParams::paper(), LoadLaw::quadratic(4.9e6)).unwrap()
@@ -164,35 +149,34 @@ mod tests {
         };
         for (i_s, i_f) in [(6.0, 6.0), (20.0, 15.0), (-40.0, -15.0), (0.0, 0.0)] {
             // u = 3 mA is held, but the flow follows the spool: i_f = clamp(i_s), sgn(i_f) too.
-            let d = plant.derivative(0.01, &(x2, [i_s, 0.0]), &3.0);
+            let d = plant.derivative(0.01, &(x2, [i_s, 0.0]), 3.0);
             assert_eq!(d.0[1], k.pressure_rate_pa_per_s(state, i_f), "i_s {i_s}");
-            let dv = ideal.derivative(0.01, &x2, &ideal.input(i_f))[0];
+            let dv = ideal.derivative(0.01, &x2, i_f)[0];
             assert_eq!(d.0[0], dv);
             // The spool's own rate: w^2 (u - i_s) at rest.
             assert_eq!(d.1, [0.0, 1000.0 * 1000.0 * (3.0 - i_s)]);
         }
-        assert_eq!(plant.valve_spool_ma(&(x2, [20.0, 0.0])), Some(20.0));
-        assert_eq!(ideal.valve_spool_ma(&x2), None);
+        assert_eq!(
+            plant.outputs(0.0, &(x2, [20.0, 0.0])).i_spool_ma,
+            Some(20.0)
+        );
+        assert_eq!(ideal.outputs(0.0, &x2).i_spool_ma, None);
     }
 
     #[test]
     fn a_runaway_spool_is_an_error_with_the_time() {
         let plant = ValvedServoPlant::new(&servo(), FirstOrderSpool::new(1e-3).unwrap());
-        assert!(plant.check(0.1, &([0.01, 1e6], [10.0]), 5e-5).is_ok());
-        let err = plant.check(0.1, &([0.01, 1e6], [1e9]), 5e-5).unwrap_err();
+        assert!(check(&plant, 0.1, &([0.01, 1e6], [10.0]), 5e-5).is_ok());
+        let err = check(&plant, 0.1, &([0.01, 1e6], [1e9]), 5e-5).unwrap_err();
         assert!(
             err.to_string().starts_with(
                 "simulation diverged at t = 0.1 s: valve spool i_s (mA) = 1000000000 exceeds 1500"
             ),
             "{err}"
         );
-        let err = plant
-            .check(0.1, &([0.01, 1e6], [f64::NAN]), 5e-5)
-            .unwrap_err();
+        let err = check(&plant, 0.1, &([0.01, 1e6], [f64::NAN]), 5e-5).unwrap_err();
         assert!(err.to_string().contains("valve spool i_s"), "{err}");
-        let err = plant
-            .check(0.1, &([f64::NAN, 1e6], [0.0]), 5e-5)
-            .unwrap_err();
+        let err = check(&plant, 0.1, &([f64::NAN, 1e6], [0.0]), 5e-5).unwrap_err();
         assert!(err.to_string().contains("piston velocity"), "{err}");
     }
 }

@@ -35,10 +35,13 @@ use crate::linearize::{linearize, Linearization};
 use crate::metrics::{Metrics, MetricsObserver};
 use crate::model::ReferenceModel;
 use crate::observe::Observer;
-use crate::plant::{Plant, Servo, ServoPlant, ValveModel, ValvedServoPlant};
+use crate::plant::{
+    Plant, Servo, ServoFamily, ServoPlant, ValveModel, ValvedServoPlant, WithPlant,
+};
 use crate::reference::Reference;
+use crate::sampled::{PlantStepper, SampledLoop, SampledRun};
 use crate::sensor::{SensorSpec, Sensors};
-use crate::sim::{simulate_model, SampledController, Simulation, Timing};
+use crate::sim::{simulate_model, SampledController, Sampling, Simulation, Timing};
 
 pub use file::{
     AmfcFile, ExternalForceFile, LoadFile, ModelFile, OpenLoopFile, PidFile, PlantFile,
@@ -501,11 +504,7 @@ impl Scenario {
     /// The AMFC (`AmfcLaw::Linear`) or HGMFC (`AmfcLaw::Relay`) in continuous form: the design's
     /// gains with the scenario's reference model.
     pub fn amfc(&self, law: AmfcLaw) -> Result<Amfc> {
-        Ok(Amfc::new(
-            self.design()?.gains()?,
-            law,
-            self.model.dynamics(),
-        ))
+        Ok(Amfc::new(self.design()?.gains()?, law, self.model))
     }
 
     /// The PID law (its gains, the valve limit and anti-windup).
@@ -599,14 +598,9 @@ impl Scenario {
         observer: &mut O,
     ) -> Result<()> {
         let plant = self.plant();
-        Simulation::new(
-            &plant,
-            &self.model,
-            &self.reference,
-            controller,
-            self.timing,
-        )
-        .run(observer)?;
+        Simulation::new(&plant, self.model, &self.reference, controller, self.timing)
+            .with_current_limit_ma(self.servo.params.current_limit_ma)
+            .run(observer)?;
         Ok(())
     }
 
@@ -624,36 +618,11 @@ impl Scenario {
         finished_metrics(&both.0)
     }
 
-    /// The sampled loop: the plant of the scenario's valve (chosen once, here), the sensors,
-    /// and `controller`.
+    /// The sampled loop: the plant of the scenario's valve, the sensors, and `controller`
+    /// (borrowed for the run), run by [`SampledRun`].
     fn run_sampled_loop<C: SampledController, O: Observer>(
         &self,
         controller: &mut C,
-        observer: &mut O,
-    ) -> Result<()> {
-        let mut sensors = self.sensors()?;
-        match self.valve {
-            ValveModel::Ideal => self.run_sensed(&self.plant(), controller, &mut sensors, observer),
-            ValveModel::FirstOrder(spool) => self.run_sensed(
-                &ValvedServoPlant::new(&self.servo, spool),
-                controller,
-                &mut sensors,
-                observer,
-            ),
-            ValveModel::SecondOrder(spool) => self.run_sensed(
-                &ValvedServoPlant::new(&self.servo, spool),
-                controller,
-                &mut sensors,
-                observer,
-            ),
-        }
-    }
-
-    fn run_sensed<P: Plant, C: SampledController, O: Observer>(
-        &self,
-        plant: &P,
-        controller: &mut C,
-        sensors: &mut Sensors,
         observer: &mut O,
     ) -> Result<()> {
         /// The caller's controller, borrowed for the run.
@@ -664,15 +633,66 @@ impl Scenario {
                 self.0.sample(m)
             }
         }
-        Simulation::new(
+        /// The run on the valve's plant.
+        struct Run<'s, C, O> {
+            scenario: &'s Scenario,
+            control: SampledLoop<C>,
+            observer: &'s mut O,
+        }
+        impl<C: SampledController, O: Observer> WithPlant for Run<'_, C, O> {
+            type Output = Result<()>;
+            fn with<P: ServoFamily>(self, plant: P) -> Result<()> {
+                let stepper = self.scenario.stepper(plant);
+                SampledRun::new(stepper, self.control).run(&self.scenario.timing, self.observer)?;
+                Ok(())
+            }
+        }
+        let control = self.sampled_loop(Borrowed(controller))?;
+        self.on_valve_plant(Run {
+            scenario: self,
+            control,
+            observer,
+        })
+    }
+
+    /// `f` on the plant of the scenario's valve, the valve model matched here, once: the
+    /// paper's [`ServoPlant`] for the ideal valve, [`ValvedServoPlant`] with its spool otherwise.
+    pub fn on_valve_plant<F: WithPlant>(&self, f: F) -> F::Output {
+        match self.valve {
+            ValveModel::Ideal => f.with(self.plant()),
+            ValveModel::FirstOrder(spool) => f.with(ValvedServoPlant::new(&self.servo, spool)),
+            ValveModel::SecondOrder(spool) => f.with(ValvedServoPlant::new(&self.servo, spool)),
+        }
+    }
+
+    /// The controller's side of this scenario's sampled loop for `controller`: its sensors, its
+    /// valve's current limit, its controller period.
+    pub fn sampled_loop<C: SampledController>(&self, controller: C) -> Result<SampledLoop<C>> {
+        if self.timing.sampling == Sampling::PerStage {
+            return Err(Error::Inconsistent {
+                field: "simulation.sampling".into(),
+                message: "per_stage sampling needs a controller in continuous form; a sampled controller is held over its period".into(),
+            });
+        }
+        self.timing.validate()?;
+        Ok(SampledLoop::new(
+            self.sensors()?,
+            controller,
+            self.servo.params.current_limit_ma,
+            &self.timing,
+        ))
+    }
+
+    /// `plant` on this scenario's grid at rest at t = 0, with its command and reference model.
+    pub fn stepper<P: Plant>(&self, plant: P) -> PlantStepper<P> {
+        let x0 = plant.initial_state();
+        PlantStepper::new(
             plant,
-            &self.model,
-            &self.reference,
-            Borrowed(controller),
-            self.timing,
+            self.model,
+            self.reference.clone(),
+            self.timing.dt_s,
+            x0,
         )
-        .run_sensed(sensors, observer)?;
-        Ok(())
     }
 }
 

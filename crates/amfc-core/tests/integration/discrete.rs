@@ -8,12 +8,14 @@
 //! - The discrete reference model under a ramp or a sine stays within `||h||_1 T max|dr/dt|` of
 //!   the continuous one (documented in `amfc_control::model`).
 
+use amfc_core::control::ReferenceModel;
 use amfc_core::control::{Controller, Measurement, Pid, PidController, PidGains};
-use amfc_core::model::ReferenceModel;
 use amfc_core::observe::{MemoryRecorder, Sample};
 use amfc_core::plant::{Plant, PlantOutputs};
 use amfc_core::reference::Reference;
+use amfc_core::sampled::{PlantStepper, SampledLoop, SampledRun};
 use amfc_core::scenario::{ControllerKind, Override, Scenario};
+use amfc_core::sensor::Sensors;
 use amfc_core::sim::{Simulation, Timing};
 
 use crate::paper::load_text;
@@ -190,7 +192,7 @@ fn impulse_l1(w: f64, z: f64) -> f64 {
 fn the_discrete_model_stays_within_its_hold_bound_for_ramps_and_sines() {
     let (w, z) = (165.44, 0.72);
     let model = ReferenceModel::second_order(w, z).unwrap();
-    let dynamics = model.dynamics();
+    let dynamics = model;
     let l1 = impulse_l1(w, z);
     assert!((1.0..1.2).contains(&l1), "||h||_1 = {l1}");
     for (reference, max_rate) in [
@@ -252,19 +254,12 @@ struct Lag {
 
 impl Plant for Lag {
     type State = [f64; 1];
-    type Input = f64;
 
     fn initial_state(&self) -> [f64; 1] {
         [0.0]
     }
-    fn input(&self, u_ma: f64) -> f64 {
-        u_ma
-    }
-    fn derivative(&self, _t_s: f64, x: &[f64; 1], u: &f64) -> [f64; 1] {
-        [(self.gain_m_per_s_per_ma * u - x[0]) / self.tau_s]
-    }
-    fn sensed(&self, x: &[f64; 1], dxdt: &[f64; 1]) -> (f64, f64) {
-        (x[0], dxdt[0])
+    fn derivative(&self, _t_s: f64, x: &[f64; 1], u_ma: f64) -> [f64; 1] {
+        [(self.gain_m_per_s_per_ma * u_ma - x[0]) / self.tau_s]
     }
     fn outputs(&self, _t_s: f64, x: &[f64; 1]) -> PlantOutputs {
         PlantOutputs {
@@ -272,9 +267,6 @@ impl Plant for Lag {
             a_m_per_s2: 0.0,
             ..PlantOutputs::default()
         }
-    }
-    fn current_limit_ma(&self) -> f64 {
-        10.0
     }
 }
 
@@ -290,7 +282,7 @@ fn a_users_plant_runs_with_the_built_in_controllers_and_its_own_initial_state() 
     // Open loop from v0 = 0.03 at 4 mA: v(t) = K u + (v0 - K u) e^(-t / tau).
     let constant = amfc_core::control::ConstantCurrent::new(4.0, 10.0).unwrap();
     let mut rec = MemoryRecorder::new();
-    Simulation::new(&plant, &model, &reference, constant, timing)
+    Simulation::new(&plant, model, &reference, constant, timing)
         .with_initial_state([0.03])
         .run(&mut rec)
         .unwrap();
@@ -315,15 +307,17 @@ fn a_users_plant_runs_with_the_built_in_controllers_and_its_own_initial_state() 
     )
     .unwrap();
     let mut rec = MemoryRecorder::new();
-    Simulation::new(&plant, &model, &reference, pi, timing)
+    Simulation::new(&plant, model, &reference, pi, timing)
         .run(&mut rec)
         .unwrap();
     let last = rec.samples.last().unwrap();
     assert!((last.v_m_per_s - 0.01).abs() < 1e-6, "{}", last.v_m_per_s);
     let mut discrete = PidController::new(pi, 1e-4).unwrap();
     let mut rec = MemoryRecorder::new();
-    Simulation::new(&plant, &model, &reference, &mut discrete, timing)
-        .run_sampled(&mut rec)
+    let stepper = PlantStepper::new(plant, model, reference.clone(), timing.dt_s, [0.0]);
+    let control = SampledLoop::new(Sensors::ideal(), &mut discrete, 10.0, &timing);
+    SampledRun::new(stepper, control)
+        .run(&timing, &mut rec)
         .unwrap();
     let last = rec.samples.last().unwrap();
     assert!((last.v_m_per_s - 0.01).abs() < 1e-6, "{}", last.v_m_per_s);

@@ -226,7 +226,7 @@ fn pressure_beyond_supply_reverses_the_flow() {
     let plant = ServoPlant::new(&servo);
     let sim = Simulation::new(
         &plant,
-        &model,
+        model,
         &reference,
         Pid::new(
             PidGains {

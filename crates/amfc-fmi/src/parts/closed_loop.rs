@@ -1,57 +1,27 @@
 //! The loop part: the scenario's discrete controller on the plant of its valve, through its
-//! sensors, the run of `Simulation::run_sensed` (which, with the ideal loop's sensors, is
-//! `Simulation::run_sampled`), with the outputs of each sample at the communication points.
+//! sensors: amfc-core's `SampledRun`, the one sampled loop that `Scenario::simulate` runs for a
+//! real loop (and `amfc realtime` on a wall clock), with the outputs of each sample at the
+//! communication points.
 //!
-//! `run_sensed`'s loop body is, for each step k: the true measurement; at a controller instant,
-//! the sensors read it and the controller's `update` of that reading, limited to the valve's
-//! range, gives the current; record the sample (the true state, what the controller read, the
-//! spool); step the plant with the current held. Here arriving at t_k does the first three (at
-//! t = 0 when the part is built, then at the end of each step of `fmi2DoStep`), so the outputs
-//! at t_k are the sample k of that run, bit for bit.
+//! A `SampledRun` arrives at t_k (the sensors read and the controller updates at a controller
+//! instant), gives sample k, then steps the plant. Here it has arrived at t = 0 when the part is
+//! built, and at the end of each step of `fmi2DoStep`, so the outputs at t_k are the sample k of
+//! that run, bit for bit.
 
-use amfc_control::{AnyController, Controller, Measurement};
+use amfc_control::AnyController;
 use amfc_core::observe::Sample;
-use amfc_core::plant::Plant;
+use amfc_core::sampled::SampledRun;
 use amfc_core::scenario::{ControllerKind, Scenario};
-use amfc_core::sim::PlantStepper;
 
-use super::stepper::OwnedStepper;
-use super::{whole_steps, Inputs, PartPlant, SensorClock, ServoPart, StepError, WithPlant};
+use super::{whole_steps, Inputs, PartPlant, ServoPart, StepError, WithPlant};
 use crate::variables::Signal;
 
 /// The closed loop, on the plant `P` of its valve.
 #[derive(Debug, Clone)]
 pub struct LoopPart<P: PartPlant> {
-    stepper: OwnedStepper<P>,
-    controller: AnyController,
-    /// The sensors, read at each controller instant.
-    sensors: SensorClock,
-    /// The current applied from t_k (mA).
-    u_ma: f64,
+    run: SampledRun<P, AnyController>,
     /// The sample at t_k.
     sample: Sample,
-}
-
-/// Where the loop is between two steps: the controller, its sensors, the held current.
-struct Head<'a> {
-    controller: &'a mut AnyController,
-    sensors: &'a mut SensorClock,
-    u_ma: &'a mut f64,
-}
-
-impl Head<'_> {
-    /// Arrives at the stepper's t_k: the true measurement; at a controller instant the sensors
-    /// read it and the controller updates on their reading; gives the sample k.
-    fn arrive<P: Plant>(&mut self, s: &PlantStepper<'_, P>) -> amfc_core::Result<Sample> {
-        let truth: Measurement = s.measurement();
-        if let Some(read) = self.sensors.arrive(&truth) {
-            *self.u_ma = s.limit(truth.t_s, self.controller.update(&read))?;
-        }
-        let read = self.sensors.read();
-        // This step's t and r, with what the controller read at its last instant.
-        let shown = Measurement::new(truth.t_s, truth.r_m_per_s, read.v_m_per_s, read.a_m_per_s2);
-        Ok(s.sample(&shown, *self.u_ma))
-    }
 }
 
 impl<P: PartPlant> LoopPart<P> {
@@ -61,30 +31,9 @@ impl<P: PartPlant> LoopPart<P> {
         let controller = scenario.controller(kind)?.ok_or_else(|| {
             amfc_core::Error::parse(format!("{kind} is not a controller an FMU can hold"))
         })?;
-        let mut part = LoopPart {
-            stepper: OwnedStepper::new(scenario, plant),
-            controller,
-            sensors: SensorClock::new(scenario)?,
-            u_ma: 0.0,
-            sample: Sample::default(),
-        };
-        let sample = {
-            let (mut head, stepper) = part.split();
-            stepper.with(|s| head.arrive(s))?
-        };
-        part.sample = sample;
-        Ok(part)
-    }
-
-    fn split(&mut self) -> (Head<'_>, &mut OwnedStepper<P>) {
-        (
-            Head {
-                controller: &mut self.controller,
-                sensors: &mut self.sensors,
-                u_ma: &mut self.u_ma,
-            },
-            &mut self.stepper,
-        )
+        let mut run = SampledRun::new(scenario.stepper(plant), scenario.sampled_loop(controller)?);
+        let sample = run.sample()?;
+        Ok(LoopPart { run, sample })
     }
 
     /// t_k = k dt (s).
@@ -94,7 +43,7 @@ impl<P: PartPlant> LoopPart<P> {
 
     /// dt (s).
     pub fn dt_s(&self) -> f64 {
-        self.stepper.dt_s()
+        self.run.stepper().dt_s()
     }
 
     /// The sample at t_k.
@@ -125,17 +74,11 @@ impl<P: PartPlant> LoopPart<P> {
     /// Runs the loop over `h_s` (a whole number of dt).
     pub fn do_step(&mut self, h_s: f64) -> Result<(), StepError> {
         let n = whole_steps(h_s, self.dt_s(), "RK4 steps")?;
-        let mut sample = self.sample;
-        let (mut head, stepper) = self.split();
-        let result = stepper.with(|s| -> amfc_core::Result<()> {
-            for _ in 0..n {
-                s.step(*head.u_ma)?;
-                sample = head.arrive(s)?;
-            }
-            Ok(())
-        });
-        self.sample = sample;
-        result.map_err(StepError::from)
+        for _ in 0..n {
+            self.run.advance()?;
+            self.sample = self.run.sample()?;
+        }
+        Ok(())
     }
 }
 

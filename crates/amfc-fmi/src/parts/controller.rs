@@ -37,7 +37,7 @@ impl ControllerPart {
         })?;
         let model = match controller {
             AnyController::Amfc(_) => None,
-            _ => Some((scenario.model().dynamics(), [0.0; 2])),
+            _ => Some((*scenario.model(), [0.0; 2])),
         };
         Ok(ControllerPart {
             controller,

@@ -1,8 +1,8 @@
 //! The three parts an FMU can be, each a thin driver of amfc-core and amfc-control that owns
 //! no physics: [`plant::PlantPart`] (amfc-core's `PlantStepper`, and the scenario's `Sensors`
 //! in a real loop), [`controller::ControllerPart`] (a discrete `amfc_control` controller's
-//! `output` / `advance`) and [`closed_loop::LoopPart`] (the loop body of
-//! `Simulation::run_sensed`). [`PartModel`] is the one the instance holds.
+//! `output` / `advance`) and [`closed_loop::LoopPart`] (amfc-core's `SampledRun`, the sampled
+//! loop every engine runs). [`PartModel`] is the one the instance holds.
 //!
 //! The plant and the loop run on the plant of the scenario's valve: amfc-core's `ServoPlant`
 //! for the ideal valve, `ValvedServoPlant` with its first- or second-order spool otherwise. The
@@ -16,10 +16,9 @@
 pub mod closed_loop;
 pub mod controller;
 pub mod plant;
-mod stepper;
 
 use amfc_control::Measurement;
-use amfc_core::plant::{Plant, ServoPlant, Spool, ValveModel, ValvedServoPlant};
+use amfc_core::sampled::Instants;
 use amfc_core::scenario::{ControllerKind, Scenario};
 use amfc_core::sensor::Sensors;
 
@@ -110,61 +109,26 @@ impl Clone for Box<dyn ServoPart> {
 }
 
 /// What a plant type needs to be boxed behind [`ServoPart`]: one of amfc-core's servo plants,
-/// which take the plant part's input `f_ext_n`.
-pub trait PartPlant:
-    Plant<State: std::fmt::Debug + Send> + Clone + std::fmt::Debug + Send + 'static
-{
-    /// Holds the external force `f_n` (N) on the piston from now on.
-    fn hold_external_force_n(&mut self, f_n: f64);
-}
-
-impl PartPlant for ServoPlant {
-    fn hold_external_force_n(&mut self, f_n: f64) {
-        ServoPlant::hold_external_force_n(self, f_n);
-    }
-}
-
-impl<S> PartPlant for ValvedServoPlant<S>
-where
-    S: Spool + Clone + std::fmt::Debug + Send + 'static,
-    ValvedServoPlant<S>: Plant<State: std::fmt::Debug + Send>,
-{
-    fn hold_external_force_n(&mut self, f_n: f64) {
-        ValvedServoPlant::hold_external_force_n(self, f_n);
-    }
-}
-
+/// which take the plant part's input `f_ext_n` (amfc-core's `ServoFamily`).
+pub use amfc_core::plant::ServoFamily as PartPlant;
 /// Something built on a plant of any type: what [`on_valve_plant`] hands the scenario's plant.
-pub trait WithPlant {
-    /// What is built.
-    type Output;
+pub use amfc_core::plant::WithPlant;
 
-    /// Builds it on `plant`.
-    fn with<P: PartPlant>(self, plant: P) -> Self::Output;
-}
-
-/// `f` on the plant of the scenario's valve, the valve model matched here, once: the paper's
-/// `ServoPlant` for the ideal valve, `ValvedServoPlant` with the spool otherwise (the plants of
+/// `f` on the plant of the scenario's valve (`Scenario::on_valve_plant`: the plants of
 /// `Scenario::simulate`).
 pub fn on_valve_plant<F: WithPlant>(scenario: &Scenario, f: F) -> F::Output {
-    match *scenario.valve() {
-        ValveModel::Ideal => f.with(scenario.plant()),
-        ValveModel::FirstOrder(spool) => f.with(ValvedServoPlant::new(scenario.servo(), spool)),
-        ValveModel::SecondOrder(spool) => f.with(ValvedServoPlant::new(scenario.servo(), spool)),
-    }
+    scenario.on_valve_plant(f)
 }
 
-/// The scenario's sensors read once per controller period, from k = 0, exactly as
-/// `Simulation::run_sensed` reads them: at each controller instant the true measurement goes
-/// through `Sensors::measure`, and what it returned is held until the next one. Its state is
-/// the sensors' whole memory (delay line, noise generator, differentiator), copied with it.
+/// The scenario's sensors read once per controller period, from k = 0, exactly as the sampled
+/// loop reads them (`amfc_core::sampled::SampledLoop`): at each controller instant the true
+/// measurement goes through `Sensors::measure`, and what it returned is held until the next
+/// one. Its state is the sensors' whole memory (delay line, noise generator, differentiator),
+/// copied with it.
 #[derive(Debug, Clone)]
 pub struct SensorClock {
     sensors: Sensors,
-    /// RK4 steps per controller period (>= 1).
-    substeps: usize,
-    /// Steps left until the next controller instant.
-    until_update: usize,
+    instants: Instants,
     /// What the sensors gave at the last controller instant.
     read: Measurement,
 }
@@ -176,8 +140,7 @@ impl SensorClock {
         timing.validate()?;
         Ok(SensorClock {
             sensors: scenario.sensors()?,
-            substeps: timing.controller_substeps,
-            until_update: 0,
+            instants: Instants::new(timing.controller_substeps),
             read: Measurement::default(),
         })
     }
@@ -185,12 +148,10 @@ impl SensorClock {
     /// Arrives at t_k with the plant's true measurement `truth` there: at a controller instant
     /// the sensors read it, and that reading is returned (None between instants).
     pub fn arrive(&mut self, truth: &Measurement) -> Option<Measurement> {
-        let instant = self.until_update == 0;
+        let instant = self.instants.tick();
         if instant {
             self.read = self.sensors.measure(truth);
-            self.until_update = self.substeps;
         }
-        self.until_update = self.until_update.saturating_sub(1);
         instant.then_some(self.read)
     }
 

@@ -15,43 +15,45 @@
 //! real loop's) is the spool's position; for the ideal valve, the current `i_ma` itself, limited.
 
 use amfc_core::plant::Plant;
+use amfc_core::sampled::{limit, PlantStepper};
 use amfc_core::scenario::Scenario;
-use amfc_core::sim::PlantStepper;
 
-use super::stepper::OwnedStepper;
 use super::{whole_steps, Inputs, PartPlant, SensorClock, ServoPart, StepError, WithPlant};
 use crate::variables::Signal;
 
 /// The servo alone, on the plant `P` of its valve.
 #[derive(Debug, Clone)]
 pub struct PlantPart<P: PartPlant> {
-    stepper: OwnedStepper<P>,
+    stepper: PlantStepper<P>,
     /// The sensors of a real loop; None in the ideal loop (the ideal sensors read continuously).
     sensors: Option<SensorClock>,
+    /// The valve's current limit (mA).
+    limit_ma: f64,
 }
 
 impl<P: PartPlant> PlantPart<P> {
     /// `plant` (the servo of `scenario` with its valve) at rest at t = 0; with the scenario's
     /// sensors, already read at t = 0, when `real_loop`.
     pub fn new(scenario: &Scenario, plant: P, real_loop: bool) -> amfc_core::Result<Self> {
-        let mut part = PlantPart {
-            stepper: OwnedStepper::new(scenario, plant),
-            sensors: if real_loop {
-                Some(SensorClock::new(scenario)?)
-            } else {
-                None
-            },
+        let stepper = scenario.stepper(plant);
+        let mut sensors = if real_loop {
+            Some(SensorClock::new(scenario)?)
+        } else {
+            None
         };
-        let PlantPart { stepper, sensors } = &mut part;
-        if let Some(sensors) = sensors {
-            stepper.read(|s| sensors.arrive(&s.measurement()));
+        if let Some(sensors) = &mut sensors {
+            sensors.arrive(&stepper.measurement());
         }
-        Ok(part)
+        Ok(PlantPart {
+            stepper,
+            sensors,
+            limit_ma: scenario.servo().params.current_limit_ma,
+        })
     }
 
     /// t_k = k dt (s).
     pub fn t_s(&self) -> f64 {
-        self.stepper.read(|s| s.t_s())
+        self.stepper.t_s()
     }
 
     /// dt (s).
@@ -59,34 +61,32 @@ impl<P: PartPlant> PlantPart<P> {
         self.stepper.dt_s()
     }
 
-    /// Output `signal` now, with the input `i_ma` of `inputs` (None for a signal that is no
-    /// output of the plant).
+    /// Output `signal` now (`inputs` gives the current the spool output of an ideal valve
+    /// shows).
     pub fn output(&self, signal: Signal, inputs: &Inputs) -> Option<f64> {
-        self.stepper.read(|s| {
-            let out = s.outputs();
-            let (v_meas, a_meas) = measured(s, self.sensors.as_ref());
-            Some(match signal {
-                Signal::VMPerS => out.v_m_per_s,
-                Signal::AMPerS2 => out.a_m_per_s2,
-                Signal::PLPa => out.p_l_pa,
-                Signal::FLoadN => out.f_load_n,
-                Signal::VMeasMPerS => v_meas,
-                Signal::AMeasMPerS2 => a_meas,
-                Signal::ISpoolMa => {
-                    // The recorder's rule (`PlantStepper::sample`): the spool, or for the ideal
-                    // valve the current applied from now, i_ma limited.
-                    let u = s.limit(s.t_s(), inputs.i_ma).unwrap_or(inputs.i_ma);
-                    s.sample(&s.measurement(), u).i_spool_ma
-                }
-                _ => return None,
-            })
+        let s = &self.stepper;
+        let out = s.outputs();
+        let (v_meas, a_meas) = measured(s, self.sensors.as_ref());
+        Some(match signal {
+            Signal::VMPerS => out.v_m_per_s,
+            Signal::AMPerS2 => out.a_m_per_s2,
+            Signal::PLPa => out.p_l_pa,
+            Signal::FLoadN => out.f_load_n,
+            Signal::VMeasMPerS => v_meas,
+            Signal::AMeasMPerS2 => a_meas,
+            Signal::ISpoolMa => {
+                // The recorder's rule (`PlantStepper::sample`): the spool, or for the ideal
+                // valve the current applied from now, i_ma limited.
+                let u = limit(s.t_s(), inputs.i_ma, self.limit_ma).unwrap_or(inputs.i_ma);
+                s.sample(&s.measurement(), u).i_spool_ma
+            }
+            _ => return None,
         })
     }
 
-    /// Integrates over `h_s` (a whole number of dt) with the current `i_ma` held, limited to
-    /// +-current_limit_ma, and the external force `f_ext_n` (N) held; a non-finite current is an
-    /// error, and so is a non-finite force. In a real loop the sensors read at each controller
-    /// instant reached.
+    /// Advances over `h_s` (a whole number of dt) with the current `i_ma` (limited to the
+    /// valve's range) and the external force `f_ext_n` held; the sensors read at each
+    /// controller instant on the way.
     pub fn do_step(&mut self, h_s: f64, i_ma: f64, f_ext_n: f64) -> Result<(), StepError> {
         let n = whole_steps(h_s, self.dt_s(), "RK4 steps")?;
         if !f_ext_n.is_finite() {
@@ -94,18 +94,15 @@ impl<P: PartPlant> PlantPart<P> {
                 "f_ext_n", "finite", f_ext_n,
             )));
         }
-        self.stepper.hold_external_force_n(f_ext_n);
-        let sensors = &mut self.sensors;
-        self.stepper.with(|s| {
-            let u = s.limit(s.t_s(), i_ma)?;
-            for _ in 0..n {
-                s.step(u)?;
-                if let Some(sensors) = sensors.as_mut() {
-                    sensors.arrive(&s.measurement());
-                }
+        self.stepper.plant_mut().hold_external_force_n(f_ext_n);
+        let u = limit(self.stepper.t_s(), i_ma, self.limit_ma)?;
+        for _ in 0..n {
+            self.stepper.step(u)?;
+            if let Some(sensors) = self.sensors.as_mut() {
+                sensors.arrive(&self.stepper.measurement());
             }
-            Ok(())
-        })
+        }
+        Ok(())
     }
 }
 
@@ -155,7 +152,7 @@ impl WithPlant for BuildPlant<'_> {
 /// sensors gave at the last controller instant (`sensors`); in the ideal loop (no `sensors`),
 /// the stepper's own measurement, v and dv/dt themselves. The one place the plant's measured
 /// outputs come from.
-pub fn measured<P: Plant>(s: &PlantStepper<'_, P>, sensors: Option<&SensorClock>) -> (f64, f64) {
+pub fn measured<P: Plant>(s: &PlantStepper<P>, sensors: Option<&SensorClock>) -> (f64, f64) {
     let m = sensors.map_or_else(|| s.measurement(), |sensors| *sensors.read());
     (m.v_m_per_s, m.a_m_per_s2)
 }

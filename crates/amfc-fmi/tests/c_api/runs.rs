@@ -166,14 +166,7 @@ fn the_plant_takes_the_external_force_as_its_input() {
         &["load.external_force={times_s=[0.0, 1.0], values_n=[500.0, 500.0]}"],
     );
     for (f_ext, scenario) in [(0.0, &base), (500.0, &pushed)] {
-        let plant = scenario.plant();
-        let mut stepper = amfc_core::sim::PlantStepper::new(
-            &plant,
-            scenario.model(),
-            scenario.reference(),
-            scenario.timing().dt_s,
-            [0.0; 2],
-        );
+        let mut stepper = scenario.stepper(scenario.plant());
         let fmu = Fmu::new(base.clone(), Part::Plant, None);
         let p = start(&fmu, "plant");
         let (i_in, f_in, v) = (fmu.vr("i_ma"), fmu.vr("f_ext_n"), fmu.vr("v_m_per_s"));
