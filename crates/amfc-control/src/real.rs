@@ -122,9 +122,10 @@ pub trait Real:
     /// The smaller of the two (the other one when one is NaN).
     fn min(self, other: Self) -> Self;
 
-    /// A constant: `x` in every lane, in this type's precision. For literals the law needs (0,
-    /// ±1, 2, 0.5, ...): they are exact in f32, so they are the same number in every type (the
-    /// workspace lint `lossy_float_literal` refuses a literal that is not).
+    /// A constant: `x` in every lane, in this type's precision. For the small literals the laws
+    /// need (0, ±1, 2, 0.5, 6): each is exact in f32, so it is the same number in every type.
+    /// A constant that f32 cannot hold exactly (0.1, a physical value) is not one of these: it is
+    /// a parameter, given in the law's own type.
     #[inline(always)]
     fn lit(x: f32) -> Self {
         Self::splat(<Self::Scalar as Float>::from_f32(x))

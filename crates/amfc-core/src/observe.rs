@@ -1,9 +1,8 @@
 //! Recording: the [`Observer`] trait that the simulation drives, a decimating wrapper [`Every`],
 //! and the in-memory [`MemoryRecorder`]. Writers to files live at the edge (the CLI).
 //!
-//! One [`Sample`] per time step; its field names are the CSV columns ([`Sample::COLUMNS`], and
-//! in a real loop also [`Sample::SENSOR_COLUMNS`]: [`Sample::columns`]), so one name serves CSV,
-//! MCAP and Python.
+//! One [`Sample`] per time step; its columns ([`Column`]: [`Column::IDEAL`], and in a real loop
+//! also [`Column::SENSOR`]) are named once, so one name serves CSV, MCAP, the FMUs and Python.
 
 use crate::error::{Error, Result};
 
@@ -40,43 +39,179 @@ pub struct Sample<T = f64> {
     pub i_spool_ma: T,
 }
 
+/// A column of a run's samples, named once: the CSV header, the MCAP message's field, the FMU
+/// variable and the Python array of that name all come from here ([`Column::name`]), with its
+/// unit and meaning.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Column {
+    /// Time t (s).
+    TS,
+    /// Reference velocity r (m/s).
+    RMPerS,
+    /// Reference-model velocity v_m (m/s).
+    VModelMPerS,
+    /// Piston velocity v (m/s).
+    VMPerS,
+    /// Piston acceleration dv/dt (m/s^2).
+    AMPerS2,
+    /// Load pressure P_l (Pa).
+    PLPa,
+    /// Valve current i (mA).
+    IMa,
+    /// Load force F_l (N).
+    FLoadN,
+    /// Reference-model acceleration dv_m/dt (m/s^2).
+    AModelMPerS2,
+    /// The velocity the controller read, v_meas (m/s).
+    VMeasMPerS,
+    /// The acceleration the controller read, a_meas (m/s^2).
+    AMeasMPerS2,
+    /// The valve spool's position i_s (mA).
+    ISpoolMa,
+}
+
+impl Column {
+    /// The paper's ideal loop's columns, in CSV order.
+    pub const IDEAL: [Column; 9] = [
+        Column::TS,
+        Column::RMPerS,
+        Column::VModelMPerS,
+        Column::VMPerS,
+        Column::AMPerS2,
+        Column::PLPa,
+        Column::IMa,
+        Column::FLoadN,
+        Column::AModelMPerS2,
+    ];
+
+    /// The columns a real loop adds after [`Column::IDEAL`].
+    pub const SENSOR: [Column; 3] = [Column::VMeasMPerS, Column::AMeasMPerS2, Column::ISpoolMa];
+
+    /// Every column: [`Column::IDEAL`] then [`Column::SENSOR`].
+    pub const ALL: [Column; 12] = [
+        Column::TS,
+        Column::RMPerS,
+        Column::VModelMPerS,
+        Column::VMPerS,
+        Column::AMPerS2,
+        Column::PLPa,
+        Column::IMa,
+        Column::FLoadN,
+        Column::AModelMPerS2,
+        Column::VMeasMPerS,
+        Column::AMeasMPerS2,
+        Column::ISpoolMa,
+    ];
+
+    /// The columns a run writes: [`Column::IDEAL`] for the paper's ideal loop (as before the
+    /// real loop existed), [`Column::ALL`] for a real loop (`real_loop`: a valve with spool
+    /// dynamics or sensors other than the ideal).
+    pub fn of_loop(real_loop: bool) -> &'static [Column] {
+        if real_loop {
+            &Self::ALL
+        } else {
+            &Self::IDEAL
+        }
+    }
+
+    /// The name: the CSV header, the MCAP field, the FMU variable, the Python attribute.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Column::TS => "t_s",
+            Column::RMPerS => "r_m_per_s",
+            Column::VModelMPerS => "v_model_m_per_s",
+            Column::VMPerS => "v_m_per_s",
+            Column::AMPerS2 => "a_m_per_s2",
+            Column::PLPa => "p_l_pa",
+            Column::IMa => "i_ma",
+            Column::FLoadN => "f_load_n",
+            Column::AModelMPerS2 => "a_model_m_per_s2",
+            Column::VMeasMPerS => "v_meas_m_per_s",
+            Column::AMeasMPerS2 => "a_meas_m_per_s2",
+            Column::ISpoolMa => "i_spool_ma",
+        }
+    }
+
+    /// The unit: `s`, `m/s`, `m/s^2`, `Pa`, `mA` or `N`.
+    pub const fn unit(self) -> &'static str {
+        match self {
+            Column::TS => "s",
+            Column::RMPerS | Column::VModelMPerS | Column::VMPerS | Column::VMeasMPerS => "m/s",
+            Column::AMPerS2 | Column::AModelMPerS2 | Column::AMeasMPerS2 => "m/s^2",
+            Column::PLPa => "Pa",
+            Column::IMa | Column::ISpoolMa => "mA",
+            Column::FLoadN => "N",
+        }
+    }
+
+    /// What it is, with its unit (the MCAP schema's description).
+    pub const fn description(self) -> &'static str {
+        match self {
+            Column::TS => "time t (s)",
+            Column::RMPerS => "reference velocity r (m/s)",
+            Column::VModelMPerS => "reference-model velocity v_m (m/s)",
+            Column::VMPerS => "piston velocity v (m/s)",
+            Column::AMPerS2 => "piston acceleration dv/dt (m/s^2)",
+            Column::PLPa => "load pressure P_l (Pa)",
+            Column::IMa => "valve current i (mA), computed at this sample",
+            Column::FLoadN => "load force F_l (N)",
+            Column::AModelMPerS2 => "reference-model acceleration dv_m/dt (m/s^2)",
+            Column::VMeasMPerS => {
+                "velocity the controller read v_meas (m/s): delayed, noisy, quantised"
+            }
+            Column::AMeasMPerS2 => "acceleration the controller read a_meas (m/s^2)",
+            Column::ISpoolMa => "valve spool position i_s, current-equivalent (mA)",
+        }
+    }
+
+    /// The column of that name, if any.
+    pub fn from_name(name: &str) -> Option<Column> {
+        Column::ALL.into_iter().find(|c| c.name() == name)
+    }
+
+    /// Its value in `sample`.
+    #[inline(always)]
+    pub fn of(self, s: &Sample) -> f64 {
+        match self {
+            Column::TS => s.t_s,
+            Column::RMPerS => s.r_m_per_s,
+            Column::VModelMPerS => s.v_model_m_per_s,
+            Column::VMPerS => s.v_m_per_s,
+            Column::AMPerS2 => s.a_m_per_s2,
+            Column::PLPa => s.p_l_pa,
+            Column::IMa => s.i_ma,
+            Column::FLoadN => s.f_load_n,
+            Column::AModelMPerS2 => s.a_model_m_per_s2,
+            Column::VMeasMPerS => s.v_meas_m_per_s,
+            Column::AMeasMPerS2 => s.a_meas_m_per_s2,
+            Column::ISpoolMa => s.i_spool_ma,
+        }
+    }
+}
+
+/// The names of `columns`, at compile time.
+const fn names<const N: usize>(columns: [Column; N]) -> [&'static str; N] {
+    let mut out = [""; N];
+    let mut i = 0;
+    while i < N {
+        out[i] = columns[i].name();
+        i += 1;
+    }
+    out
+}
+
 impl Sample {
-    /// Column names, in CSV order.
-    pub const COLUMNS: [&'static str; 9] = [
-        "t_s",
-        "r_m_per_s",
-        "v_model_m_per_s",
-        "v_m_per_s",
-        "a_m_per_s2",
-        "p_l_pa",
-        "i_ma",
-        "f_load_n",
-        "a_model_m_per_s2",
-    ];
+    /// Column names, in CSV order ([`Column::IDEAL`]'s).
+    pub const COLUMNS: [&'static str; 9] = names(Column::IDEAL);
 
-    /// The three columns a real loop's CSV and MCAP add after [`Sample::COLUMNS`].
-    pub const SENSOR_COLUMNS: [&'static str; 3] =
-        ["v_meas_m_per_s", "a_meas_m_per_s2", "i_spool_ma"];
+    /// The three columns a real loop's CSV and MCAP add after [`Sample::COLUMNS`]
+    /// ([`Column::SENSOR`]'s).
+    pub const SENSOR_COLUMNS: [&'static str; 3] = names(Column::SENSOR);
 
-    /// Every column: [`Sample::COLUMNS`] then [`Sample::SENSOR_COLUMNS`].
-    pub const ALL_COLUMNS: [&'static str; 12] = [
-        "t_s",
-        "r_m_per_s",
-        "v_model_m_per_s",
-        "v_m_per_s",
-        "a_m_per_s2",
-        "p_l_pa",
-        "i_ma",
-        "f_load_n",
-        "a_model_m_per_s2",
-        "v_meas_m_per_s",
-        "a_meas_m_per_s2",
-        "i_spool_ma",
-    ];
+    /// Every column: [`Sample::COLUMNS`] then [`Sample::SENSOR_COLUMNS`] ([`Column::ALL`]'s).
+    pub const ALL_COLUMNS: [&'static str; 12] = names(Column::ALL);
 
-    /// The columns a run writes: [`Sample::COLUMNS`] for the paper's ideal loop (as before the
-    /// real loop existed), [`Sample::ALL_COLUMNS`] for a real loop (`real_loop`: a valve with
-    /// spool dynamics or sensors other than the ideal).
+    /// The column names a run writes ([`Column::of_loop`]'s).
     pub fn columns(real_loop: bool) -> &'static [&'static str] {
         if real_loop {
             &Self::ALL_COLUMNS
@@ -88,36 +223,13 @@ impl Sample {
     /// The values in [`Sample::ALL_COLUMNS`] order; the first 9 are [`Sample::values`].
     #[inline]
     pub fn all_values(&self) -> [f64; 12] {
-        [
-            self.t_s,
-            self.r_m_per_s,
-            self.v_model_m_per_s,
-            self.v_m_per_s,
-            self.a_m_per_s2,
-            self.p_l_pa,
-            self.i_ma,
-            self.f_load_n,
-            self.a_model_m_per_s2,
-            self.v_meas_m_per_s,
-            self.a_meas_m_per_s2,
-            self.i_spool_ma,
-        ]
+        Column::ALL.map(|c| c.of(self))
     }
 
     /// The values in [`Sample::COLUMNS`] order.
     #[inline]
     pub fn values(&self) -> [f64; 9] {
-        [
-            self.t_s,
-            self.r_m_per_s,
-            self.v_model_m_per_s,
-            self.v_m_per_s,
-            self.a_m_per_s2,
-            self.p_l_pa,
-            self.i_ma,
-            self.f_load_n,
-            self.a_model_m_per_s2,
-        ]
+        Column::IDEAL.map(|c| c.of(self))
     }
 }
 
@@ -258,10 +370,10 @@ impl MemoryRecorder {
         Self::default()
     }
 
-    /// One column by name ([`Sample::ALL_COLUMNS`]); None for an unknown name.
+    /// One column by name ([`Column::name`]); None for an unknown name.
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
-        let i = Sample::ALL_COLUMNS.iter().position(|c| *c == name)?;
-        Some(self.samples.iter().map(|s| s.all_values()[i]).collect())
+        let c = Column::from_name(name)?;
+        Some(self.samples.iter().map(|s| c.of(s)).collect())
     }
 }
 

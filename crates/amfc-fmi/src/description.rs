@@ -14,6 +14,7 @@ use std::fmt::Write;
 use crate::export::{Export, Part};
 use crate::log::CATEGORIES;
 use crate::variables::{Causality, Role, Signal, VariableTable};
+use amfc_core::observe::Column;
 
 /// The text of `modelDescription.xml` for `export`, whose variables are `table`.
 pub fn model_description(export: &Export, table: &VariableTable) -> String {
@@ -113,13 +114,13 @@ pub fn model_description(export: &Export, table: &VariableTable) -> String {
     writeln!(x, "    <Outputs>").ok();
     for v in table.iter().filter(|v| v.causality == Causality::Output) {
         let deps = match (export.part(), &v.role) {
-            (Part::Controller, Role::Signal(Signal::IMa)) => all_inputs.join(" "),
+            (Part::Controller, Role::Signal(Signal::Column(Column::IMa))) => all_inputs.join(" "),
             // The ideal valve's spool is the current applied: i_ma itself, limited (not the
             // external force f_ext_n).
-            (Part::Plant, Role::Signal(Signal::ISpoolMa))
+            (Part::Plant, Role::Signal(Signal::Column(Column::ISpoolMa)))
                 if export.scenario().valve().is_ideal() =>
             {
-                input_index(Signal::IMa).unwrap_or_default()
+                input_index(Signal::Column(Column::IMa)).unwrap_or_default()
             }
             _ => String::new(),
         };

@@ -14,6 +14,7 @@
 //! (`amfc.p`), and the `[simulation]` grid (`dt_s`, `duration_s`, `controller_period_s`), which
 //! defines the communication steps and the default experiment.
 
+use amfc_core::observe::Column;
 use amfc_core::scenario::{ControllerKind, Value};
 
 use crate::export::{Export, Part};
@@ -41,31 +42,12 @@ impl Causality {
     }
 }
 
-/// A signal of a part: an input or an output, named as in the CSV.
+/// A signal of a part: an input or an output, named as in the CSV: one of the run's columns
+/// (amfc-core's [`Column`], named there once), or the plant part's input `f_ext_n`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Signal {
-    /// Velocity command r (m/s).
-    RMPerS,
-    /// Reference model velocity v_m (m/s).
-    VModelMPerS,
-    /// Piston velocity v (m/s).
-    VMPerS,
-    /// Piston acceleration dv/dt (m/s^2).
-    AMPerS2,
-    /// Load pressure P_l (Pa).
-    PLPa,
-    /// Valve current i (mA).
-    IMa,
-    /// Load force F_l (N).
-    FLoadN,
-    /// Reference model acceleration dv_m/dt (m/s^2).
-    AModelMPerS2,
-    /// Measured piston velocity (m/s).
-    VMeasMPerS,
-    /// Measured piston acceleration (m/s^2).
-    AMeasMPerS2,
-    /// Valve spool position i_s, current-equivalent (mA).
-    ISpoolMa,
+    /// A column of the run's samples.
+    Column(Column),
     /// External force F_ext on the piston (N), positive against positive motion.
     FExtN,
 }
@@ -74,88 +56,97 @@ impl Signal {
     /// The variable's name (the CSV column's).
     pub fn name(self) -> &'static str {
         match self {
-            Signal::RMPerS => "r_m_per_s",
-            Signal::VModelMPerS => "v_model_m_per_s",
-            Signal::VMPerS => "v_m_per_s",
-            Signal::AMPerS2 => "a_m_per_s2",
-            Signal::PLPa => "p_l_pa",
-            Signal::IMa => "i_ma",
-            Signal::FLoadN => "f_load_n",
-            Signal::AModelMPerS2 => "a_model_m_per_s2",
-            Signal::VMeasMPerS => "v_meas_m_per_s",
-            Signal::AMeasMPerS2 => "a_meas_m_per_s2",
-            Signal::ISpoolMa => "i_spool_ma",
+            Signal::Column(c) => c.name(),
             Signal::FExtN => "f_ext_n",
         }
     }
 
-    /// The unit (one of [`UNITS`]).
+    /// The unit (one of [`UNITS`]: FMI's names of the column's units).
     pub fn unit(self) -> &'static str {
         match self {
-            Signal::RMPerS | Signal::VModelMPerS | Signal::VMPerS | Signal::VMeasMPerS => "m/s",
-            Signal::AMPerS2 | Signal::AModelMPerS2 | Signal::AMeasMPerS2 => "m/s2",
-            Signal::PLPa => "Pa",
-            Signal::IMa | Signal::ISpoolMa => "mA",
-            Signal::FLoadN | Signal::FExtN => "N",
+            Signal::Column(c) => match c.unit() {
+                "m/s^2" => "m/s2",
+                unit => unit,
+            },
+            Signal::FExtN => "N",
         }
     }
 
     /// The description, for this signal of `part` (of a real loop's export when `real_loop`).
     fn description(self, part: Part, real_loop: bool) -> &'static str {
         match (self, part) {
-            (Signal::IMa, Part::Plant) => {
+            (Signal::Column(Column::IMa), Part::Plant) => {
                 "valve current i, held over each communication step and limited to +-plant.current_limit_ma"
             }
-            (Signal::IMa, Part::Controller) => {
+            (Signal::Column(Column::IMa), Part::Controller) => {
                 "valve current i for the inputs at this communication point (connect to the plant's i_ma)"
             }
-            (Signal::IMa, _) => "valve current i applied from this sample on (limited)",
-            (Signal::RMPerS, Part::Controller) => "velocity command r",
-            (Signal::RMPerS, _) => "velocity command r(t) of the scenario's [reference]",
-            (Signal::VMPerS, Part::Controller) => {
+            (Signal::Column(Column::IMa), _) => "valve current i applied from this sample on (limited)",
+            (Signal::Column(Column::RMPerS), Part::Controller) => "velocity command r",
+            (Signal::Column(Column::RMPerS), _) => "velocity command r(t) of the scenario's [reference]",
+            (Signal::Column(Column::VMPerS), Part::Controller) => {
                 "measured piston velocity (connect the plant's v_meas_m_per_s)"
             }
-            (Signal::AMPerS2, Part::Controller) => {
+            (Signal::Column(Column::AMPerS2), Part::Controller) => {
                 "measured piston acceleration (connect the plant's a_meas_m_per_s2)"
             }
-            (Signal::VMPerS, _) => "piston velocity v",
-            (Signal::AMPerS2, _) => "piston acceleration dv/dt",
-            (Signal::PLPa, _) => "load pressure P_l",
-            (Signal::FLoadN, _) => "load force F_l = C(t) sgn(v) |v|^n",
-            (Signal::VModelMPerS, Part::Controller) => {
+            (Signal::Column(Column::VMPerS), _) => "piston velocity v",
+            (Signal::Column(Column::AMPerS2), _) => "piston acceleration dv/dt",
+            (Signal::Column(Column::PLPa), _) => "load pressure P_l",
+            (Signal::Column(Column::FLoadN), _) => "load force F_l = C(t) sgn(v) |v|^n",
+            (Signal::Column(Column::VModelMPerS), Part::Controller) => {
                 "velocity of the reference model the controller follows"
             }
-            (Signal::VModelMPerS, _) => "velocity of the reference model",
-            (Signal::AModelMPerS2, Part::Controller) => {
+            (Signal::Column(Column::VModelMPerS), _) => "velocity of the reference model",
+            (Signal::Column(Column::AModelMPerS2), Part::Controller) => {
                 "acceleration of the reference model the controller follows"
             }
-            (Signal::AModelMPerS2, _) => "acceleration of the reference model",
-            (Signal::VMeasMPerS, Part::Plant) if real_loop => {
+            (Signal::Column(Column::AModelMPerS2), _) => "acceleration of the reference model",
+            (Signal::Column(Column::VMeasMPerS), Part::Plant) if real_loop => {
                 "piston velocity as the [sensor] gives it at the last controller instant (delay, noise, resolution), held in between (connect to the controller's v_m_per_s)"
             }
-            (Signal::AMeasMPerS2, Part::Plant) if real_loop => {
+            (Signal::Column(Column::AMeasMPerS2), Part::Plant) if real_loop => {
                 "piston acceleration as the [sensor] gives it at the last controller instant (eqn 3, delayed, or differentiated from the measured velocity), held in between (connect to the controller's a_m_per_s2)"
             }
-            (Signal::VMeasMPerS, _) if real_loop => {
+            (Signal::Column(Column::VMeasMPerS), _) if real_loop => {
                 "piston velocity the controller read at its last instant, through the [sensor]"
             }
-            (Signal::AMeasMPerS2, _) if real_loop => {
+            (Signal::Column(Column::AMeasMPerS2), _) if real_loop => {
                 "piston acceleration the controller read at its last instant, through the [sensor]"
             }
-            (Signal::VMeasMPerS, _) => {
+            (Signal::Column(Column::VMeasMPerS), _) => {
                 "piston velocity as the sensor reads it (the ideal sensor: equal to v)"
             }
-            (Signal::AMeasMPerS2, _) => {
+            (Signal::Column(Column::AMeasMPerS2), _) => {
                 "piston acceleration as the sensor reads it (the ideal sensor: equal to dv/dt)"
             }
-            (Signal::ISpoolMa, _) => {
+            (Signal::Column(Column::ISpoolMa), _) => {
                 "valve spool position i_s of the [valve] (current-equivalent; the ideal valve's is the current i applied)"
             }
+            (Signal::Column(Column::TS), _) => "time t",
             (Signal::FExtN, _) => {
                 "external force F_ext on the piston (positive against positive motion), held over each communication step and added to the scenario's [load.external_force]"
             }
         }
     }
+}
+
+/// The loop part's outputs: every column of the run but the time (the FMU's own), in CSV
+/// order.
+const LOOP_OUTPUTS: [Signal; 8] = without_time(Column::IDEAL);
+/// A real loop's: with the columns its CSV adds.
+const REAL_LOOP_OUTPUTS: [Signal; 11] = without_time(Column::ALL);
+
+/// `columns` but the first (t_s), as signals.
+const fn without_time<const N: usize, const M: usize>(columns: [Column; N]) -> [Signal; M] {
+    assert!(M + 1 == N && matches!(columns[0], Column::TS));
+    let mut out = [Signal::FExtN; M];
+    let mut i = 0;
+    while i < M {
+        out[i] = Signal::Column(columns[i + 1]);
+        i += 1;
+    }
+    out
 }
 
 /// The inputs and outputs of each part, in table order (the plant's inputs the current `i_ma`
@@ -165,61 +156,42 @@ impl Signal {
 pub fn signals(part: Part, real_loop: bool) -> (&'static [Signal], &'static [Signal]) {
     match part {
         Part::Plant if real_loop => (
-            &[Signal::IMa, Signal::FExtN],
+            &[Signal::Column(Column::IMa), Signal::FExtN],
             &[
-                Signal::VMPerS,
-                Signal::AMPerS2,
-                Signal::PLPa,
-                Signal::FLoadN,
-                Signal::VMeasMPerS,
-                Signal::AMeasMPerS2,
-                Signal::ISpoolMa,
+                Signal::Column(Column::VMPerS),
+                Signal::Column(Column::AMPerS2),
+                Signal::Column(Column::PLPa),
+                Signal::Column(Column::FLoadN),
+                Signal::Column(Column::VMeasMPerS),
+                Signal::Column(Column::AMeasMPerS2),
+                Signal::Column(Column::ISpoolMa),
             ],
         ),
-        Part::Loop if real_loop => (
-            &[],
-            &[
-                Signal::RMPerS,
-                Signal::VModelMPerS,
-                Signal::VMPerS,
-                Signal::AMPerS2,
-                Signal::PLPa,
-                Signal::IMa,
-                Signal::FLoadN,
-                Signal::AModelMPerS2,
-                Signal::VMeasMPerS,
-                Signal::AMeasMPerS2,
-                Signal::ISpoolMa,
-            ],
-        ),
+        Part::Loop if real_loop => (&[], &REAL_LOOP_OUTPUTS),
         Part::Plant => (
-            &[Signal::IMa, Signal::FExtN],
+            &[Signal::Column(Column::IMa), Signal::FExtN],
             &[
-                Signal::VMPerS,
-                Signal::AMPerS2,
-                Signal::PLPa,
-                Signal::FLoadN,
-                Signal::VMeasMPerS,
-                Signal::AMeasMPerS2,
+                Signal::Column(Column::VMPerS),
+                Signal::Column(Column::AMPerS2),
+                Signal::Column(Column::PLPa),
+                Signal::Column(Column::FLoadN),
+                Signal::Column(Column::VMeasMPerS),
+                Signal::Column(Column::AMeasMPerS2),
             ],
         ),
         Part::Controller => (
-            &[Signal::RMPerS, Signal::VMPerS, Signal::AMPerS2],
-            &[Signal::IMa, Signal::VModelMPerS, Signal::AModelMPerS2],
-        ),
-        Part::Loop => (
-            &[],
             &[
-                Signal::RMPerS,
-                Signal::VModelMPerS,
-                Signal::VMPerS,
-                Signal::AMPerS2,
-                Signal::PLPa,
-                Signal::IMa,
-                Signal::FLoadN,
-                Signal::AModelMPerS2,
+                Signal::Column(Column::RMPerS),
+                Signal::Column(Column::VMPerS),
+                Signal::Column(Column::AMPerS2),
+            ],
+            &[
+                Signal::Column(Column::IMa),
+                Signal::Column(Column::VModelMPerS),
+                Signal::Column(Column::AModelMPerS2),
             ],
         ),
+        Part::Loop => (&[], &LOOP_OUTPUTS),
     }
 }
 

@@ -13,7 +13,7 @@ use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::BufWriter;
 
-use amfc_core::observe::{Observer, RunMeta, Sample};
+use amfc_core::observe::{Column, Observer, RunMeta, Sample};
 use amfc_core::scenario::{ControllerKind, Scenario};
 use anyhow::Context;
 use serde::ser::{SerializeMap, Serializer};
@@ -25,38 +25,20 @@ pub const SCHEMA_NAME: &str = "amfc.Sample";
 /// Name of the metadata record that holds the scenario.
 pub const METADATA_NAME: &str = "amfc";
 
-/// What each column of a message is, for the schema (the unit is in the name, too).
-fn column_description(name: &str) -> &'static str {
-    match name {
-        "t_s" => "time t (s)",
-        "r_m_per_s" => "reference velocity r (m/s)",
-        "v_model_m_per_s" => "reference-model velocity v_m (m/s)",
-        "v_m_per_s" => "piston velocity v (m/s)",
-        "a_m_per_s2" => "piston acceleration dv/dt (m/s^2)",
-        "p_l_pa" => "load pressure P_l (Pa)",
-        "i_ma" => "valve current i (mA), computed at this sample",
-        "f_load_n" => "load force F_l (N)",
-        "a_model_m_per_s2" => "reference-model acceleration dv_m/dt (m/s^2)",
-        "v_meas_m_per_s" => "velocity the controller read v_meas (m/s): delayed, noisy, quantised",
-        "a_meas_m_per_s2" => "acceleration the controller read a_meas (m/s^2)",
-        "i_spool_ma" => "valve spool position i_s, current-equivalent (mA)",
-        _ => "",
-    }
-}
-
-/// The JSON Schema of one message: an object with every column of [`Sample::columns`] a
+/// The JSON Schema of one message: an object with every column of [`Column::of_loop`] a
 /// number (`real_loop`: with the sensor columns).
 pub fn sample_schema(real_loop: bool) -> serde_json::Value {
-    let columns = Sample::columns(real_loop);
+    let columns = Column::of_loop(real_loop);
     let properties: serde_json::Map<String, serde_json::Value> = columns
         .iter()
         .map(|c| {
             (
-                (*c).to_string(),
-                serde_json::json!({"type": "number", "description": column_description(c)}),
+                c.name().to_string(),
+                serde_json::json!({"type": "number", "description": c.description()}),
             )
         })
         .collect();
+    let columns: Vec<&str> = columns.iter().map(|c| c.name()).collect();
     serde_json::json!({
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "title": SCHEMA_NAME,
@@ -75,7 +57,7 @@ pub struct McapWriter {
     messages: u64,
     buf: Vec<u8>,
     /// The columns of every message.
-    columns: &'static [&'static str],
+    columns: &'static [Column],
 }
 
 impl std::fmt::Debug for McapWriter {
@@ -140,7 +122,7 @@ impl McapWriter {
             channels,
             messages: 0,
             buf: Vec::with_capacity(512),
-            columns: Sample::columns(real_loop),
+            columns: Column::of_loop(real_loop),
         })
     }
 
@@ -215,17 +197,16 @@ impl Observer for McapChannel<'_> {
     }
 }
 
-/// Writes `{"t_s": ..., ...}` with the first `columns.len()` of [`Sample::ALL_COLUMNS`], in
-/// order; floats in shortest round-trip form.
+/// Writes `{"t_s": ..., ...}` with `columns`, in order; floats in shortest round-trip form.
 fn write_sample_json(
     buf: &mut Vec<u8>,
     sample: &Sample,
-    columns: &[&str],
+    columns: &[Column],
 ) -> serde_json::Result<()> {
     let mut ser = serde_json::Serializer::new(buf);
     let mut map = ser.serialize_map(Some(columns.len()))?;
-    for (name, value) in columns.iter().zip(sample.all_values()) {
-        map.serialize_entry(name, &value)?;
+    for c in columns {
+        map.serialize_entry(c.name(), &c.of(sample))?;
     }
     map.end()
 }
@@ -243,7 +224,7 @@ mod tests {
             ..Sample::default()
         };
         let mut buf = Vec::new();
-        write_sample_json(&mut buf, &s, &Sample::COLUMNS).unwrap();
+        write_sample_json(&mut buf, &s, &Column::IDEAL).unwrap();
         let text = String::from_utf8(buf).unwrap();
         assert!(
             text.starts_with(
@@ -258,7 +239,7 @@ mod tests {
             i_spool_ma: 2.5,
             ..s
         };
-        write_sample_json(&mut buf, &real, &Sample::ALL_COLUMNS).unwrap();
+        write_sample_json(&mut buf, &real, &Column::ALL).unwrap();
         let text = String::from_utf8(buf).unwrap();
         assert!(text.ends_with(r#""i_spool_ma":2.5}"#), "{text}");
     }

@@ -121,6 +121,51 @@ fn realtime_amfc_agrees_with_amfc_run() {
     }
 }
 
+/// A real loop (fig4a_real: a second-order valve, noisy, quantised, delayed sensors and a
+/// differentiated acceleration) on the wall clock writes `amfc run`'s CSV of it to the last
+/// byte: the same sampled loop, its extra columns, its noise stream.
+#[test]
+fn realtime_of_a_real_loop_writes_amfc_runs_csv_byte_for_byte() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    for controller in ["amfc", "pid"] {
+        let o = run(&[
+            "realtime",
+            "scenarios/fig4a_real.toml",
+            "--no-rt",
+            "--quiet",
+            "--controller",
+            controller,
+            "--duration-s",
+            "0.05",
+            "--out-dir",
+            arg(&out),
+        ]);
+        assert_eq!(o.code, 0, "{}", o.stderr);
+        let o = run(&[
+            "run",
+            "scenarios/fig4a_real.toml",
+            "--quiet",
+            "--set",
+            "simulation.duration_s=0.05",
+            "--set",
+            &format!("controllers=[\"{controller}\"]"),
+            "--format",
+            "csv",
+            "--out-dir",
+            arg(&out),
+        ]);
+        assert_eq!(o.code, 0, "{}", o.stderr);
+        let name = |kind: &str| {
+            std::fs::read(out.join(format!("fig4a_real-{kind}{controller}.csv"))).unwrap()
+        };
+        let (live, offline) = (name("realtime-"), name(""));
+        assert!(String::from_utf8_lossy(&live).starts_with(&Sample::ALL_COLUMNS.join(",")));
+        assert_eq!(live.len(), offline.len(), "{controller}");
+        assert!(live == offline, "{controller}: the CSVs differ");
+    }
+}
+
 /// Checks `value` is an object with exactly `keys` (serde_json's map sorts them; the order
 /// of the text is checked by [`check_order`]).
 fn assert_keys(value: &Value, keys: &[&str]) {

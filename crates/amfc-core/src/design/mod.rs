@@ -263,6 +263,65 @@ pub struct AmfcDesign {
     pub u_max_ma: f64,
 }
 
+/// A plant other than the servo as the AMFC's design reads it (docs/model.md §3, a user's own,
+/// linearised by its user): for x_p = [v, dv/dt] near the operating region,
+///
+/// ```text
+/// d²v/dt² = -w_p² v - 2 z_p w_p dv/dt + b u,   z_p >= z_p,min,   b in [b_min, b_max]
+/// ```
+///
+/// The design treats it as the servo with A = 1 and K_q = b / w_p² (eqns 26, 31, 33): so its
+/// report's `k_q_min` and `k_q_max` are b_min / w_p² and b_max / w_p².
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinearPlant {
+    /// Natural frequency w_p (rad/s), > 0.
+    pub natural_frequency_rad_per_s: f64,
+    /// The least damping ratio z_p,min over the operating region, >= 0.
+    pub damping_ratio_min: f64,
+    /// The input gain's least value b_min (m/s^3 per unit of input, mA for a valve), > 0.
+    pub input_gain_min: f64,
+    /// Its largest value b_max, >= b_min.
+    pub input_gain_max: f64,
+    /// Its value where the fast-loop gain G is given, b (the operating point's).
+    pub input_gain_nominal: f64,
+    /// The input's limit u_max (in the input's unit: mA for a valve, V for a motor), > 0.
+    pub input_limit: f64,
+}
+
+impl LinearPlant {
+    /// Checks every value: finite, positive where the design divides by it, b_min <= b_max.
+    pub fn validate(&self) -> Result<()> {
+        check_positive("w_p", self.natural_frequency_rad_per_s)?;
+        check_non_negative("z_p,min", self.damping_ratio_min)?;
+        check_positive("b_min", self.input_gain_min)?;
+        check_positive("b_max", self.input_gain_max)?;
+        check_positive("b", self.input_gain_nominal)?;
+        check_positive("u_max", self.input_limit)?;
+        if self.input_gain_max < self.input_gain_min {
+            return Err(Error::out_of_range(
+                "b_max",
+                format!(">= b_min = {}", Num(self.input_gain_min)),
+                self.input_gain_max,
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// What the design needs of the plant, in the servo's terms (eqns 26-43): for a
+/// [`LinearPlant`], A = 1 and K_q = b / w_p².
+struct PlantTerms<'a> {
+    w_p: f64,
+    area: f64,
+    k_q_min: f64,
+    k_q_max: f64,
+    z_p_min: f64,
+    b_nominal: f64,
+    u_max: f64,
+    /// The servo, for messages that name its keys; None for a linear plant.
+    servo: Option<(&'a crate::plant::ServoParams, f64, f64)>,
+}
+
 impl AmfcDesign {
     /// Computes the design report for the servo, model and settings.
     ///
@@ -280,42 +339,122 @@ impl AmfcDesign {
         settings.validate()?;
         let sp = &servo.params;
         let area = sp.piston_area_m2;
-        let k_a = model.k_a();
-        let k_b = model.k_b();
-        let w_m = model.natural_frequency_rad_per_s();
-        let z_m = model.damping_ratio();
         let w_p = sp.hydraulic_natural_frequency_rad_per_s();
         if !(w_p.is_finite() && w_p > 0.0) {
             return Err(diagnose::w_p_not_finite(sp, w_p));
         }
-        let z1_computed = w_p / w_m;
-        let z1 = settings.z1.unwrap_or(z1_computed);
         let c_p = settings.pressure_ratio_bound;
         let k_q_min = sp.flow_gain * (sp.supply_pressure_pa * (1.0 - c_p)).sqrt();
         let k_q_max = sp.flow_gain * (sp.supply_pressure_pa * (1.0 + c_p)).sqrt();
-        let x_min = z1 * z1 * k_q_min / area;
-        let x_max = z1 * z1 * k_q_max / area;
-        let xi_b_eqn26 = k_a * (1.0 - x_min).abs().max((1.0 - x_max).abs());
-        let xi_b = settings.xi_b.unwrap_or(xi_b_eqn26);
-        if !xi_b.is_finite() {
-            return Err(diagnose::xi_b_not_finite(sp, z1, k_q_max, xi_b));
-        }
         let beta = sp.bulk_modulus_pa;
         let (m, v_t) = (sp.mass_kg, sp.total_volume_m3);
         let leakage_term = (sp.leakage_m5_per_n_s / area) * (beta * m / v_t).sqrt();
         let viscous_term =
             (sp.viscous_damping_n_s_per_m / (4.0 * area)) * (v_t / (beta * m)).sqrt();
-        let z_p_min = leakage_term + viscous_term;
+        let terms = PlantTerms {
+            w_p,
+            area,
+            k_q_min,
+            k_q_max,
+            z_p_min: leakage_term + viscous_term,
+            b_nominal: w_p * w_p * sp.flow_gain * sp.supply_pressure_pa.sqrt() / area,
+            u_max: sp.current_limit_ma,
+            servo: Some((sp, leakage_term, viscous_term)),
+        };
+        Self::from_terms(
+            &terms,
+            model,
+            settings,
+            reference,
+            dt_s,
+            duration_s,
+            controller_period_s,
+        )
+    }
+
+    /// The design for a user's own plant, linearised by its user ([`LinearPlant`]), with the
+    /// same model, settings and horizon as [`AmfcDesign::compute`] (the settings' C_p is the
+    /// servo's and plays no part here; Z1 defaults to w_p / w_m).
+    pub fn for_linear_plant(
+        plant: &LinearPlant,
+        model: &ReferenceModel,
+        settings: &AmfcSettings,
+        reference: &Reference,
+        dt_s: f64,
+        duration_s: f64,
+        controller_period_s: f64,
+    ) -> Result<Self> {
+        settings.validate()?;
+        plant.validate()?;
+        let w_p = plant.natural_frequency_rad_per_s;
+        let w_p2 = w_p * w_p;
+        let terms = PlantTerms {
+            w_p,
+            area: 1.0,
+            k_q_min: plant.input_gain_min / w_p2,
+            k_q_max: plant.input_gain_max / w_p2,
+            z_p_min: plant.damping_ratio_min,
+            b_nominal: plant.input_gain_nominal,
+            u_max: plant.input_limit,
+            servo: None,
+        };
+        Self::from_terms(
+            &terms,
+            model,
+            settings,
+            reference,
+            dt_s,
+            duration_s,
+            controller_period_s,
+        )
+    }
+
+    /// Eqns 26-43 and 29 from the plant's terms.
+    fn from_terms(
+        plant: &PlantTerms<'_>,
+        model: &ReferenceModel,
+        settings: &AmfcSettings,
+        reference: &Reference,
+        dt_s: f64,
+        duration_s: f64,
+        controller_period_s: f64,
+    ) -> Result<Self> {
+        let (w_p, area, k_q_min, k_q_max) = (plant.w_p, plant.area, plant.k_q_min, plant.k_q_max);
+        let k_a = model.k_a();
+        let k_b = model.k_b();
+        let w_m = model.natural_frequency_rad_per_s();
+        let z_m = model.damping_ratio();
+        let z1_computed = w_p / w_m;
+        let z1 = settings.z1.unwrap_or(z1_computed);
+        let x_min = z1 * z1 * k_q_min / area;
+        let x_max = z1 * z1 * k_q_max / area;
+        let xi_b_eqn26 = k_a * (1.0 - x_min).abs().max((1.0 - x_max).abs());
+        let xi_b = settings.xi_b.unwrap_or(xi_b_eqn26);
+        if !xi_b.is_finite() {
+            return Err(match plant.servo {
+                Some((sp, _, _)) => diagnose::xi_b_not_finite(sp, z1, k_q_max, xi_b),
+                None => Error::out_of_range("amfc.xi_b", "finite (eqn 26)", xi_b),
+            });
+        }
+        let z_p_min = plant.z_p_min;
         let z2_min = z_p_min / z_m;
         // Not `<`: a NaN Z2min (0 x inf in a term) is no design either.
         if !(z2_min <= settings.z2_max) {
-            return Err(diagnose::z2_min_too_large(
-                sp,
-                z_m,
-                leakage_term,
-                viscous_term,
-                settings.z2_max,
-            ));
+            return Err(match plant.servo {
+                Some((sp, leakage_term, viscous_term)) => {
+                    diagnose::z2_min_too_large(sp, z_m, leakage_term, viscous_term, settings.z2_max)
+                }
+                None => Error::Inconsistent {
+                    field: "amfc.z2_max".into(),
+                    message: format!(
+                        "Z2min = z_p,min / z_m = {} / {} = {} exceeds amfc.z2_max = {}",
+                        Num(z_p_min),
+                        Num(z_m),
+                        Num(z2_min),
+                        Num(settings.z2_max)
+                    ),
+                },
+            });
         }
         let a_m = model.a_m();
         let (q, p) = match settings.weight {
@@ -368,9 +507,9 @@ impl AmfcDesign {
         } else {
             theta * margin
         };
-        let b_nominal = w_p * w_p * sp.flow_gain * sp.supply_pressure_pa.sqrt() / area;
+        let b_nominal = plant.b_nominal;
         let fast_loop_gain = b_nominal * effective_gain * p[(1, 1)] * controller_period_s;
-        let u_max = sp.current_limit_ma;
+        let u_max = plant.u_max;
 
         // Ultimate bound (eqns 29-30 as re-derived in docs/model.md §1). Qtilde is affine in Z2,
         // so its ends decide definiteness over the range.

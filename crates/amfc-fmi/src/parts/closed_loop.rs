@@ -53,22 +53,11 @@ impl<P: PartPlant> LoopPart<P> {
 
     /// Output `signal` now: the sample's column of that name.
     pub fn output(&self, signal: Signal) -> Option<f64> {
-        let s = &self.sample;
-        Some(match signal {
-            Signal::RMPerS => s.r_m_per_s,
-            Signal::VModelMPerS => s.v_model_m_per_s,
-            Signal::VMPerS => s.v_m_per_s,
-            Signal::AMPerS2 => s.a_m_per_s2,
-            Signal::PLPa => s.p_l_pa,
-            Signal::IMa => s.i_ma,
-            Signal::FLoadN => s.f_load_n,
-            Signal::AModelMPerS2 => s.a_model_m_per_s2,
-            Signal::VMeasMPerS => s.v_meas_m_per_s,
-            Signal::AMeasMPerS2 => s.a_meas_m_per_s2,
-            Signal::ISpoolMa => s.i_spool_ma,
+        match signal {
+            Signal::Column(c) => Some(c.of(&self.sample)),
             // An input of the plant part only.
-            Signal::FExtN => return None,
-        })
+            Signal::FExtN => None,
+        }
     }
 
     /// Runs the loop over `h_s` (a whole number of dt).

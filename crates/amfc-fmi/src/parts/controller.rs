@@ -13,6 +13,7 @@ use amfc_core::scenario::{ControllerKind, Scenario};
 
 use super::{whole_steps, Inputs, StepError};
 use crate::variables::Signal;
+use amfc_core::observe::Column;
 
 /// A discrete controller alone.
 #[derive(Debug, Clone)]
@@ -80,9 +81,11 @@ impl ControllerPart {
     /// Output `signal` now for `inputs` (None for a signal that is no output of the controller).
     pub fn output(&self, signal: Signal, inputs: &Inputs) -> Option<f64> {
         match signal {
-            Signal::IMa => Some(self.controller.output(&self.measurement(self.step, inputs))),
-            Signal::VModelMPerS => Some(self.model_state()[0]),
-            Signal::AModelMPerS2 => Some(self.model_state()[1]),
+            Signal::Column(Column::IMa) => {
+                Some(self.controller.output(&self.measurement(self.step, inputs)))
+            }
+            Signal::Column(Column::VModelMPerS) => Some(self.model_state()[0]),
+            Signal::Column(Column::AModelMPerS2) => Some(self.model_state()[1]),
             _ => None,
         }
     }

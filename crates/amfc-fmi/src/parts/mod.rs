@@ -24,6 +24,7 @@ use amfc_core::sensor::Sensors;
 
 use crate::export::Part;
 use crate::variables::Signal;
+use amfc_core::observe::Column;
 
 /// The input values an instance holds (what `fmi2SetReal` set; start 0).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -44,10 +45,10 @@ impl Inputs {
     /// The value of input `signal` (None for a signal that is no input).
     pub fn get(&self, signal: Signal) -> Option<f64> {
         match signal {
-            Signal::IMa => Some(self.i_ma),
-            Signal::RMPerS => Some(self.r_m_per_s),
-            Signal::VMPerS => Some(self.v_m_per_s),
-            Signal::AMPerS2 => Some(self.a_m_per_s2),
+            Signal::Column(Column::IMa) => Some(self.i_ma),
+            Signal::Column(Column::RMPerS) => Some(self.r_m_per_s),
+            Signal::Column(Column::VMPerS) => Some(self.v_m_per_s),
+            Signal::Column(Column::AMPerS2) => Some(self.a_m_per_s2),
             Signal::FExtN => Some(self.f_ext_n),
             _ => None,
         }
@@ -56,10 +57,10 @@ impl Inputs {
     /// Sets input `signal`; false for a signal that is no input.
     pub fn set(&mut self, signal: Signal, value: f64) -> bool {
         let slot = match signal {
-            Signal::IMa => &mut self.i_ma,
-            Signal::RMPerS => &mut self.r_m_per_s,
-            Signal::VMPerS => &mut self.v_m_per_s,
-            Signal::AMPerS2 => &mut self.a_m_per_s2,
+            Signal::Column(Column::IMa) => &mut self.i_ma,
+            Signal::Column(Column::RMPerS) => &mut self.r_m_per_s,
+            Signal::Column(Column::VMPerS) => &mut self.v_m_per_s,
+            Signal::Column(Column::AMPerS2) => &mut self.a_m_per_s2,
             Signal::FExtN => &mut self.f_ext_n,
             _ => return false,
         };

@@ -20,6 +20,7 @@ use amfc_core::scenario::Scenario;
 
 use super::{whole_steps, Inputs, PartPlant, SensorClock, ServoPart, StepError, WithPlant};
 use crate::variables::Signal;
+use amfc_core::observe::Column;
 
 /// The servo alone, on the plant `P` of its valve.
 #[derive(Debug, Clone)]
@@ -68,13 +69,13 @@ impl<P: PartPlant> PlantPart<P> {
         let out = s.outputs();
         let (v_meas, a_meas) = measured(s, self.sensors.as_ref());
         Some(match signal {
-            Signal::VMPerS => out.v_m_per_s,
-            Signal::AMPerS2 => out.a_m_per_s2,
-            Signal::PLPa => out.p_l_pa,
-            Signal::FLoadN => out.f_load_n,
-            Signal::VMeasMPerS => v_meas,
-            Signal::AMeasMPerS2 => a_meas,
-            Signal::ISpoolMa => {
+            Signal::Column(Column::VMPerS) => out.v_m_per_s,
+            Signal::Column(Column::AMPerS2) => out.a_m_per_s2,
+            Signal::Column(Column::PLPa) => out.p_l_pa,
+            Signal::Column(Column::FLoadN) => out.f_load_n,
+            Signal::Column(Column::VMeasMPerS) => v_meas,
+            Signal::Column(Column::AMeasMPerS2) => a_meas,
+            Signal::Column(Column::ISpoolMa) => {
                 // The recorder's rule (`PlantStepper::sample`): the spool, or for the ideal
                 // valve the current applied from now, i_ma limited.
                 let u = limit(s.t_s(), inputs.i_ma, self.limit_ma).unwrap_or(inputs.i_ma);
