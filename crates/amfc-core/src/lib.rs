@@ -31,7 +31,7 @@
 //! | [`design`] | the AMFC design report (eqns 26-43, 29), its one serialisation and its text |
 //! | [`control`] | AMFC, HGMFC, PID, open loop (re-exported from [`amfc_control`]) |
 //! | [`lanes`] | the lane engine: many runs of one shape per step in SIMD lanes, for sweeps and studies |
-//! | [`rk4`], [`sim`] | RK4 and the closed-loop simulation, continuous or sampled; [`sim::PlantStepper`] |
+//! | [`rk4`], [`sim`] | RK4 and the closed-loop simulation, continuous or sampled; [`sampled::PlantStepper`] |
 //! | [`observe`], [`metrics`] | recording and scoring |
 //! | [`scenario`] | scenario files: the serde mirror, validation, overrides, the closed [`scenario::Scenario`] |
 //! | [`sweep`] | grid and Monte Carlo sweeps, their table and heat-map marginal |

@@ -240,7 +240,7 @@ impl Observer for MetricsObserver {
     }
 }
 
-/// The metrics' running sums, extremes and crossing times over [`Real`]: the one
+/// The metrics' running sums, extremes and crossing times over [`Real`](amfc_control::Real): the one
 /// implementation of the scoring, which [`MetricsObserver`] runs on one `f64` run and the lane
 /// engine ([`crate::lanes`]) on N lanes at once, each lane bitwise what its own run gives. A
 /// crossing time not yet seen is NaN (sample times are finite), the saturated samples are

@@ -177,7 +177,7 @@ impl Reference {
     }
 }
 
-/// The step's r(t) (m/s): `velocity_m_per_s` for t >= `start_s`, 0 before; over [`Real`], so
+/// The step's r(t) (m/s): `velocity_m_per_s` for t >= `start_s`, 0 before; over [`Real`](amfc_control::Real), so
 /// the lane engine ([`crate::lanes`]) evaluates N steps at once with the same comparison.
 #[inline(always)]
 pub fn step_at<T: Real64>(velocity_m_per_s: T, start_s: T, t_s: f64) -> T {

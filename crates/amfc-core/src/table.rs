@@ -263,7 +263,7 @@ fn check_len(n: usize, key: &str) -> Result<()> {
     Ok(())
 }
 
-/// One table per lane of a [`Real`] lane type (one for `f64`); a lane without a table takes
+/// One table per lane of a [`Real`](amfc_control::Real) lane type (one for `f64`); a lane without a table takes
 /// another value ([`LaneTables::value_or`]). Cheap to clone.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LaneTables(Arc<[Option<TimeTable>]>);
@@ -289,7 +289,7 @@ impl LaneTables {
     }
 
     /// Per lane, the table's value at `t_s`, or `otherwise`'s lane where the lane has no table
-    /// (each lane a scalar lookup, as [`Real::map`] does for `sin`).
+    /// (each lane a scalar lookup, as [`Real::map`](amfc_control::Real::map) does for `sin`).
     #[inline(always)]
     pub fn value_or<T: Real64>(&self, t_s: f64, otherwise: impl FnOnce() -> T) -> T {
         if let [only] = &*self.0 {

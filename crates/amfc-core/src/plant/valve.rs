@@ -1,6 +1,6 @@
 //! The servo valve's spool dynamics (docs/model.md §11): the spool as a current-equivalent
 //! state i_s (mA) driven by the held command u, [`Spool`] and its two models
-//! [`FirstOrderSpool`] and [`SecondOrderSpool`], written once over [`Real`]; and
+//! [`FirstOrderSpool`] and [`SecondOrderSpool`], written once over [`Real`](amfc_control::Real); and
 //! [`ValveModel`], the choice a scenario makes (`[valve]`), ideal by default.
 //!
 //! ```text

@@ -62,7 +62,8 @@ fn every_bundled_sweep_parses_and_its_first_cases_run() {
 /// Every sweep in `scenarios/` and `benches/`, whole, on the lanes and on the scalar engine:
 /// the rows are the same, bit for bit (their Debug text gives every float in shortest
 /// round-trip form, so -0 and 0 differ). Minutes in a debug build, seconds in release:
-/// `cargo test --release -p amfc-core --test integration whole` (CI's debug run skips it).
+/// `cargo test --profile ci -p amfc-core --test integration whole` (CI runs it; a debug build
+/// skips it).
 #[test]
 #[cfg_attr(
     debug_assertions,
