@@ -227,19 +227,19 @@ impl FrequencyResponse {
 /// The linear loop of a scenario at an operating point: every transfer function of the module
 /// documentation, evaluated at s = j w.
 #[derive(Debug, Clone)]
-struct LinearLoop {
-    a_p: Matrix2<f64>,
-    b_p: Vector2<f64>,
-    a_m: Matrix2<f64>,
-    b_m: Vector2<f64>,
-    valve: ValveModel,
-    delay_s: f64,
-    differentiator_s: Option<f64>,
-    kp: f64,
-    ki: f64,
-    kd: f64,
+pub(crate) struct LinearLoop {
+    pub(crate) a_p: Matrix2<f64>,
+    pub(crate) b_p: Vector2<f64>,
+    pub(crate) a_m: Matrix2<f64>,
+    pub(crate) b_m: Vector2<f64>,
+    pub(crate) valve: ValveModel,
+    pub(crate) delay_s: f64,
+    pub(crate) differentiator_s: Option<f64>,
+    pub(crate) kp: f64,
+    pub(crate) ki: f64,
+    pub(crate) kd: f64,
     /// (k, p12, p22) of the AMFC's linear region.
-    amfc: Option<(f64, f64, f64)>,
+    pub(crate) amfc: Option<(f64, f64, f64)>,
 }
 
 /// x = (s I - a)^-1 b for a 2 x 2 real a at complex s.
@@ -271,17 +271,17 @@ impl LinearLoop {
     }
 
     /// G(s) = V(s) G_p(s): i -> v.
-    fn plant(&self, s: C64) -> C64 {
+    pub(crate) fn plant(&self, s: C64) -> C64 {
         self.valve(s) * resolvent(&self.a_p, &self.b_p, s)[0]
     }
 
     /// H(s) = e^(-s D T).
-    fn delay(&self, s: C64) -> C64 {
+    pub(crate) fn delay(&self, s: C64) -> C64 {
         (-s * self.delay_s).exp()
     }
 
     /// A(s): the measured acceleration per unit of measured velocity.
-    fn acceleration(&self, s: C64) -> C64 {
+    pub(crate) fn acceleration(&self, s: C64) -> C64 {
         match self.differentiator_s {
             None => s,
             Some(tau) => s / (s * tau + 1.0),
@@ -289,7 +289,7 @@ impl LinearLoop {
     }
 
     /// The PID's open loop L(s) = G H (Kp + KI/s + Kd A).
-    fn pid_open_loop(&self, s: C64) -> C64 {
+    pub(crate) fn pid_open_loop(&self, s: C64) -> C64 {
         let c = C64::from(self.kp) + C64::from(self.ki) / s + self.acceleration(s) * self.kd;
         self.plant(s) * self.delay(s) * c
     }
@@ -353,7 +353,7 @@ pub fn frequency_response(
     settings: &BodeSettings,
 ) -> Result<FrequencyResponse> {
     settings.validate()?;
-    let (lin, lp, gains) = linear_loop(scenario, settings)?;
+    let (lin, lp, gains) = linear_loop(scenario, settings.velocity_m_per_s)?;
     let pid = scenario.pid_gains();
     let delay_s = lp.delay_s;
     let differentiator_s = lp.differentiator_s;
@@ -411,15 +411,13 @@ pub fn frequency_response(
     })
 }
 
-/// The linearisation at the operating point of `settings`, the linear loop built on it, and the
-/// AMFC's gains when the scenario has a design.
-fn linear_loop(
+/// The linearisation at the operating point v* (`velocity_m_per_s`; None: the command's nominal
+/// value), the linear loop built on it, and the AMFC's gains when the scenario has a design.
+pub(crate) fn linear_loop(
     scenario: &Scenario,
-    settings: &BodeSettings,
+    velocity_m_per_s: Option<f64>,
 ) -> Result<(Linearization, LinearLoop, Option<amfc_control::AmfcGains>)> {
-    let v_star = settings
-        .velocity_m_per_s
-        .unwrap_or_else(|| scenario.reference().nominal_m_per_s());
+    let v_star = velocity_m_per_s.unwrap_or_else(|| scenario.reference().nominal_m_per_s());
     let lin: Linearization = scenario.linearize(v_star)?;
     let sensor = scenario.sensor();
     let delay_s = sensor.delay_periods as f64 * scenario.timing().controller_period_s();
@@ -451,11 +449,35 @@ fn linear_loop(
 }
 
 /// The lowest and highest frequency searched for crossovers (Hz), and the points per decade.
-const MARGIN_SEARCH_HZ: (f64, f64, usize) = (1e-3, 1e6, 200);
+pub(crate) const MARGIN_SEARCH_HZ: (f64, f64, usize) = (1e-3, 1e6, 200);
 
-/// The margins of the open loop `l(w)` (w in rad/s): its crossings of |L| = 1 and of the
-/// negative real axis over [`MARGIN_SEARCH_HZ`], each located by bisection on a dense log grid.
-fn margins(l: impl Fn(f64) -> C64) -> Margins {
+/// Where an open loop L(j w) crosses |L| = 1 or the real axis: found by [`crossings`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Crossing {
+    /// The frequency w (rad/s).
+    pub w_rad_per_s: f64,
+    /// L(j w) there.
+    pub l: C64,
+    /// |L| = 1 (a gain crossover), or Im L = 0 (a crossing of the real axis).
+    pub kind: CrossingKind,
+}
+
+/// What [`Crossing`] crosses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum CrossingKind {
+    /// |L| = 1.
+    Gain,
+    /// Im L = 0; `upward` when Im L goes from negative to positive as w rises.
+    RealAxis {
+        /// Im L rises through 0.
+        upward: bool,
+    },
+}
+
+/// The crossings of the open loop `l(w)` (w in rad/s) of |L| = 1 and of the real axis over
+/// [`MARGIN_SEARCH_HZ`], in the order of the grid (within one grid interval, |L| = 1 first),
+/// each located by bisection on a dense log grid.
+pub(crate) fn crossings(l: impl Fn(f64) -> C64) -> Vec<Crossing> {
     let (lo, hi, per_decade) = MARGIN_SEARCH_HZ;
     let decades = (hi / lo).log10();
     let n = (decades * per_decade as f64).round() as usize;
@@ -483,28 +505,66 @@ fn margins(l: impl Fn(f64) -> C64) -> Margins {
         }
         (a * b).sqrt()
     };
-    let mut gain = None::<(f64, f64)>;
-    let mut phase = None::<(f64, f64)>;
+    let mut found = Vec::new();
+    // Each grid point is evaluated once: L at the interval's ends, kept for the next.
+    let mut h_b = l(w_at(0));
     for i in 0..n {
         let (a, b) = (w_at(i), w_at(i + 1));
-        if (magnitude(a) > 0.0) != (magnitude(b) > 0.0) {
+        let h_a = h_b;
+        h_b = l(b);
+        if (h_a.norm() - 1.0 > 0.0) != (h_b.norm() - 1.0 > 0.0) {
             let w = bisect(&magnitude, a, b);
-            let h = l(w);
-            let mut pm = 180.0 + h.im.atan2(h.re).to_degrees();
-            if pm > 180.0 {
-                pm -= 360.0;
-            }
-            if pm.is_finite() && phase.is_none_or(|(p, _)| pm.abs() < p.abs()) {
-                phase = Some((pm, w));
-            }
+            found.push(Crossing {
+                w_rad_per_s: w,
+                l: l(w),
+                kind: CrossingKind::Gain,
+            });
         }
-        if (imaginary(a) > 0.0) != (imaginary(b) > 0.0) {
+        if (h_a.im > 0.0) != (h_b.im > 0.0) {
             let w = bisect(&imaginary, a, b);
-            let h = l(w);
-            if h.re < 0.0 {
-                let gm_db = -20.0 * h.norm().log10();
-                if gm_db.is_finite() && gain.is_none_or(|(g, _)| gm_db.abs() < g.abs()) {
-                    gain = Some((gm_db, w));
+            found.push(Crossing {
+                w_rad_per_s: w,
+                l: l(w),
+                kind: CrossingKind::RealAxis {
+                    upward: h_b.im > 0.0,
+                },
+            });
+        }
+    }
+    found
+}
+
+/// 180 + arg L (deg) in (-180, 180]: the phase margin at a gain crossover.
+pub(crate) fn phase_margin_deg(l: C64) -> f64 {
+    let pm = 180.0 + l.im.atan2(l.re).to_degrees();
+    if pm > 180.0 {
+        pm - 360.0
+    } else {
+        pm
+    }
+}
+
+/// The margins of the open loop `l(w)` (w in rad/s): of its [`crossings`], the gain crossover
+/// with the smallest |phase margin| and the crossing of the negative real axis with the
+/// smallest |gain margin| (dB).
+fn margins(l: impl Fn(f64) -> C64) -> Margins {
+    let mut gain = None::<(f64, f64)>;
+    let mut phase = None::<(f64, f64)>;
+    for c in crossings(l) {
+        let (w, h) = (c.w_rad_per_s, c.l);
+        match c.kind {
+            CrossingKind::Gain => {
+                let pm = phase_margin_deg(h);
+                if pm.is_finite() && phase.is_none_or(|(p, _)| pm.abs() < p.abs()) {
+                    phase = Some((pm, w));
+                }
+            }
+            CrossingKind::RealAxis { .. } => {
+                if h.re < 0.0 {
+                    let gm_db = -20.0 * h.norm().log10();
+                    if gm_db.is_finite() && gain.is_none_or(|(g, _)| gm_db.abs() < g.abs()) {
+                        gain = Some((gm_db, w));
+                    }
                 }
             }
         }
@@ -608,7 +668,7 @@ mod tests {
         );
         // The scenario's PID loop: |L| = 1 and arg L = -180 at the frequencies reported.
         let s = scenario(&[]);
-        let (_, lp, _) = linear_loop(&s, &BodeSettings::default()).unwrap();
+        let (_, lp, _) = linear_loop(&s, None).unwrap();
         let r = frequency_response(&s, &BodeSettings::default()).unwrap();
         let at = |f: f64| lp.pid_open_loop(C64::new(0.0, 2.0 * std::f64::consts::PI * f));
         let gc = r.margins.gain_crossover_hz.unwrap();
