@@ -24,6 +24,8 @@
 //! | [`sensor`] | the sampled loop's sensors: delay, noise, quantisation, a differentiated acceleration |
 //! | [`linearize`] | operating point, K_q, K_c, K_e, D, w_p, z_p, A_p, B_p (eqns 5-7) |
 //! | [`frequency`] | frequency responses at an operating point (`amfc bode`): plant, model, the PID's and the AMFC's closed loops, the PID's margins |
+//! | [`loop_check`] | the loop check of `amfc design`: margins, closed-loop poles and a verdict for the AMFC's fast loop and the PID's loop with the hold, the valve and the delays |
+//! | [`poly`] | polynomials and rational functions of s: products, the Pade approximant of a delay, roots by the companion matrix |
 //! | [`model`] | the reference model (eqn 12): matrices for the design, dynamics from amfc-control |
 //! | [`reference`](mod@reference) | the command r(t): step, ramp, sine, table |
 //! | [`table`] | tables of a value over time (a command, a load coefficient, an external force), inline or CSV |
@@ -57,6 +59,7 @@ pub mod fuzzing;
 pub mod json;
 pub mod lanes;
 pub mod linearize;
+pub mod loop_check;
 pub mod lyap;
 pub mod metrics;
 pub mod model;
@@ -64,6 +67,7 @@ pub mod observe;
 pub mod optimize;
 pub mod plant;
 pub mod plausibility;
+pub mod poly;
 pub mod reference;
 pub mod rk4;
 pub mod sampled;

@@ -17,6 +17,8 @@
 mod diagnose;
 mod report;
 
+pub use report::DesignReport;
+
 use nalgebra::{DMatrix, Matrix2, Vector2};
 
 use crate::control::AmfcGains;

@@ -1,11 +1,37 @@
 //! The design report's two faces: its one serialisation ([`AmfcDesign`] implements
-//! `Serialize`: `amfc design --json`, Python's `amfc.design()` and the reproduction's
-//! `numbers.json` all derive from it) and its readable text ([`AmfcDesign::report_text`]).
+//! `Serialize`: the reproduction's `numbers.json` derives from it) and its readable text
+//! ([`AmfcDesign::report_text`]); and [`DesignReport`], the design with the loop check of
+//! [`crate::loop_check`], which is what `amfc design` (text and `--json`) and Python's
+//! `amfc.design()` give.
 
 use serde::ser::{Serialize, SerializeMap, Serializer};
 
 use super::{AmfcDesign, QtildeAt, UltimateBound};
 use crate::format::significant;
+use crate::loop_check::LoopCheck;
+
+/// What `amfc design` reports: the AMFC design and the loop check of the scenario's loops. One
+/// serialisation: the design's keys, then `loop_check` (`amfc design --json` adds `scenario`
+/// in front; Python's `amfc.design()` is this dict).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct DesignReport {
+    /// The design (eqns 26-43, 29).
+    #[serde(flatten)]
+    pub design: AmfcDesign,
+    /// The loop check (docs/model.md §13).
+    pub loop_check: LoopCheck,
+}
+
+impl DesignReport {
+    /// The readable report: the design's, then the loop check's section.
+    pub fn report_text(&self, name: &str) -> String {
+        format!(
+            "{}\n{}",
+            self.design.report_text(name),
+            self.loop_check.report_text()
+        )
+    }
+}
 
 /// 6 significant digits, plain for 1e-4 <= |x| < 1e6.
 fn g6(x: f64) -> String {

@@ -29,9 +29,10 @@ use crate::control::{
     Amfc, AmfcController, AmfcLaw, AnyController, ConstantCurrent, ContinuousController, Pid,
     PidController, PidGains,
 };
-use crate::design::{AmfcDesign, AmfcSettings};
+use crate::design::{AmfcDesign, AmfcSettings, DesignReport};
 use crate::error::{Error, Result};
 use crate::linearize::{linearize, Linearization};
+use crate::loop_check::{LoopCheck, LoopCheckSettings};
 use crate::metrics::{Metrics, MetricsObserver};
 use crate::model::ReferenceModel;
 use crate::observe::Observer;
@@ -489,6 +490,27 @@ impl Scenario {
             self.timing.duration_s,
             self.timing.controller_period_s(),
         )
+    }
+
+    /// The loop check of this scenario at the command's nominal value (docs/model.md §13):
+    /// the AMFC's fast loop and the PID's loop with the hold, the valve and the delays.
+    pub fn loop_check(&self) -> LoopCheck {
+        LoopCheck::compute_valid(self, &LoopCheckSettings::default())
+    }
+
+    /// The loop check's warnings for the unstable loops of the controllers in `kinds` (the
+    /// AMFC's fast loop for `amfc`, the PID's loop for `pid`), as `amfc run` prints them: the
+    /// same as `self.loop_check().warnings_for(kinds)`, computing only what they need.
+    pub fn loop_warnings(&self, kinds: &[ControllerKind]) -> Vec<crate::loop_check::LoopWarning> {
+        crate::loop_check::scenario_warnings(self, kinds)
+    }
+
+    /// The design report of `amfc design`: the AMFC design and the loop check.
+    pub fn design_report(&self) -> Result<DesignReport> {
+        Ok(DesignReport {
+            design: self.design()?,
+            loop_check: self.loop_check(),
+        })
     }
 
     /// Linearises the scenario's plant at velocity `v_m_per_s` (eqns 5-7).
