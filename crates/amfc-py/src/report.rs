@@ -4,7 +4,7 @@
 //! The dict keys are core's field names ([`AmfcDesign`], [`Linearization`]), so one name serves
 //! Rust, the command line's reports and Python.
 
-use amfc_core::design::AmfcDesign;
+use amfc_core::design::DesignReport;
 use amfc_core::frequency::{frequency_response, BodeSettings, FrequencyResponse};
 use amfc_core::linearize::Linearization;
 use amfc_core::model::ModelMatrices;
@@ -302,8 +302,8 @@ fn numpyify<'py>(py: Python<'py>, obj: Bound<'py, PyAny>) -> PyResult<Bound<'py,
 }
 
 /// The AMFC design report of a scenario (eqns 26-43 and 29 of the paper), computed from its
-/// parameters: the keys and values of ``amfc design --json`` (one schema, core's), matrices as
-/// numpy arrays.
+/// parameters, with the loop check of its AMFC's fast loop and its PID's loop: the keys and
+/// values of ``amfc design --json`` (one schema, core's), matrices as numpy arrays.
 ///
 /// A design whose Qtilde is not positive definite (the paper's own) is reported, not rejected:
 /// look at ``warnings``.
@@ -325,6 +325,15 @@ fn numpyify<'py>(py: Python<'py>, obj: Bound<'py, PyAny>) -> PyResult<Bound<'py,
 ///     ``qtilde_positive_definite`` (bool, over the whole Z2 range); ``ultimate_bound``, a dict
 ///     with ``exists`` and either ``reason`` or ``xi_r``, ``xi_x``, ``xi_a``, ``c``, ``b_min``,
 ///     ``lambda_min_qtilde``, ``rho``, ``v_level``, ``vacuous``; ``warnings`` (list of str).
+///     ``loop_check`` (docs/model.md §13), a dict: ``operating_point``, ``controller_period_s``,
+///     ``hold_delay_s``, ``sensor_delay_s``, ``pade_order``, ``phase_crossover_limit_rad_per_s``;
+///     ``amfc_fast_loop`` and ``pid_loop``, each a dict with ``exists`` and either ``reason`` or
+///     ``gain_margin_db``, ``phase_crossover_rad_per_s``, ``phase_margin_deg``,
+///     ``gain_crossover_rad_per_s``, ``encirclements``, ``rightmost_pole_re_per_s``,
+///     ``rightmost_pole_im_rad_per_s``, ``right_half_plane_poles``, ``verdict`` (``"stable"``,
+///     ``"small_margin"`` or ``"unstable"``), ``verdict_text``, ``note`` and
+///     ``valve_for_6_db`` (the second-order valves that give a 6 dB gain margin); ``warnings``,
+///     a list of dicts with ``id`` and ``message``, one per unstable loop.
 ///
 /// Raises
 /// ------
@@ -339,13 +348,16 @@ fn numpyify<'py>(py: Python<'py>, obj: Bound<'py, PyAny>) -> PyResult<Bound<'py,
 /// (182.11, 1.2988, 0.28)
 /// >>> d["qtilde_positive_definite"], d["ultimate_bound"].get("exists")
 /// (False, False)
+/// >>> d["loop_check"]["amfc_fast_loop"]["verdict"], d["loop_check"]["pid_loop"]["verdict"]
+/// ('stable', 'small_margin')
 #[pyfunction]
 pub fn design<'py>(
     py: Python<'py>,
     scenario: &Bound<'py, PyScenario>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let s = scenario.get();
-    let report: AmfcDesign = py.detach(|| no_panic(|| s.inner.design().py_at(&s.origin)))?;
+    let report: DesignReport =
+        py.detach(|| no_panic(|| s.inner.design_report().py_at(&s.origin)))?;
     Ok(serialized_to_py(py, &report)?.cast_into::<PyDict>()?)
 }
 

@@ -484,6 +484,33 @@ fn warn_design(py: Python<'_>, s: &PyScenario) -> PyResult<()> {
     Ok(())
 }
 
+/// Issues the loop check's warning for `kind`'s loop as an `amfc.DesignWarning` when its verdict
+/// is unstable ([`amfc_core::scenario::Scenario::loop_warnings`]: the AMFC's fast loop for
+/// `amfc`, the PID's loop for `pid`), the first time a run of this scenario uses that loop, as
+/// `amfc run` prints one `warning:` line per unstable loop.
+fn warn_loop(py: Python<'_>, s: &PyScenario, kind: ControllerKind) -> PyResult<()> {
+    let flag = match kind {
+        ControllerKind::Amfc => &s.loop_warned[0],
+        ControllerKind::Pid => &s.loop_warned[1],
+        _ => return Ok(()),
+    };
+    if flag.load(Ordering::Relaxed) {
+        return Ok(());
+    }
+    let warnings = py.detach(|| no_panic(|| Ok(s.inner.loop_warnings(&[kind]))))?;
+    for w in warnings {
+        let message = format!(
+            "{}: {}; details: amfc.design(scenario)[\"loop_check\"]",
+            s.origin, w.message
+        );
+        let message = CString::new(message).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        // A warning turned into an exception by a filter was not issued: not marked.
+        PyErr::warn(py, &py.get_type::<DesignWarning>(), &message, 1)?;
+    }
+    flag.store(true, Ordering::Relaxed);
+    Ok(())
+}
+
 /// Simulates one controller on a scenario.
 ///
 /// The run uses the scenario's plant, load, reference and time grid, exactly as
@@ -514,7 +541,11 @@ fn warn_design(py: Python<'_>, s: &PyScenario) -> PyResult<()> {
 /// DesignWarning
 ///     For ``"amfc"`` and ``"hgmfc"``, the first time a scenario is run with them: one warning
 ///     that states what the AMFC design's ``warnings`` (see :func:`design`) are about, as
-///     ``amfc run`` prints one ``warning: ...: AMFC design: ...`` line. Silence it with
+///     ``amfc run`` prints one ``warning: ...: AMFC design: ...`` line. For ``"amfc"`` and
+///     ``"pid"``, the first time a scenario is run with them, one more when the loop check
+///     (``amfc.design(scenario)["loop_check"]``) finds that controller's loop unstable: its
+///     message names the loop, the gain margin and the valve bandwidth that would give 6 dB,
+///     as ``amfc run`` prints it. Silence them with
 ///     ``warnings.simplefilter("ignore", amfc.DesignWarning)``.
 ///
 /// Raises
@@ -561,6 +592,7 @@ pub fn simulate(
     if matches!(kind, ControllerKind::Amfc | ControllerKind::Hgmfc) {
         warn_design(py, s)?;
     }
+    warn_loop(py, s, kind)?;
     let (result, samples, pending) = py.detach(|| {
         no_panic(|| {
             let mut observer = (

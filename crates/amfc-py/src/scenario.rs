@@ -42,6 +42,9 @@ pub struct PyScenario {
     pub origin: String,
     /// Whether `simulate` has issued this scenario's design warning: once per scenario.
     pub design_warned: AtomicBool,
+    /// Whether `simulate` has issued the loop check's warning of the AMFC's fast loop, and of
+    /// the PID's loop: once per scenario each.
+    pub loop_warned: [AtomicBool; 2],
 }
 
 impl PyScenario {
@@ -51,6 +54,7 @@ impl PyScenario {
             inner,
             origin: origin.into(),
             design_warned: AtomicBool::new(false),
+            loop_warned: [AtomicBool::new(false), AtomicBool::new(false)],
         }
     }
 }

@@ -1,6 +1,8 @@
 //! `amfc design SCENARIO [--set KEY=VALUE]... [--json]`: the AMFC design report of
-//! [`amfc_core::design::AmfcDesign`] (docs/model.md §3, §8), readable, with its warnings marked
-//! `warning:`; or, with `--json`, every number of it (matrices as nested arrays).
+//! [`amfc_core::design::AmfcDesign`] (docs/model.md §3, §8) and the loop check of
+//! [`amfc_core::loop_check::LoopCheck`] (§13), readable, with their warnings marked
+//! `warning:`; or, with `--json`, every number of them (matrices as nested arrays), as
+//! [`amfc_core::design::DesignReport`] serialises them.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -28,21 +30,23 @@ pub struct DesignArgs {
 pub fn design(args: &DesignArgs, out: &mut dyn Write) -> Result<(), Failure> {
     let loaded = load(&args.scenario, &args.sets, &args.unsets)?;
     let s = &loaded.scenario;
-    let d = s.design().map_err(|e| Failure::core(&loaded.origin, &e))?;
+    let report = s
+        .design_report()
+        .map_err(|e| Failure::core(&loaded.origin, &e))?;
     let text = if args.json {
         #[derive(serde::Serialize)]
         struct Named<'a> {
             scenario: &'a str,
             #[serde(flatten)]
-            design: &'a amfc_core::design::AmfcDesign,
+            report: &'a amfc_core::design::DesignReport,
         }
         let named = Named {
             scenario: s.name(),
-            design: &d,
+            report: &report,
         };
         amfc_core::json::to_string_pretty(&named).map_err(|e| Failure::Run(e.into()))? + "\n"
     } else {
-        d.report_text(s.name())
+        report.report_text(s.name())
     };
     out.write_all(text.as_bytes()).map_err(Failure::stdout)
 }

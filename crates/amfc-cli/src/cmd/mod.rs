@@ -146,7 +146,9 @@ pub fn load(path: &Path, sets: &[String], unsets: &[String]) -> Result<Loaded, F
 /// When one of `kinds` runs the AMFC design (`amfc`, `hgmfc`), computes it (its failure is the
 /// command's) and, unless `quiet`, prints its warnings as one line on `err`: the facts
 /// ([`amfc_core::design::AmfcDesign::warning_summary`]) and the `amfc design` command that gives
-/// the detail.
+/// the detail. Then, unless `quiet`, one line for each loop of `kinds` that the loop check finds
+/// unstable ([`amfc_core::scenario::Scenario::loop_warnings`]: the AMFC's fast loop for `amfc`,
+/// the PID's loop for `pid`), with the same pointer to `amfc design`.
 pub fn warn_design(
     loaded: &Loaded,
     sets: &[String],
@@ -155,28 +157,37 @@ pub fn warn_design(
     quiet: bool,
     err: &mut dyn Write,
 ) -> Result<(), Failure> {
-    if !kinds
+    let edits: String = unsets
+        .iter()
+        .map(|k| format!(" --unset {k}"))
+        .chain(sets.iter().map(|s| format!(" --set {s}")))
+        .collect();
+    let origin = &loaded.origin;
+    if kinds
         .iter()
         .any(|k| matches!(k, ControllerKind::Amfc | ControllerKind::Hgmfc))
     {
-        return Ok(());
+        let design = loaded
+            .scenario
+            .design()
+            .map_err(|e| Failure::core(origin, &e))?;
+        if let (Some(summary), false) = (design.warning_summary(), quiet) {
+            writeln!(
+                err,
+                "warning: {origin}: AMFC design: {summary}; details: amfc design {origin}{edits}"
+            )
+            .ok();
+        }
     }
-    let design = loaded
-        .scenario
-        .design()
-        .map_err(|e| Failure::core(&loaded.origin, &e))?;
-    if let (Some(summary), false) = (design.warning_summary(), quiet) {
-        let edits: String = unsets
-            .iter()
-            .map(|k| format!(" --unset {k}"))
-            .chain(sets.iter().map(|s| format!(" --set {s}")))
-            .collect();
-        writeln!(
-            err,
-            "warning: {}: AMFC design: {summary}; details: amfc design {}{edits}",
-            loaded.origin, loaded.origin
-        )
-        .ok();
+    if !quiet {
+        for w in loaded.scenario.loop_warnings(kinds) {
+            writeln!(
+                err,
+                "warning: {origin}: {}; details: amfc design {origin}{edits}",
+                w.message
+            )
+            .ok();
+        }
     }
     Ok(())
 }

@@ -8,6 +8,7 @@ mod docs;
 mod faults;
 mod files;
 mod fmu;
+mod loop_check;
 mod messages;
 mod paper;
 mod realtime;
