@@ -1,4 +1,4 @@
-"""The loop check of ``amfc design`` (docs/model.md §13) against python-control.
+"""The loop check of ``amfc design`` (docs/model.md §14) against python-control.
 
 For the three loads of the paper (C = 0, 4.9e6, 9.8e6) and five valves (ideal, and second order
 with z_v = 0.7 at 5000, 2000, 1000 and 628 rad/s), the AMFC's fast loop and the PID's loop are
@@ -18,7 +18,7 @@ degree thresholds. The valve that gives 6 dB is checked by evaluating python-con
 margin at it.
 
 The binary is ``$AMFC_BIN``, else ``target/ci/amfc``, ``target/release/amfc`` or
-``target/debug/amfc``; the test is skipped when none exists.
+``target/debug/amfc``; without one the test fails.
 """
 
 import json
@@ -60,7 +60,7 @@ def amfc_bin():
     for c in candidates:
         if c and Path(c).is_file():
             return c
-    pytest.skip("no amfc binary: run `cargo build -p amfc-cli` or set AMFC_BIN")
+    pytest.fail("no amfc binary: run `cargo build -p amfc-cli` or set AMFC_BIN")
 
 
 def sets_for(load, valve):
@@ -219,7 +219,7 @@ def test_margins_and_poles_match_python_control(load, valve):
 
 
 def test_the_numbers_checked_outside_the_project():
-    # docs/model.md §13 lists them; core must land on them from the equations.
+    # docs/model.md §14 lists them; core must land on them from the equations.
     for load, w_v, gm in [
         (0.0, 628.0, -23.1),
         (2.45e6, 628.0, -0.05),

@@ -1,4 +1,4 @@
-//! The loop check of `amfc design` (docs/model.md §13): will the AMFC's fast loop, or the PID's
+//! The loop check of `amfc design` (docs/model.md §14): will the AMFC's fast loop, or the PID's
 //! loop, oscillate with this valve, sensor delay, acceleration source and controller period?
 //! [`LoopCheck::compute`] linearises the scenario at the operating point v* (the command's
 //! nominal value, as `amfc bode`) and gives, for each loop, the gain and phase margins with
@@ -462,7 +462,7 @@ impl LoopCheck {
 
     /// The readable section `amfc design` prints after the design report.
     pub fn report_text(&self) -> String {
-        let mut text = String::from("Loop check (docs/model.md §13)");
+        let mut text = String::from("Loop check (docs/model.md §14)");
         match self.operating_point {
             Some(p) => text.push_str(&format!(" at v* = {} m/s", g4(p.velocity_m_per_s))),
             None => {}
@@ -1147,7 +1147,7 @@ mod tests {
 
     #[test]
     fn a_628_rad_per_s_valve_at_no_load_makes_the_fast_loop_unstable() {
-        // The numbers checked outside the project (docs/model.md §13): -23.1 dB at C = 0,
+        // The numbers checked outside the project (docs/model.md §14): -23.1 dB at C = 0,
         // -0.05 at 2.45e6, +9.6 at 4.9e6, +20.4 at 9.8e6; at C = 0 -55.6 dB at 300 rad/s,
         // -11.0 at 1500 and +0.02 at 5000.
         let valve = |w: f64, c: f64| {

@@ -1,4 +1,4 @@
-//! Polynomials and rational functions of s, for the loop check (docs/model.md §13): [`Poly`]
+//! Polynomials and rational functions of s, for the loop check (docs/model.md §14): [`Poly`]
 //! (real coefficients in ascending powers, products, sums, evaluation at a complex s),
 //! [`Rational`] (a ratio of two), [`pade_delay`] (the Pade approximant of a delay) and
 //! [`Poly::roots`] (the eigenvalues of the companion matrix, polished and checked).

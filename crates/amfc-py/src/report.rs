@@ -325,7 +325,7 @@ fn numpyify<'py>(py: Python<'py>, obj: Bound<'py, PyAny>) -> PyResult<Bound<'py,
 ///     ``qtilde_positive_definite`` (bool, over the whole Z2 range); ``ultimate_bound``, a dict
 ///     with ``exists`` and either ``reason`` or ``xi_r``, ``xi_x``, ``xi_a``, ``c``, ``b_min``,
 ///     ``lambda_min_qtilde``, ``rho``, ``v_level``, ``vacuous``; ``warnings`` (list of str).
-///     ``loop_check`` (docs/model.md §13), a dict: ``operating_point``, ``controller_period_s``,
+///     ``loop_check`` (docs/model.md §14), a dict: ``operating_point``, ``controller_period_s``,
 ///     ``hold_delay_s``, ``sensor_delay_s``, ``pade_order``, ``phase_crossover_limit_rad_per_s``;
 ///     ``amfc_fast_loop`` and ``pid_loop``, each a dict with ``exists`` and either ``reason`` or
 ///     ``gain_margin_db``, ``phase_crossover_rad_per_s``, ``phase_margin_deg``,

@@ -1,6 +1,6 @@
 //! `amfc design SCENARIO [--set KEY=VALUE]... [--json]`: the AMFC design report of
 //! [`amfc_core::design::AmfcDesign`] (docs/model.md §3, §8) and the loop check of
-//! [`amfc_core::loop_check::LoopCheck`] (§13), readable, with their warnings marked
+//! [`amfc_core::loop_check::LoopCheck`] (§14), readable, with their warnings marked
 //! `warning:`; or, with `--json`, every number of them (matrices as nested arrays), as
 //! [`amfc_core::design::DesignReport`] serialises them.
 

@@ -1,4 +1,4 @@
-//! The loop check of `amfc design` (docs/model.md §13) as a user meets it: the design report's
+//! The loop check of `amfc design` (docs/model.md §14) as a user meets it: the design report's
 //! section for a scenario whose AMFC fast loop is unstable (Fig. 4(b) with a 628 rad/s valve),
 //! and the warning `amfc run` prints there, silenced by `--quiet`; the paper's own scenarios
 //! print none for the AMFC, nor for the PID but at Fig. 4(b), whose PID loop the check finds

@@ -18,7 +18,7 @@ pub struct DesignReport {
     /// The design (eqns 26-43, 29).
     #[serde(flatten)]
     pub design: AmfcDesign,
-    /// The loop check (docs/model.md §13).
+    /// The loop check (docs/model.md §14).
     pub loop_check: LoopCheck,
 }
 

@@ -492,7 +492,7 @@ impl Scenario {
         )
     }
 
-    /// The loop check of this scenario at the command's nominal value (docs/model.md §13):
+    /// The loop check of this scenario at the command's nominal value (docs/model.md §14):
     /// the AMFC's fast loop and the PID's loop with the hold, the valve and the delays.
     pub fn loop_check(&self) -> LoopCheck {
         LoopCheck::compute_valid(self, &LoopCheckSettings::default())

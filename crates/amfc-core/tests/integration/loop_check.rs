@@ -1,4 +1,4 @@
-//! The loop check of docs/model.md §13 against the simulation at two clear points, both with a
+//! The loop check of docs/model.md §14 against the simulation at two clear points, both with a
 //! second-order valve of 628 rad/s (z_v = 0.7) and the exact acceleration: at C = 0 the check
 //! says the AMFC's fast loop is unstable and the run limit-cycles between the current limits;
 //! at C = 9.8e6 the check says stable and the run settles.
