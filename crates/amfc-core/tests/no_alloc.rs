@@ -8,7 +8,6 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use amfc_core::control::{AmfcLaw, ContinuousController};
 use amfc_core::lanes::{run_all, LaneRun};
