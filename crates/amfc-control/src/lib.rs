@@ -3,7 +3,8 @@
 //! The controllers of amfc, with no allocation, no I/O and no standard library (`#![no_std]`;
 //! the `std` feature only takes the float functions from std instead of libm): the reference
 //! model of eqn 12, the AMFC law of eqn 28 and the HGMFC relay of eqn 27, the PID of eqn 46 and
-//! a constant current. The same code runs in the simulator (amfc-core), on a target board, in a
+//! a constant current; and the state observers that estimate v and dv/dt from a noisy, late
+//! velocity and the commanded current ([`observer`]). The same code runs in the simulator (amfc-core), on a target board, in a
 //! user's own loop, in an FMU and on a wall clock.
 //!
 //! Each controller has two faces ([`controller`]):
@@ -41,6 +42,7 @@
 //! | [`amfc`] | [`AmfcGains`], [`Amfc`], [`AmfcController`] (eqns 27, 28) |
 //! | [`pid`] | [`Pid`], [`PidController`] (eqn 46) |
 //! | [`constant`] | [`ConstantCurrent`] |
+//! | [`observer`] | [`StateObserver`]: [`Eso`], [`ModelEso`], [`Kalman`], [`Differentiate2`], [`AnyObserver`]; [`CommandDelay`] |
 //! | [`error`] | [`ParamError`] |
 #![no_std]
 #![warn(missing_docs)]
@@ -58,6 +60,7 @@ pub mod error;
 pub mod lanes;
 pub mod measurement;
 pub mod model;
+pub mod observer;
 pub mod period;
 pub mod pid;
 pub mod real;
@@ -70,6 +73,10 @@ pub use error::ParamError;
 pub use lanes::{F64Lanes, LaneMask};
 pub use measurement::Measurement;
 pub use model::ReferenceModel;
+pub use observer::{
+    AnyObserver, CommandDelay, Differentiate2, Eso, Kalman, ModelEso, ObserverPeriod, ServoModel,
+    StateObserver,
+};
 pub use period::Period;
 pub use pid::{Pid, PidController, PidGains};
 pub use real::{Float, Mask, Real, Real64};

@@ -10,8 +10,13 @@
 //! e_k = r_k - v_k
 //! I_0 = 0,  I_k = I_(k-1) + (T/2) (e_(k-1) + e_k)          (k >= 1)
 //!           (with anti-windup, I_k = I_(k-1) when |u_(k-1)| >= u_max and e_k u_(k-1) > 0)
-//! u_k = sat(Kp e_k + KI I_k - Kd a_k)
+//! u_k = sat(Kp e_k + KI I_k - Kd a_f,k)
+//! a_f,k = a_k                                               (T_f = 0, the paper's PID)
+//! a_f,0 = 0,  a_f,k = a_f,(k-1) + T / (T_f + T) (a_k - a_f,(k-1))   (k >= 1, T_f > 0)
 //! ```
+//! The derivative filter (`pid.derivative_filter_time_constant_s`, T_f) is the backward-Euler
+//! first-order lag a practitioner puts on the D term; at T_f = 0 the measured acceleration is
+//! used as it is, bit for bit the paper's PID.
 //! Against the continuous form (∫e integrated by RK4 with the plant), the trapezoid's error
 //! over a period is of order T^3 d²e/dt², and the closed loops stay close: on the paper's
 //! scenarios with a 50 us period the velocities differ by at most 1.3e-9 of r (bound tested:
@@ -185,6 +190,12 @@ pub struct PidController<F = f64> {
     last_error_m_per_s: Option<F>,
     /// u_(k-1) (mA), held on a dropped measurement.
     last_u_ma: F,
+    /// T_f (s) of the derivative filter, 0 for none.
+    filter_time_constant_s: F,
+    /// T / (T_f + T) of the derivative filter; None for T_f = 0 (no filter).
+    filter_gain: Option<F>,
+    /// a_f,(k-1) (m/s^2), the filtered acceleration of the last sample advanced over.
+    filtered_a_m_per_s2: F,
 }
 
 impl<F: Float> PidController<F> {
@@ -197,7 +208,32 @@ impl<F: Float> PidController<F> {
             integral_m: F::lit(0.0),
             last_error_m_per_s: None,
             last_u_ma: F::lit(0.0),
+            filter_time_constant_s: F::lit(0.0),
+            filter_gain: None,
+            filtered_a_m_per_s2: F::lit(0.0),
         })
+    }
+
+    /// The same controller with the derivative filter of time constant `time_constant_s`
+    /// (T_f, finite, >= 0; 0 is no filter, the paper's PID), from rest.
+    pub fn with_derivative_filter(mut self, time_constant_s: F) -> Result<Self, ParamError> {
+        non_negative("pid.derivative_filter_time_constant_s", time_constant_s)?;
+        self.filter_time_constant_s = time_constant_s;
+        self.filter_gain = (time_constant_s > F::lit(0.0))
+            .then(|| self.period_s / (time_constant_s + self.period_s));
+        self.filtered_a_m_per_s2 = F::lit(0.0);
+        Ok(self)
+    }
+
+    /// The derivative filter's time constant T_f (s); 0 without a filter.
+    pub fn derivative_filter_time_constant_s(&self) -> F {
+        self.filter_time_constant_s
+    }
+
+    /// The filtered acceleration a_f (m/s^2) of the last sample advanced over (0 before the
+    /// first, and always 0 without a filter).
+    pub fn filtered_acceleration_m_per_s2(&self) -> F {
+        self.filtered_a_m_per_s2
     }
 
     /// The integral ∫e dt (m) up to the last sample advanced over.
@@ -219,6 +255,17 @@ impl<F: Float> PidController<F> {
             Some(e_prev) => self.integral_m + F::lit(0.5) * self.period_s * (e_prev + e),
         }
     }
+
+    /// The acceleration the D term reads at this sample for the measured `a`: a itself
+    /// without a filter, else a_f,k (0 at the first sample).
+    #[inline]
+    fn derivative_input_at(&self, a: F) -> F {
+        match (self.filter_gain, self.last_error_m_per_s) {
+            (None, _) => a,
+            (Some(_), None) => F::lit(0.0),
+            (Some(c), Some(_)) => self.filtered_a_m_per_s2 + c * (a - self.filtered_a_m_per_s2),
+        }
+    }
 }
 
 impl<F: Float> Controller<F> for PidController<F> {
@@ -228,7 +275,11 @@ impl<F: Float> Controller<F> for PidController<F> {
             return self.last_u_ma;
         }
         let e = m.r_m_per_s - m.v_m_per_s;
-        self.pid.current_ma(e, self.integral_at(e), m.a_m_per_s2)
+        self.pid.current_ma(
+            e,
+            self.integral_at(e),
+            self.derivative_input_at(m.a_m_per_s2),
+        )
     }
 
     #[inline]
@@ -241,6 +292,9 @@ impl<F: Float> Controller<F> for PidController<F> {
         }
         let e = m.r_m_per_s - m.v_m_per_s;
         self.integral_m = self.integral_at(e);
+        if self.filter_gain.is_some() {
+            self.filtered_a_m_per_s2 = self.derivative_input_at(m.a_m_per_s2);
+        }
         self.last_error_m_per_s = Some(e);
         if u_ma.is_finite() {
             self.last_u_ma = u_ma;
@@ -251,6 +305,7 @@ impl<F: Float> Controller<F> for PidController<F> {
         self.integral_m = F::lit(0.0);
         self.last_error_m_per_s = None;
         self.last_u_ma = F::lit(0.0);
+        self.filtered_a_m_per_s2 = F::lit(0.0);
     }
 }
 
@@ -365,5 +420,85 @@ mod tests {
         c.reset();
         assert_eq!(c.integral_m(), 0.0);
         assert_eq!(c.output(&bad), 0.0);
+    }
+
+    /// Measurements whose acceleration swings: (t, r, v, a) at sample k.
+    fn swinging(k: usize, t: f64) -> Measurement {
+        let x = k as f64;
+        Measurement::new(
+            x * t,
+            0.015,
+            0.015 * (1.0 - 1.0 / (1.0 + 0.01 * x)),
+            30.0 * libm::sin(0.3 * x) + 5.0 * libm::cos(1.7 * x),
+        )
+    }
+
+    #[test]
+    fn no_derivative_filter_is_the_paper_pid_bit_for_bit() {
+        let t = 5e-5;
+        let p = Pid::new(PidGains::paper(), 15.0).unwrap();
+        let mut plain = PidController::new(p, t).unwrap();
+        let mut zero = PidController::new(p, t)
+            .unwrap()
+            .with_derivative_filter(0.0)
+            .unwrap();
+        assert_eq!(zero, plain);
+        for k in 0..500 {
+            let m = swinging(k, t);
+            assert_eq!(
+                zero.update(&m).to_bits(),
+                plain.update(&m).to_bits(),
+                "k {k}"
+            );
+        }
+        assert_eq!(zero.filtered_acceleration_m_per_s2(), 0.0);
+    }
+
+    #[test]
+    fn the_derivative_filter_is_the_backward_euler_lag_of_the_measured_acceleration() {
+        let (t, t_f) = (5e-5, 4e-4);
+        // Pure derivative action (kp = ki = 0), far from the limit: u_k = -kd a_f,k.
+        let kd = 0.01;
+        let mut c = PidController::new(pid(0.0, 0.0, kd), t)
+            .unwrap()
+            .with_derivative_filter(t_f)
+            .unwrap();
+        assert_eq!(c.derivative_filter_time_constant_s(), t_f);
+        let gain = t / (t_f + t);
+        let mut a_f = 0.0;
+        for k in 0..400 {
+            let m = swinging(k, t);
+            if k >= 1 {
+                a_f += gain * (m.a_m_per_s2 - a_f);
+            }
+            let u = c.update(&m);
+            assert!(
+                (u + kd * a_f).abs() <= 1e-15 * (1.0 + (kd * a_f).abs()),
+                "k {k}: {u} vs {}",
+                -kd * a_f
+            );
+            assert!((c.filtered_acceleration_m_per_s2() - a_f).abs() <= 1e-13 * (1.0 + a_f.abs()));
+        }
+        // A dropped measurement holds the filter; a reset clears it.
+        let held = c.filtered_acceleration_m_per_s2();
+        let bad = Measurement::new(0.0, 0.015, 0.0, f64::NAN);
+        let u = c.output(&bad);
+        c.advance(&bad, u);
+        assert_eq!(c.filtered_acceleration_m_per_s2(), held);
+        c.reset();
+        assert_eq!(c.filtered_acceleration_m_per_s2(), 0.0);
+        assert_eq!(c.update(&swinging(3, t)), 0.0);
+        let e = PidController::new(pid(0.0, 0.0, kd), t)
+            .unwrap()
+            .with_derivative_filter(-1e-3)
+            .unwrap_err();
+        assert_eq!(
+            (e.field, e.bound, e.value),
+            (
+                "pid.derivative_filter_time_constant_s",
+                "finite and >= 0",
+                -1e-3
+            )
+        );
     }
 }
