@@ -8,7 +8,8 @@
 //! integral of the error). [`crate::scenario::Scenario`] builds them from a scenario.
 
 pub use amfc_control::{
-    Amfc, AmfcController, AmfcGains, AmfcLaw, AnyController, ConstantCurrent, ContinuousController,
-    Controller, Measurement, ParamError, Period, Pid, PidController, PidGains, Real,
-    ReferenceModel,
+    Amfc, AmfcController, AmfcGains, AmfcLaw, AnyController, AnyObserver, CommandDelay,
+    ConstantCurrent, ContinuousController, Controller, Differentiate2, Eso, Kalman, Measurement,
+    ModelEso, ObserverPeriod, ParamError, Period, Pid, PidController, PidGains, Real,
+    ReferenceModel, ServoModel, StateObserver,
 };

@@ -72,6 +72,18 @@ pub enum Error {
         /// Smallest pivot found in the elimination, relative to the largest.
         pivot: f64,
     },
+    /// A discrete algebraic Riccati equation ([`crate::dare::dare`]) has no stabilizing
+    /// solution that double precision can give.
+    #[error(
+        "the discrete Riccati equation has no stabilizing solution to working precision (relative residual {}, closed-loop spectral radius {}, must be < 1)",
+        Num(*.residual), Num(*.spectral_radius)
+    )]
+    Riccati {
+        /// The relative residual of the best X found (infinite where it broke down).
+        residual: f64,
+        /// The spectral radius of the closed loop A - B K it gives (NaN where there is none).
+        spectral_radius: f64,
+    },
     /// No steady state of the plant gives the requested velocity within its limits.
     #[error("{}", unreachable_message(*.velocity_m_per_s, *.current_ma, *.current_limit_ma, *.pressure_pa, *.supply_pressure_pa, *.max_velocity_m_per_s))]
     UnreachableOperatingPoint {

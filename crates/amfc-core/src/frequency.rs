@@ -411,6 +411,19 @@ pub fn frequency_response(
     })
 }
 
+/// What `amfc bode` says of a scenario whose acceleration comes from a state observer
+/// (`sensor.acceleration = "observer"`, `"differentiate2"`) or an accelerometer: its loops are
+/// computed with the exact acceleration A(s) = s, the ideal ones; None for the plant's
+/// acceleration and the differentiator, which the linear loop models.
+pub fn acceleration_note(scenario: &Scenario) -> Option<String> {
+    let name = scenario.sensor().acceleration.name();
+    matches!(name, "observer" | "differentiate2" | "accelerometer").then(|| {
+        format!(
+            "sensor.acceleration = \"{name}\" is not in the linear loop: the responses use the exact acceleration A(s) = s (the ideal loop's), with the valve and the delay"
+        )
+    })
+}
+
 /// The linearisation at the operating point of `settings`, the linear loop built on it, and the
 /// AMFC's gains when the scenario has a design.
 fn linear_loop(
@@ -423,9 +436,14 @@ fn linear_loop(
     let lin: Linearization = scenario.linearize(v_star)?;
     let sensor = scenario.sensor();
     let delay_s = sensor.delay_periods as f64 * scenario.timing().controller_period_s();
+    // The observers and the accelerometer are left out: their loops are the ideal ones
+    // ([`acceleration_note`] says so).
     let differentiator_s = match sensor.acceleration {
-        AccelerationSensor::Plant => None,
         AccelerationSensor::Differentiate { time_constant_s } => Some(time_constant_s),
+        AccelerationSensor::Plant
+        | AccelerationSensor::Differentiate2 { .. }
+        | AccelerationSensor::Observer(_)
+        | AccelerationSensor::Accelerometer { .. } => None,
     };
     let pid = scenario.pid_gains();
     let gains = scenario.design().ok().and_then(|d| d.gains().ok());

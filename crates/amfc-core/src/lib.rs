@@ -28,6 +28,8 @@
 //! | [`reference`](mod@reference) | the command r(t): step, ramp, sine, table |
 //! | [`table`] | tables of a value over time (a command, a load coefficient, an external force), inline or CSV |
 //! | [`lyap`] | `lyap(A, Q)`: A X + X Aᵀ + Q = 0 |
+//! | [`dare`] | `dare(A, B, Q, R)`: the discrete algebraic Riccati equation (SciPy's convention) |
+//! | [`state_observer`] | a real loop's state observer as a scenario configures it: the typed spec, the Kalman gain, the design rule for w_o |
 //! | [`design`] | the AMFC design report (eqns 26-43, 29), its one serialisation and its text |
 //! | [`control`] | AMFC, HGMFC, PID, open loop (re-exported from [`amfc_control`]) |
 //! | [`lanes`] | the lane engine: many runs of one shape per step in SIMD lanes, for sweeps and studies |
@@ -47,6 +49,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod control;
+pub mod dare;
 pub mod design;
 mod error;
 pub mod files;
@@ -70,6 +73,7 @@ pub mod sampled;
 pub mod scenario;
 pub mod sensor;
 pub mod sim;
+pub mod state_observer;
 pub mod sweep;
 pub mod table;
 pub mod testing;

@@ -12,6 +12,7 @@
 //! | `reference.velocity_m_per_s`, `reference.offset_m_per_s`, `reference.amplitude_m_per_s` | the command's peak exceeds the largest steady speed the servo can drive | [`crate::linearize::max_steady_velocity_m_per_s`] |
 //! | `reference.rate_m_per_s2` | the ramp ends after the run | velocity / duration |
 //! | `reference.frequency_hz`, `load.frequency_hz` | at or above the Nyquist limit of the RK4 step, the controller period or the recorded samples | 1 / (2 T) |
+//! | `observer.bandwidth_rad_per_s` | w_o T above 0.2 (forward Euler inaccurate), or the design rule's window empty | 0.2 / T; the window |
 
 use serde::Serialize;
 
@@ -346,6 +347,72 @@ pub(crate) fn scenario_warnings(s: &Scenario) -> Vec<Warning> {
                     "{key} = {} Hz is beyond the Nyquist limit of {what}: it must be {bound} to be resolved, and is aliased",
                     Num(f)
                 ),
+            });
+        }
+    }
+    out.extend(observer_warnings(s));
+    out
+}
+
+/// The observer's warnings: a w_o T above 0.2, and the design rule's window empty when the
+/// observer takes its default w_o.
+fn observer_warnings(s: &Scenario) -> Vec<Warning> {
+    use crate::sensor::AccelerationSensor;
+    use crate::state_observer::{
+        bandwidth_window, velocity_noise_std_m_per_s, ObserverSpec, Source,
+    };
+    let AccelerationSensor::Observer(spec) = s.sensor().acceleration else {
+        return Vec::new();
+    };
+    let (w_o, source) = match spec {
+        ObserverSpec::Eso {
+            bandwidth_rad_per_s,
+            bandwidth_source,
+            ..
+        }
+        | ObserverSpec::ModelEso {
+            bandwidth_rad_per_s,
+            bandwidth_source,
+            ..
+        } => (bandwidth_rad_per_s, bandwidth_source),
+        ObserverSpec::Kalman { .. } => return Vec::new(),
+    };
+    let period = s.timing().controller_period_s();
+    let key = "observer.bandwidth_rad_per_s";
+    let mut out = Vec::new();
+    if w_o * period > crate::state_observer::INACCURATE_BANDWIDTH_PERIOD {
+        out.push(Warning {
+            key: key.into(),
+            value: w_o,
+            bound: format!(
+                "<= 0.2 / simulation.controller_period_s = {} rad/s",
+                g5(0.2 / period)
+            ),
+            message: crate::state_observer::inaccurate_bandwidth(w_o, period),
+        });
+    }
+    if source == Source::Default {
+        let sensor = s.sensor();
+        let window = bandwidth_window(
+            s.model().natural_frequency_rad_per_s(),
+            period,
+            sensor.delay_periods,
+            velocity_noise_std_m_per_s(
+                sensor.velocity_noise_std_m_per_s,
+                sensor.velocity_resolution_m_per_s,
+            ),
+            s.reference().nominal_m_per_s(),
+        );
+        if let Some(message) = window.warning() {
+            out.push(Warning {
+                key: key.into(),
+                value: w_o,
+                bound: format!(
+                    "in the design rule's window [{}, {}] rad/s",
+                    g5(window.lower_rad_per_s),
+                    g5(window.upper_rad_per_s)
+                ),
+                message: format!("{key}: {message}"),
             });
         }
     }

@@ -11,13 +11,25 @@
 //!          or a_0 = 0,
 //!             a_k = a_(k-1) + T / (tau_d + T) ((v_meas,k - v_meas,(k-1)) / T - a_(k-1))
 //!                                                         acceleration = "differentiate"
+//!          or s_0 = a(t_(-D)),  s_k = s_(k-1) + T w_a / (1 + T w_a) (a(t_(k-D)) - s_(k-1)),
+//!             a_meas,k = s_k + n^a_(k-D)                  acceleration = "accelerometer"
+//!             (w_a = 0: s_k = a(t_(k-D)); n^a_j = std_a N(0, 1) from the seed's stream 1,
+//!             one draw per period; a(t) and n^a are 0 before the start)
+//!          or none (NaN): the observer of the loop gives it  acceleration = "observer",
+//!                                                                       "differentiate2"
 //! ```
 //!
 //! The sensor samples with its noise and quantisation, then the value travels D periods; the
 //! differentiator (the backward-Euler form of tau_d da/dt + a = dv_meas/dt) runs on the
 //! delayed, quantised, noisy v_meas. The delay applies to what the sensors give, never to the
-//! controller's own states. The noise stream is fixed by the seed alone: the same runs for a
-//! seed with any number of jobs (the draws are a test's stored numbers).
+//! controller's own states. The noise streams are fixed by the seed alone: the same runs for a
+//! seed with any number of jobs (the draws are a test's stored numbers). The accelerometer's
+//! noise is the seed's second ChaCha8 stream (`set_stream(1)`), so that adding it leaves the
+//! velocity's draws as they were.
+//!
+//! With `acceleration = "observer"` or `"differentiate2"` the sensor gives the velocity only
+//! (its acceleration is NaN, which a law drops): the loop's state observer
+//! ([`crate::state_observer`]) makes v_hat and a_hat from it and the command.
 
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -26,6 +38,7 @@ use rand_distr::{Distribution, StandardNormal};
 use amfc_control::Measurement;
 
 use crate::error::{check_non_negative, check_positive, Error, Result};
+use crate::state_observer::ObserverSpec;
 
 /// Where the controller's acceleration comes from (`sensor.acceleration`).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -39,15 +52,44 @@ pub enum AccelerationSensor {
         /// Filter time constant tau_d (s), >= 0 (0: the plain backward difference).
         time_constant_s: f64,
     },
+    /// The second-order filtered difference s / (tau_d s + 1)^2 of v_meas, run by the loop as
+    /// a state observer (`"differentiate2"`).
+    Differentiate2 {
+        /// Filter time constant tau_d (s), >= 0.
+        time_constant_s: f64,
+    },
+    /// A state observer of the loop (`"observer"`, the `[observer]` table).
+    Observer(ObserverSpec),
+    /// An accelerometer: the true acceleration, delayed, through a first-order lag, with its
+    /// own noise (`"accelerometer"`).
+    Accelerometer {
+        /// Standard deviation of its noise (m/s^2), >= 0.
+        noise_std_m_per_s2: f64,
+        /// Its bandwidth w_a (rad/s), >= 0 (0: no lag).
+        bandwidth_rad_per_s: f64,
+    },
 }
 
 impl AccelerationSensor {
-    /// The name in a scenario file: `plant` or `differentiate`.
+    /// The name in a scenario file: `plant`, `differentiate`, `differentiate2`, `observer` or
+    /// `accelerometer`.
     pub fn name(&self) -> &'static str {
         match self {
             AccelerationSensor::Plant => "plant",
             AccelerationSensor::Differentiate { .. } => "differentiate",
+            AccelerationSensor::Differentiate2 { .. } => "differentiate2",
+            AccelerationSensor::Observer(_) => "observer",
+            AccelerationSensor::Accelerometer { .. } => "accelerometer",
         }
+    }
+
+    /// True when the loop's state observer makes the estimates (`observer`, `differentiate2`):
+    /// the sensor then gives the velocity only.
+    pub fn needs_state_observer(&self) -> bool {
+        matches!(
+            self,
+            AccelerationSensor::Observer(_) | AccelerationSensor::Differentiate2 { .. }
+        )
     }
 }
 
@@ -91,8 +133,25 @@ impl SensorSpec {
             "sensor.velocity_resolution_m_per_s",
             self.velocity_resolution_m_per_s,
         )?;
-        if let AccelerationSensor::Differentiate { time_constant_s } = self.acceleration {
-            check_non_negative("sensor.differentiator_time_constant_s", time_constant_s)?;
+        match self.acceleration {
+            AccelerationSensor::Differentiate { time_constant_s }
+            | AccelerationSensor::Differentiate2 { time_constant_s } => {
+                check_non_negative("sensor.differentiator_time_constant_s", time_constant_s)?;
+            }
+            AccelerationSensor::Accelerometer {
+                noise_std_m_per_s2,
+                bandwidth_rad_per_s,
+            } => {
+                check_non_negative(
+                    "sensor.accelerometer_noise_std_m_per_s2",
+                    noise_std_m_per_s2,
+                )?;
+                check_non_negative(
+                    "sensor.accelerometer_bandwidth_rad_per_s",
+                    bandwidth_rad_per_s,
+                )?;
+            }
+            AccelerationSensor::Plant | AccelerationSensor::Observer(_) => {}
         }
         if self.seed > i64::MAX as u64 {
             return Err(Error::out_of_range(
@@ -130,6 +189,14 @@ impl NoiseStream {
         }
     }
 
+    /// Stream `stream` of `seed` (ChaCha8's `set_stream`): 0 is [`NoiseStream::new`]'s, the
+    /// velocity's; 1 the accelerometer's. Streams of one seed are independent.
+    pub fn on_stream(seed: u64, stream: u64) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(stream);
+        NoiseStream { rng }
+    }
+
     /// The next standard-normal draw.
     #[inline]
     pub fn next_standard_normal(&mut self) -> f64 {
@@ -144,12 +211,21 @@ pub struct Sensors {
     spec: SensorSpec,
     period_s: f64,
     noise: NoiseStream,
-    /// The last D sampled (v, a), oldest at `head`.
-    line: Vec<(f64, f64)>,
+    /// The accelerometer's noise: the seed's stream 1.
+    acceleration_noise: NoiseStream,
+    /// The last D sampled (v, a, n^a), oldest at `head`.
+    line: Vec<Sampled>,
     head: usize,
-    /// v_meas,(k-1) and a_(k-1) of the differentiator, None before k = 0.
+    /// v_meas,(k-1) and a_(k-1) of the differentiator, or s_(k-1) of the accelerometer (in
+    /// the first place), None before k = 0.
     last: Option<(f64, f64)>,
 }
+
+/// One sample as it travels the delay line: v (noisy, quantised), the true a, and n^a.
+type Sampled = (f64, f64, f64);
+
+/// The accelerometer's stream of a seed.
+const ACCELEROMETER_STREAM: u64 = 1;
 
 impl Sensors {
     /// The sensors `spec` (validated) read once per controller period `period_s` (s, > 0).
@@ -160,7 +236,8 @@ impl Sensors {
             spec,
             period_s,
             noise: NoiseStream::new(spec.seed),
-            line: vec![(0.0, 0.0); spec.delay_periods],
+            acceleration_noise: NoiseStream::on_stream(spec.seed, ACCELEROMETER_STREAM),
+            line: vec![(0.0, 0.0, 0.0); spec.delay_periods],
             head: 0,
             last: None,
         })
@@ -172,6 +249,7 @@ impl Sensors {
             spec: SensorSpec::ideal(),
             period_s: 1.0,
             noise: NoiseStream::new(0),
+            acceleration_noise: NoiseStream::on_stream(0, ACCELEROMETER_STREAM),
             line: Vec::new(),
             head: 0,
             last: None,
@@ -187,7 +265,8 @@ impl Sensors {
     /// differentiator at rest.
     pub fn reset(&mut self) {
         self.noise = NoiseStream::new(self.spec.seed);
-        self.line.iter_mut().for_each(|x| *x = (0.0, 0.0));
+        self.acceleration_noise = NoiseStream::on_stream(self.spec.seed, ACCELEROMETER_STREAM);
+        self.line.iter_mut().for_each(|x| *x = (0.0, 0.0, 0.0));
         self.head = 0;
         self.last = None;
     }
@@ -206,11 +285,20 @@ impl Sensors {
         } else {
             truth.v_m_per_s
         };
+        let accelerometer_noise = match spec.acceleration {
+            AccelerationSensor::Accelerometer {
+                noise_std_m_per_s2, ..
+            } if noise_std_m_per_s2 > 0.0 => {
+                noise_std_m_per_s2 * self.acceleration_noise.next_standard_normal()
+            }
+            _ => 0.0,
+        };
         let sampled = (
             quantize(noisy, spec.velocity_resolution_m_per_s),
             truth.a_m_per_s2,
+            accelerometer_noise,
         );
-        let (v_meas, a_plant) = if self.line.is_empty() {
+        let (v_meas, a_plant, n_a) = if self.line.is_empty() {
             sampled
         } else {
             let out = std::mem::replace(&mut self.line[self.head], sampled);
@@ -230,6 +318,25 @@ impl Sensors {
                 self.last = Some((v_meas, a));
                 a
             }
+            AccelerationSensor::Accelerometer {
+                noise_std_m_per_s2,
+                bandwidth_rad_per_s,
+            } => {
+                let s_k = match self.last {
+                    Some((s_prev, _)) if bandwidth_rad_per_s > 0.0 => {
+                        let tw = self.period_s * bandwidth_rad_per_s;
+                        s_prev + tw / (1.0 + tw) * (a_plant - s_prev)
+                    }
+                    _ => a_plant,
+                };
+                self.last = Some((s_k, 0.0));
+                if noise_std_m_per_s2 > 0.0 {
+                    s_k + n_a
+                } else {
+                    s_k
+                }
+            }
+            AccelerationSensor::Differentiate2 { .. } | AccelerationSensor::Observer(_) => f64::NAN,
         };
         Measurement::new(truth.t_s, truth.r_m_per_s, v_meas, a_meas)
     }
@@ -385,6 +492,95 @@ mod tests {
     }
 
     #[test]
+    fn the_accelerometer_is_a_delayed_lag_with_its_own_noise_stream() {
+        // Independent: a second ChaCha8 stream of the seed, a ring of its own, the lag written
+        // out.
+        use rand_chacha::rand_core::SeedableRng;
+        let (t, d, seed) = (5e-5, 3usize, 21u64);
+        for (std_a, w_a) in [(0.4, 800.0), (0.0, 800.0), (0.25, 0.0)] {
+            let spec = SensorSpec {
+                delay_periods: d,
+                velocity_noise_std_m_per_s: 2e-5,
+                seed,
+                acceleration: AccelerationSensor::Accelerometer {
+                    noise_std_m_per_s2: std_a,
+                    bandwidth_rad_per_s: w_a,
+                },
+                ..spec()
+            };
+            let mut s = Sensors::new(spec, t).unwrap();
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            rng.set_stream(1);
+            let mut velocity_only = Sensors::new(
+                SensorSpec {
+                    acceleration: AccelerationSensor::Plant,
+                    ..spec
+                },
+                t,
+            )
+            .unwrap();
+            let truth_a = |k: usize| 3.0 * (0.01 * k as f64).sin() + 0.5 * k as f64 * t;
+            let (mut true_a, mut noise) = (Vec::new(), Vec::new());
+            let mut state = 0.0;
+            for k in 0..300 {
+                let m = s.measure(&truth(k, 0.01, truth_a(k)));
+                true_a.push(truth_a(k));
+                let draw: f64 = StandardNormal.sample(&mut rng);
+                noise.push(if std_a > 0.0 { std_a * draw } else { 0.0 });
+                // a(t_(k-D)) and n^a_(k-D), 0 before the start.
+                let (a_late, n_late) = if k >= d {
+                    (true_a[k - d], noise[k - d])
+                } else {
+                    (0.0, 0.0)
+                };
+                state = if k == 0 || w_a == 0.0 {
+                    a_late
+                } else {
+                    state + t * w_a / (1.0 + t * w_a) * (a_late - state)
+                };
+                let expect = if std_a > 0.0 { state + n_late } else { state };
+                assert_eq!(m.a_m_per_s2, expect, "std {std_a}, w_a {w_a}, k {k}");
+                // The velocity (and its stream) is as without the accelerometer.
+                let v = velocity_only.measure(&truth(k, 0.01, truth_a(k)));
+                assert_eq!(m.v_m_per_s, v.v_m_per_s, "k {k}");
+            }
+            // A reset starts both streams again.
+            s.reset();
+            let mut fresh = Sensors::new(spec, t).unwrap();
+            for k in 0..10 {
+                let m = truth(k, 0.01, truth_a(k));
+                assert_eq!(s.measure(&m), fresh.measure(&m));
+            }
+        }
+        assert!(!SensorSpec {
+            acceleration: AccelerationSensor::Accelerometer {
+                noise_std_m_per_s2: 0.0,
+                bandwidth_rad_per_s: 0.0
+            },
+            ..spec()
+        }
+        .is_ideal());
+    }
+
+    #[test]
+    fn an_observer_kind_gives_the_velocity_only() {
+        let mut s = Sensors::new(
+            SensorSpec {
+                acceleration: AccelerationSensor::Differentiate2 {
+                    time_constant_s: 1e-4,
+                },
+                ..spec()
+            },
+            5e-5,
+        )
+        .unwrap();
+        let m = s.measure(&truth(0, 0.0123, 4.5));
+        assert_eq!(m.v_m_per_s, 0.0123);
+        assert!(m.a_m_per_s2.is_nan());
+        assert!(s.spec().acceleration.needs_state_observer());
+    }
+
+    #[test]
     fn bad_values_are_named() {
         let bad = SensorSpec {
             velocity_noise_std_m_per_s: -1.0,
@@ -403,6 +599,28 @@ mod tests {
         assert_eq!(
             bad.validate().unwrap_err().to_string(),
             "sensor.differentiator_time_constant_s must be finite and >= 0 (got inf)"
+        );
+        let bad = SensorSpec {
+            acceleration: AccelerationSensor::Accelerometer {
+                noise_std_m_per_s2: -0.1,
+                bandwidth_rad_per_s: 0.0,
+            },
+            ..spec()
+        };
+        assert_eq!(
+            bad.validate().unwrap_err().to_string(),
+            "sensor.accelerometer_noise_std_m_per_s2 must be finite and >= 0 (got -0.1)"
+        );
+        let bad = SensorSpec {
+            acceleration: AccelerationSensor::Accelerometer {
+                noise_std_m_per_s2: 0.1,
+                bandwidth_rad_per_s: f64::NAN,
+            },
+            ..spec()
+        };
+        assert_eq!(
+            bad.validate().unwrap_err().to_string(),
+            "sensor.accelerometer_bandwidth_rad_per_s must be finite and >= 0 (got NaN)"
         );
         let bad = SensorSpec {
             seed: u64::MAX,

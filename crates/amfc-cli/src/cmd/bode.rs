@@ -109,6 +109,9 @@ pub fn bode(args: &BodeArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
     }
     let response =
         frequency_response(s, &settings).map_err(|e| Failure::core(&loaded.origin, &e))?;
+    if let Some(note) = amfc_core::frequency::acceleration_note(s) {
+        writeln!(err, "note: {}: {note}", loaded.origin).ok();
+    }
     let mut staged: Vec<(Staged, String)> = Vec::new();
     if let Some(t) = &csv_target {
         let text = csv_text(&response).map_err(Failure::Run)?;

@@ -48,6 +48,11 @@ pub struct ScenarioFile {
     /// paper's exact, immediate reading of v and dv/dt.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensor: Option<SensorFile>,
+    /// The state observer of `sensor.acceleration = "observer"`; absent (or empty) is the
+    /// default `eso` at the design rule's bandwidth. Refused, when not empty, with any other
+    /// acceleration source.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub observer: Option<ObserverFile>,
 }
 
 /// `[plant]`: Table 1 of the paper. All keys required.
@@ -246,6 +251,12 @@ pub struct PidFile {
     /// Integrator clamping while saturated. Default false.
     #[serde(default)]
     pub anti_windup: bool,
+    /// T_f (s), >= 0: the first-order filter on the D term's measured acceleration,
+    /// a_f,k = a_f,(k-1) + T / (T_f + T) (a_meas,k - a_f,(k-1)), a_f,0 = 0. Default 0 (the
+    /// paper's PID, no filter); T_f > 0 makes the loop sampled. E.g. 5e-4. Written only when
+    /// > 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub derivative_filter_time_constant_s: Option<f64>,
 }
 
 impl Default for PidFile {
@@ -255,6 +266,7 @@ impl Default for PidFile {
             ki: paper_ki(),
             kd: paper_kd(),
             anti_windup: false,
+            derivative_filter_time_constant_s: None,
         }
     }
 }
@@ -350,13 +362,23 @@ pub struct SensorFile {
     /// Velocity resolution (m/s), finite, >= 0; 0 (default) is no quantisation; e.g. 1e-5.
     #[serde(default)]
     pub velocity_resolution_m_per_s: f64,
-    /// `plant` (default: eqn 3 at the true state, delayed) or `differentiate` (a filtered
-    /// difference of the measured velocity).
+    /// `plant` (default: eqn 3 at the true state, delayed), `differentiate` (a filtered
+    /// difference of the measured velocity), `differentiate2` (its second-order form, run as a
+    /// state observer), `observer` (the state observer of `[observer]`) or `accelerometer`.
     #[serde(default = "plant_acceleration")]
     pub acceleration: String,
-    /// tau_d (s) of `differentiate`, finite, >= 0. Default 0 (the plain difference); e.g. 5e-4.
+    /// tau_d (s) of `differentiate` and `differentiate2`, finite, >= 0. Default 0 (the plain
+    /// difference); e.g. 5e-4.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub differentiator_time_constant_s: Option<f64>,
+    /// The accelerometer's noise std (m/s^2), finite, >= 0 (`accelerometer` only). Default 0;
+    /// e.g. 0.05.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accelerometer_noise_std_m_per_s2: Option<f64>,
+    /// The accelerometer's bandwidth w_a (rad/s), finite, >= 0; 0 (default) is no lag
+    /// (`accelerometer` only); e.g. 3000.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accelerometer_bandwidth_rad_per_s: Option<f64>,
 }
 
 impl Default for SensorFile {
@@ -368,7 +390,42 @@ impl Default for SensorFile {
             velocity_resolution_m_per_s: 0.0,
             acceleration: plant_acceleration(),
             differentiator_time_constant_s: None,
+            accelerometer_noise_std_m_per_s2: None,
+            accelerometer_bandwidth_rad_per_s: None,
         }
+    }
+}
+
+/// `[observer]`: the state observer of `sensor.acceleration = "observer"` (docs/model.md §13).
+/// A key the kind does not use is refused; a value left out is computed when the scenario is
+/// validated (and stays absent in its TOML, so that it follows the rest).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObserverFile {
+    /// `eso` (default), `model_eso` or `kalman`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<String>,
+    /// w_o (rad/s), finite, > 0, w_o T < 1 (`eso`, `model_eso`). Default: the design rule's;
+    /// e.g. 1000.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bandwidth_rad_per_s: Option<f64>,
+    /// b0 (m/s^3 per mA), finite, >= 0 (`eso`, `kalman`). Default: B_p[1] of the linearisation
+    /// at the command's nominal value (87.535 at Fig. 4(a)).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_gain: Option<f64>,
+    /// q ((m/s^3)^2), finite, > 0: the variance per period of the disturbance's increment
+    /// (`kalman`, required); e.g. 1e3.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub process_noise: Option<f64>,
+    /// sigma (m/s), finite, > 0 (`kalman`). Default sqrt(std^2 + res^2 / 12) of `[sensor]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub measurement_noise_std_m_per_s: Option<f64>,
+}
+
+impl ObserverFile {
+    /// True when no key is given (the same as no table).
+    pub fn is_empty(&self) -> bool {
+        *self == ObserverFile::default()
     }
 }
 

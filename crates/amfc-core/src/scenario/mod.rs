@@ -44,8 +44,8 @@ use crate::sensor::{SensorSpec, Sensors};
 use crate::sim::{simulate_model, SampledController, Sampling, Simulation, Timing};
 
 pub use file::{
-    AmfcFile, ExternalForceFile, LoadFile, ModelFile, OpenLoopFile, PidFile, PlantFile,
-    ReferenceFile, ScenarioFile, SensorFile, SimulationFile, ValveFile,
+    AmfcFile, ExternalForceFile, LoadFile, ModelFile, ObserverFile, OpenLoopFile, PidFile,
+    PlantFile, ReferenceFile, ScenarioFile, SensorFile, SimulationFile, ValveFile,
 };
 use overrides::apply_edit;
 pub use overrides::{describe_error, order_edits, Edit, Override};
@@ -138,6 +138,8 @@ pub struct Scenario {
     amfc: AmfcSettings,
     pid: PidGains,
     pid_anti_windup: bool,
+    /// T_f of the PID's derivative filter (s), 0 for none.
+    pid_derivative_filter_time_constant_s: f64,
     open_loop_current_ma: f64,
     timing: Timing,
     /// The valve (`[valve]`), ideal by default.
@@ -412,6 +414,12 @@ impl Scenario {
         self.pid_anti_windup
     }
 
+    /// T_f (s) of the PID's derivative filter (`pid.derivative_filter_time_constant_s`), 0
+    /// for none (the paper's PID).
+    pub fn pid_derivative_filter_time_constant_s(&self) -> f64 {
+        self.pid_derivative_filter_time_constant_s
+    }
+
     /// The open loop's current (mA, `open_loop.current_ma`).
     pub fn open_loop_current_ma(&self) -> f64 {
         self.open_loop_current_ma
@@ -437,17 +445,66 @@ impl Scenario {
         &self.sensor
     }
 
-    /// True for the paper's ideal loop: an ideal valve and ideal sensors. Its controllers run
-    /// in continuous form ([`Scenario::simulate`]) and its outputs have the columns of
-    /// [`crate::observe::Sample::COLUMNS`]; otherwise the loop is sampled through the sensors
-    /// and the outputs add [`crate::observe::Sample::SENSOR_COLUMNS`].
+    /// True for the paper's ideal loop: an ideal valve, ideal sensors and the PID without a
+    /// derivative filter. Its controllers run in continuous form ([`Scenario::simulate`]) and
+    /// its outputs have the columns of [`crate::observe::Sample::COLUMNS`]; otherwise the loop
+    /// is sampled through the sensors and the outputs add
+    /// [`crate::observe::Sample::SENSOR_COLUMNS`].
     pub fn is_ideal_loop(&self) -> bool {
-        self.valve.is_ideal() && self.sensor.is_ideal()
+        self.valve.is_ideal()
+            && self.sensor.is_ideal()
+            && !(self.pid_derivative_filter_time_constant_s > 0.0)
     }
 
     /// The sensor layer of one run of this scenario, at its controller period.
+    ///
+    /// Refused, for now, when the acceleration comes from a state observer
+    /// (`sensor.acceleration = "observer"` or `"differentiate2"`): the sampled loop does not
+    /// run the observer yet ([`Scenario::state_observer`] builds it), and a loop without it
+    /// would give the controller no acceleration.
     pub fn sensors(&self) -> Result<Sensors> {
+        if self.sensor.acceleration.needs_state_observer() {
+            return Err(Error::Inconsistent {
+                field: "sensor.acceleration".into(),
+                message: format!(
+                    "\"{}\" needs the sampled loop to run a state observer, which it does not do yet; run this scenario with \"plant\", \"differentiate\" or \"accelerometer\" for now",
+                    self.sensor.acceleration.name()
+                ),
+            });
+        }
         Sensors::new(self.sensor, self.timing.controller_period_s())
+    }
+
+    /// The state observer of the loop, from rest, when the acceleration comes from one
+    /// (`sensor.acceleration = "observer"`: the `[observer]` table's, or `"differentiate2"`);
+    /// None otherwise. It runs at the controller period with the sensor's delay D (the ESO and
+    /// the Kalman filter predict v over D T); the loop passes it y_k = v_meas,k and
+    /// u* = u_(k-1-D) ([`crate::control::CommandDelay`] of D + 1 slots).
+    pub fn state_observer(&self) -> Result<Option<crate::control::AnyObserver>> {
+        use crate::sensor::AccelerationSensor;
+        let period = self.timing.controller_period_s();
+        let delay = u32::try_from(self.sensor.delay_periods).map_err(|_| {
+            Error::out_of_range(
+                "sensor.delay_s",
+                "at most 4294967295 controller periods",
+                self.sensor.delay_periods as f64,
+            )
+        })?;
+        Ok(match self.sensor.acceleration {
+            AccelerationSensor::Observer(spec) => {
+                Some(spec.build(crate::control::ObserverPeriod::new(period, delay)?)?)
+            }
+            AccelerationSensor::Differentiate2 { time_constant_s } => Some(
+                crate::state_observer::differentiate2(time_constant_s, period)?,
+            ),
+            _ => None,
+        })
+    }
+
+    /// The observer section of the design report (`amfc design`): the design rule's window
+    /// and choice for this scenario's sensor, b0, and the observer its loop runs.
+    pub fn observer_design(&self) -> crate::state_observer::ObserverDesign {
+        crate::state_observer::ObserverDesign::of(self)
     }
 
     /// The same scenario with the PID gains `gains`, validated (as `--set pid.kp=...` would be).
@@ -518,6 +575,15 @@ impl Scenario {
             .with_anti_windup(self.pid_anti_windup))
     }
 
+    /// The scenario's discrete PID with the gains `gains` (validated), at its controller
+    /// period with its derivative filter, from rest.
+    pub fn pid_controller_with(&self, gains: PidGains) -> Result<PidController> {
+        Ok(
+            PidController::new(self.pid_with(gains)?, self.timing.controller_period_s())?
+                .with_derivative_filter(self.pid_derivative_filter_time_constant_s)?,
+        )
+    }
+
     /// The open loop's constant current.
     pub fn constant_current(&self) -> Result<ConstantCurrent> {
         Ok(ConstantCurrent::new(
@@ -539,10 +605,7 @@ impl Scenario {
                 self.amfc(AmfcLaw::Relay)?,
                 self.timing.period()?,
             ))),
-            ControllerKind::Pid => Some(AnyController::Pid(PidController::new(
-                self.pid()?,
-                self.timing.controller_period_s(),
-            )?)),
+            ControllerKind::Pid => Some(AnyController::Pid(self.pid_controller_with(self.pid)?)),
             ControllerKind::OpenLoop => Some(AnyController::Constant(self.constant_current()?)),
         })
     }
@@ -1133,7 +1196,7 @@ z1 = 1.1
             ),
             (
                 &["sensor.acceleration=\"estimate\""],
-                "s.toml: sensor.acceleration: unknown value \"estimate\"; expected \"plant\" or \"differentiate\"",
+                "s.toml: sensor.acceleration: unknown value \"estimate\"; expected \"plant\", \"differentiate\", \"differentiate2\", \"observer\" or \"accelerometer\"",
             ),
             (
                 &["sensor.differentiator_time_constant_s=1e-3"],

@@ -5,16 +5,22 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::Matrix2;
 
-use super::file::{ExternalForceFile, LoadFile, ReferenceFile, SensorFile, ValveFile};
+use super::file::{
+    ExternalForceFile, LoadFile, ObserverFile, ReferenceFile, SensorFile, ValveFile,
+};
 use super::{ControllerKind, Scenario, ScenarioFile};
 use crate::control::{ConstantCurrent, Pid, PidGains};
 use crate::design::{AmfcSettings, LyapunovWeight, PAPER_Q22};
-use crate::error::{check_finite, check_non_negative, Error, Num, Result};
+use crate::error::{check_finite, check_non_negative, check_positive, Error, Num, Result};
 use crate::model::ReferenceModel;
 use crate::plant::{FirstOrderSpool, LoadLaw, SecondOrderSpool, Servo, ServoParams, ValveModel};
 use crate::reference::Reference;
 use crate::sensor::{AccelerationSensor, SensorSpec};
 use crate::sim::{Sampling, Timing};
+use crate::state_observer::{
+    bandwidth_window, check_bandwidth, input_gain, kalman_design, servo_model,
+    velocity_noise_std_m_per_s, ObserverKind, ObserverSpec, Source,
+};
 use crate::table::{TableKeys, TimeTable};
 
 impl Scenario {
@@ -76,6 +82,19 @@ impl Scenario {
             f.valve = Some(valve_file(&scenario.valve));
             f.sensor = Some(sensor_file(file.sensor.as_ref(), &scenario.sensor));
         }
+        // The observer's table: its kind and the keys given (a default stays absent, so that
+        // it follows the sensor and the plant); none unless the sensor names it.
+        f.observer = match scenario.sensor.acceleration {
+            AccelerationSensor::Observer(spec) => Some(ObserverFile {
+                kind: Some(spec.kind().name().into()),
+                ..file.observer.clone().unwrap_or_default()
+            }),
+            _ => None,
+        };
+        // T_f = 0 is the paper's PID: written only when it filters, so that 0 and absent are
+        // one value and the paper's TOML stays as it was.
+        f.pid.derivative_filter_time_constant_s =
+            Some(scenario.pid_derivative_filter_time_constant_s).filter(|t_f| *t_f > 0.0);
         f
     }
 
@@ -175,6 +194,10 @@ impl Scenario {
             kd: file.pid.kd,
         };
         Pid::new(pid, servo.params.current_limit_ma)?;
+        let pid_filter = check_non_negative(
+            "pid.derivative_filter_time_constant_s",
+            file.pid.derivative_filter_time_constant_s.unwrap_or(0.0),
+        )?;
         ConstantCurrent::new(file.open_loop.current_ma, servo.params.current_limit_ma)?;
         let s = &file.simulation;
         let sampling = match s.sampling.as_str() {
@@ -240,11 +263,26 @@ impl Scenario {
             }
         }
         let valve = valve_from_file(file.valve.as_ref(), &timing)?;
-        let sensor = sensor_from_file(file.sensor.as_ref(), &timing)?;
+        let sensor = sensor_from_file(
+            file.sensor.as_ref(),
+            file.observer.as_ref(),
+            &timing,
+            &ObserverContext {
+                servo: &servo,
+                w_m_rad_per_s: model.natural_frequency_rad_per_s(),
+                r_m_per_s: reference.nominal_m_per_s(),
+            },
+        )?;
         if timing.sampling == Sampling::PerStage && !(valve.is_ideal() && sensor.is_ideal()) {
             return Err(Error::Inconsistent {
                 field: "simulation.sampling".into(),
                 message: "per_stage has no sampled sensor reading: a [valve] or [sensor] other than the ideal needs sampling = \"held\"".into(),
+            });
+        }
+        if timing.sampling == Sampling::PerStage && pid_filter > 0.0 {
+            return Err(Error::Inconsistent {
+                field: "simulation.sampling".into(),
+                message: "per_stage has no sampled loop: pid.derivative_filter_time_constant_s > 0 filters from sample to sample and needs sampling = \"held\"".into(),
             });
         }
         let scenario = Scenario {
@@ -257,6 +295,7 @@ impl Scenario {
             amfc,
             pid,
             pid_anti_windup: file.pid.anti_windup,
+            pid_derivative_filter_time_constant_s: pid_filter,
             open_loop_current_ma: file.open_loop.current_ma,
             timing,
             valve,
@@ -701,10 +740,36 @@ fn valve_from_file(v: Option<&ValveFile>, timing: &Timing) -> Result<ValveModel>
     Ok(valve)
 }
 
+/// What the observer's defaults are computed from: the servo (b0, the nominal model), the
+/// reference model's w_m and the command's nominal value (the design rule).
+struct ObserverContext<'a> {
+    servo: &'a crate::plant::Servo,
+    w_m_rad_per_s: f64,
+    r_m_per_s: f64,
+}
+
 /// The sensors of `[sensor]` (absent: ideal): the delay a whole number of controller periods,
-/// the differentiator's key only with `acceleration = "differentiate"`.
-fn sensor_from_file(f: Option<&SensorFile>, timing: &Timing) -> Result<SensorSpec> {
+/// each acceleration key only with the source that uses it, and the observer of `[observer]`
+/// (which only `acceleration = "observer"` may have, unless it is empty).
+fn sensor_from_file(
+    f: Option<&SensorFile>,
+    observer: Option<&ObserverFile>,
+    timing: &Timing,
+    ctx: &ObserverContext<'_>,
+) -> Result<SensorSpec> {
+    let observer = observer.filter(|o| !o.is_empty());
+    let not_observer = |acceleration: &str| {
+        Error::Inconsistent {
+        field: "observer".into(),
+        message: format!(
+            "an [observer] table with keys is used only with sensor.acceleration = \"observer\" (here \"{acceleration}\")"
+        ),
+    }
+    };
     let Some(f) = f else {
+        if observer.is_some() {
+            return Err(not_observer("plant"));
+        }
         return Ok(SensorSpec::ideal());
     };
     let delay = check_non_negative("sensor.delay_s", f.delay_s)?;
@@ -728,26 +793,69 @@ fn sensor_from_file(f: Option<&SensorFile>, timing: &Timing) -> Result<SensorSpe
             ),
         });
     }
-    let acceleration = match f.acceleration.as_str() {
-        "plant" => {
-            if f.differentiator_time_constant_s.is_some() {
-                return Err(Error::parse(
-                    "sensor.differentiator_time_constant_s: not used with acceleration = \"plant\"",
-                ));
-            }
-            AccelerationSensor::Plant
-        }
-        "differentiate" => AccelerationSensor::Differentiate {
-            time_constant_s: f.differentiator_time_constant_s.unwrap_or(0.0),
-        },
-        other => {
+    let delay_periods = ratio.round() as usize;
+    let source = f.acceleration.as_str();
+    let known = [
+        "plant",
+        "differentiate",
+        "differentiate2",
+        "observer",
+        "accelerometer",
+    ];
+    if !known.contains(&source) {
+        return Err(Error::parse(format!(
+            "sensor.acceleration: unknown value {source:?}; expected \"plant\", \"differentiate\", \"differentiate2\", \"observer\" or \"accelerometer\""
+        )));
+    }
+    for (key, given, uses) in [
+        (
+            "differentiator_time_constant_s",
+            f.differentiator_time_constant_s.is_some(),
+            &["differentiate", "differentiate2"][..],
+        ),
+        (
+            "accelerometer_noise_std_m_per_s2",
+            f.accelerometer_noise_std_m_per_s2.is_some(),
+            &["accelerometer"][..],
+        ),
+        (
+            "accelerometer_bandwidth_rad_per_s",
+            f.accelerometer_bandwidth_rad_per_s.is_some(),
+            &["accelerometer"][..],
+        ),
+    ] {
+        if given && !uses.contains(&source) {
             return Err(Error::parse(format!(
-            "sensor.acceleration: unknown value {other:?}; expected \"plant\" or \"differentiate\""
-        )))
+                "sensor.{key}: not used with acceleration = \"{source}\""
+            )));
         }
+    }
+    if source != "observer" && observer.is_some() {
+        return Err(not_observer(source));
+    }
+    let tau = f.differentiator_time_constant_s.unwrap_or(0.0);
+    let acceleration = match source {
+        "differentiate" => AccelerationSensor::Differentiate {
+            time_constant_s: tau,
+        },
+        "differentiate2" => AccelerationSensor::Differentiate2 {
+            time_constant_s: tau,
+        },
+        "accelerometer" => AccelerationSensor::Accelerometer {
+            noise_std_m_per_s2: f.accelerometer_noise_std_m_per_s2.unwrap_or(0.0),
+            bandwidth_rad_per_s: f.accelerometer_bandwidth_rad_per_s.unwrap_or(0.0),
+        },
+        "observer" => AccelerationSensor::Observer(observer_spec(
+            &observer.cloned().unwrap_or_default(),
+            f,
+            delay_periods,
+            period,
+            ctx,
+        )?),
+        _ => AccelerationSensor::Plant,
     };
     let spec = SensorSpec {
-        delay_periods: ratio.round() as usize,
+        delay_periods,
         velocity_noise_std_m_per_s: f.velocity_noise_std_m_per_s,
         seed: f.seed,
         velocity_resolution_m_per_s: f.velocity_resolution_m_per_s,
@@ -755,6 +863,132 @@ fn sensor_from_file(f: Option<&SensorFile>, timing: &Timing) -> Result<SensorSpe
     };
     spec.validate()?;
     Ok(spec)
+}
+
+/// The observer of `[observer]`, its defaults computed: w_o from the design rule, b0 from the
+/// linearisation at the command's nominal value, the Kalman filter's sigma from the sensor.
+fn observer_spec(
+    o: &ObserverFile,
+    sensor: &SensorFile,
+    delay_periods: usize,
+    period_s: f64,
+    ctx: &ObserverContext<'_>,
+) -> Result<ObserverSpec> {
+    let kind = ObserverKind::from_name(o.kind.as_deref().unwrap_or("eso"))?;
+    for (key, given) in [
+        ("bandwidth_rad_per_s", o.bandwidth_rad_per_s.is_some()),
+        ("input_gain", o.input_gain.is_some()),
+        ("process_noise", o.process_noise.is_some()),
+        (
+            "measurement_noise_std_m_per_s",
+            o.measurement_noise_std_m_per_s.is_some(),
+        ),
+    ] {
+        if given && !kind.keys().contains(&key) {
+            return Err(Error::parse(format!(
+                "observer.{key}: not used by the {} observer",
+                kind.name()
+            )));
+        }
+    }
+    // Checked first, so that a bad sensor value is named as itself, not as the rule's input.
+    check_non_negative(
+        "sensor.velocity_noise_std_m_per_s",
+        sensor.velocity_noise_std_m_per_s,
+    )?;
+    check_non_negative(
+        "sensor.velocity_resolution_m_per_s",
+        sensor.velocity_resolution_m_per_s,
+    )?;
+    let sigma_sensor = velocity_noise_std_m_per_s(
+        sensor.velocity_noise_std_m_per_s,
+        sensor.velocity_resolution_m_per_s,
+    );
+    let field = "observer.bandwidth_rad_per_s";
+    let bandwidth = || -> Result<(f64, Source)> {
+        if let Some(w) = o.bandwidth_rad_per_s {
+            return Ok((check_bandwidth(field, w, period_s)?, Source::Given));
+        }
+        let window = bandwidth_window(
+            ctx.w_m_rad_per_s,
+            period_s,
+            delay_periods,
+            sigma_sensor,
+            ctx.r_m_per_s,
+        );
+        let w = window.bandwidth_rad_per_s;
+        if !(w * period_s < 1.0) {
+            return Err(Error::Inconsistent {
+                field: field.into(),
+                message: format!(
+                    "the design rule's w_o = {} rad/s (3 w_m, the lower end of an empty window) has w_o T = {} >= 1, where the observer is unstable; give observer.bandwidth_rad_per_s below 1 / simulation.controller_period_s = {} rad/s, or a shorter period",
+                    Num(w),
+                    Num(w * period_s),
+                    Num(1.0 / period_s)
+                ),
+            });
+        }
+        Ok((w, Source::Default))
+    };
+    let b0 = || -> Result<(f64, Source)> {
+        match o.input_gain {
+            Some(b) => Ok((check_non_negative("observer.input_gain", b)?, Source::Given)),
+            None => input_gain(ctx.servo, ctx.r_m_per_s)
+                .map(|b| (b, Source::Default))
+                .map_err(|e| Error::Inconsistent {
+                    field: "observer.input_gain".into(),
+                    message: format!(
+                        "has no default: the linearisation at v* = {} m/s (the command's nominal value) fails: {e}; give observer.input_gain",
+                        Num(ctx.r_m_per_s)
+                    ),
+                }),
+        }
+    };
+    Ok(match kind {
+        ObserverKind::Eso => {
+            let (bandwidth_rad_per_s, bandwidth_source) = bandwidth()?;
+            let (input_gain, input_gain_source) = b0()?;
+            ObserverSpec::Eso {
+                bandwidth_rad_per_s,
+                bandwidth_source,
+                input_gain,
+                input_gain_source,
+            }
+        }
+        ObserverKind::ModelEso => {
+            let model = servo_model(ctx.servo);
+            model.validate()?;
+            let (bandwidth_rad_per_s, bandwidth_source) = bandwidth()?;
+            ObserverSpec::ModelEso {
+                bandwidth_rad_per_s,
+                bandwidth_source,
+                model,
+            }
+        }
+        ObserverKind::Kalman => {
+            let q = o.process_noise.ok_or_else(|| {
+                Error::parse("observer.process_noise: missing, and a kalman observer needs it")
+            })?;
+            let q = check_positive("observer.process_noise", q)?;
+            let (sigma, measurement_noise_source) = match o.measurement_noise_std_m_per_s {
+                Some(s) => (
+                    check_positive("observer.measurement_noise_std_m_per_s", s)?,
+                    Source::Given,
+                ),
+                None if sigma_sensor > 0.0 => (sigma_sensor, Source::Default),
+                None => return Err(Error::parse(
+                    "observer.measurement_noise_std_m_per_s: missing, and a kalman observer needs it when the sensor has neither noise nor a resolution (sensor.velocity_noise_std_m_per_s = 0 and sensor.velocity_resolution_m_per_s = 0, whose sqrt(std^2 + res^2 / 12) is the default)",
+                )),
+            };
+            let (input_gain, input_gain_source) = b0()?;
+            ObserverSpec::Kalman {
+                input_gain,
+                input_gain_source,
+                design: kalman_design(q, sigma, period_s)?,
+                measurement_noise_source,
+            }
+        }
+    })
 }
 
 /// `[valve]` with every key of `valve`'s model written out.
@@ -779,8 +1013,19 @@ fn valve_file(valve: &ValveModel) -> ValveFile {
 fn sensor_file(given: Option<&SensorFile>, sensor: &SensorSpec) -> SensorFile {
     let mut f = given.cloned().unwrap_or_default();
     f.differentiator_time_constant_s = match sensor.acceleration {
-        AccelerationSensor::Plant => None,
-        AccelerationSensor::Differentiate { time_constant_s } => Some(time_constant_s),
+        AccelerationSensor::Differentiate { time_constant_s }
+        | AccelerationSensor::Differentiate2 { time_constant_s } => Some(time_constant_s),
+        _ => None,
+    };
+    (
+        f.accelerometer_noise_std_m_per_s2,
+        f.accelerometer_bandwidth_rad_per_s,
+    ) = match sensor.acceleration {
+        AccelerationSensor::Accelerometer {
+            noise_std_m_per_s2,
+            bandwidth_rad_per_s,
+        } => (Some(noise_std_m_per_s2), Some(bandwidth_rad_per_s)),
+        _ => (None, None),
     };
     f
 }

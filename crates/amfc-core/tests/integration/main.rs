@@ -4,6 +4,7 @@ mod bound;
 mod discrete;
 mod fuzz_regressions;
 mod late_step;
+mod observers;
 mod paper;
 mod properties;
 mod real_loop;
