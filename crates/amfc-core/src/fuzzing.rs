@@ -69,6 +69,8 @@ pub fn check_scenario_bytes(data: &[u8]) {
             let _ = s.to_toml();
             let _ = s.warnings();
             let _ = s.design().map(|d| d.warnings());
+            let _ = s.design_report().map(|d| d.report_text("fuzz"));
+            let _ = s.state_observer();
             for &kind in s.controllers() {
                 if let Err(e) = s.simulate(kind, &mut NoObserver) {
                     assert!(!describe_error("fuzz.toml", &e).is_empty());

@@ -15,6 +15,13 @@
 //! ([`PidTuning::active_bounds`]) and renders the `[pid]` block to paste into a scenario file
 //! ([`PidTuning::to_toml`]).
 //!
+//! A trial runs the PID in the scenario's own loop, as `amfc run` would: the paper's ideal loop
+//! in continuous form, a real loop (a valve, sensors, a derivative filter) sampled through its
+//! sensors with the discrete PID. With noise, [`TuneSettings::with_seeds`] makes the cost the
+//! mean ISE of the true velocity over the seeds sensor.seed, ..., sensor.seed + N - 1 (each a
+//! full run); N = 1 (the default) is one run of the scenario's own seed. The derivative
+//! filter's T_f is kept, not tuned.
+//!
 //! [`Metrics::ise`]: crate::metrics::Metrics::ise
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -246,6 +253,8 @@ pub struct TuneSettings {
     bounds: [Option<GainBound>; 3],
     rosenbrock: Rosenbrock,
     nelder_mead: NelderMead,
+    /// N: the noise seeds each trial runs (their mean ISE is the cost).
+    seeds: usize,
 }
 
 impl Default for TuneSettings {
@@ -279,7 +288,24 @@ impl TuneSettings {
             bounds: [None; 3],
             rosenbrock,
             nelder_mead,
+            seeds: 1,
         }
+    }
+
+    /// Each trial's cost is the mean ISE over `seeds` runs (N >= 1), with the sensor noise of
+    /// seeds sensor.seed, ..., sensor.seed + N - 1. N > 1 is refused when the tuning runs on a
+    /// scenario without noise (every seed would give the same run). Default 1.
+    pub fn with_seeds(mut self, seeds: usize) -> Result<Self> {
+        if seeds < 1 {
+            return Err(Error::out_of_range("tune.seeds", ">= 1", seeds as f64));
+        }
+        self.seeds = seeds;
+        Ok(self)
+    }
+
+    /// N, the seeds each trial runs.
+    pub fn seeds(&self) -> usize {
+        self.seeds
     }
 
     /// The start gains: each finite and > 0, since the search is on their logarithms.
@@ -414,6 +440,8 @@ pub struct PidTuning {
     pub anti_windup: bool,
     /// The bounds the gains were kept within, in the order kp, ki, kd.
     pub bounds: [GainBound; 3],
+    /// The seeds each trial ran (1: the scenario's own); the ISE is their mean.
+    pub seeds: usize,
 }
 
 impl PidTuning {
@@ -464,8 +492,13 @@ impl PidTuning {
         let line = |key: &str, value: String, comment: &str| {
             format!("{:<36}# {comment}\n", format!("{key} = {value}"))
         };
+        let ise = if self.seeds > 1 {
+            format!("mean ISE over {} seeds", self.seeds)
+        } else {
+            "ISE".into()
+        };
         let mut s = format!(
-            "{:<36}# ISE-tuned on {} by {}: ISE = {:.5e} (m/s)^2 s, {} evaluations, {} stages\n",
+            "{:<36}# ISE-tuned on {} by {}: {ise} = {:.5e} (m/s)^2 s, {} evaluations, {} stages\n",
             "[pid]",
             self.scenario,
             self.method.name(),
@@ -488,13 +521,14 @@ impl PidTuning {
     }
 }
 
-/// The ISE of the scenario's PID run with gains 10^`log_gains`; +inf for a failed run and
-/// for gains outside their bounds.
+/// The mean ISE of the scenario's PID run with gains 10^`log_gains` over its seeds; +inf for a
+/// failed run and for gains outside their bounds.
 ///
 /// Keeps the first input error (a bad scenario, not a bad trial) for the caller to return, and
 /// the first failed run, to say why when no trial succeeds.
 struct IseCost<'s> {
-    scenario: Scenario,
+    /// One scenario per seed (the first the scenario itself).
+    scenarios: Vec<Scenario>,
     bounds: [GainBound; 3],
     failures: &'s mut Failures,
     cancel: &'s AtomicBool,
@@ -536,17 +570,41 @@ impl CostFunction for IseCost<'_> {
         {
             return f64::INFINITY;
         }
-        let run = self.scenario.pid_with(gains).and_then(|pid| {
-            self.scenario
-                .simulate_continuous(pid, &mut CancelCheck(self.cancel))
-        });
-        match run {
-            Ok(metrics) => metrics.ise,
-            Err(e @ Error::Interrupted { .. }) => {
-                self.failures.interrupted = Some(e);
-                f64::INFINITY
+        let mut total = 0.0;
+        for scenario in &self.scenarios {
+            match trial_ise(scenario, gains, self.cancel) {
+                Ok(ise) => total += ise,
+                Err(e) => {
+                    self.fail(e);
+                    return f64::INFINITY;
+                }
             }
-            Err(e) => {
+        }
+        total / self.scenarios.len() as f64
+    }
+}
+
+/// The ISE of one run of `scenario`'s PID with `gains`, in the scenario's own loop.
+fn trial_ise(scenario: &Scenario, gains: PidGains, cancel: &AtomicBool) -> Result<f64> {
+    let mut check = CancelCheck(cancel);
+    if scenario.is_ideal_loop() {
+        Ok(scenario
+            .simulate_continuous(scenario.pid_with(gains)?, &mut check)?
+            .ise)
+    } else {
+        let mut pid = scenario.pid_controller_with(gains)?;
+        Ok(scenario.simulate_with(&mut pid, &mut check)?.ise)
+    }
+}
+
+impl IseCost<'_> {
+    /// Records a failed trial's error where it belongs.
+    fn fail(&mut self, e: Error) {
+        match e {
+            e @ Error::Interrupted { .. } => {
+                self.failures.interrupted = Some(e);
+            }
+            e => {
                 let slot = if e.is_input_error() {
                     &mut self.failures.input_error
                 } else {
@@ -555,10 +613,55 @@ impl CostFunction for IseCost<'_> {
                 if slot.is_none() {
                     *slot = Some(e);
                 }
-                f64::INFINITY
             }
         }
     }
+}
+
+/// The scenario once per seed of the tuning: itself for N = 1, else with sensor.seed, ...,
+/// sensor.seed + N - 1. N > 1 needs noise, and the last seed must be a TOML integer.
+fn seeded_scenarios(scenario: &Scenario, seeds: usize) -> Result<Vec<Scenario>> {
+    if seeds <= 1 {
+        return Ok(vec![scenario.clone()]);
+    }
+    let sensor = scenario.sensor();
+    let accelerometer_noise = match sensor.acceleration {
+        crate::sensor::AccelerationSensor::Accelerometer {
+            noise_std_m_per_s2, ..
+        } => noise_std_m_per_s2,
+        _ => 0.0,
+    };
+    if !(sensor.velocity_noise_std_m_per_s > 0.0 || accelerometer_noise > 0.0) {
+        return Err(Error::Inconsistent {
+            field: "tune.seeds".into(),
+            message: format!(
+                "is {seeds}, but the scenario has no noise (sensor.velocity_noise_std_m_per_s = 0{}): every seed gives the same run; tune with 1 seed",
+                if matches!(sensor.acceleration, crate::sensor::AccelerationSensor::Accelerometer { .. }) {
+                    " and sensor.accelerometer_noise_std_m_per_s2 = 0"
+                } else {
+                    ""
+                }
+            ),
+        });
+    }
+    let last = sensor.seed as u128 + seeds as u128 - 1;
+    if last > i64::MAX as u128 {
+        return Err(Error::Inconsistent {
+            field: "tune.seeds".into(),
+            message: format!(
+                "is {seeds}: the last seed sensor.seed + {} = {last} is beyond 9223372036854775807 (a TOML integer)",
+                seeds - 1
+            ),
+        });
+    }
+    (0..seeds as u64)
+        .map(|i| {
+            scenario.with_overrides(&[crate::scenario::Override {
+                path: "sensor.seed".into(),
+                value: crate::scenario::Value::Integer((sensor.seed + i) as i64),
+            }])
+        })
+        .collect()
 }
 
 fn gains_from_log10(x: &[f64]) -> PidGains {
@@ -581,9 +684,10 @@ fn tune_with(
     scenario.timing().validate()?;
     scenario.controller(ControllerKind::Pid)?;
     let bounds = settings.resolved_bounds()?;
+    let scenarios = seeded_scenarios(scenario, settings.seeds)?;
     let mut failures = Failures::default();
     let cost = IseCost {
-        scenario: scenario.clone(),
+        scenarios,
         bounds,
         failures: &mut failures,
         cancel,
@@ -614,6 +718,7 @@ fn tune_with(
         scenario: scenario.name().to_string(),
         anti_windup: scenario.pid_anti_windup(),
         bounds,
+        seeds: settings.seeds,
     })
 }
 
@@ -674,7 +779,8 @@ pub fn tune_pid_by(
 /// The document `amfc tune --json` prints and Python's `amfc.tune` returns, keys in this
 /// order: the scenario's name, the method, the horizon, the gains, their ISE, the evaluations
 /// and stages, why the search stopped, the anti-windup setting, the bounds, the gains that
-/// ended at a bound, and the `[pid]` block ([`PidTuning::to_toml`]).
+/// ended at a bound, the `[pid]` block ([`PidTuning::to_toml`]), and the seeds when more than
+/// one.
 #[derive(Debug, Clone, Serialize)]
 pub struct TuneReport {
     /// The scenario tuned on.
@@ -703,6 +809,10 @@ pub struct TuneReport {
     pub active_bounds: Vec<ActiveBoundReport>,
     /// The `[pid]` block to paste into a scenario file.
     pub toml: String,
+    /// The seeds each trial ran, when more than one (the ISE is then their mean); absent for
+    /// one, so that a tuning of one seed reads as it always did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seeds: Option<usize>,
 }
 
 /// The three gains of a [`TuneReport`].
@@ -771,6 +881,7 @@ impl PidTuning {
                 })
                 .collect(),
             toml: self.to_toml(),
+            seeds: (self.seeds > 1).then_some(self.seeds),
         }
     }
 }
@@ -804,6 +915,7 @@ mod tests {
             scenario: "fig4a".into(),
             anti_windup,
             bounds: Gain::ALL.map(|_| GainBound::around(1.0)),
+            seeds: 1,
         }
     }
 
@@ -965,7 +1077,7 @@ mod tests {
         let mut failures = Failures::default();
         let unbounded = GainBound::new(Gain::Kp, 0.0, f64::INFINITY).unwrap();
         let mut cost = IseCost {
-            scenario: short_fig4a(),
+            scenarios: vec![short_fig4a()],
             bounds: [unbounded; 3],
             failures: &mut failures,
             cancel: &AtomicBool::new(false),
@@ -1080,5 +1192,76 @@ mod tests {
                 "{text}"
             );
         }
+    }
+
+    #[test]
+    fn seeds_average_the_ise_over_the_noise_and_need_noise() {
+        let msg = |r: Result<TuneSettings>| r.unwrap_err().to_string();
+        assert_eq!(
+            msg(TuneSettings::paper().with_seeds(0)),
+            "tune.seeds must be >= 1 (got 0)"
+        );
+        assert_eq!(TuneSettings::paper().seeds(), 1);
+        let few = TuneSettings::paper()
+            .with_rosenbrock(
+                Rosenbrock::new(vec![0.1; 3])
+                    .unwrap()
+                    .with_max_evaluations(6)
+                    .unwrap(),
+            )
+            .unwrap()
+            .with_seeds(3)
+            .unwrap();
+        assert_eq!(
+            tune_pid(&short_fig4a(), &few).unwrap_err().to_string(),
+            "tune.seeds: is 3, but the scenario has no noise (sensor.velocity_noise_std_m_per_s = 0): every seed gives the same run; tune with 1 seed"
+        );
+        let o = [
+            Override::parse("simulation.duration_s=0.02").unwrap(),
+            Override::parse("sensor.velocity_noise_std_m_per_s=7.5e-6").unwrap(),
+            Override::parse("sensor.seed=40").unwrap(),
+        ];
+        let noisy = Scenario::parse(FIG4A, "fig4a", &o).unwrap();
+        let t = tune_pid(&noisy, &few).unwrap();
+        assert_eq!(t.seeds, 3);
+        // The reported ISE is the mean of three full runs at the reported gains, one per seed
+        // 40, 41, 42, each in the scenario's real loop.
+        let mean = (40..43)
+            .map(|seed| {
+                noisy
+                    .with_overrides(&[Override::parse(&format!("sensor.seed={seed}")).unwrap()])
+                    .unwrap()
+                    .with_pid_gains(t.gains)
+                    .unwrap()
+                    .simulate(ControllerKind::Pid, &mut NoObserver)
+                    .unwrap()
+                    .metrics
+                    .ise
+            })
+            .sum::<f64>()
+            / 3.0;
+        assert_eq!(t.ise.to_bits(), mean.to_bits(), "{} vs {mean}", t.ise);
+        let report = t.report(0.02);
+        assert_eq!(report.seeds, Some(3));
+        assert!(report.toml.contains("mean ISE over 3 seeds"), "{}", report.toml);
+        // One seed of a noisy scenario is its own run in the real loop, not the ideal one.
+        let one = tune_pid(&noisy, &few.clone().with_seeds(1).unwrap()).unwrap();
+        let own = noisy
+            .with_pid_gains(one.gains)
+            .unwrap()
+            .simulate(ControllerKind::Pid, &mut NoObserver)
+            .unwrap()
+            .metrics
+            .ise;
+        assert_eq!(one.ise.to_bits(), own.to_bits());
+        assert_eq!(one.report(0.02).seeds, None);
+        // The last seed must be a TOML integer.
+        let far = noisy
+            .with_overrides(&[Override::parse("sensor.seed=9223372036854775806").unwrap()])
+            .unwrap();
+        assert_eq!(
+            tune_pid(&far, &few).unwrap_err().to_string(),
+            "tune.seeds: is 3: the last seed sensor.seed + 2 = 9223372036854775808 is beyond 9223372036854775807 (a TOML integer)"
+        );
     }
 }

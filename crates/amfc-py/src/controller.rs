@@ -243,8 +243,8 @@ pub struct PyPidController {
 }
 
 discrete_controller! { PyPidController, "PidController", {
-    /// The scenario's PID (its ``[pid]`` gains and anti-windup, the valve's limit) at its
-    /// controller period, from rest.
+    /// The scenario's PID (its ``[pid]`` gains, anti-windup and derivative filter, the valve's
+    /// limit) at its controller period, from rest.
     ///
     /// Parameters
     /// ----------
@@ -269,12 +269,11 @@ discrete_controller! { PyPidController, "PidController", {
     #[staticmethod]
     fn from_scenario(scenario: &Bound<'_, PyScenario>) -> PyResult<Self> {
         let s = scenario.get();
-        let pid = s.inner.pid().py_at(&s.origin)?;
-        let inner =
-            PidController::new(pid, s.inner.timing().controller_period_s()).map_err(Error::from);
-        Ok(PyPidController {
-            inner: inner.py_at(&s.origin)?,
-        })
+        let inner = s
+            .inner
+            .pid_controller_with(s.inner.pid_gains())
+            .py_at(&s.origin)?;
+        Ok(PyPidController { inner })
     }
 
     /// The integral of the error ∫(r - v) dt (m) up to the last sample advanced over.

@@ -1,10 +1,10 @@
 //! `amfc.design`, `amfc.linearize` and `amfc.lyap`: core's design report, linearisation and
 //! Lyapunov solver, with nalgebra matrices converted to and from numpy arrays.
 //!
-//! The dict keys are core's field names ([`AmfcDesign`], [`Linearization`]), so one name serves
+//! The dict keys are core's field names ([`DesignReport`], [`Linearization`]), so one name serves
 //! Rust, the command line's reports and Python.
 
-use amfc_core::design::AmfcDesign;
+use amfc_core::design::DesignReport;
 use amfc_core::frequency::{frequency_response, BodeSettings, FrequencyResponse};
 use amfc_core::linearize::Linearization;
 use amfc_core::model::ModelMatrices;
@@ -325,6 +325,15 @@ fn numpyify<'py>(py: Python<'py>, obj: Bound<'py, PyAny>) -> PyResult<Bound<'py,
 ///     ``qtilde_positive_definite`` (bool, over the whole Z2 range); ``ultimate_bound``, a dict
 ///     with ``exists`` and either ``reason`` or ``xi_r``, ``xi_x``, ``xi_a``, ``c``, ``b_min``,
 ///     ``lambda_min_qtilde``, ``rho``, ``v_level``, ``vacuous``; ``warnings`` (list of str).
+///     ``observer``: the observer section (docs/model.md §13), a dict with
+///     ``operating_velocity_m_per_s``, ``input_gain`` (b0, None where the linearisation
+///     fails), ``model_natural_frequency_rad_per_s``, ``controller_period_s``,
+///     ``delay_periods``, ``velocity_noise_std_m_per_s``, ``window`` (``lower_rad_per_s``,
+///     ``sampling_rad_per_s``, ``delay_rad_per_s``, ``noise_rad_per_s``, ``upper_rad_per_s``,
+///     ``upper_bound``, ``empty``, ``bandwidth_rad_per_s``: the chosen w_o),
+///     ``acceleration_noise_std_m_per_s2`` and its ``..._exact_...``, ``in_use`` (the
+///     scenario's observer: ``kind`` and its values, a Kalman filter's ``gain`` and
+///     ``covariance``; None unless ``sensor.acceleration = "observer"``) and ``warnings``.
 ///
 /// Raises
 /// ------
@@ -345,7 +354,8 @@ pub fn design<'py>(
     scenario: &Bound<'py, PyScenario>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let s = scenario.get();
-    let report: AmfcDesign = py.detach(|| no_panic(|| s.inner.design().py_at(&s.origin)))?;
+    let report: DesignReport =
+        py.detach(|| no_panic(|| s.inner.design_report().py_at(&s.origin)))?;
     Ok(serialized_to_py(py, &report)?.cast_into::<PyDict>()?)
 }
 

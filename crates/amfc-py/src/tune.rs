@@ -33,6 +33,10 @@ const SIGNAL_CHECK_PERIOD: Duration = Duration::from_millis(50);
 /// bounds : dict of str to (float, float), optional
 ///     Bounds of the gains, as ``--bounds kp=LO:HI,...``: ``{"kp": (0.0, 1e6), "ki": (0.0,
 ///     float("inf"))}``. A gain left out keeps its default, 0 to 10^4 times its start.
+/// seeds : int, default 1
+///     Noise seeds per trial, as ``--seeds``: the cost is the mean ISE of the true velocity
+///     over seeds ``sensor.seed`` to ``sensor.seed + seeds - 1``, each a full run in the
+///     scenario's loop (more than one needs sensor noise).
 ///
 /// Returns
 /// -------
@@ -42,7 +46,8 @@ const SIGNAL_CHECK_PERIOD: Duration = Duration::from_millis(50);
 ///     ``evaluations``, ``stages``, ``stop``, ``converged``, ``anti_windup``, ``bounds`` (each
 ///     gain's ``[min, max]``), ``active_bounds`` (a list of dicts ``gain``, ``side``,
 ///     ``value``: the gains that ended at a bound) and ``toml`` (the ``[pid]`` block to paste
-///     into a scenario file). An infinite bound is ``float("inf")`` (``"inf"`` in the JSON).
+///     into a scenario file), and ``seeds`` when more than one. An infinite bound is
+///     ``float("inf")`` (``"inf"`` in the JSON).
 ///
 /// Raises
 /// ------
@@ -68,16 +73,17 @@ const SIGNAL_CHECK_PERIOD: Duration = Duration::from_millis(50);
 /// >>> amfc.tune(amfc.Scenario.paper("fig4a"), bounds={"kp": (0.0, 5e3)})["active_bounds"]
 /// [{'gain': 'kp', 'side': 'upper', 'value': 5000.0}]
 #[pyfunction]
-#[pyo3(signature = (scenario, method = "rosenbrock", bounds = None))]
+#[pyo3(signature = (scenario, method = "rosenbrock", bounds = None, seeds = 1))]
 pub fn tune<'py>(
     py: Python<'py>,
     scenario: &Bound<'py, PyScenario>,
     method: &str,
     bounds: Option<&Bound<'py, PyDict>>,
+    seeds: usize,
 ) -> PyResult<Bound<'py, PyAny>> {
     let s = scenario.get();
     let method = TuneMethod::from_name(method).py()?;
-    let settings = settings(bounds)?;
+    let settings = settings(bounds)?.with_seeds(seeds).py()?;
     let cancel = AtomicBool::new(false);
     let (result, pending) = py.detach(|| {
         let waiter = std::thread::current();

@@ -1,6 +1,8 @@
-//! `amfc design SCENARIO [--set KEY=VALUE]... [--json]`: the AMFC design report of
-//! [`amfc_core::design::AmfcDesign`] (docs/model.md §3, §8), readable, with its warnings marked
-//! `warning:`; or, with `--json`, every number of it (matrices as nested arrays).
+//! `amfc design SCENARIO [--set KEY=VALUE]... [--json]`: the design report of
+//! [`amfc_core::design::DesignReport`]: the AMFC's (docs/model.md §3, §8) and the observer
+//! section of a real loop (§13: b0, the window for w_o, the choice), readable, with its
+//! warnings marked `warning:`; or, with `--json`, every number of it (matrices as nested
+//! arrays, the observer section under `observer`).
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -28,13 +30,15 @@ pub struct DesignArgs {
 pub fn design(args: &DesignArgs, out: &mut dyn Write) -> Result<(), Failure> {
     let loaded = load(&args.scenario, &args.sets, &args.unsets)?;
     let s = &loaded.scenario;
-    let d = s.design().map_err(|e| Failure::core(&loaded.origin, &e))?;
+    let d = s
+        .design_report()
+        .map_err(|e| Failure::core(&loaded.origin, &e))?;
     let text = if args.json {
         #[derive(serde::Serialize)]
         struct Named<'a> {
             scenario: &'a str,
             #[serde(flatten)]
-            design: &'a amfc_core::design::AmfcDesign,
+            design: &'a amfc_core::design::DesignReport,
         }
         let named = Named {
             scenario: s.name(),

@@ -1,5 +1,5 @@
 //! `amfc tune SCENARIO [--set KEY=VALUE]... [--method rosenbrock|nelder-mead]
-//! [--bounds GAIN=LO:HI,...] [--json]`: tunes the scenario's PID for least ISE of r - v over its
+//! [--bounds GAIN=LO:HI,...] [--seeds N] [--json]`: tunes the scenario's PID for least ISE of r - v (the mean over N noise seeds) over its
 //! horizon ([`amfc_core::tune`], docs/model.md §5) and prints the gains, the ISE, the evaluations
 //! and stages, why the search stopped, which bounds the gains ended at, and the `[pid]` block to
 //! paste into a scenario file; with `--json`, the same as JSON. A search in which no trial ran to
@@ -53,6 +53,10 @@ pub struct TuneArgs {
     /// each gain's default is 0 to 10^4 times its start; HI may be `inf`).
     #[arg(long = "bounds", value_name = "GAIN=LO:HI,...")]
     pub bounds: Vec<String>,
+    /// Noise seeds per trial: the cost is the mean ISE of the true velocity over seeds
+    /// sensor.seed, ..., sensor.seed + N - 1, each a full run (N > 1 needs sensor noise).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub seeds: usize,
     /// Print the result as JSON (gains, ISE, evaluations, stages, stop reason, bounds, the
     /// `[pid]` block).
     #[arg(long)]
@@ -99,7 +103,9 @@ fn settings(bounds: &[String]) -> Result<TuneSettings, Failure> {
 pub fn tune(args: &TuneArgs, out: &mut impl Write) -> Result<(), Failure> {
     let loaded = load(&args.scenario, &args.sets, &args.unsets)?;
     let s = &loaded.scenario;
-    let settings = settings(&args.bounds)?;
+    let settings = settings(&args.bounds)?
+        .with_seeds(args.seeds)
+        .map_err(|e| Failure::Input(anyhow!("--seeds: {e}")))?;
     let t = match args.method {
         Method::Rosenbrock => tune_pid(s, &settings),
         Method::NelderMead => tune_pid_nelder_mead(s, &settings),
@@ -149,17 +155,26 @@ fn report(t: &PidTuning, duration_s: f64) -> String {
         ("kp", format!("{:.6e} mA/(m/s)", t.gains.kp)),
         ("ki", format!("{:.6e} mA/m", t.gains.ki)),
         ("kd", format!("{:.6e} mA s^2/m", t.gains.kd)),
-        ("ISE", format!("{:.6e} (m/s)^2 s", t.ise)),
+        (
+            if t.seeds > 1 { "mean ISE" } else { "ISE" },
+            format!("{:.6e} (m/s)^2 s", t.ise),
+        ),
         ("evaluations", t.evaluations.to_string()),
         (stages, t.stages.to_string()),
         ("stop", stop),
         ("bounds", active_text(&t.active_bounds())),
     ];
     let mut text = format!(
-        "PID tuning of {} by {}: least ISE of r - v over {} s{}\n\n",
+        "PID tuning of {} by {}: least {}ISE of r - v over {} s{}{}\n\n",
         t.scenario,
         t.method.name(),
+        if t.seeds > 1 { "mean " } else { "" },
         amfc_core::Num(duration_s),
+        if t.seeds > 1 {
+            format!(", {} noise seeds per trial", t.seeds)
+        } else {
+            String::new()
+        },
         if t.anti_windup {
             ", with anti-windup"
         } else {

@@ -9,6 +9,7 @@ mod faults;
 mod files;
 mod fmu;
 mod messages;
+mod observers;
 mod paper;
 mod realtime;
 mod signals;

@@ -14,8 +14,11 @@
 //! k = theta (w_m^2 - xi_b),  G = b k p22 dt,  b = w_p^2 K_i sqrt(Ps) / A                  (4.2)
 //! ```
 
+mod combined;
 mod diagnose;
 mod report;
+
+pub use combined::DesignReport;
 
 use nalgebra::{DMatrix, Matrix2, Vector2};
 

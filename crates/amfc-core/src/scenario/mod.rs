@@ -536,6 +536,15 @@ impl Scenario {
         }
     }
 
+    /// The whole design report of `amfc design`: the AMFC's design and the observer section
+    /// ([`Scenario::observer_design`]).
+    pub fn design_report(&self) -> Result<crate::design::DesignReport> {
+        Ok(crate::design::DesignReport {
+            amfc: self.design()?,
+            observer: self.observer_design(),
+        })
+    }
+
     fn compute_design(&self) -> Result<AmfcDesign> {
         AmfcDesign::compute(
             &self.servo,

@@ -138,12 +138,12 @@ impl ObserverDesign {
         row(
             "chosen w_o",
             format!(
-                "{} rad/s ({}, the {} bound; w_o T = {})",
+                "{} rad/s ({} {} bound; w_o T = {})",
                 g6(w.bandwidth_rad_per_s),
                 if w.empty {
-                    "the lower end: the window is empty"
+                    "the lower end: the window is empty, closed by the"
                 } else {
-                    "the upper end"
+                    "the upper end, set by the"
                 },
                 w.upper_bound.name(),
                 g6(w.bandwidth_rad_per_s * d.controller_period_s)

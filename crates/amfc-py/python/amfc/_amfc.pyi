@@ -258,6 +258,7 @@ def tune(
     scenario: Scenario,
     method: str = "rosenbrock",
     bounds: Optional[Mapping[str, Tuple[float, float]]] = None,
+    seeds: int = 1,
 ) -> Dict[str, Any]: ...
 def _frequency_response(
     scenario: Scenario,

@@ -143,8 +143,9 @@ def _cell(value: Any) -> str:
 
 
 class DesignReport(Dict[str, Any]):
-    """The AMFC design report of :func:`amfc.design`: a dict (its keys and values are those of
-    ``amfc design --json``) that a notebook shows as an HTML table, its warnings listed below.
+    """The design report of :func:`amfc.design`: a dict (its keys and values are those of
+    ``amfc design --json``) that a notebook shows as HTML tables (the AMFC's, its warnings
+    listed below, then the observer section's, ``observer``).
 
     Examples
     --------
@@ -159,7 +160,7 @@ class DesignReport(Dict[str, Any]):
     def _repr_html_(self) -> str:
         rows = []
         for key, value in self.items():
-            if key in ("qtilde", "ultimate_bound", "warnings"):
+            if key in ("qtilde", "ultimate_bound", "warnings", "observer"):
                 continue
             rows.append(f"<tr><td>{html.escape(key)}</td><td>{_cell(value)}</td></tr>")
         for q in self.get("qtilde", []):
@@ -179,4 +180,20 @@ class DesignReport(Dict[str, Any]):
         )
         if warnings:
             text += f"<p>warnings:</p><ul>{warnings}</ul>"
+        observer = self.get("observer")
+        if observer:
+            orows = []
+            for key, value in observer.items():
+                if key == "warnings":
+                    continue
+                items = value.items() if key == "window" else [(key, value)]
+                for k, v in items:
+                    orows.append(f"<tr><td>{html.escape(k)}</td><td>{_cell(v)}</td></tr>")
+            text += (
+                "<table><caption>Observer design</caption><thead><tr><th>key</th><th>value</th>"
+                f"</tr></thead><tbody>{''.join(orows)}</tbody></table>"
+            )
+            owarnings = "".join(f"<li>{html.escape(w)}</li>" for w in observer.get("warnings", []))
+            if owarnings:
+                text += f"<p>observer warnings:</p><ul>{owarnings}</ul>"
         return text
