@@ -99,7 +99,7 @@ impl ObserverPeriod<f64> {
     }
 
     /// The same timing in every lane of `T`.
-    pub fn splat<T: Real>(&self) -> ObserverPeriod<T> {
+    pub fn splat<T: Real<Scalar = f64>>(&self) -> ObserverPeriod<T> {
         ObserverPeriod {
             period_s: T::splat(self.period_s),
             delay_s: T::splat(self.delay_s),
@@ -175,7 +175,7 @@ impl Eso<f64> {
     }
 
     /// The same ESO in every lane of `T`, from its present state.
-    pub fn splat<T: Real>(&self) -> Eso<T> {
+    pub fn splat<T: Real<Scalar = f64>>(&self) -> Eso<T> {
         Eso {
             gains: self.gains.map(T::splat),
             input_gain: T::splat(self.input_gain),
@@ -224,7 +224,7 @@ impl<T: Real> StateObserver<T> for Eso<T> {
     }
 
     fn reset(&mut self) {
-        self.z = [T::splat(0.0); 3];
+        self.z = [T::lit(0.0); 3];
     }
 }
 
@@ -282,7 +282,7 @@ impl ServoModel<f64> {
     }
 
     /// The same model in every lane of `T`.
-    pub fn splat<T: Real>(&self) -> ServoModel<T> {
+    pub fn splat<T: Real<Scalar = f64>>(&self) -> ServoModel<T> {
         ServoModel {
             mass_kg: T::splat(self.mass_kg),
             viscous_damping_n_s_per_m: T::splat(self.viscous_damping_n_s_per_m),
@@ -303,7 +303,7 @@ impl<T: Real> ServoModel<T> {
     /// the command `u_ma`, through the load pressure the model implies (module docs).
     #[inline(always)]
     pub fn jerk_m_per_s3(&self, z1_m_per_s: T, z2_m_per_s2: T, u_ma: T) -> T {
-        let zero = T::splat(0.0);
+        let zero = T::lit(0.0);
         let (z1, z2) = (z1_m_per_s, z2_m_per_s2);
         let n = self.load_exponent;
         let c0 = self.load_coefficient;
@@ -314,12 +314,12 @@ impl<T: Real> ServoModel<T> {
         let p_hat = (m * z2 + b * z1 + c0 * z1.sign() * abs_z1.powf(n)) / a;
         let q_hat =
             self.flow_gain * u_ma * (self.supply_pressure_pa - u_ma.sign() * p_hat).signed_sqrt();
-        let dp = (T::splat(4.0) * self.bulk_modulus_pa / self.total_volume_m3)
+        let dp = (T::lit(4.0) * self.bulk_modulus_pa / self.total_volume_m3)
             * (q_hat - a * z1 - self.leakage_m5_per_n_s * p_hat);
         let load_rate = T::choose(
             z1.eq(zero),
             || zero,
-            || n * c0 * abs_z1.powf(n - T::splat(1.0)) * z2,
+            || n * c0 * abs_z1.powf(n - T::lit(1.0)) * z2,
         );
         (a * dp - b * z2 - load_rate) / m
     }
@@ -355,7 +355,7 @@ impl ModelEso<f64> {
     }
 
     /// The same observer in every lane of `T`, from its present state.
-    pub fn splat<T: Real>(&self) -> ModelEso<T> {
+    pub fn splat<T: Real<Scalar = f64>>(&self) -> ModelEso<T> {
         ModelEso {
             gains: self.gains.map(T::splat),
             model: self.model.splat(),
@@ -387,7 +387,7 @@ impl<T: Real> StateObserver<T> for ModelEso<T> {
     }
 
     fn reset(&mut self) {
-        self.z = [T::splat(0.0); 3];
+        self.z = [T::lit(0.0); 3];
     }
 }
 
@@ -426,7 +426,7 @@ impl Kalman<f64> {
     }
 
     /// The same filter in every lane of `T`, from its present state.
-    pub fn splat<T: Real>(&self) -> Kalman<T> {
+    pub fn splat<T: Real<Scalar = f64>>(&self) -> Kalman<T> {
         Kalman {
             gain: self.gain.map(T::splat),
             input_gain: T::splat(self.input_gain),
@@ -470,7 +470,7 @@ impl<T: Real> StateObserver<T> for Kalman<T> {
     }
 
     fn reset(&mut self) {
-        self.x = [T::splat(0.0); 3];
+        self.x = [T::lit(0.0); 3];
     }
 }
 
@@ -505,7 +505,7 @@ impl Differentiate2<f64> {
     }
 
     /// The same differentiator in every lane of `T`, from its present state.
-    pub fn splat<T: Real>(&self) -> Differentiate2<T> {
+    pub fn splat<T: Real<Scalar = f64>>(&self) -> Differentiate2<T> {
         Differentiate2 {
             gain: T::splat(self.gain),
             period_s: T::splat(self.period_s),
@@ -528,12 +528,12 @@ impl<T: Real> StateObserver<T> for Differentiate2<T> {
     fn update(&mut self, y_m_per_s: T, _u_star_ma: T) -> (T, T) {
         let y = y_m_per_s;
         let ok = y.is_finite();
-        let first = !self.started.gt(T::splat(0.5));
+        let first = !self.started.gt(T::lit(0.5));
         let [a1, a2] = self.a;
         let c = self.gain;
         let a1_next = a1 + c * ((y - self.last_y) / self.period_s - a1);
         let a2_next = a2 + c * (a1_next - a2);
-        let zero = T::splat(0.0);
+        let zero = T::lit(0.0);
         // At the first finite measurement the stages stay at 0 and only y is kept.
         let moved = [
             T::select(first, zero, a1_next),
@@ -541,14 +541,14 @@ impl<T: Real> StateObserver<T> for Differentiate2<T> {
         ];
         self.a = [T::select(ok, moved[0], a1), T::select(ok, moved[1], a2)];
         self.last_y = T::select(ok, y, self.last_y);
-        self.started = T::select(ok, T::splat(1.0), self.started);
+        self.started = T::select(ok, T::lit(1.0), self.started);
         (y, self.a[1])
     }
 
     fn reset(&mut self) {
-        self.last_y = T::splat(0.0);
-        self.started = T::splat(0.0);
-        self.a = [T::splat(0.0); 2];
+        self.last_y = T::lit(0.0);
+        self.started = T::lit(0.0);
+        self.a = [T::lit(0.0); 2];
     }
 }
 
@@ -634,7 +634,7 @@ impl<T: Real, B: AsRef<[T]> + AsMut<[T]>> CommandDelay<T, B> {
                 value: 0.0,
             });
         }
-        slots.as_mut().iter_mut().for_each(|u| *u = T::splat(0.0));
+        slots.as_mut().iter_mut().for_each(|u| *u = T::lit(0.0));
         Ok(CommandDelay {
             slots,
             head: 0,
@@ -670,7 +670,7 @@ impl<T: Real, B: AsRef<[T]> + AsMut<[T]>> CommandDelay<T, B> {
         self.slots
             .as_mut()
             .iter_mut()
-            .for_each(|u| *u = T::splat(0.0));
+            .for_each(|u| *u = T::lit(0.0));
         self.head = 0;
     }
 }

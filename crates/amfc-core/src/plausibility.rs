@@ -18,6 +18,7 @@ use serde::Serialize;
 
 use crate::format::{significant, Num};
 use crate::linearize::max_steady_velocity_m_per_s;
+use crate::model::ModelMatrices;
 use crate::reference::Reference;
 use crate::scenario::Scenario;
 

@@ -1243,7 +1243,11 @@ mod tests {
         assert_eq!(t.ise.to_bits(), mean.to_bits(), "{} vs {mean}", t.ise);
         let report = t.report(0.02);
         assert_eq!(report.seeds, Some(3));
-        assert!(report.toml.contains("mean ISE over 3 seeds"), "{}", report.toml);
+        assert!(
+            report.toml.contains("mean ISE over 3 seeds"),
+            "{}",
+            report.toml
+        );
         // One seed of a noisy scenario is its own run in the real loop, not the ideal one.
         let one = tune_pid(&noisy, &few.clone().with_seeds(1).unwrap()).unwrap();
         let own = noisy

@@ -15,7 +15,11 @@ const NOISY: [&str; 4] = [
 ];
 
 fn with<'a>(head: &[&'a str], tail: &[&'a str]) -> Vec<&'a str> {
-    head.iter().chain(NOISY.iter()).chain(tail).copied().collect()
+    head.iter()
+        .chain(NOISY.iter())
+        .chain(tail)
+        .copied()
+        .collect()
 }
 
 #[test]
@@ -57,7 +61,10 @@ fn design_prints_the_window_and_the_choice() {
 
 #[test]
 fn a_run_of_an_observer_is_refused_until_the_loop_runs_one() {
-    let out = run(&with(&["run", "scenarios/fig4a.toml", "--format", "none"], &[]));
+    let out = run(&with(
+        &["run", "scenarios/fig4a.toml", "--format", "none"],
+        &[],
+    ));
     assert_eq!(out.code, 2, "{}", out.stderr);
     assert!(
         out.stderr.contains("scenarios/fig4a.toml: sensor.acceleration: \"observer\" needs the sampled loop to run a state observer, which it does not do yet"),
@@ -73,7 +80,13 @@ fn a_run_of_an_observer_is_refused_until_the_loop_runs_one() {
         "observer.bandwidth_rad_per_s=2e4",
     ]);
     assert_eq!(out.code, 2);
-    assert!(out.stderr.contains("observer.bandwidth_rad_per_s must be < 1 / simulation.controller_period_s = 20000"), "{}", out.stderr);
+    assert!(
+        out.stderr.contains(
+            "observer.bandwidth_rad_per_s must be < 1 / simulation.controller_period_s = 20000"
+        ),
+        "{}",
+        out.stderr
+    );
 }
 
 #[test]
@@ -99,7 +112,12 @@ fn tune_seeds_average_over_the_noise_and_need_it() {
     );
     let out = run(&["tune", "scenarios/fig4a.toml", "--seeds", "0"]);
     assert_eq!(out.code, 2);
-    assert!(out.stderr.contains("--seeds: tune.seeds must be >= 1 (got 0)"), "{}", out.stderr);
+    assert!(
+        out.stderr
+            .contains("--seeds: tune.seeds must be >= 1 (got 0)"),
+        "{}",
+        out.stderr
+    );
     let out = run(&[
         "tune",
         "scenarios/fig4a.toml",
@@ -114,7 +132,10 @@ fn tune_seeds_average_over_the_noise_and_need_it() {
     assert_eq!(out.code, 0, "{}", out.stderr);
     let t: Value = serde_json::from_str(&out.stdout).unwrap();
     assert_eq!(t["seeds"], 2);
-    assert!(t["toml"].as_str().unwrap().contains("mean ISE over 2 seeds"));
+    assert!(t["toml"]
+        .as_str()
+        .unwrap()
+        .contains("mean ISE over 2 seeds"));
     // One seed, the default, writes no `seeds` key: the JSON reads as it always did.
     let one = run(&[
         "tune",

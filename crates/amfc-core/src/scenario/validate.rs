@@ -12,7 +12,7 @@ use super::{ControllerKind, Scenario, ScenarioFile};
 use crate::control::{ConstantCurrent, Pid, PidGains};
 use crate::design::{AmfcSettings, LyapunovWeight, PAPER_Q22};
 use crate::error::{check_finite, check_non_negative, check_positive, Error, Num, Result};
-use crate::model::ReferenceModel;
+use crate::model::{ModelMatrices, ReferenceModel};
 use crate::plant::{FirstOrderSpool, LoadLaw, SecondOrderSpool, Servo, ServoParams, ValveModel};
 use crate::reference::Reference;
 use crate::sensor::{AccelerationSensor, SensorSpec};

@@ -11,6 +11,7 @@ use super::rule::{
 };
 use super::{input_gain, velocity_noise_std_m_per_s, ObserverSpec, INACCURATE_BANDWIDTH_PERIOD};
 use crate::format::significant;
+use crate::model::ModelMatrices;
 use crate::scenario::Scenario;
 use crate::sensor::AccelerationSensor;
 
