@@ -18,7 +18,7 @@
 //! Each of them owns what it needs (no borrows), so an FMU can keep one between calls and copy
 //! it for `fmi2GetFMUstate`. Nothing here allocates after construction.
 
-use amfc_control::{Measurement, ReferenceModel};
+use amfc_control::{AnyObserver, CommandDelay, Measurement, ReferenceModel, StateObserver};
 
 use crate::error::{Error, Result};
 use crate::observe::{Observer, RunMeta, Sample};
@@ -194,19 +194,34 @@ impl Instants {
 }
 
 /// The controller's side of a sampled loop: once per controller period
-/// ([`SampledLoop::period`]) the sensors read the plant's true measurement, the controller
-/// decides on that reading, and its output is limited to the valve's range and held until the
-/// next period.
+/// ([`SampledLoop::period`]) the sensors read the plant's true measurement, a state observer
+/// (when the loop has one) estimates v and dv/dt from the measured velocity and the delayed
+/// command, the controller decides on that, and its output is limited to the valve's range and
+/// held until the next period.
 #[derive(Debug, Clone)]
 pub struct SampledLoop<C> {
     sensors: Sensors,
+    estimator: Option<Estimator>,
     controller: C,
     limit_ma: f64,
     instants: Instants,
     /// The command applied from the last instant (mA).
     u_ma: f64,
-    /// What the controller read at the last instant.
+    /// What the controller read at the last instant: the sensors' v_meas, and the acceleration
+    /// the controller used (the observer's a_hat when there is one).
     read: Measurement,
+    /// The velocity the controller used at the last instant (m/s): the observer's v_hat, else
+    /// v_meas.
+    v_used_m_per_s: f64,
+}
+
+/// A state observer with the delay line of the commands it needs (docs/model.md §13): at
+/// instant k it is given y_k = v_meas,k and u* = u_(k-1-D), the command that belongs to the
+/// delayed measurement.
+#[derive(Debug, Clone)]
+struct Estimator {
+    observer: AnyObserver,
+    commands: CommandDelay<f64, Vec<f64>>,
 }
 
 impl<C: SampledController> SampledLoop<C> {
@@ -215,12 +230,31 @@ impl<C: SampledController> SampledLoop<C> {
     pub fn new(sensors: Sensors, controller: C, limit_ma: f64, timing: &Timing) -> Self {
         SampledLoop {
             sensors,
+            estimator: None,
             controller,
             limit_ma,
             instants: Instants::new(timing.controller_substeps),
             u_ma: 0.0,
             read: Measurement::default(),
+            v_used_m_per_s: 0.0,
         }
+    }
+
+    /// The same loop with `observer` (from rest) between the sensors and the controller, fed
+    /// u* through a delay line of `delay_periods` + 1 commands (D, the sensor's delay in
+    /// controller periods).
+    pub fn with_observer(
+        mut self,
+        mut observer: AnyObserver,
+        delay_periods: usize,
+    ) -> Result<Self> {
+        observer.reset();
+        let slots = vec![0.0; delay_periods.saturating_add(1)];
+        self.estimator = Some(Estimator {
+            observer,
+            commands: CommandDelay::new(slots)?,
+        });
+        Ok(self)
     }
 
     /// Arrives at the next RK4 step with the plant's true measurement `truth` there: at a
@@ -234,13 +268,32 @@ impl<C: SampledController> SampledLoop<C> {
     }
 
     /// One controller period from the true measurement `truth`: the sensors' reading
-    /// ([`Sensors::measure`]), the controller's output for it, limited to +-u_max and held
-    /// (a non-finite output is an error naming the time). Returns the command (mA).
+    /// ([`Sensors::measure`]); with an observer, its update on y_k = v_meas and u*, whose
+    /// estimates (v_hat, a_hat) the controller reads in place of the sensors' v and a; the
+    /// controller's output, limited to +-u_max and held (a non-finite output is an error naming
+    /// the time). Returns the command (mA).
     #[inline(always)]
     pub fn period(&mut self, truth: &Measurement) -> Result<f64> {
-        self.read = self.sensors.measure(truth);
-        let raw_ma = self.controller.sample(&self.read)?;
+        let measured = self.sensors.measure(truth);
+        let used = match &mut self.estimator {
+            None => measured,
+            Some(e) => {
+                let (v_hat, a_hat) = e.observer.update(measured.v_m_per_s, e.commands.delayed());
+                Measurement::new(measured.t_s, measured.r_m_per_s, v_hat, a_hat)
+            }
+        };
+        self.read = Measurement::new(
+            measured.t_s,
+            measured.r_m_per_s,
+            measured.v_m_per_s,
+            used.a_m_per_s2,
+        );
+        self.v_used_m_per_s = used.v_m_per_s;
+        let raw_ma = self.controller.sample(&used)?;
         self.u_ma = limit(truth.t_s, raw_ma, self.limit_ma)?;
+        if let Some(e) = &mut self.estimator {
+            e.commands.push(self.u_ma);
+        }
         Ok(self.u_ma)
     }
 
@@ -250,10 +303,23 @@ impl<C: SampledController> SampledLoop<C> {
         self.u_ma
     }
 
-    /// What the controller read at the last instant (v_meas, a_meas; held in between).
+    /// What the controller read at the last instant (v_meas, and the acceleration it used;
+    /// held in between).
     #[inline(always)]
     pub fn reading(&self) -> &Measurement {
         &self.read
+    }
+
+    /// The velocity the controller used at the last instant (m/s): the observer's v_hat, or
+    /// v_meas without an observer.
+    #[inline(always)]
+    pub fn velocity_used_m_per_s(&self) -> f64 {
+        self.v_used_m_per_s
+    }
+
+    /// The state observer, when the loop runs one.
+    pub fn observer(&self) -> Option<&AnyObserver> {
+        self.estimator.as_ref().map(|e| &e.observer)
     }
 
     /// The controller.

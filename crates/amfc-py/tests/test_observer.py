@@ -83,7 +83,7 @@ def test_b0_and_the_window_at_fig4a_by_hand(fig4a):
     assert "Observer design" in amfc.design(noisy)._repr_html_()
 
 
-def test_the_observer_keys_round_trip_through_a_dict_and_a_run_is_refused(fig4a):
+def test_the_observer_keys_round_trip_through_a_dict_and_the_loop_runs_it(fig4a):
     s = fig4a.with_overrides(
         {
             "sensor.velocity_noise_std_m_per_s": 7.5e-5,
@@ -96,14 +96,13 @@ def test_the_observer_keys_round_trip_through_a_dict_and_a_run_is_refused(fig4a)
     assert amfc.Scenario.from_dict(d) == s
     o = amfc.design(s)["observer"]["in_use"]
     assert (o["kind"], o["bandwidth_rad_per_s"], o["bandwidth_source"]) == ("model_eso", 800.0, "given")
-    with pytest.raises(amfc.ScenarioError) as e, warnings.catch_warnings():
+    with warnings.catch_warnings():
         warnings.simplefilter("ignore", amfc.DesignWarning)
-        amfc.simulate(s, "amfc")
-    assert str(e.value) == (
-        f'{FIG4A}: sensor.acceleration: "observer" needs the sampled loop to run a state observer, '
-        'which it does not do yet; run this scenario with "plant", "differentiate" or '
-        '"accelerometer" for now'
-    )
+        run = amfc.simulate(s, "amfc")
+    # The loop runs through the observer: the acceleration the AMFC used is its estimate, finite
+    # from the first instant, and the run stays off the limit cycle of a differentiated one.
+    assert np.all(np.isfinite(run.a_meas_m_per_s2))
+    assert abs(run.metrics["ss_error_pct"]) < 6.0 and run.metrics["ripple_pct"] < 5.0
     with pytest.raises(amfc.ScenarioError) as e:
         fig4a.with_overrides({"sensor.acceleration": "observer", "observer.process_noise": 1e3})
     assert str(e.value) == f"{FIG4A}: observer.process_noise: not used by the eso observer"

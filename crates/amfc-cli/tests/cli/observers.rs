@@ -1,7 +1,7 @@
 //! The observers of issue 25 from the outside: `amfc design` prints the observer section (the
 //! window, the choice, the observer in use), `amfc tune --seeds` refuses a noise-free scenario
 //! and averages over seeds otherwise, `amfc bode` says its loops are the ideal ones, and a run
-//! is refused, with exit code 2, until the sampled loop runs an observer.
+//! closes its loop through the observer.
 
 use serde_json::Value;
 
@@ -60,17 +60,27 @@ fn design_prints_the_window_and_the_choice() {
 }
 
 #[test]
-fn a_run_of_an_observer_is_refused_until_the_loop_runs_one() {
+fn a_run_of_an_observer_closes_the_loop_through_it() {
     let out = run(&with(
-        &["run", "scenarios/fig4a.toml", "--format", "none"],
+        &[
+            "run",
+            "scenarios/fig4a.toml",
+            "--controller",
+            "amfc",
+            "--format",
+            "none",
+            "--json",
+        ],
         &[],
     ));
-    assert_eq!(out.code, 2, "{}", out.stderr);
-    assert!(
-        out.stderr.contains("scenarios/fig4a.toml: sensor.acceleration: \"observer\" needs the sampled loop to run a state observer, which it does not do yet"),
-        "{}",
-        out.stderr
-    );
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    let r: Value = serde_json::from_str(&out.stdout).unwrap();
+    let m = &r["runs"][0]["metrics"];
+    // The design rule's ESO at 0.5 % of noise: at the ideal loop's steady-state error (2.9 %),
+    // off the limit cycle of the differentiated acceleration (26 %).
+    let ss = m["ss_error_pct"].as_f64().unwrap();
+    assert!(ss.abs() < 6.0, "{m}");
+    assert!(m["ripple_pct"].as_f64().unwrap() < 5.0, "{m}");
     let out = run(&[
         "check",
         "scenarios/fig4a.toml",

@@ -456,22 +456,11 @@ impl Scenario {
             && !(self.pid_derivative_filter_time_constant_s > 0.0)
     }
 
-    /// The sensor layer of one run of this scenario, at its controller period.
-    ///
-    /// Refused, for now, when the acceleration comes from a state observer
-    /// (`sensor.acceleration = "observer"` or `"differentiate2"`): the sampled loop does not
-    /// run the observer yet ([`Scenario::state_observer`] builds it), and a loop without it
-    /// would give the controller no acceleration.
+    /// The sensor layer of one run of this scenario, at its controller period. With a state
+    /// observer (`sensor.acceleration = "observer"` or `"differentiate2"`) its acceleration is
+    /// not a number: the observer, which runs with the controller ([`Scenario::sampled_loop`]),
+    /// gives it.
     pub fn sensors(&self) -> Result<Sensors> {
-        if self.sensor.acceleration.needs_state_observer() {
-            return Err(Error::Inconsistent {
-                field: "sensor.acceleration".into(),
-                message: format!(
-                    "\"{}\" needs the sampled loop to run a state observer, which it does not do yet; run this scenario with \"plant\", \"differentiate\" or \"accelerometer\" for now",
-                    self.sensor.acceleration.name()
-                ),
-            });
-        }
         Sensors::new(self.sensor, self.timing.controller_period_s())
     }
 
@@ -738,6 +727,7 @@ impl Scenario {
     }
 
     /// The controller's side of this scenario's sampled loop for `controller`: its sensors, its
+    /// state observer when the acceleration comes from one ([`Scenario::state_observer`]), its
     /// valve's current limit, its controller period.
     pub fn sampled_loop<C: SampledController>(&self, controller: C) -> Result<SampledLoop<C>> {
         if self.timing.sampling == Sampling::PerStage {
@@ -747,12 +737,16 @@ impl Scenario {
             });
         }
         self.timing.validate()?;
-        Ok(SampledLoop::new(
+        let control = SampledLoop::new(
             self.sensors()?,
             controller,
             self.servo.params.current_limit_ma,
             &self.timing,
-        ))
+        );
+        match self.state_observer()? {
+            None => Ok(control),
+            Some(o) => control.with_observer(o, self.sensor.delay_periods),
+        }
     }
 
     /// `plant` on this scenario's grid at rest at t = 0, with its command and reference model.

@@ -7,7 +7,8 @@
 //!   the sensor) and the design report's observer section;
 //! - every bad input refused with its field, bound and value, verbatim;
 //! - the TOML and table round trips; a new kind makes the loop a real one; the sampled loop
-//!   refuses an observer until it runs one;
+//!   runs the observer on its own measurements and delayed commands, and with the design rule's
+//!   ESO the AMFC does not limit-cycle at 0.5 % of noise;
 //! - T_f = 0 is the paper's PID bit for bit, T_f > 0 the filtered D term in the sampled loop.
 
 use amfc_core::control::StateObserver;
@@ -164,15 +165,48 @@ fn close(what: &str, got: &[(f64, f64)], want: &[(f64, f64)]) {
     }
 }
 
-#[test]
-fn each_observer_replays_a_recorded_run_as_an_independent_implementation() {
-    let (y, u) = recorded();
+/// The observer cases: the overrides of each and its name.
+const CASES: [(&str, &[&str]); 4] = [
+    (
+        "eso",
+        &[
+            "sensor.acceleration=\"observer\"",
+            "observer.kind=\"eso\"",
+            "observer.bandwidth_rad_per_s=900",
+        ],
+    ),
+    (
+        "model_eso",
+        &[
+            "sensor.acceleration=\"observer\"",
+            "observer.kind=\"model_eso\"",
+            "observer.bandwidth_rad_per_s=900",
+        ],
+    ),
+    (
+        "kalman",
+        &[
+            "sensor.acceleration=\"observer\"",
+            "observer.kind=\"kalman\"",
+            "observer.process_noise=1e3",
+        ],
+    ),
+    (
+        "differentiate2",
+        &[
+            "sensor.acceleration=\"differentiate2\"",
+            "sensor.differentiator_time_constant_s=5e-4",
+        ],
+    ),
+];
+
+/// (v_hat_k, a_hat_k) of observer `kind` of scenario `s` for the measurements `y` and the
+/// commands `u` (u_k at instant k), each controller instant one entry, as the equations of
+/// docs/model.md §13 give them, written here independently of the library (D = 2, T = 50 us,
+/// w_o = 900 rad/s, tau_d = 0.5 ms as in [`CASES`]).
+fn independent(kind: &str, s: &Scenario, y: &[f64], u: &[f64]) -> Vec<(f64, f64)> {
     let (t, d) = (5e-5, 2usize);
     let u_star = |k: usize| if k > d { u[k - 1 - d] } else { 0.0 };
-    let replay = |s: &Scenario| -> Vec<(f64, f64)> {
-        let mut o = s.state_observer().unwrap().expect("an observer");
-        (0..y.len()).map(|k| o.update(y[k], u_star(k))).collect()
-    };
     let p = amfc_core::plant::ServoParams::paper();
     let (mass, b, area, ki, ps) = (
         p.mass_kg,
@@ -189,94 +223,194 @@ fn each_observer_replays_a_recorded_run_as_an_independent_implementation() {
     // b0 by hand (docs/model.md §13): (A / M) (4 beta / V_t) K_i sqrt(P_s - P_L*).
     let v = 0.015;
     let b0 = (area / mass) * stiff * ki * (ps - (b * v + c0 * v * v) / area).sqrt();
-
-    for kind in ["eso", "model_eso"] {
-        let s = noisy(&[
-            "sensor.acceleration=\"observer\"",
-            &format!("observer.kind=\"{kind}\""),
-            "observer.bandwidth_rad_per_s=900",
-        ]);
-        let w = 900.0;
-        let (mut z1, mut z2, mut z3) = (0.0f64, 0.0f64, 0.0f64);
-        let want: Vec<(f64, f64)> = (0..y.len())
-            .map(|k| {
-                let drive = if kind == "eso" {
-                    b0 * u_star(k)
-                } else {
-                    let us = u_star(k);
-                    let p_hat = (mass * z2 + b * z1 + c0 * sgn(z1) * z1.abs().powf(2.0)) / area;
-                    let x = ps - sgn(us) * p_hat;
-                    let q_hat = ki * us * sgn(x) * x.abs().sqrt();
-                    let dp = stiff * (q_hat - area * z1 - ct * p_hat);
-                    let slope = if z1 == 0.0 {
-                        0.0
+    match kind {
+        "eso" | "model_eso" => {
+            let w = 900.0;
+            let (mut z1, mut z2, mut z3) = (0.0f64, 0.0f64, 0.0f64);
+            (0..y.len())
+                .map(|k| {
+                    let drive = if kind == "eso" {
+                        b0 * u_star(k)
                     } else {
-                        2.0 * c0 * z1.abs() * z2
+                        let us = u_star(k);
+                        let p_hat = (mass * z2 + b * z1 + c0 * sgn(z1) * z1.abs().powf(2.0)) / area;
+                        let x = ps - sgn(us) * p_hat;
+                        let q_hat = ki * us * sgn(x) * x.abs().sqrt();
+                        let dp = stiff * (q_hat - area * z1 - ct * p_hat);
+                        let slope = if z1 == 0.0 {
+                            0.0
+                        } else {
+                            2.0 * c0 * z1.abs() * z2
+                        };
+                        (area * dp - b * z2 - slope) / mass
                     };
-                    (area * dp - b * z2 - slope) / mass
-                };
-                let e = y[k] - z1;
-                (z1, z2, z3) = (
-                    z1 + t * (z2 + 3.0 * w * e),
-                    z2 + t * (z3 + drive + 3.0 * w * w * e),
-                    z3 + t * w * w * w * e,
-                );
-                (z1 + d as f64 * t * z2, z2)
-            })
-            .collect();
-        close(kind, &replay(&s), &want);
+                    let e = y[k] - z1;
+                    (z1, z2, z3) = (
+                        z1 + t * (z2 + 3.0 * w * e),
+                        z2 + t * (z3 + drive + 3.0 * w * w * e),
+                        z3 + t * w * w * w * e,
+                    );
+                    (z1 + d as f64 * t * z2, z2)
+                })
+                .collect()
+        }
+        "kalman" => {
+            let AccelerationSensor::Observer(ObserverSpec::Kalman {
+                design, input_gain, ..
+            }) = s.sensor().acceleration
+            else {
+                panic!("not a Kalman filter");
+            };
+            assert!((input_gain - b0).abs() <= 1e-12 * b0);
+            let gain = design.gain;
+            let mut x = [0.0f64; 3];
+            (0..y.len())
+                .map(|k| {
+                    let prior = [x[0] + t * x[1], x[1] + t * x[2] + t * b0 * u_star(k), x[2]];
+                    let r = y[k] - prior[0];
+                    x = [
+                        prior[0] + gain[0] * r,
+                        prior[1] + gain[1] * r,
+                        prior[2] + gain[2] * r,
+                    ];
+                    (x[0] + d as f64 * t * x[1], x[1])
+                })
+                .collect()
+        }
+        "differentiate2" => {
+            let tau = 5e-4;
+            let c = t / (tau + t);
+            let (mut a1, mut a2) = (0.0f64, 0.0f64);
+            (0..y.len())
+                .map(|k| {
+                    if k > 0 {
+                        a1 += c * ((y[k] - y[k - 1]) / t - a1);
+                        a2 += c * (a1 - a2);
+                    }
+                    (y[k], a2)
+                })
+                .collect()
+        }
+        _ => unreachable!("{kind}"),
     }
+}
 
-    let s = noisy(&[
-        "sensor.acceleration=\"observer\"",
-        "observer.kind=\"kalman\"",
-        "observer.process_noise=1e3",
-    ]);
-    let AccelerationSensor::Observer(ObserverSpec::Kalman {
-        design, input_gain, ..
-    }) = s.sensor().acceleration
-    else {
-        panic!();
-    };
-    assert!((input_gain - b0).abs() <= 1e-12 * b0);
-    let gain = design.gain;
-    let mut x = [0.0f64; 3];
-    let want: Vec<(f64, f64)> = (0..y.len())
-        .map(|k| {
-            let prior = [x[0] + t * x[1], x[1] + t * x[2] + t * b0 * u_star(k), x[2]];
-            let r = y[k] - prior[0];
-            x = [
-                prior[0] + gain[0] * r,
-                prior[1] + gain[1] * r,
-                prior[2] + gain[2] * r,
-            ];
-            (x[0] + d as f64 * t * x[1], x[1])
-        })
-        .collect();
-    close("kalman", &replay(&s), &want);
-
-    let tau = 5e-4;
-    let s = noisy(&[
-        "sensor.acceleration=\"differentiate2\"",
-        "sensor.differentiator_time_constant_s=5e-4",
-    ]);
-    let c = t / (tau + t);
-    let (mut a1, mut a2) = (0.0f64, 0.0f64);
-    let want: Vec<(f64, f64)> = (0..y.len())
-        .map(|k| {
-            if k > 0 {
-                a1 += c * ((y[k] - y[k - 1]) / t - a1);
-                a2 += c * (a1 - a2);
-            }
-            (y[k], a2)
-        })
-        .collect();
-    close("differentiate2", &replay(&s), &want);
+#[test]
+fn each_observer_replays_a_recorded_run_as_an_independent_implementation() {
+    let (y, u) = recorded();
+    let (d, n) = (2usize, y.len());
+    let u_star = |k: usize| if k > d { u[k - 1 - d] } else { 0.0 };
+    for (kind, overrides) in CASES {
+        let s = noisy(overrides);
+        let mut o = s.state_observer().unwrap().expect("an observer");
+        let got: Vec<(f64, f64)> = (0..n).map(|k| o.update(y[k], u_star(k))).collect();
+        close(kind, &got, &independent(kind, &s, &y, &u));
+    }
     // The other sources have no state observer.
     for source in ["plant", "differentiate", "accelerometer"] {
         let s = noisy(&[&format!("sensor.acceleration=\"{source}\"")]);
         assert!(s.state_observer().unwrap().is_none(), "{source}");
     }
+}
+
+/// The loop runs the observer: in each observer's own closed-loop run (the AMFC at Fig. 4(a),
+/// 0.5 % noise, D = 2), the acceleration the controller used (`a_meas_m_per_s2`) at every
+/// instant is the independent implementation's a_hat for the run's own measurements
+/// (`v_meas_m_per_s`) and commands (`i_ma`), u* taken D + 1 instants back; and the velocity it
+/// used ([`amfc_core::sampled::SampledLoop::velocity_used_m_per_s`]) its v_hat.
+#[test]
+fn the_sampled_loop_runs_the_observer_on_its_own_measurements_and_delayed_commands() {
+    for (kind, overrides) in CASES {
+        let s = noisy(overrides);
+        let mut rec = MemoryRecorder::new();
+        s.simulate(ControllerKind::Amfc, &mut rec).unwrap();
+        assert_eq!(s.timing().controller_substeps, 1);
+        let y: Vec<f64> = rec.samples.iter().map(|x| x.v_meas_m_per_s).collect();
+        let u: Vec<f64> = rec.samples.iter().map(|x| x.i_ma).collect();
+        let want = independent(kind, &s, &y, &u);
+        let got: Vec<(f64, f64)> = rec
+            .samples
+            .iter()
+            .zip(&want)
+            .map(|(x, w)| (w.0, x.a_meas_m_per_s2))
+            .collect();
+        close(kind, &got, &want);
+        // The command moved (the loop is closed through the estimates, not idle).
+        assert!(u.iter().any(|&i| i.abs() > 1.0), "{kind}");
+    }
+    // v_hat at each instant, through the sampled loop itself, for the ESO.
+    let s = noisy(CASES[0].1);
+    let (y, u, v_used) = s.on_valve_plant(ObservedRun { scenario: &s });
+    let want = independent("eso", &s, &y, &u);
+    for (k, w) in want.iter().enumerate() {
+        assert!((v_used[k] - w.0).abs() <= 1e-12 * 0.02, "v_hat at {k}");
+    }
+}
+
+/// The sampled run of the AMFC, instant by instant: (y_k, u_k, the velocity the controller
+/// used).
+struct ObservedRun<'a> {
+    scenario: &'a Scenario,
+}
+
+impl amfc_core::plant::WithPlant for ObservedRun<'_> {
+    type Output = (Vec<f64>, Vec<f64>, Vec<f64>);
+    fn with<P: amfc_core::plant::Plant>(self, plant: P) -> Self::Output {
+        let s = self.scenario;
+        let controller = s.controller(ControllerKind::Amfc).unwrap().unwrap();
+        let control = s.sampled_loop(controller).unwrap();
+        let mut run = amfc_core::sampled::SampledRun::new(s.stepper(plant), control);
+        let (mut y, mut u, mut v_used) = (vec![], vec![], vec![]);
+        for _ in 0..2000 {
+            let sample = run.sample().unwrap();
+            y.push(sample.v_meas_m_per_s);
+            u.push(sample.i_ma);
+            v_used.push(run.control().velocity_used_m_per_s());
+            run.advance().unwrap();
+        }
+        (y, u, v_used)
+    }
+}
+
+/// With 0.5 % of r of velocity noise, the AMFC reading the differentiated velocity
+/// limit-cycles (docs/reproduction §10.3); with the design rule's ESO it stays at the ideal
+/// loop's steady-state error and off its current limits.
+#[test]
+fn the_amfc_with_the_design_rules_eso_does_not_limit_cycle_at_half_a_percent_of_noise() {
+    let noise = ["sensor.velocity_noise_std_m_per_s=7.5e-5", "sensor.seed=5"];
+    let metrics = |extra: &[&str]| {
+        let all: Vec<&str> = noise.iter().chain(extra).copied().collect();
+        parse(&all)
+            .unwrap()
+            .simulate(ControllerKind::Amfc, &mut MemoryRecorder::new())
+            .unwrap()
+            .metrics
+    };
+    let ideal = parse(&[])
+        .unwrap()
+        .simulate(ControllerKind::Amfc, &mut MemoryRecorder::new())
+        .unwrap()
+        .metrics;
+    let differentiated = metrics(&[
+        "sensor.acceleration=\"differentiate\"",
+        "sensor.differentiator_time_constant_s=5e-4",
+    ]);
+    let eso = metrics(&["sensor.acceleration=\"observer\""]);
+    let ss = |m: &amfc_core::metrics::Metrics| m.ss_error_pct.unwrap().abs();
+    let ripple = |m: &amfc_core::metrics::Metrics| m.ripple_pct.unwrap();
+    assert!(
+        ss(&differentiated) > 5.0 * ss(&ideal),
+        "differentiated {} ideal {}",
+        ss(&differentiated),
+        ss(&ideal)
+    );
+    assert!(
+        ss(&eso) <= 2.0 * ss(&ideal) && ripple(&eso) < 5.0,
+        "eso {} % (ripple {} %), ideal {} %",
+        ss(&eso),
+        ripple(&eso),
+        ss(&ideal)
+    );
 }
 
 #[test]
@@ -532,21 +666,7 @@ fn the_toml_and_the_table_round_trip_and_defaults_stay_absent() {
 }
 
 #[test]
-fn the_sampled_loop_refuses_an_observer_until_it_runs_one() {
-    for source in ["observer", "differentiate2"] {
-        let s = noisy(&[&format!("sensor.acceleration=\"{source}\"")]);
-        let e = s
-            .simulate(ControllerKind::Amfc, &mut MemoryRecorder::new())
-            .unwrap_err();
-        assert_eq!(
-            describe_error("s.toml", &e),
-            format!("s.toml: sensor.acceleration: \"{source}\" needs the sampled loop to run a state observer, which it does not do yet; run this scenario with \"plant\", \"differentiate\" or \"accelerometer\" for now")
-        );
-        assert!(e.is_input_error());
-        // The model's own response needs no sensor.
-        s.simulate(ControllerKind::Model, &mut MemoryRecorder::new())
-            .unwrap();
-    }
+fn the_accelerometer_without_noise_or_lag_is_the_plants_acceleration() {
     // The accelerometer is a sensor: it runs, and with no noise and no lag the AMFC reads the
     // plant's (delayed) acceleration exactly as with `plant`.
     let run = |source: &str| {
