@@ -1,7 +1,7 @@
 //! `amfc.design`, `amfc.linearize` and `amfc.lyap`: core's design report, linearisation and
 //! Lyapunov solver, with nalgebra matrices converted to and from numpy arrays.
 //!
-//! The dict keys are core's field names ([`AmfcDesign`], [`Linearization`]), so one name serves
+//! The dict keys are core's field names ([`DesignReport`], [`Linearization`]), so one name serves
 //! Rust, the command line's reports and Python.
 
 use amfc_core::design::DesignReport;
@@ -325,6 +325,15 @@ fn numpyify<'py>(py: Python<'py>, obj: Bound<'py, PyAny>) -> PyResult<Bound<'py,
 ///     ``qtilde_positive_definite`` (bool, over the whole Z2 range); ``ultimate_bound``, a dict
 ///     with ``exists`` and either ``reason`` or ``xi_r``, ``xi_x``, ``xi_a``, ``c``, ``b_min``,
 ///     ``lambda_min_qtilde``, ``rho``, ``v_level``, ``vacuous``; ``warnings`` (list of str).
+///     ``observer``: the observer section (docs/model.md §13), a dict with
+///     ``operating_velocity_m_per_s``, ``input_gain`` (b0, None where the linearisation
+///     fails), ``model_natural_frequency_rad_per_s``, ``controller_period_s``,
+///     ``delay_periods``, ``velocity_noise_std_m_per_s``, ``window`` (``lower_rad_per_s``,
+///     ``sampling_rad_per_s``, ``delay_rad_per_s``, ``noise_rad_per_s``, ``upper_rad_per_s``,
+///     ``upper_bound``, ``empty``, ``bandwidth_rad_per_s``: the chosen w_o),
+///     ``acceleration_noise_std_m_per_s2`` and its ``..._exact_...``, ``in_use`` (the
+///     scenario's observer: ``kind`` and its values, a Kalman filter's ``gain`` and
+///     ``covariance``; None unless ``sensor.acceleration = "observer"``) and ``warnings``.
 ///     ``loop_check`` (docs/model.md §14), a dict: ``operating_point``, ``controller_period_s``,
 ///     ``hold_delay_s``, ``sensor_delay_s``, ``pade_order``, ``phase_crossover_limit_rad_per_s``;
 ///     ``amfc_fast_loop`` and ``pid_loop``, each a dict with ``exists`` and either ``reason`` or

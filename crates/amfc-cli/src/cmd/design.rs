@@ -1,8 +1,8 @@
-//! `amfc design SCENARIO [--set KEY=VALUE]... [--json]`: the AMFC design report of
-//! [`amfc_core::design::AmfcDesign`] (docs/model.md §3, §8) and the loop check of
+//! `amfc design SCENARIO [--set KEY=VALUE]... [--json]`: the design report of
+//! [`amfc_core::design::DesignReport`]: the AMFC's design (docs/model.md §3, §8), the observer
+//! section of a real loop (§13: b0, the window for w_o, the choice) and the loop check of
 //! [`amfc_core::loop_check::LoopCheck`] (§14), readable, with their warnings marked
-//! `warning:`; or, with `--json`, every number of them (matrices as nested arrays), as
-//! [`amfc_core::design::DesignReport`] serialises them.
+//! `warning:`; or, with `--json`, every number of them (matrices as nested arrays).
 
 use std::io::Write;
 use std::path::PathBuf;

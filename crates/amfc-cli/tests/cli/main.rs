@@ -10,6 +10,7 @@ mod files;
 mod fmu;
 mod loop_check;
 mod messages;
+mod observers;
 mod paper;
 mod realtime;
 mod signals;

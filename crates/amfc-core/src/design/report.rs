@@ -1,6 +1,7 @@
 //! The design report's two faces: its one serialisation ([`AmfcDesign`] implements
 //! `Serialize`: the reproduction's `numbers.json` derives from it) and its readable text
-//! ([`AmfcDesign::report_text`]); and [`DesignReport`], the design with the loop check of
+//! ([`AmfcDesign::report_text`]); and [`DesignReport`], the design with the observer section
+//! of the real loop ([`crate::state_observer::ObserverDesign`]) and the loop check of
 //! [`crate::loop_check`], which is what `amfc design` (text and `--json`) and Python's
 //! `amfc.design()` give.
 
@@ -9,25 +10,30 @@ use serde::ser::{Serialize, SerializeMap, Serializer};
 use super::{AmfcDesign, QtildeAt, UltimateBound};
 use crate::format::significant;
 use crate::loop_check::LoopCheck;
+use crate::state_observer::ObserverDesign;
 
-/// What `amfc design` reports: the AMFC design and the loop check of the scenario's loops. One
-/// serialisation: the design's keys, then `loop_check` (`amfc design --json` adds `scenario`
-/// in front; Python's `amfc.design()` is this dict).
+/// What `amfc design` reports: the AMFC design, the observer section (the design rule's window
+/// and choice, b0, the observer the loop runs) and the loop check of the scenario's loops. One
+/// serialisation: the design's keys, then `observer` and `loop_check` (`amfc design --json`
+/// adds `scenario` in front; Python's `amfc.design()` is this dict).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct DesignReport {
     /// The design (eqns 26-43, 29).
     #[serde(flatten)]
     pub design: AmfcDesign,
+    /// The observer section (docs/model.md §13).
+    pub observer: ObserverDesign,
     /// The loop check (docs/model.md §14).
     pub loop_check: LoopCheck,
 }
 
 impl DesignReport {
-    /// The readable report: the design's, then the loop check's section.
+    /// The readable report: the design's, then the observer's section, then the loop check's.
     pub fn report_text(&self, name: &str) -> String {
         format!(
-            "{}\n{}",
+            "{}\n{}\n{}",
             self.design.report_text(name),
+            self.observer.report_text(),
             self.loop_check.report_text()
         )
     }

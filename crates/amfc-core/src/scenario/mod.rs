@@ -45,8 +45,8 @@ use crate::sensor::{SensorSpec, Sensors};
 use crate::sim::{simulate_model, SampledController, Sampling, Simulation, Timing};
 
 pub use file::{
-    AmfcFile, ExternalForceFile, LoadFile, ModelFile, OpenLoopFile, PidFile, PlantFile,
-    ReferenceFile, ScenarioFile, SensorFile, SimulationFile, ValveFile,
+    AmfcFile, ExternalForceFile, LoadFile, ModelFile, ObserverFile, OpenLoopFile, PidFile,
+    PlantFile, ReferenceFile, ScenarioFile, SensorFile, SimulationFile, ValveFile,
 };
 use overrides::apply_edit;
 pub use overrides::{describe_error, order_edits, Edit, Override};
@@ -139,6 +139,8 @@ pub struct Scenario {
     amfc: AmfcSettings,
     pid: PidGains,
     pid_anti_windup: bool,
+    /// T_f of the PID's derivative filter (s), 0 for none.
+    pid_derivative_filter_time_constant_s: f64,
     open_loop_current_ma: f64,
     timing: Timing,
     /// The valve (`[valve]`), ideal by default.
@@ -413,6 +415,12 @@ impl Scenario {
         self.pid_anti_windup
     }
 
+    /// T_f (s) of the PID's derivative filter (`pid.derivative_filter_time_constant_s`), 0
+    /// for none (the paper's PID).
+    pub fn pid_derivative_filter_time_constant_s(&self) -> f64 {
+        self.pid_derivative_filter_time_constant_s
+    }
+
     /// The open loop's current (mA, `open_loop.current_ma`).
     pub fn open_loop_current_ma(&self) -> f64 {
         self.open_loop_current_ma
@@ -438,17 +446,55 @@ impl Scenario {
         &self.sensor
     }
 
-    /// True for the paper's ideal loop: an ideal valve and ideal sensors. Its controllers run
-    /// in continuous form ([`Scenario::simulate`]) and its outputs have the columns of
-    /// [`crate::observe::Sample::COLUMNS`]; otherwise the loop is sampled through the sensors
-    /// and the outputs add [`crate::observe::Sample::SENSOR_COLUMNS`].
+    /// True for the paper's ideal loop: an ideal valve, ideal sensors and the PID without a
+    /// derivative filter. Its controllers run in continuous form ([`Scenario::simulate`]) and
+    /// its outputs have the columns of [`crate::observe::Sample::COLUMNS`]; otherwise the loop
+    /// is sampled through the sensors and the outputs add
+    /// [`crate::observe::Sample::SENSOR_COLUMNS`].
     pub fn is_ideal_loop(&self) -> bool {
-        self.valve.is_ideal() && self.sensor.is_ideal()
+        self.valve.is_ideal()
+            && self.sensor.is_ideal()
+            && !(self.pid_derivative_filter_time_constant_s > 0.0)
     }
 
-    /// The sensor layer of one run of this scenario, at its controller period.
+    /// The sensor layer of one run of this scenario, at its controller period. With a state
+    /// observer (`sensor.acceleration = "observer"` or `"differentiate2"`) its acceleration is
+    /// not a number: the observer, which runs with the controller ([`Scenario::sampled_loop`]),
+    /// gives it.
     pub fn sensors(&self) -> Result<Sensors> {
         Sensors::new(self.sensor, self.timing.controller_period_s())
+    }
+
+    /// The state observer of the loop, from rest, when the acceleration comes from one
+    /// (`sensor.acceleration = "observer"`: the `[observer]` table's, or `"differentiate2"`);
+    /// None otherwise. It runs at the controller period with the sensor's delay D (the ESO and
+    /// the Kalman filter predict v over D T); the loop passes it y_k = v_meas,k and
+    /// u* = u_(k-1-D) ([`crate::control::CommandDelay`] of D + 1 slots).
+    pub fn state_observer(&self) -> Result<Option<crate::control::AnyObserver>> {
+        use crate::sensor::AccelerationSensor;
+        let period = self.timing.controller_period_s();
+        let delay = u32::try_from(self.sensor.delay_periods).map_err(|_| {
+            Error::out_of_range(
+                "sensor.delay_s",
+                "at most 4294967295 controller periods",
+                self.sensor.delay_periods as f64,
+            )
+        })?;
+        Ok(match self.sensor.acceleration {
+            AccelerationSensor::Observer(spec) => {
+                Some(spec.build(crate::control::ObserverPeriod::new(period, delay)?)?)
+            }
+            AccelerationSensor::Differentiate2 { time_constant_s } => Some(
+                crate::state_observer::differentiate2(time_constant_s, period)?,
+            ),
+            _ => None,
+        })
+    }
+
+    /// The observer section of the design report (`amfc design`): the design rule's window
+    /// and choice for this scenario's sensor, b0, and the observer its loop runs.
+    pub fn observer_design(&self) -> crate::state_observer::ObserverDesign {
+        crate::state_observer::ObserverDesign::of(self)
     }
 
     /// The same scenario with the PID gains `gains`, validated (as `--set pid.kp=...` would be).
@@ -505,10 +551,12 @@ impl Scenario {
         crate::loop_check::scenario_warnings(self, kinds)
     }
 
-    /// The design report of `amfc design`: the AMFC design and the loop check.
+    /// The design report of `amfc design`: the AMFC design, the observer section
+    /// ([`Scenario::observer_design`]) and the loop check.
     pub fn design_report(&self) -> Result<DesignReport> {
         Ok(DesignReport {
             design: self.design()?,
+            observer: self.observer_design(),
             loop_check: self.loop_check(),
         })
     }
@@ -540,6 +588,15 @@ impl Scenario {
             .with_anti_windup(self.pid_anti_windup))
     }
 
+    /// The scenario's discrete PID with the gains `gains` (validated), at its controller
+    /// period with its derivative filter, from rest.
+    pub fn pid_controller_with(&self, gains: PidGains) -> Result<PidController> {
+        Ok(
+            PidController::new(self.pid_with(gains)?, self.timing.controller_period_s())?
+                .with_derivative_filter(self.pid_derivative_filter_time_constant_s)?,
+        )
+    }
+
     /// The open loop's constant current.
     pub fn constant_current(&self) -> Result<ConstantCurrent> {
         Ok(ConstantCurrent::new(
@@ -561,10 +618,7 @@ impl Scenario {
                 self.amfc(AmfcLaw::Relay)?,
                 self.timing.period()?,
             ))),
-            ControllerKind::Pid => Some(AnyController::Pid(PidController::new(
-                self.pid()?,
-                self.timing.controller_period_s(),
-            )?)),
+            ControllerKind::Pid => Some(AnyController::Pid(self.pid_controller_with(self.pid)?)),
             ControllerKind::OpenLoop => Some(AnyController::Constant(self.constant_current()?)),
         })
     }
@@ -688,6 +742,7 @@ impl Scenario {
     }
 
     /// The controller's side of this scenario's sampled loop for `controller`: its sensors, its
+    /// state observer when the acceleration comes from one ([`Scenario::state_observer`]), its
     /// valve's current limit, its controller period.
     pub fn sampled_loop<C: SampledController>(&self, controller: C) -> Result<SampledLoop<C>> {
         if self.timing.sampling == Sampling::PerStage {
@@ -697,12 +752,16 @@ impl Scenario {
             });
         }
         self.timing.validate()?;
-        Ok(SampledLoop::new(
+        let control = SampledLoop::new(
             self.sensors()?,
             controller,
             self.servo.params.current_limit_ma,
             &self.timing,
-        ))
+        );
+        match self.state_observer()? {
+            None => Ok(control),
+            Some(o) => control.with_observer(o, self.sensor.delay_periods),
+        }
     }
 
     /// `plant` on this scenario's grid at rest at t = 0, with its command and reference model.
@@ -1155,7 +1214,7 @@ z1 = 1.1
             ),
             (
                 &["sensor.acceleration=\"estimate\""],
-                "s.toml: sensor.acceleration: unknown value \"estimate\"; expected \"plant\" or \"differentiate\"",
+                "s.toml: sensor.acceleration: unknown value \"estimate\"; expected \"plant\", \"differentiate\", \"differentiate2\", \"observer\" or \"accelerometer\"",
             ),
             (
                 &["sensor.differentiator_time_constant_s=1e-3"],

@@ -5,6 +5,7 @@ mod discrete;
 mod fuzz_regressions;
 mod late_step;
 mod loop_check;
+mod observers;
 mod paper;
 mod properties;
 mod real_loop;
