@@ -727,7 +727,7 @@ mod tests {
 
     /// u* = u_(k-1-D) from the recorded commands.
     fn u_star(u: &[f64], k: usize, d: usize) -> f64 {
-        if k >= 1 + d {
+        if k > d {
             u[k - 1 - d]
         } else {
             0.0

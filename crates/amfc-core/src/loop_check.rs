@@ -164,6 +164,8 @@ pub struct LoopMargins {
 }
 
 /// One loop's check, or why it does not exist.
+// Two per check, made once per `amfc design`: boxing the margins would buy nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum LoopResult {
     /// The loop does not exist or cannot be linearised.
@@ -463,9 +465,8 @@ impl LoopCheck {
     /// The readable section `amfc design` prints after the design report.
     pub fn report_text(&self) -> String {
         let mut text = String::from("Loop check (docs/model.md §14)");
-        match self.operating_point {
-            Some(p) => text.push_str(&format!(" at v* = {} m/s", g4(p.velocity_m_per_s))),
-            None => {}
+        if let Some(p) = self.operating_point {
+            text.push_str(&format!(" at v* = {} m/s", g4(p.velocity_m_per_s)));
         }
         text.push_str(&format!(
             ": the hold as a delay of {} s, sensor delay {} s",
@@ -978,6 +979,7 @@ impl Serialize for LoopCheck {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact results (0, None, given values) are compared exactly
 mod tests {
     use super::*;
     use approx::assert_relative_eq;

@@ -179,13 +179,11 @@ mod tests {
         for (q, sigma, t) in [(1e6, 1e-4, 1e-3), (1e9, 1e-3, 1e-3), (5e4, 1e-5, 1e-3)] {
             let k = kalman_design(q, sigma, t).unwrap();
             let slow = recursion_gain(q, sigma, t);
-            for i in 0..3 {
+            for (i, (got, want)) in k.gain.iter().zip(&slow).enumerate() {
                 assert!(
-                    (k.gain[i] - slow[i]).abs() <= 1e-8 * slow[i].abs(),
-                    "q {q}, sigma {sigma}: k{} = {} vs {}",
+                    (got - want).abs() <= 1e-8 * want.abs(),
+                    "q {q}, sigma {sigma}: k{} = {got} vs {want}",
                     i + 1,
-                    k.gain[i],
-                    slow[i]
                 );
             }
             assert!(k.spectral_radius < 1.0);

@@ -309,6 +309,7 @@ pub fn differentiate2(time_constant_s: f64, period_s: f64) -> Result<AnyObserver
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact results (0, None, given values) are compared exactly
 mod tests {
     use super::*;
     use crate::control::StateObserver;

@@ -188,7 +188,7 @@ mod tests {
         // 661.76^2 / (1.75 * 5e-5) = 437926.2976 / 8.75e-5 = 5.00487197257e9, whose cube root
         // is 1710.53116344 (1710.53116344^3 = 5.00487197e9).
         let noise = w.noise_rad_per_s.unwrap();
-        assert!((noise - 1710.531_163_443).abs() < 1e-6, "{noise}");
+        assert!((noise - 1_710.531_163_443).abs() < 1e-6, "{noise}");
         assert_eq!(w.upper_bound, UpperBound::Noise);
         assert!(!w.empty);
         assert_eq!(w.bandwidth_rad_per_s, noise);
