@@ -357,7 +357,8 @@ fn numpyify<'py>(py: Python<'py>, obj: Bound<'py, PyAny>) -> PyResult<Bound<'py,
 /// (182.11, 1.2988, 0.28)
 /// >>> d["qtilde_positive_definite"], d["ultimate_bound"].get("exists")
 /// (False, False)
-/// >>> d["loop_check"]["amfc_fast_loop"]["verdict"], d["loop_check"]["pid_loop"]["verdict"]
+/// >>> fast, pid = (d["loop_check"].get(k) for k in ("amfc_fast_loop", "pid_loop"))
+/// >>> fast.get("verdict"), pid.get("verdict")
 /// ('stable', 'small_margin')
 #[pyfunction]
 pub fn design<'py>(

@@ -409,7 +409,7 @@ pub struct ObserverFile {
     /// e.g. 1000.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bandwidth_rad_per_s: Option<f64>,
-    /// b0 (m/s^3 per mA), finite, >= 0 (`eso`, `kalman`). Default: B_p[1] of the linearisation
+    /// b0 (m/s^3 per mA), finite, >= 0 (`eso`, `kalman`). Default: B_p\[1\] of the linearisation
     /// at the command's nominal value (87.535 at Fig. 4(a)).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub input_gain: Option<f64>,

@@ -245,7 +245,7 @@ impl Serialize for ObserverSpec {
     }
 }
 
-/// b0 = B_p[1] of the servo's linearisation at the velocity `v_star_m_per_s` (docs/model.md §12:
+/// b0 = B_p\[1\] of the servo's linearisation at the velocity `v_star_m_per_s` (docs/model.md §12:
 /// the command's nominal value; an external force and the sign of i* included), m/s^3 per mA.
 ///
 /// ```

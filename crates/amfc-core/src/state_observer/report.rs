@@ -21,7 +21,7 @@ use crate::sensor::AccelerationSensor;
 pub struct ObserverDesign {
     /// The operating point of b0: the command's nominal value v* (m/s).
     pub operating_velocity_m_per_s: f64,
-    /// b0 = B_p[1] at v* (m/s^3 per mA); None when the linearisation fails there.
+    /// b0 = B_p\[1\] at v* (m/s^3 per mA); None when the linearisation fails there.
     pub input_gain: Option<f64>,
     /// The model's w_m (rad/s).
     pub model_natural_frequency_rad_per_s: f64,
