@@ -42,6 +42,7 @@
 //! | [`pid`] | [`Pid`], [`PidController`] (eqn 46) |
 //! | [`constant`] | [`ConstantCurrent`] |
 //! | [`error`] | [`ParamError`] |
+//! | [`testing`] | the edge-value check every f64 [`Real`] implementation passes |
 #![no_std]
 #![warn(missing_docs)]
 #![deny(clippy::float_cmp)]
@@ -62,6 +63,7 @@ pub mod period;
 pub mod pid;
 pub mod real;
 pub mod rk4;
+pub mod testing;
 
 pub use amfc::{Amfc, AmfcController, AmfcGains, AmfcLaw};
 pub use constant::ConstantCurrent;
