@@ -108,14 +108,16 @@ impl<T: Real64> ChooseDemo for T {}
 /// Checks `T` against `f64` for every method of [`Real`], panicking with the method, the
 /// operands and the lane at the first difference: the [`EDGES`] placed in every lane position
 /// (the other lanes hold the values shifted by one, so a mixed mask is exercised), against
-/// a second operand shifted by 0, 1 and 7; every comparison's mask (read through
+/// a second operand shifted by 0, 1, 7 and -1; every comparison's mask (read through
 /// [`Mask::lane`]), its `any`/`all`, `&`, `|` and `!`, and `select` on it.
 pub fn agrees_with_f64<T: Real64>() {
     let n = EDGES.len();
     let at = |i: usize, shift: usize| EDGES[(i + shift) % n];
     for shift in 0..n {
         let a = T::from_fn(|l| at(l, shift));
-        for s2 in [0, 1, 7] {
+        // 1 and n - 1 pair each value with its neighbours in both orders (max(-0, +0) and
+        // max(+0, -0), a NaN first and second).
+        for s2 in [0, 1, 7, n - 1] {
             let b = T::from_fn(|l| at(l + s2, shift));
             for (name, f, g) in unary::<T>() {
                 let y = g(a);

@@ -147,6 +147,17 @@ pub enum Error {
         /// Time reached (s).
         t_s: f64,
     },
+    /// An environment variable amfc reads has a value it cannot use (`AMFC_SIMD`, the lane
+    /// engine's instruction set).
+    #[error("{variable}={value:?}: {message}")]
+    Environment {
+        /// The variable's name.
+        variable: String,
+        /// Its value.
+        value: String,
+        /// Why it cannot be used, and what can.
+        message: String,
+    },
 }
 
 impl Error {

@@ -31,12 +31,19 @@
 
 mod dispatch;
 mod engine;
+// The explicit vector lane types. AVX's intrinsics need a token that `Real::splat` has no
+// argument to carry, so this module makes it without checking the CPU again: the crate's one
+// `unsafe` block, sound because only batches the dispatch let run after its CPU check make
+// the AVX lanes (the argument is in the module and at the block).
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+mod simd;
 
-pub use dispatch::{Isa, LaneEngine};
+pub use dispatch::{CpuFeatures, Isa, LaneEngine, SIMD_NAMES, SIMD_VARIABLE};
 
-use dispatch::{Baseline, Exec, BASELINE_LANES};
+use dispatch::{Baseline, Exec, MAX_LANES};
 
-use amfc_control::{Amfc, AmfcLaw, ConstantCurrent, F64Lanes, Pid, Real, Real64};
+use amfc_control::{Amfc, AmfcLaw, ConstantCurrent, Pid, Real, Real64};
 
 use crate::error::{Error, Result};
 use crate::metrics::{Metrics, MetricsAccumulator};
@@ -156,11 +163,15 @@ fn covered_step(scenario: &Scenario) -> Option<[f64; 2]> {
     }
 }
 
-/// Runs every run of `runs` on the lanes ([`LaneEngine::detect`]): the metrics of each, or its
-/// error, in order; each bitwise what [`Scenario::simulate`] (or
-/// [`Scenario::simulate_continuous`]) gives for it.
+/// Runs every run of `runs` on the lanes ([`LaneEngine::from_env`]: the instruction set
+/// `AMFC_SIMD` names, else the best the CPU has): the metrics of each, or its error, in order;
+/// each bitwise what [`Scenario::simulate`] (or [`Scenario::simulate_continuous`]) gives for
+/// it. Where `AMFC_SIMD` cannot be used, every run's error is why.
 pub fn run_all(runs: &[LaneRun]) -> Vec<Result<Metrics>> {
-    run_all_on(LaneEngine::detect(), runs)
+    match LaneEngine::from_env() {
+        Ok(engine) => run_all_on(engine, runs),
+        Err(e) => runs.iter().map(|_| Err(e.clone())).collect(),
+    }
 }
 
 /// Each of `laws` in `scenario`'s loop, in order: on the lanes when they cover the scenario,
@@ -217,12 +228,12 @@ fn run_chunk(
     #[cfg(target_arch = "x86_64")]
     if engine.isa() == Isa::Avx2 {
         if let Some(avx2) = dispatch::Avx2::try_new() {
-            return run_batch::<{ dispatch::AVX2_LANES }, _>(avx2, runs, chunk, out);
+            return run_batch(avx2, runs, chunk, out);
         }
     }
     // The baseline (and, were the AVX2 token refused, the same runs in baseline batches).
-    for part in chunk.chunks(BASELINE_LANES) {
-        run_batch::<BASELINE_LANES, _>(Baseline, runs, part, out);
+    for part in chunk.chunks(dispatch::BASELINE_LANES) {
+        run_batch(Baseline, runs, part, out);
     }
 }
 
@@ -246,10 +257,10 @@ impl<T: Real64, C: amfc_control::ContinuousController<T> + Clone> pulp::NullaryF
     }
 }
 
-/// Runs the runs `chunk` (indices into `runs`, at most N, of one shape) as one batch on
-/// `engine`'s instruction set; a short chunk's spare lanes repeat its last run, whose copies
-/// are dropped.
-fn run_batch<const N: usize, E: Exec>(
+/// Runs the runs `chunk` (indices into `runs`, at most `E::Lanes::LANES`, of one shape) as one
+/// batch on `engine`'s instruction set and lane type; a short chunk's spare lanes repeat its
+/// last run, whose copies are dropped.
+fn run_batch<E: Exec>(
     engine: E,
     runs: &[LaneRun],
     chunk: &[usize],
@@ -259,10 +270,10 @@ fn run_batch<const N: usize, E: Exec>(
         return;
     };
     let run = |i: usize| &runs[chunk.get(i).copied().unwrap_or(last)];
-    let lanes = |f: &dyn Fn(&LaneRun) -> f64| F64Lanes::<N>::from_fn(|i| f(run(i)));
+    let lanes = |f: &dyn Fn(&LaneRun) -> f64| E::Lanes::from_fn(|i| f(run(i)));
     let first = run(0);
     let timing = first.timing;
-    let plant = ServoPlant::<F64Lanes<N>>::gather(|i| run(i).plant.clone());
+    let plant = ServoPlant::<E::Lanes>::gather(|i| run(i).plant.clone());
     let step = StepLanes {
         height_m_per_s: lanes(&|r| r.step[0]),
         start_s: lanes(&|r| r.step[1]),
@@ -275,11 +286,11 @@ fn run_batch<const N: usize, E: Exec>(
         first.kind,
         Some(lanes(&|r| r.plant.coefficients().current_limit_ma)),
     );
-    let mut failures: [Option<Error>; N] = core::array::from_fn(|_| None);
-    let zero = F64Lanes::<N>::splat(0.0);
+    let mut failures: [Option<Error>; MAX_LANES] = core::array::from_fn(|_| None);
+    let zero = E::Lanes::splat(0.0);
     let sink = LaneScoring {
         metrics: &mut metrics,
-        failures: &mut failures[..],
+        failures: &mut failures[..E::Lanes::LANES],
         failed: zero.gt(zero),
     };
     match first.law {
@@ -288,7 +299,7 @@ fn run_batch<const N: usize, E: Exec>(
                 &plant,
                 model,
                 &step,
-                Amfc::<F64Lanes<N>>::gather(|i| match run(i).law {
+                Amfc::<E::Lanes>::gather(|i| match run(i).law {
                     LaneLaw::Amfc(a) => a,
                     _ => a0,
                 }),
@@ -301,7 +312,7 @@ fn run_batch<const N: usize, E: Exec>(
                 &plant,
                 model,
                 &step,
-                Pid::<F64Lanes<N>>::gather(|i| match run(i).law {
+                Pid::<E::Lanes>::gather(|i| match run(i).law {
                     LaneLaw::Pid(p) => p,
                     _ => p0,
                 }),
@@ -314,7 +325,7 @@ fn run_batch<const N: usize, E: Exec>(
                 &plant,
                 model,
                 &step,
-                ConstantCurrent::<F64Lanes<N>>::gather(|i| match run(i).law {
+                ConstantCurrent::<E::Lanes>::gather(|i| match run(i).law {
                     LaneLaw::Constant(c) => c,
                     _ => c0,
                 }),
