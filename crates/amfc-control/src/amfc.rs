@@ -138,9 +138,13 @@ impl<T: Real> AmfcGains<T> {
             AmfcLaw::Relay => T::select(self.margin.gt(zero), self.u_max_ma * f_e.sign(), zero),
             AmfcLaw::Linear => {
                 let s = f_e.sign() * (f_e.abs() * self.margin).max(zero);
+                // The closures inlined always: a lane type's instructions may need the
+                // target features of the function the law is inlined into.
                 T::choose(
                     self.theta.is_infinite(),
+                    #[inline(always)]
                     || self.u_max_ma * s.sign(),
+                    #[inline(always)]
                     || (self.theta * s).clamp(-self.u_max_ma, self.u_max_ma),
                 )
             }

@@ -165,7 +165,13 @@ pub trait Real:
     #[inline(always)]
     fn signed_sqrt(self) -> Self {
         let zero = Self::lit(0.0);
-        Self::choose(self.ge(zero), || self.sqrt(), || -(-self).sqrt())
+        Self::choose(
+            self.ge(zero),
+            #[inline(always)]
+            || self.sqrt(),
+            #[inline(always)]
+            || -(-self).sqrt(),
+        )
     }
 }
 

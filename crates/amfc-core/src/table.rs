@@ -266,46 +266,66 @@ fn check_len(n: usize, key: &str) -> Result<()> {
 /// One table per lane of a [`Real`](amfc_control::Real) lane type (one for `f64`); a lane without a table takes
 /// another value ([`LaneTables::value_or`]). Cheap to clone.
 #[derive(Debug, Clone, PartialEq)]
-pub struct LaneTables(Arc<[Option<TimeTable>]>);
+pub struct LaneTables {
+    tables: Arc<[Option<TimeTable>]>,
+    /// Every entry has a table: decided once, not per lookup.
+    every_lane: bool,
+}
 
 impl LaneTables {
     /// `table` in every lane.
     pub fn uniform(table: TimeTable) -> Self {
-        LaneTables(Arc::from(vec![Some(table)]))
+        LaneTables::per_lane(vec![Some(table)])
     }
 
     /// Lane `i` reads `tables[i]` (None: the lane's other value); at least one entry.
     pub fn per_lane(tables: Vec<Option<TimeTable>>) -> Self {
-        if tables.is_empty() {
-            LaneTables(Arc::from(vec![None]))
+        let tables = if tables.is_empty() {
+            vec![None]
         } else {
-            LaneTables(tables.into())
+            tables
+        };
+        LaneTables {
+            every_lane: tables.iter().all(Option::is_some),
+            tables: tables.into(),
         }
     }
 
     /// Lane `i`'s table (the uniform table in every lane).
     pub fn lane(&self, i: usize) -> Option<&TimeTable> {
-        self.0.get(i.min(self.0.len() - 1)).and_then(Option::as_ref)
+        let tables = &self.tables;
+        tables.get(i.min(tables.len() - 1)).and_then(Option::as_ref)
+    }
+
+    /// True when every lane has a table ([`LaneTables::value_or`] never takes its other value).
+    pub fn every_lane(&self) -> bool {
+        self.every_lane
     }
 
     /// Per lane, the table's value at `t_s`, or `otherwise`'s lane where the lane has no table
     /// (each lane a scalar lookup, as [`Real::map`](amfc_control::Real::map) does for `sin`).
     #[inline(always)]
     pub fn value_or<T: Real64>(&self, t_s: f64, otherwise: impl FnOnce() -> T) -> T {
-        if let [only] = &*self.0 {
+        if let [only] = &*self.tables {
             return match only {
                 Some(t) => T::splat(t.at(t_s)),
                 None => otherwise(),
             };
         }
-        if self.0.iter().all(Option::is_some) {
-            T::from_fn(|i| self.lane(i).map_or(0.0, |t| t.at(t_s)))
+        if self.every_lane {
+            T::from_fn(
+                #[inline(always)]
+                |i| self.lane(i).map_or(0.0, |t| t.at(t_s)),
+            )
         } else {
             let other = otherwise();
-            T::from_fn(|i| match self.lane(i) {
-                Some(t) => t.at(t_s),
-                None => other.lane(i),
-            })
+            T::from_fn(
+                #[inline(always)]
+                |i| match self.lane(i) {
+                    Some(t) => t.at(t_s),
+                    None => other.lane(i),
+                },
+            )
         }
     }
 }
@@ -418,5 +438,13 @@ mod tests {
         let none = LaneTables::per_lane(vec![None]);
         assert_eq!(none.value_or::<f64>(0.5, || 9.0), 9.0);
         assert_eq!(uniform.lane(3), Some(&a));
+        assert!(uniform.every_lane() && !none.every_lane());
+        let b = table(&[0.0, 1.0], &[0.0, 4.0]).unwrap();
+        let two = LaneTables::per_lane(vec![Some(a.clone()), Some(b.clone())]);
+        assert!(two.every_lane());
+        assert_eq!((two.lane(0), two.lane(1)), (Some(&a), Some(&b)));
+        let mixed = LaneTables::per_lane(vec![Some(a.clone()), None]);
+        assert!(!mixed.every_lane() && mixed.lane(1).is_none());
+        assert!(!LaneTables::per_lane(Vec::new()).every_lane());
     }
 }

@@ -373,7 +373,10 @@ impl<R: Register> Not for PairMask<R> {
     #[inline(always)]
     fn not(self) -> Self {
         let ones = R::splat(f64::from_bits(u64::MAX));
-        PairMask(self.0.each(|m| m.xor(ones)))
+        PairMask(self.0.each(
+            #[inline(always)]
+            |m| m.xor(ones),
+        ))
     }
 }
 
@@ -415,7 +418,10 @@ impl<R: Register> Neg for Pair<R> {
     #[inline(always)]
     fn neg(self) -> Self {
         let sign = Self::sign_bit();
-        self.each(|x| x.xor(sign))
+        self.each(
+            #[inline(always)]
+            |x| x.xor(sign),
+        )
     }
 }
 
@@ -446,11 +452,18 @@ impl<R: Register> Real for Pair<R> {
     }
     #[inline(always)]
     fn map(self, f: impl Fn(f64) -> f64) -> Self {
-        self.each(|r| R::from_fn(|i| f(r.lane(i))))
+        self.each(
+            #[inline(always)]
+            |r| R::from_fn(|i| f(r.lane(i))),
+        )
     }
     #[inline(always)]
     fn zip_map(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self {
-        self.each2(other, |a, b| R::from_fn(|i| f(a.lane(i), b.lane(i))))
+        self.each2(
+            other,
+            #[inline(always)]
+            |a, b| R::from_fn(|i| f(a.lane(i), b.lane(i))),
+        )
     }
     #[inline(always)]
     fn gt(self, o: Self) -> PairMask<R> {
@@ -476,13 +489,19 @@ impl<R: Register> Real for Pair<R> {
     #[inline(always)]
     fn is_finite(self) -> PairMask<R> {
         let inf = R::splat(f64::INFINITY);
-        PairMask(self.abs().each(|x| x.lt(inf)))
+        PairMask(self.abs().each(
+            #[inline(always)]
+            |x| x.lt(inf),
+        ))
     }
     /// `|x| == inf`, as `f64::is_infinite`.
     #[inline(always)]
     fn is_infinite(self) -> PairMask<R> {
         let inf = R::splat(f64::INFINITY);
-        PairMask(self.abs().each(|x| x.eq(inf)))
+        PairMask(self.abs().each(
+            #[inline(always)]
+            |x| x.eq(inf),
+        ))
     }
     #[inline(always)]
     fn select(mask: PairMask<R>, if_true: Self, if_false: Self) -> Self {
@@ -499,22 +518,34 @@ impl<R: Register> Real for Pair<R> {
     #[inline(always)]
     fn abs(self) -> Self {
         let magnitude = R::splat(f64::from_bits(!(-0.0f64).to_bits()));
-        self.each(|x| x.and(magnitude))
+        self.each(
+            #[inline(always)]
+            |x| x.and(magnitude),
+        )
     }
     /// `f64::max` as LLVM compiles it for x86: `b` where `a` is NaN, else `maxpd(b, a)`
     /// (`b > a ? b : a`: `a` where `b` is NaN or the two are equal).
     #[inline(always)]
     fn max(self, o: Self) -> Self {
-        self.each2(o, |a, b| R::blend(a.unordered(a), b, b.max_x86(a)))
+        self.each2(
+            o,
+            #[inline(always)]
+            |a, b| R::blend(a.unordered(a), b, b.max_x86(a)),
+        )
     }
     /// `f64::min` likewise: `b` where `a` is NaN, else `minpd(b, a)`.
     #[inline(always)]
     fn min(self, o: Self) -> Self {
-        self.each2(o, |a, b| R::blend(a.unordered(a), b, b.min_x86(a)))
+        self.each2(
+            o,
+            #[inline(always)]
+            |a, b| R::blend(a.unordered(a), b, b.min_x86(a)),
+        )
     }
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact lane values are the point
 mod tests {
     use super::*;
     use amfc_control::testing::agrees_with_f64;

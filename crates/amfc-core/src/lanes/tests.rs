@@ -3,6 +3,7 @@
 
 use super::*;
 use crate::observe::NoObserver;
+use crate::plant::{CoefficientShape, ExponentShape, PlantCoefficients};
 use crate::scenario::{Edit, Override};
 
 const FIG4A: &str = include_str!("../../../../scenarios/fig4a.toml");
@@ -240,5 +241,74 @@ fn a_table_or_sine_command_is_left_to_the_scalar_engine_and_simulate_laws_still_
         for m in simulate_laws(s, &laws) {
             assert_eq!(bits(&m), bits(&scalar));
         }
+    }
+}
+
+#[test]
+fn batches_whose_lanes_share_a_load_shape_take_its_branches_and_stay_their_scalar_runs() {
+    // Every lane sinusoidal, every lane a power law (n != 2), every lane a table, every lane
+    // an external force: each batch's load shape is decided once (not Mixed), and each lane
+    // is still its scalar run.
+    let short = "simulation.duration_s=0.01";
+    let table = |c: f64| {
+        vec![
+            "load.kind=\"table\"".to_string(),
+            "load.times_s=[0.0, 0.004, 0.004, 0.01]".into(),
+            format!("load.coefficients=[{c:e}, {c:e}, 9.8e6, 9.8e6]"),
+        ]
+    };
+    // (keys unset, the overrides of lane i)
+    type Family<'a> = (&'a [&'a str], Box<dyn Fn(usize) -> Vec<String>>);
+    let families: [Family; 4] = [
+        (
+            &[],
+            Box::new(|i| {
+                vec![
+                    format!("load.amplitude={:e}", 0.2e6 + 0.1e6 * i as f64),
+                    "load.frequency_hz=20.0".into(),
+                ]
+            }),
+        ),
+        (
+            &[],
+            Box::new(|i| {
+                let n = [1.1, 1.3, 1.5, 1.7, 1.9, 2.1, 2.3, 2.5][i];
+                vec![format!("load.exponent={n}")]
+            }),
+        ),
+        (
+            &["load.coefficient"],
+            Box::new(move |i| table(4.9e6 + 1e5 * i as f64)),
+        ),
+        (
+            &[],
+            Box::new(|i| {
+                vec![
+                    "load.external_force.times_s=[0.0, 0.003, 0.01]".into(),
+                    format!("load.external_force.values_n=[0.0, {}, -200.0]", 100 * i),
+                ]
+            }),
+        ),
+    ];
+    for (unset, family) in &families {
+        let cases: Vec<(Scenario, ControllerKind)> = (0..8)
+            .map(|i| {
+                let sets: Vec<String> = [vec![short.to_string()], family(i)].concat();
+                let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+                (edited(unset, &sets), ControllerKind::Amfc)
+            })
+            .collect();
+        let runs: Vec<LaneRun> = cases
+            .iter()
+            .map(|(s, k)| LaneRun::of(s, *k).unwrap().unwrap())
+            .collect();
+        let shape = PlantCoefficients::<amfc_control::F64Lanes<8>>::gather(|i| {
+            runs[i].plant.coefficients().clone()
+        })
+        .load_shape;
+        let what = family(0);
+        assert_ne!(shape.coefficient, CoefficientShape::Mixed, "{what:?}");
+        assert_ne!(shape.exponent, ExponentShape::Mixed, "{what:?}");
+        check(&cases);
     }
 }

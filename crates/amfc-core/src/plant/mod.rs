@@ -13,7 +13,10 @@ pub mod servo;
 pub mod valve;
 pub mod valved;
 
-pub use servo::{sign, LoadLaw, PlantCoefficients, PlantState, Servo, ServoParams};
+pub use servo::{
+    sign, CoefficientShape, ExponentShape, LoadLaw, LoadShape, PlantCoefficients, PlantState,
+    Servo, ServoParams,
+};
 pub use valve::{FirstOrderSpool, SecondOrderSpool, Spool, ValveModel};
 pub use valved::ValvedServoPlant;
 

@@ -14,7 +14,7 @@
 //! F_ext(t) is an external force from a table (positive opposes positive motion), absent in the
 //! paper (docs/model.md §1).
 
-use amfc_control::{Real, Real64};
+use amfc_control::{Mask, Real, Real64};
 
 use crate::error::{check_non_negative, check_positive, Result};
 use crate::table::{LaneTables, TimeTable};
@@ -207,66 +207,174 @@ impl LoadLaw<f64> {
     }
 }
 
+/// Which branches of eqn 45 every lane of a [`LoadLaw`] takes, decided once ([`LoadLaw::shape`];
+/// per batch for the lanes, in [`PlantCoefficients`]) instead of in every RK4 stage. Where the
+/// lanes differ, the stage decides per lane as before ([`CoefficientShape::Mixed`],
+/// [`ExponentShape::Mixed`]); either way each lane gets the numbers its own run gets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LoadShape {
+    /// How C(t) is found.
+    pub coefficient: CoefficientShape,
+    /// How |v|^n is found.
+    pub exponent: ExponentShape,
+}
+
+/// How C(t) is found in every lane.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CoefficientShape {
+    /// C0: no table and C1 = 0 in every lane (the paper's constant load).
+    Constant,
+    /// C0 + C1 sin(2 pi f t): no table and C1 != 0 in every lane.
+    Sine,
+    /// A table's value: a coefficient table in every lane.
+    Table,
+    /// Some lanes one way, some another: decided per lane at each stage.
+    Mixed,
+}
+
+/// How |v|^n is found in every lane.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExponentShape {
+    /// `v * v`: n = 2 in every lane (the paper's).
+    Square,
+    /// `powf(|v|, n)`: n != 2 in every lane.
+    Power,
+    /// Some lanes n = 2, others not: decided per lane at each stage.
+    Mixed,
+}
+
 impl<T: Real64> LoadLaw<T> {
+    /// What every lane has in common: the branches [`LoadLaw::force_shaped_n`] takes.
+    pub fn shape(&self) -> LoadShape {
+        let zero = T::splat(0.0);
+        let constant = self.amplitude.eq(zero);
+        let coefficient = match &self.coefficient_table {
+            Some(table) if table.every_lane() => CoefficientShape::Table,
+            Some(_) => CoefficientShape::Mixed,
+            None if constant.all() => CoefficientShape::Constant,
+            None if !constant.any() => CoefficientShape::Sine,
+            None => CoefficientShape::Mixed,
+        };
+        let square = self.exponent.eq(T::splat(2.0));
+        let exponent = if square.all() {
+            ExponentShape::Square
+        } else if !square.any() {
+            ExponentShape::Power
+        } else {
+            ExponentShape::Mixed
+        };
+        LoadShape {
+            coefficient,
+            exponent,
+        }
+    }
+
     /// C(t) (N/(m/s)^n).
     #[inline(always)]
     pub fn coefficient_at(&self, t_s: f64) -> T {
-        let law = || {
-            let two_pi = T::splat(2.0 * core::f64::consts::PI);
-            T::choose(
-                self.amplitude.eq(T::splat(0.0)),
-                || self.coefficient,
-                || {
-                    self.coefficient
-                        + self.amplitude * (two_pi * self.frequency_hz * T::splat(t_s)).sin()
-                },
-            )
-        };
-        match &self.coefficient_table {
-            None => law(),
-            Some(table) => table.value_or(t_s, law),
+        self.coefficient_shaped(self.shape().coefficient, t_s)
+    }
+
+    /// C(t) (N/(m/s)^n) for a law of coefficient shape `shape` (its [`LoadLaw::shape`]).
+    #[inline(always)]
+    fn coefficient_shaped(&self, shape: CoefficientShape, t_s: f64) -> T {
+        match (shape, &self.coefficient_table) {
+            (CoefficientShape::Constant, _) => self.coefficient,
+            (CoefficientShape::Sine, _) => self.sine_coefficient(t_s),
+            (_, Some(table)) => table.value_or(
+                t_s,
+                #[inline(always)]
+                || self.power_law_coefficient(t_s),
+            ),
+            (_, None) => self.power_law_coefficient(t_s),
         }
+    }
+
+    /// C0 + C1 sin(2 pi f t), per lane: C0 where C1 = 0.
+    #[inline(always)]
+    fn power_law_coefficient(&self, t_s: f64) -> T {
+        T::choose(
+            self.amplitude.eq(T::splat(0.0)),
+            #[inline(always)]
+            || self.coefficient,
+            #[inline(always)]
+            || self.sine_coefficient(t_s),
+        )
+    }
+
+    /// C0 + C1 sin(2 pi f t).
+    #[inline(always)]
+    fn sine_coefficient(&self, t_s: f64) -> T {
+        let two_pi = T::splat(2.0 * core::f64::consts::PI);
+        self.coefficient + self.amplitude * (two_pi * self.frequency_hz * T::splat(t_s)).sin()
     }
 
     /// F_ext(t) (N), or None without an external force.
     #[inline(always)]
     pub fn external_force_n(&self, t_s: f64) -> Option<T> {
-        self.external_force
-            .as_ref()
-            .map(|f| f.value_or(t_s, || T::splat(0.0)))
+        self.external_force.as_ref().map(
+            #[inline(always)]
+            |f| f.value_or(t_s, || T::splat(0.0)),
+        )
     }
 
     /// F_l (N) at velocity `v_m_per_s` for the coefficient `c` (from [`LoadLaw::coefficient_at`]).
     #[inline(always)]
     pub fn force_with_coefficient_n(&self, c: T, v_m_per_s: T) -> T {
+        self.force_with_coefficient_shaped_n(self.shape().exponent, c, v_m_per_s)
+    }
+
+    #[inline(always)]
+    fn force_with_coefficient_shaped_n(&self, shape: ExponentShape, c: T, v_m_per_s: T) -> T {
         let zero = T::splat(0.0);
         let at_rest = v_m_per_s.eq(zero);
         if T::LANES == 1 {
             // One run: a branch around the product.
-            T::choose(at_rest, || zero, || self.moving_force_n(c, v_m_per_s))
+            T::choose(
+                at_rest,
+                #[inline(always)]
+                || zero,
+                #[inline(always)]
+                || self.moving_force_n(shape, c, v_m_per_s),
+            )
         } else {
-            // Lanes: a select of the same values; as a `choose` closure the product is left
-            // out of line in the lanes' AVX2 loop (15 % of its time).
-            T::select(at_rest, zero, self.moving_force_n(c, v_m_per_s))
+            // Lanes: a select of the same values (a `choose` would test the lanes at every
+            // stage, and they rarely agree at the start).
+            T::select(at_rest, zero, self.moving_force_n(shape, c, v_m_per_s))
         }
     }
 
     /// F_l (N) of a moving piston: `c sgn(v) |v|^n`.
     #[inline(always)]
-    fn moving_force_n(&self, c: T, v_m_per_s: T) -> T {
+    fn moving_force_n(&self, shape: ExponentShape, c: T, v_m_per_s: T) -> T {
         // n = 2 (the paper's) takes a multiply instead of powf.
-        let magnitude = T::choose(
-            self.exponent.eq(T::splat(2.0)),
-            || v_m_per_s * v_m_per_s,
-            || v_m_per_s.abs().powf(self.exponent),
-        );
+        let magnitude = match shape {
+            ExponentShape::Square => v_m_per_s * v_m_per_s,
+            ExponentShape::Power => v_m_per_s.abs().powf(self.exponent),
+            ExponentShape::Mixed => T::choose(
+                self.exponent.eq(T::splat(2.0)),
+                #[inline(always)]
+                || v_m_per_s * v_m_per_s,
+                #[inline(always)]
+                || v_m_per_s.abs().powf(self.exponent),
+            ),
+        };
         c * v_m_per_s.sign() * magnitude
     }
 
     /// F_l (N) at time `t_s` and velocity `v_m_per_s`.
     #[inline(always)]
     pub fn force_n(&self, t_s: f64, v_m_per_s: T) -> T {
-        self.force_with_coefficient_n(self.coefficient_at(t_s), v_m_per_s)
+        self.force_shaped_n(&self.shape(), t_s, v_m_per_s)
+    }
+
+    /// F_l (N) at time `t_s` and velocity `v_m_per_s`, for a law of shape `shape` (its
+    /// [`LoadLaw::shape`], decided once): what [`LoadLaw::force_n`] gives, without testing the
+    /// lanes' coefficients again.
+    #[inline(always)]
+    pub fn force_shaped_n(&self, shape: &LoadShape, t_s: f64, v_m_per_s: T) -> T {
+        let c = self.coefficient_shaped(shape.coefficient, t_s);
+        self.force_with_coefficient_shaped_n(shape.exponent, c, v_m_per_s)
     }
 }
 
@@ -353,6 +461,9 @@ pub struct PlantCoefficients<T = f64> {
     pub inv_mass_per_kg: T,
     /// 4 beta / V_t (Pa/m^3).
     pub stiffness_pa_per_m3: T,
+    /// `load`'s shape, decided once here (for the lanes, once per batch): the branches of the
+    /// load law every stage takes. Set it to `load.shape()` again after changing `load`.
+    pub load_shape: LoadShape,
 }
 
 impl PlantCoefficients<f64> {
@@ -368,6 +479,7 @@ impl PlantCoefficients<f64> {
             load: load.clone(),
             inv_mass_per_kg: 1.0 / params.mass_kg,
             stiffness_pa_per_m3: 4.0 * params.bulk_modulus_pa / params.total_volume_m3,
+            load_shape: load.shape(),
         }
     }
 }
@@ -376,6 +488,18 @@ impl<T: Real64> PlantCoefficients<T> {
     /// One lane type from one set of constants per lane: lane `i` of every field is `lane(i)`'s.
     pub fn gather(lane: impl Fn(usize) -> PlantCoefficients<f64>) -> Self {
         let field = |f: &dyn Fn(&PlantCoefficients<f64>) -> f64| T::from_fn(|i| f(&lane(i)));
+        let load = LoadLaw {
+            coefficient: field(&|k| k.load.coefficient),
+            exponent: field(&|k| k.load.exponent),
+            amplitude: field(&|k| k.load.amplitude),
+            frequency_hz: field(&|k| k.load.frequency_hz),
+            coefficient_table: gather_tables(T::LANES, |i| {
+                lane(i).load.coefficient_table().cloned()
+            }),
+            external_force: gather_tables(T::LANES, |i| {
+                lane(i).load.external_force_table().cloned()
+            }),
+        };
         PlantCoefficients {
             piston_area_m2: field(&|k| k.piston_area_m2),
             viscous_damping_n_s_per_m: field(&|k| k.viscous_damping_n_s_per_m),
@@ -383,27 +507,17 @@ impl<T: Real64> PlantCoefficients<T> {
             flow_gain: field(&|k| k.flow_gain),
             current_limit_ma: field(&|k| k.current_limit_ma),
             supply_pressure_pa: field(&|k| k.supply_pressure_pa),
-            load: LoadLaw {
-                coefficient: field(&|k| k.load.coefficient),
-                exponent: field(&|k| k.load.exponent),
-                amplitude: field(&|k| k.load.amplitude),
-                frequency_hz: field(&|k| k.load.frequency_hz),
-                coefficient_table: gather_tables(T::LANES, |i| {
-                    lane(i).load.coefficient_table().cloned()
-                }),
-                external_force: gather_tables(T::LANES, |i| {
-                    lane(i).load.external_force_table().cloned()
-                }),
-            },
+            load_shape: load.shape(),
+            load,
             inv_mass_per_kg: field(&|k| k.inv_mass_per_kg),
             stiffness_pa_per_m3: field(&|k| k.stiffness_pa_per_m3),
         }
     }
 
-    /// F_l(t, v) (N).
+    /// F_l(t, v) (N), taking the branches of [`PlantCoefficients::load_shape`].
     #[inline(always)]
     pub fn load_force_n(&self, t_s: f64, v_m_per_s: T) -> T {
-        self.load.force_n(t_s, v_m_per_s)
+        self.load.force_shaped_n(&self.load_shape, t_s, v_m_per_s)
     }
 
     /// The net force A P_l - B v - F_l (N) for the load force `f_load_n` (eqn 3 without F_ext).
@@ -594,6 +708,58 @@ mod tests {
             ..LoadLaw::quadratic(2.0)
         };
         assert_relative_eq!(cubic.force_n(0.0, -0.5), -0.25, max_relative = 1e-14);
+    }
+
+    #[test]
+    fn a_load_shape_names_what_every_lane_shares_and_the_shaped_force_is_the_plain_one() {
+        use amfc_control::F64Lanes;
+        let table = TimeTable::new(
+            vec![0.0, 0.1],
+            vec![1e6, 2e6],
+            crate::table::TableKeys {
+                times: "load.times_s",
+                values: "load.coefficients",
+            },
+        )
+        .unwrap();
+        let sine = LoadLaw {
+            amplitude: 1e6,
+            frequency_hz: 20.0,
+            ..LoadLaw::quadratic(4.9e6)
+        };
+        let cubic = LoadLaw {
+            exponent: 3.0,
+            ..LoadLaw::quadratic(4.9e6)
+        };
+        let tabled = LoadLaw::from_table(table, 2.0);
+        let quadratic = LoadLaw::quadratic(4.9e6);
+        let shape = |laws: [&LoadLaw; 2]| {
+            let k = PlantCoefficients::<F64Lanes<2>>::gather(|i| {
+                PlantCoefficients::new(&ServoParams::paper(), laws[i])
+            });
+            (k.load_shape.coefficient, k.load_shape.exponent, k)
+        };
+        use CoefficientShape as C;
+        use ExponentShape as E;
+        for (laws, coefficient, exponent) in [
+            ([&quadratic, &quadratic], C::Constant, E::Square),
+            ([&sine, &sine], C::Sine, E::Square),
+            ([&tabled, &tabled], C::Table, E::Square),
+            ([&cubic, &cubic], C::Constant, E::Power),
+            ([&quadratic, &sine], C::Mixed, E::Square),
+            ([&tabled, &quadratic], C::Mixed, E::Square),
+            ([&cubic, &quadratic], C::Constant, E::Mixed),
+        ] {
+            let (c, e, k) = shape(laws);
+            assert_eq!((c, e), (coefficient, exponent));
+            // Each lane of the shaped force is the lane's own law's force, bit for bit.
+            for (t, v) in [(0.0, 0.01), (0.0125, -0.02), (0.05, 0.0), (0.2, 1e-3)] {
+                let lanes = k.load_force_n(t, F64Lanes([v, v]));
+                for (i, law) in laws.iter().enumerate() {
+                    assert_eq!(lanes.0[i].to_bits(), law.force_n(t, v).to_bits());
+                }
+            }
+        }
     }
 
     #[test]
