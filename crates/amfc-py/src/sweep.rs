@@ -22,7 +22,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyList, PyTuple};
 
 use crate::scenario::{edits_arg, py_repr, PyScenario, STRING_ORIGIN};
-use crate::{no_panic, warn_scenario, IntoPyResult, SimulationError, SweepInterrupted};
+use crate::{no_panic, warn_scenario, IntoPyResult, SweepInterrupted};
 
 /// What `Sweep.__reduce__` returns: `Sweep._from_texts` and its arguments.
 type Reduced<'py> = (
@@ -215,7 +215,9 @@ fn run_interruptibly(py: Python<'_>, sweep: &Sweep, cases: &[Case], jobs: usize)
             Ok((rows, pending))
         })
     })?;
-    let rows = rows.map_err(|e| SimulationError::new_err(e.to_string()))?;
+    // An input error (AMFC_SIMD's value) is a ScenarioError, a failed run a SimulationError,
+    // each with core's message, as the command line prints it.
+    let rows = rows.py()?;
     Ok(Ran { rows, pending })
 }
 

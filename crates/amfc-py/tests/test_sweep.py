@@ -3,6 +3,7 @@ pickling, Dask, errors and Ctrl-C."""
 
 import csv
 import math
+import os
 import pickle
 import signal
 import subprocess
@@ -488,6 +489,30 @@ def test_dask_with_a_sweep_of_one_case(dask_client):
 
 
 # --- errors
+
+
+def test_an_amfc_simd_it_cannot_use_raises_scenario_error_with_the_cli_message(cli):
+    # AMFC_SIMD is read once per process: a child interpreter with it set, beside the CLI.
+    env = {**os.environ, "AMFC_SIMD": "neon"}
+    child = textwrap.dedent(f"""
+        import amfc
+        try:
+            amfc.sweep({str(GRID)!r}, jobs=1)
+        except amfc.ScenarioError as e:
+            print(e)
+        """)
+    py = subprocess.run(
+        [sys.executable, "-c", child], env=env, capture_output=True, text=True, timeout=300
+    )
+    assert py.returncode == 0, py.stderr
+    result = subprocess.run(
+        [str(cli.binary), "sweep", str(GRID)],
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=300,
+    )
+    assert result.returncode == 2, result.stderr
+    assert result.stdout == ""
+    assert py.stdout.strip() == cli.error(result)
+    assert py.stdout.startswith('AMFC_SIMD="neon": unknown instruction set; expected sse2, avx2, avx512')
 
 
 def test_sweep_file_errors_raise_scenario_error_with_the_cli_message(cli, tmp_path):

@@ -173,6 +173,12 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
 
     let mut sweep = sweep;
     sweep.engine = args.engine.into();
+    // AMFC_SIMD (the lanes' instruction set), checked before anything is written; core's run
+    // would refuse it too.
+    sweep
+        .engine
+        .lanes()
+        .map_err(|e| Failure::Input(anyhow!("{e}")))?;
     let total = sweep.case_count();
     // The figure aggregates online (one accumulator per heat-map cell, one value per row for
     // a histogram): no row is kept.

@@ -376,6 +376,50 @@ draws = 5
 }
 
 #[test]
+fn amfc_simd_forces_an_instruction_set_and_refuses_what_it_cannot_use() {
+    let (tmp, sweep) = sweep_dir(&format!(
+        "base = \"fig4a.toml\"\ncontrollers = [\"amfc\", \"pid\"]\n[grid]\n\
+         \"load.coefficient\" = {{ linspace = [0.0, 1.2e7], num = 9 }}\n{SHORT}\n"
+    ));
+    let default = run(&["sweep", arg(&sweep), "--jobs", "1"]);
+    assert_eq!(default.code, 0, "{}", default.stderr);
+    // Each instruction set the CPU has writes the same bytes as the default.
+    let cpu = amfc_core::lanes::CpuFeatures::detect();
+    for isa in ["sse2", "avx2"].into_iter().filter(|isa| cpu.has(isa)) {
+        let o = run_cmd(amfc().env("AMFC_SIMD", isa).args(["sweep", arg(&sweep)]));
+        assert_eq!(o.code, 0, "{isa}: {}", o.stderr);
+        assert!(o.stdout == default.stdout, "AMFC_SIMD={isa} differs");
+    }
+    // An unknown name, and an instruction set this build or CPU cannot run: exit 2 before
+    // anything is written, the message core gives (and Python raises).
+    let out = tmp.path().join("out.csv");
+    for value in ["neon", "avx512"] {
+        let o = run_cmd(amfc().env("AMFC_SIMD", value).args([
+            "sweep",
+            arg(&sweep),
+            "--out",
+            arg(&out),
+        ]));
+        assert_eq!(o.code, 2, "{value}: {}", o.stderr);
+        assert_eq!(o.stdout, "");
+        let expect = amfc_core::lanes::LaneEngine::from_setting(Some(value), &cpu)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(o.stderr, format!("error: {expect}\n"), "{value}");
+        assert!(!out.exists());
+    }
+    // The scalar engine does not read it.
+    let scalar =
+        run_cmd(
+            amfc()
+                .env("AMFC_SIMD", "neon")
+                .args(["sweep", arg(&sweep), "--engine", "scalar"]),
+        );
+    assert_eq!(scalar.code, 0, "{}", scalar.stderr);
+    assert!(scalar.stdout == default.stdout);
+}
+
+#[test]
 fn a_failed_case_is_a_row_with_its_error_and_the_sweep_goes_on() {
     let (_tmp, sweep) = sweep_dir(&format!(
         r#"

@@ -16,7 +16,7 @@ use rayon::prelude::*;
 
 use super::{Case, Row, Sweep, BLOCK_CASES};
 use crate::error::{Error, Result};
-use crate::lanes::{run_all, LaneRun};
+use crate::lanes::{run_all_on, LaneEngine, LaneRun};
 use crate::metrics::Metrics;
 use crate::observe::NoObserver;
 use crate::scenario::ControllerKind;
@@ -29,9 +29,14 @@ const BLOCKS_PER_THREAD: usize = 64;
 /// How a sweep's runs are computed; the rows are the same either way.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Engine {
-    /// The lane engine for every run whose shape it covers, the scalar engine for the rest.
+    /// The lane engine for every run whose shape it covers, the scalar engine for the rest, on
+    /// the instruction set `AMFC_SIMD` names, else the best the CPU has
+    /// ([`LaneEngine::from_env`]).
     #[default]
     Lanes,
+    /// [`Engine::Lanes`] on the given lane engine, whatever `AMFC_SIMD` says (for tests and
+    /// benchmarks of each instruction set).
+    LanesOn(LaneEngine),
     /// Every run on its own on the scalar engine ([`crate::scenario::Scenario::simulate`]).
     Scalar,
 }
@@ -40,8 +45,18 @@ impl Engine {
     /// Its name: `"lanes"` or `"scalar"`.
     pub fn name(&self) -> &'static str {
         match self {
-            Engine::Lanes => "lanes",
+            Engine::Lanes | Engine::LanesOn(_) => "lanes",
             Engine::Scalar => "scalar",
+        }
+    }
+
+    /// The lane engine it runs on (None: every run on the scalar engine), or why `AMFC_SIMD`
+    /// cannot be used.
+    pub fn lanes(&self) -> Result<Option<LaneEngine>> {
+        match self {
+            Engine::Lanes => LaneEngine::from_env().map(Some),
+            Engine::LanesOn(engine) => Ok(Some(*engine)),
+            Engine::Scalar => Ok(None),
         }
     }
 }
@@ -70,8 +85,17 @@ impl Sweep {
 
     /// Runs `cases` with every controller, on this thread: each case's scenario, then the runs
     /// the lanes cover in lane batches and the others one by one. Rows come in case order,
-    /// then controller order; a case that fails is a row with its error.
+    /// then controller order; a case that fails is a row with its error (every row, when
+    /// `AMFC_SIMD` cannot be used: [`Engine::lanes`]).
     pub fn run_block(&self, cases: &[Case]) -> Vec<Row> {
+        match self.engine.lanes() {
+            Ok(lanes) => self.run_block_on(cases, lanes),
+            Err(e) => self.rows_of(cases, |_| Some(Err(e.to_string()))),
+        }
+    }
+
+    /// [`Sweep::run_block`] on `lanes` (None: the scalar engine).
+    fn run_block_on(&self, cases: &[Case], lanes: Option<LaneEngine>) -> Vec<Row> {
         let k = self.controllers.len();
         let mut outcomes: Vec<Option<std::result::Result<Metrics, String>>> =
             (0..cases.len() * k).map(|_| None).collect();
@@ -88,9 +112,9 @@ impl Sweep {
                     }
                     Ok(s) => s,
                 };
-                let lane = match self.engine {
-                    Engine::Lanes => LaneRun::of(s, kind),
-                    Engine::Scalar => None,
+                let lane = match lanes {
+                    Some(_) => LaneRun::of(s, kind),
+                    None => None,
                 };
                 outcomes[slot] = match lane {
                     Some(Ok(run)) => {
@@ -107,20 +131,32 @@ impl Sweep {
                 };
             }
         }
-        for (slot, result) in slots.into_iter().zip(run_all(&runs)) {
-            outcomes[slot] = Some(result.map_err(|e| e.to_string()));
+        if let Some(engine) = lanes {
+            for (slot, result) in slots.into_iter().zip(run_all_on(engine, &runs)) {
+                outcomes[slot] = Some(result.map_err(|e| e.to_string()));
+            }
         }
-        outcomes
-            .into_iter()
-            .enumerate()
-            .map(|(slot, outcome)| Row {
+        let mut outcomes = outcomes.into_iter();
+        self.rows_of(cases, |_| outcomes.next().flatten())
+    }
+
+    /// The rows of `cases` (case order, then controller order) with the outcome
+    /// `outcome(slot)` each.
+    fn rows_of(
+        &self,
+        cases: &[Case],
+        mut outcome: impl FnMut(usize) -> Option<std::result::Result<Metrics, String>>,
+    ) -> Vec<Row> {
+        let k = self.controllers.len();
+        (0..cases.len() * k)
+            .map(|slot| Row {
                 case: cases[slot / k.max(1)].index,
                 controller: self
                     .controllers
                     .get(slot % k.max(1))
                     .copied()
                     .unwrap_or(ControllerKind::Model),
-                outcome: outcome.unwrap_or_else(|| Err("the case was not run".into())),
+                outcome: outcome(slot).unwrap_or_else(|| Err("the case was not run".into())),
             })
             .collect()
     }
@@ -276,6 +312,8 @@ impl Sweep {
         progress: &(dyn Fn(usize, usize) + Sync),
         on_window: &mut dyn FnMut(Window) -> ControlFlow<()>,
     ) -> Result<()> {
+        // `AMFC_SIMD` checked once, before any case runs: a bad value is the sweep's error.
+        let lanes = self.engine.lanes()?;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(jobs)
             .build()
@@ -297,7 +335,7 @@ impl Sweep {
                         let cases: Vec<Case> = (first..(first + BLOCK_CASES).min(end))
                             .map(case_at)
                             .collect();
-                        let mut rows = self.run_block(&cases).into_iter();
+                        let mut rows = self.run_block_on(&cases, lanes).into_iter();
                         let finished = cases.len();
                         progress(done.fetch_add(finished, Ordering::Relaxed) + finished, n);
                         cases

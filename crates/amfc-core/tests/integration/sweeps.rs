@@ -59,18 +59,27 @@ fn every_bundled_sweep_parses_and_its_first_cases_run() {
     assert!(count >= 2, "found {count} sweep files");
 }
 
-/// Every sweep in `scenarios/` and `benches/`, whole, on the lanes and on the scalar engine:
-/// the rows are the same, bit for bit (their Debug text gives every float in shortest
-/// round-trip form, so -0 and 0 differ). Minutes in a debug build, seconds in release:
-/// `cargo test --profile ci -p amfc-core --test integration whole` (CI runs it; a debug build
-/// skips it).
+/// Every sweep in `scenarios/` and `benches/`, whole, on the lanes (on every instruction set
+/// the CPU has) and on the scalar engine: the rows are the same, bit for bit (their Debug text
+/// gives every float in shortest round-trip form, so -0 and 0 differ). Minutes in a debug
+/// build, seconds in release: `cargo test --profile ci -p amfc-core --test integration whole`
+/// (CI runs it; a debug build skips it).
 #[test]
 #[cfg_attr(
     debug_assertions,
     ignore = "the whole sweeps take minutes unoptimised; run with cargo test --release"
 )]
 fn the_whole_bundled_sweeps_give_the_scalar_engines_rows_on_the_lanes() {
+    use amfc_core::lanes::{Isa, LaneEngine};
     use amfc_core::sweep::Engine;
+    // The default (AMFC_SIMD's choice, else the best the CPU has), then each other
+    // instruction set the CPU has.
+    let default = Engine::Lanes.lanes().unwrap().unwrap();
+    let others: Vec<LaneEngine> = [Isa::Baseline, Isa::Avx2]
+        .map(LaneEngine::new)
+        .into_iter()
+        .filter(|e| *e != default)
+        .collect();
     let mut count = 0;
     for dir in [repo().join("scenarios"), repo().join("benches")] {
         for entry in std::fs::read_dir(&dir).unwrap() {
@@ -99,6 +108,21 @@ fn the_whole_bundled_sweeps_give_the_scalar_engines_rows_on_the_lanes() {
                     path.display(),
                     x.case
                 );
+            }
+            for &engine in &others {
+                let mut on = lanes.clone();
+                on.engine = Engine::LanesOn(engine);
+                let c = on.run(&cases, 0, &never, &|_, _| {}).unwrap();
+                assert_eq!(c.len(), b.len());
+                for (x, y) in c.iter().zip(&b) {
+                    assert_eq!(
+                        format!("{x:?}"),
+                        format!("{y:?}"),
+                        "{} case {} on {engine:?}",
+                        path.display(),
+                        x.case
+                    );
+                }
             }
             count += 1;
         }
