@@ -1,12 +1,12 @@
 //! SIMD lanes: [`F64Lanes`], N runs' `f64`s side by side, a [`Real`] whose every operation is the
 //! `f64` one applied lane by lane, and [`LaneMask`], its comparisons' results.
 //!
-//! The arithmetic is written once, as plain loops over `[f64; N]` that the compiler turns into
-//! vector instructions (`addpd`, `sqrtpd`, `cmppd`, bitwise blends): two lanes to an SSE2
-//! register, four to an AVX2 one. Which instructions is decided by the function the lanes are
-//! instantiated in: the lane engine (amfc-core's `lanes`) instantiates the same code once in a
-//! function compiled for the SSE2 baseline and once in one compiled for AVX2, and picks one of
-//! the two at run time, once per batch. No unsafe code, no second copy of any law.
+//! The arithmetic is written once, as plain loops over `[f64; N]` that the compiler may turn
+//! into vector instructions (`addpd`, `sqrtpd`, `cmppd`, bitwise blends) for the target it
+//! compiles for: the portable lane type, any N, no unsafe code. On x86-64 amfc-core's lane
+//! engine runs explicit vector types instead (its `lanes::simd`: two SSE2 or AVX registers,
+//! every operation one instruction, which its SLP-vectorised form did not reach), through the
+//! same [`Real`] trait and the same laws; this type is its form on other architectures.
 //!
 //! Each lane gives bitwise what one `f64` run gives:
 //! - `+ - * /`, `sqrt`, `abs`, the comparisons, `min` and `max` are IEEE 754 operations, rounded

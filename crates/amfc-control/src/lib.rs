@@ -32,7 +32,7 @@
 //! | module | what |
 //! |---|---|
 //! | [`real`] | [`Real`]: the float (or lane) type, branches as selects |
-//! | [`lanes`] | [`F64Lanes`]: N runs side by side, a [`Real`] for SIMD (2 x f64 SSE2, 4 x f64 AVX2) |
+//! | [`lanes`] | [`F64Lanes`]: N runs side by side, the portable [`Real`] for SIMD lanes |
 //! | [`rk4`] | RK4 over any state of [`Real`]s |
 //! | [`measurement`] | [`Measurement`]: t, r, v, a |
 //! | [`period`] | [`Period`]: the controller period and its RK4 substeps |

@@ -2,8 +2,10 @@
 //! Monte Carlo and tuning studies ([`run_all`]).
 //!
 //! A sweep's cases share their equations and differ in their parameters, so N of them step
-//! together in a structure of arrays: every parameter and state a lane type
-//! ([`amfc_control::F64Lanes`]), the servo's right-hand side ([`crate::plant::PlantCoefficients`]),
+//! together in a structure of arrays: every parameter and state a lane type (on x86-64 two
+//! SSE2 or AVX registers whose every operation is one explicit vector instruction, `simd.rs`;
+//! elsewhere the portable [`amfc_control::F64Lanes`]), the servo's right-hand side
+//! ([`crate::plant::PlantCoefficients`], its load law's branches decided once per batch),
 //! the laws ([`amfc_control::Amfc`], [`amfc_control::Pid`], [`amfc_control::ConstantCurrent`])
 //! and the scoring ([`crate::metrics::MetricsAccumulator`]) the same generic code the scalar
 //! engine runs, instantiated for the lanes. Every branch is a select and no operation is fused
@@ -21,12 +23,14 @@
 //! scalar engine, so every scenario still runs and gives the same row.
 //!
 //! The instruction set ([`LaneEngine`]) is chosen at run time, once per batch (never per step):
-//! AVX2 (8 runs per batch) where the CPU has it, the SSE2 baseline (4) otherwise.
+//! AVX2 (8 runs per batch) where the CPU has it, the SSE2 baseline (4) otherwise, or the one
+//! `AMFC_SIMD` names ([`LaneEngine::from_env`]).
 //!
 //! | module | what |
 //! |---|---|
 //! | `engine.rs` | the lane loop: [`crate::sim::Simulation::run`]'s, over a lane type |
-//! | `dispatch.rs` | [`LaneEngine`], [`Isa`]: the one run-time choice |
+//! | `dispatch.rs` | [`LaneEngine`], [`Isa`], `AMFC_SIMD`: the one run-time choice |
+//! | `simd.rs` | the x86-64 lane types, SSE2 x4 and AVX2 x8, explicit vector instructions |
 //! | this module | [`LaneRun`], [`Shape`], grouping and batching: [`run_all`] |
 
 mod dispatch;

@@ -90,7 +90,9 @@ def sweep(
     Raises
     ------
     ScenarioError
-        When the sweep file or its base scenario is invalid.
+        When the sweep file or its base scenario is invalid, or when the environment variable
+        ``AMFC_SIMD`` names an instruction set the lanes cannot use (the message of
+        ``amfc sweep``, which exits 2).
     TypeError
         For overrides with a built :class:`Sweep`, an override value of no scenario type, or a
         ``jobs`` that is not an int (``"2"``, ``2.0`` and ``True`` are refused).
