@@ -33,7 +33,7 @@
 //! | module | what |
 //! |---|---|
 //! | [`real`] | [`Real`]: the float (or lane) type, branches as selects |
-//! | [`lanes`] | [`F64Lanes`]: N runs side by side, a [`Real`] for SIMD (2 x f64 SSE2, 4 x f64 AVX2) |
+//! | [`lanes`] | [`F64Lanes`]: N runs side by side, the portable [`Real`] for SIMD lanes |
 //! | [`rk4`] | RK4 over any state of [`Real`]s |
 //! | [`measurement`] | [`Measurement`]: t, r, v, a |
 //! | [`period`] | [`Period`]: the controller period and its RK4 substeps |
@@ -44,6 +44,7 @@
 //! | [`constant`] | [`ConstantCurrent`] |
 //! | [`observer`] | [`StateObserver`]: [`Eso`], [`ModelEso`], [`Kalman`], [`Differentiate2`], [`AnyObserver`]; [`CommandDelay`] |
 //! | [`error`] | [`ParamError`] |
+//! | [`testing`] | the edge-value check every f64 [`Real`] implementation passes |
 #![no_std]
 #![warn(missing_docs)]
 #![deny(clippy::float_cmp)]
@@ -65,6 +66,7 @@ pub mod period;
 pub mod pid;
 pub mod real;
 pub mod rk4;
+pub mod testing;
 
 pub use amfc::{Amfc, AmfcController, AmfcGains, AmfcLaw};
 pub use constant::ConstantCurrent;
