@@ -8,12 +8,17 @@
 //!   the command held, the scenario's reference model beside it (the recorded model velocity);
 //! - [`SampledLoop`]: the controller's side of one period ([`SampledLoop::period`]): what the
 //!   sensors make of the plant's true measurement, the controller's decision on it, the limit
-//!   to +-u_max and the hold;
+//!   to +-u_max and the hold ([`SampledLoop::period_on_reading`] when the sensing end's reading
+//!   comes from a wire, `amfc realtime --plant udp:`);
 //! - [`SampledRun`]: the two together, advanced sample by sample: [`SampledRun::sample`] arrives
 //!   at t_k (running the period at a controller instant) and gives sample k,
 //!   [`SampledRun::advance`] steps the plant to t_(k+1). A driver only chooses when to call them:
 //!   the simulator straight through ([`SampledRun::run`]), the wall clock after each deadline,
 //!   an FMU per communication step.
+//!
+//! Split at a wire (docs/hil.md), the plant's end is a [`PlantEnd`] (the stepper and the
+//! sensing end of the sensors, the command from outside) and the controller's end a
+//! [`SampledLoop`] driven by [`SampledLoop::period_on_reading`].
 //!
 //! Each of them owns what it needs (no borrows), so an FMU can keep one between calls and copy
 //! it for `fmi2GetFMUstate`. Nothing here allocates after construction.
@@ -238,9 +243,19 @@ impl<C: SampledController> SampledLoop<C> {
     /// (a non-finite output is an error naming the time). Returns the command (mA).
     #[inline(always)]
     pub fn period(&mut self, truth: &Measurement) -> Result<f64> {
-        self.read = self.sensors.measure(truth);
+        let sensed = self.sensors.sense(truth);
+        self.period_on_reading(&sensed)
+    }
+
+    /// One controller period from the sensing end's reading `sensed` ([`Sensors::sense`], made
+    /// here by [`SampledLoop::period`] or at the plant's end of a wire: `amfc realtime --plant
+    /// udp:`): the controller's end of the sensors ([`Sensors::estimate`]), the controller's
+    /// output for that, limited to +-u_max and held. Returns the command (mA).
+    #[inline(always)]
+    pub fn period_on_reading(&mut self, sensed: &Measurement) -> Result<f64> {
+        self.read = self.sensors.estimate(sensed);
         let raw_ma = self.controller.sample(&self.read)?;
-        self.u_ma = limit(truth.t_s, raw_ma, self.limit_ma)?;
+        self.u_ma = limit(sensed.t_s, raw_ma, self.limit_ma)?;
         Ok(self.u_ma)
     }
 
@@ -275,6 +290,77 @@ pub fn limit(t_s: f64, raw_ma: f64, limit_ma: f64) -> Result<f64> {
         return Err(Error::ControllerOutput { t_s, value: raw_ma });
     }
     Ok(raw_ma.clamp(-limit_ma, limit_ma))
+}
+
+/// The plant's end of a sampled loop split at a wire (`amfc plant-server`, docs/hil.md): the
+/// plant on its grid ([`PlantStepper`]) and the sensing end of the sensors ([`Sensors::sense`]),
+/// read at each controller instant; the command of each period comes from outside (the
+/// controller at the other end), is limited to the valve's range and held over the period's RK4
+/// steps, as [`SampledRun`] holds its own. With the controller's end on the wire's other side
+/// ([`SampledLoop::period_on_reading`]) it is the same loop, in the same order, bit for bit.
+#[derive(Debug, Clone)]
+pub struct PlantEnd<P: Plant> {
+    stepper: PlantStepper<P>,
+    sensors: Sensors,
+    substeps: usize,
+    limit_ma: f64,
+    /// What the sensing end gave at the last controller instant.
+    sensed: Measurement,
+}
+
+impl<P: Plant> PlantEnd<P> {
+    /// `stepper`'s plant read by `sensors` (their sensing end) at an instant every
+    /// `timing.controller_substeps` RK4 steps, the command limited to +-`limit_ma` (mA); the
+    /// sensors read at the stepper's t_k now (a controller instant: call it at k = 0).
+    pub fn new(
+        stepper: PlantStepper<P>,
+        mut sensors: Sensors,
+        limit_ma: f64,
+        timing: &Timing,
+    ) -> Self {
+        let sensed = sensors.sense(&stepper.measurement());
+        PlantEnd {
+            stepper,
+            sensors,
+            substeps: timing.controller_substeps.max(1),
+            limit_ma,
+            sensed,
+        }
+    }
+
+    /// What the sensing end gave at the last controller instant (t_k, r, v_meas and a_meas,
+    /// NaN when the controller's end makes it).
+    #[inline(always)]
+    pub fn sensed(&self) -> &Measurement {
+        &self.sensed
+    }
+
+    /// The plant's side.
+    pub fn stepper(&self) -> &PlantStepper<P> {
+        &self.stepper
+    }
+
+    /// The sample recorded now with the command `u_ma` (limited: what the plant would get).
+    #[inline(always)]
+    pub fn sample(&self, u_ma: f64) -> Result<Sample> {
+        let u = limit(self.stepper.t_s(), u_ma, self.limit_ma)?;
+        Ok(self.stepper.sample(&self.sensed, u))
+    }
+
+    /// One controller period with the command `u_ma` (limited to +-u_max; a non-finite one is
+    /// an error naming the time) held: each RK4 step's sample to `observer` (k = the step's
+    /// index), then the step; at the next instant the sensing end reads the plant again.
+    #[inline(always)]
+    pub fn period<O: Observer>(&mut self, u_ma: f64, observer: &mut O) -> Result<()> {
+        let u = limit(self.stepper.t_s(), u_ma, self.limit_ma)?;
+        for _ in 0..self.substeps {
+            let k = usize::try_from(self.stepper.steps()).unwrap_or(usize::MAX);
+            observer.on_sample(k, &self.stepper.sample(&self.sensed, u))?;
+            self.stepper.step(u)?;
+        }
+        self.sensed = self.sensors.sense(&self.stepper.measurement());
+        Ok(())
+    }
 }
 
 /// A sampled run: the plant on its grid ([`PlantStepper`]) and the controller's side

@@ -18,6 +18,13 @@
 //! delayed, quantised, noisy v_meas. The delay applies to what the sensors give, never to the
 //! controller's own states. The noise stream is fixed by the seed alone: the same runs for a
 //! seed with any number of jobs (the draws are a test's stored numbers).
+//!
+//! A reading is made at two ends, and [`Sensors::measure`] is the two in turn: the sensing end
+//! ([`Sensors::sense`]: the noise, the quantisation, the delay, and the acceleration when a
+//! sensor gives it) and the controller's end ([`Sensors::estimate`]: the differentiator on the
+//! sensed v_meas). A loop split at a wire (`amfc plant-server`, docs/hil.md) runs the first
+//! with the plant and the second with the controller; the sensed acceleration is then NaN when
+//! the controller's end makes it ([`SensorSpec::acceleration_at_controller`]).
 
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -71,6 +78,12 @@ impl SensorSpec {
     /// Exact, immediate readings: no delay, no noise, no quantisation, the plant's acceleration.
     pub fn ideal() -> Self {
         SensorSpec::default()
+    }
+
+    /// True when the controller's end makes the acceleration from v_meas
+    /// ([`AccelerationSensor::Differentiate`]): the sensing end then gives none (NaN).
+    pub fn acceleration_at_controller(&self) -> bool {
+        matches!(self.acceleration, AccelerationSensor::Differentiate { .. })
     }
 
     /// True when every reading is the exact state at once (the seed then plays no part).
@@ -194,9 +207,21 @@ impl Sensors {
 
     /// What the controller reads at this controller instant, from the true measurement
     /// `truth` (t, r, the plant's v and dv/dt): t and r are passed on, v and a become v_meas
-    /// and a_meas. Call once per controller period, in order from k = 0.
+    /// and a_meas. Call once per controller period, in order from k = 0. The same as
+    /// [`Sensors::estimate`] of [`Sensors::sense`].
     #[inline]
     pub fn measure(&mut self, truth: &Measurement) -> Measurement {
+        let sensed = self.sense(truth);
+        self.estimate(&sensed)
+    }
+
+    /// The sensing end's reading at this controller instant: `truth`'s velocity with its noise
+    /// and quantisation, and its acceleration, both D periods late (0 before t = 0); the
+    /// acceleration is NaN when the controller's end makes it
+    /// ([`SensorSpec::acceleration_at_controller`]). t and r are passed on. Call once per
+    /// controller period, in order from k = 0.
+    #[inline]
+    pub fn sense(&mut self, truth: &Measurement) -> Measurement {
         if self.spec.is_ideal() {
             return *truth;
         }
@@ -217,9 +242,24 @@ impl Sensors {
             self.head = (self.head + 1) % self.line.len();
             out
         };
-        let a_meas = match spec.acceleration {
-            AccelerationSensor::Plant => a_plant,
+        let a_meas = if spec.acceleration_at_controller() {
+            f64::NAN
+        } else {
+            a_plant
+        };
+        Measurement::new(truth.t_s, truth.r_m_per_s, v_meas, a_meas)
+    }
+
+    /// The controller's end of a reading: from the sensing end's `sensed` ([`Sensors::sense`],
+    /// here or across a wire), the acceleration differentiated from its v_meas when the
+    /// controller's end makes it; `sensed` itself otherwise. Call once per controller period,
+    /// in order from k = 0.
+    #[inline]
+    pub fn estimate(&mut self, sensed: &Measurement) -> Measurement {
+        match self.spec.acceleration {
+            AccelerationSensor::Plant => *sensed,
             AccelerationSensor::Differentiate { time_constant_s } => {
+                let v_meas = sensed.v_m_per_s;
                 let t = self.period_s;
                 let a = match self.last {
                     None => 0.0,
@@ -228,10 +268,9 @@ impl Sensors {
                     }
                 };
                 self.last = Some((v_meas, a));
-                a
+                Measurement::new(sensed.t_s, sensed.r_m_per_s, v_meas, a)
             }
-        };
-        Measurement::new(truth.t_s, truth.r_m_per_s, v_meas, a_meas)
+        }
     }
 }
 
@@ -345,6 +384,54 @@ mod tests {
         s.measure(&truth(0, 1.0, 0.0));
         let m = s.measure(&truth(1, 1.5, 0.0));
         assert_eq!(m.a_m_per_s2, 0.5 / t);
+    }
+
+    #[test]
+    fn the_two_ends_apart_read_what_the_sensors_read_together() {
+        // A loop split at a wire: the sensing end with the plant, the controller's end across
+        // it, each with its own Sensors of the same spec. Their reading is `measure`'s, bit for
+        // bit, and what crosses is the sensing end's (its acceleration NaN when the
+        // controller's end makes it).
+        let noisy = SensorSpec {
+            delay_periods: 2,
+            velocity_noise_std_m_per_s: 3e-5,
+            seed: 11,
+            velocity_resolution_m_per_s: 1e-5,
+            ..spec()
+        };
+        let differentiated = SensorSpec {
+            acceleration: AccelerationSensor::Differentiate {
+                time_constant_s: 2e-4,
+            },
+            ..noisy
+        };
+        for spec in [spec(), noisy, differentiated] {
+            let t = 5e-5;
+            let mut together = Sensors::new(spec, t).unwrap();
+            let mut sensing = Sensors::new(spec, t).unwrap();
+            let mut controller_end = Sensors::new(spec, t).unwrap();
+            for k in 0..300 {
+                let m = truth(k, 0.01 * (0.05 * k as f64).sin(), 40.0 - k as f64);
+                let sensed = sensing.sense(&m);
+                assert_eq!(
+                    sensed.a_m_per_s2.is_nan(),
+                    spec.acceleration_at_controller(),
+                    "k {k}"
+                );
+                let read = controller_end.estimate(&sensed);
+                let expect = together.measure(&m);
+                for (x, y) in [
+                    (read.t_s, expect.t_s),
+                    (read.r_m_per_s, expect.r_m_per_s),
+                    (read.v_m_per_s, expect.v_m_per_s),
+                    (read.a_m_per_s2, expect.a_m_per_s2),
+                ] {
+                    assert_eq!(x.to_bits(), y.to_bits(), "{spec:?}, k {k}");
+                }
+            }
+        }
+        assert!(!spec().acceleration_at_controller());
+        assert!(differentiated.acceleration_at_controller());
     }
 
     #[test]

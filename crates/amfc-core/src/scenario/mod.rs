@@ -39,7 +39,7 @@ use crate::plant::{
     Plant, Servo, ServoFamily, ServoPlant, ValveModel, ValvedServoPlant, WithPlant,
 };
 use crate::reference::Reference;
-use crate::sampled::{PlantStepper, SampledLoop, SampledRun};
+use crate::sampled::{PlantEnd, PlantStepper, SampledLoop, SampledRun};
 use crate::sensor::{SensorSpec, Sensors};
 use crate::sim::{simulate_model, SampledController, Sampling, Simulation, Timing};
 
@@ -668,19 +668,38 @@ impl Scenario {
     /// The controller's side of this scenario's sampled loop for `controller`: its sensors, its
     /// valve's current limit, its controller period.
     pub fn sampled_loop<C: SampledController>(&self, controller: C) -> Result<SampledLoop<C>> {
-        if self.timing.sampling == Sampling::PerStage {
-            return Err(Error::Inconsistent {
-                field: "simulation.sampling".into(),
-                message: "per_stage sampling needs a controller in continuous form; a sampled controller is held over its period".into(),
-            });
-        }
-        self.timing.validate()?;
+        self.check_sampled()?;
         Ok(SampledLoop::new(
             self.sensors()?,
             controller,
             self.servo.params.current_limit_ma,
             &self.timing,
         ))
+    }
+
+    /// The plant's end of this scenario's sampled loop split at a wire (`amfc plant-server`):
+    /// `plant` (the servo on its valve) at rest at t = 0 on the scenario's grid, the sensing end
+    /// of its sensors, read at t = 0, and its valve's current limit.
+    pub fn plant_end<P: Plant>(&self, plant: P) -> Result<PlantEnd<P>> {
+        self.check_sampled()?;
+        Ok(PlantEnd::new(
+            self.stepper(plant),
+            self.sensors()?,
+            self.servo.params.current_limit_ma,
+            &self.timing,
+        ))
+    }
+
+    /// A sampled loop's timing: held sampling (a sampled controller is held over its period)
+    /// and a valid grid.
+    fn check_sampled(&self) -> Result<()> {
+        if self.timing.sampling == Sampling::PerStage {
+            return Err(Error::Inconsistent {
+                field: "simulation.sampling".into(),
+                message: "per_stage sampling needs a controller in continuous form; a sampled controller is held over its period".into(),
+            });
+        }
+        self.timing.validate()
     }
 
     /// `plant` on this scenario's grid at rest at t = 0, with its command and reference model.

@@ -7,6 +7,7 @@ mod late_step;
 mod paper;
 mod properties;
 mod real_loop;
+mod split;
 mod sweeps;
 mod tables;
 mod tune;
