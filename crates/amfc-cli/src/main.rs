@@ -12,7 +12,8 @@
 //! | `amfc tune` | `cmd/tune.rs`: ISE-tune the PID by Rosenbrock's method |
 //! | `amfc reproduce` | `cmd/reproduce.rs`: regenerate the paper reproduction report |
 //! | `amfc sweep` | `cmd/sweep.rs`: grid and Monte Carlo sweeps in parallel |
-//! | `amfc realtime` | `cmd/realtime.rs`: a discrete controller on the wall clock, its timing measured |
+//! | `amfc realtime` | `cmd/realtime.rs`: a discrete controller on the wall clock, its timing measured (`--plant udp:`: driving a plant over UDP, `cmd/realtime_udp.rs`) |
+//! | `amfc plant-server` | `cmd/plant_server.rs`: the scenario's plant served over UDP to a controller elsewhere (`hil/`) |
 //! | `amfc fmu` | `cmd/fmu.rs`: an FMI 2.0 co-simulation FMU of the plant, a controller or the loop |
 //!
 //! Exit codes: 0 success; 2 bad input (a missing, unreadable or invalid scenario, a bad `--set`,
@@ -23,6 +24,7 @@
 //! pipe exits 0.
 
 mod cmd;
+mod hil;
 mod realtime;
 mod write;
 
@@ -62,8 +64,11 @@ enum Command {
     Reproduce(cmd::reproduce::ReproduceArgs),
     /// Run a grid and/or Monte Carlo sweep of a scenario in parallel; one CSV row per case.
     Sweep(cmd::sweep::SweepArgs),
-    /// Run a discrete controller on the wall clock against the simulated servo; report its timing.
+    /// Run a discrete controller on the wall clock against the simulated servo (or a plant over
+    /// UDP); report its timing.
     Realtime(cmd::realtime::RealtimeArgs),
+    /// Serve the scenario's plant over UDP to a controller elsewhere (hardware in the loop).
+    PlantServer(cmd::plant_server::PlantServerArgs),
     /// Write an FMI 2.0 co-simulation FMU of the scenario's plant, a controller or the closed loop.
     Fmu(cmd::fmu::FmuArgs),
 }
@@ -85,6 +90,7 @@ fn main() -> ExitCode {
         Command::Reproduce(args) => cmd::reproduce::reproduce(&args, &mut out, &mut err),
         Command::Sweep(args) => cmd::sweep::sweep(&args, &mut out, &mut err),
         Command::Realtime(args) => cmd::realtime::realtime(&args, &mut out, &mut err),
+        Command::PlantServer(args) => cmd::plant_server::plant_server(&args, &mut out, &mut err),
         Command::Fmu(args) => cmd::fmu::fmu(&args, &mut out),
     };
     let result = result.and_then(|()| out.flush().map_err(Failure::stdout));

@@ -331,6 +331,11 @@ impl<O: Observer> Every<O> {
     pub fn inner(&self) -> &O {
         &self.inner
     }
+
+    /// The wrapped observer, borrowed to change it between samples.
+    pub fn inner_mut(&mut self) -> &mut O {
+        &mut self.inner
+    }
 }
 
 impl<O: Observer> Observer for Every<O> {

@@ -16,24 +16,26 @@
 //! before anything runs and refused past `--max-output-bytes` ([`crate::write::budget`]).
 //! Ctrl-C (or SIGTERM, SIGHUP: [`super::interrupt`]) stops the loop, prints what was measured so
 //! far and exits 128 + the signal's number (130 for Ctrl-C).
+//!
+//! With `--plant udp:IP:PORT` the controller drives a plant at the other end of UDP instead of
+//! the simulated servo ([`super::realtime_udp`], docs/hil.md); the rest is as here.
 
 use std::io::Write;
 use std::path::PathBuf;
-use std::sync::mpsc;
 
 use std::sync::atomic::AtomicBool;
 
 use amfc_core::control::AnyController;
-use amfc_core::observe::{Every, Observer, Sample};
+use amfc_core::observe::{Column, Every, Observer, Sample};
 use amfc_core::plant::{ServoFamily, WithPlant};
 use amfc_core::sampled::{SampledLoop, SampledRun};
 use amfc_core::scenario::{ControllerKind, Scenario};
 use amfc_core::sim::Sampling;
 use anyhow::anyhow;
 
+use super::realtime_udp::UdpPlantArgs;
 use super::run::{print_written, Written};
-use super::{interrupt, load, warn_design, Failure};
-use crate::realtime::clock;
+use super::{interrupt, load, warn_design, Failure, Loaded};
 use crate::realtime::cycle::{self, Ended, Plan};
 use crate::realtime::os;
 use crate::realtime::stats::{Report, Timings};
@@ -80,14 +82,10 @@ pub struct RealtimeArgs {
     /// The discrete controller to run on the wall clock.
     #[arg(long, value_enum)]
     pub controller: RealtimeController,
-    /// Wall-clock time to run (s): round(S / controller period) periods; finite, > 0, <= 3600.
-    #[arg(
-        long,
-        value_name = "S",
-        default_value_t = 1.0,
-        allow_negative_numbers = true
-    )]
-    pub duration_s: f64,
+    /// Wall-clock time to run (s): round(S / controller period) periods; finite, > 0, <= 3600
+    /// [default: 1; with --plant, the scenario's simulation.duration_s].
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub duration_s: Option<f64>,
     /// Skip locking memory, pinning to a CPU and real-time priority (for shared machines, tests).
     #[arg(long)]
     pub no_rt: bool,
@@ -111,7 +109,13 @@ pub struct RealtimeArgs {
     /// The bound on the output files' estimated size.
     #[command(flatten)]
     pub budget: MaxOutputArg,
+    /// A plant at the other end of UDP instead of the simulated servo.
+    #[command(flatten)]
+    pub link: UdpPlantArgs,
 }
+
+/// `--duration-s` without a value and without `--plant` (s).
+pub const DEFAULT_DURATION_S: f64 = 1.0;
 
 /// Checks `--duration-s`: finite, > 0 and at most [`MAX_DURATION_S`].
 pub fn check_duration(duration_s: f64) -> Result<f64, Failure> {
@@ -126,12 +130,144 @@ pub fn check_duration(duration_s: f64) -> Result<f64, Failure> {
 }
 
 /// The output file names.
-fn csv_name(s: &Scenario, kind: ControllerKind) -> String {
+pub(crate) fn csv_name(s: &Scenario, kind: ControllerKind) -> String {
     format!("{}-realtime-{}.csv", s.name(), kind.name())
 }
 
-fn svg_name(s: &Scenario) -> String {
+pub(crate) fn svg_name(s: &Scenario) -> String {
     format!("{}-realtime-lateness.svg", s.name())
+}
+
+/// What both loops of `amfc realtime` start from: the scenario, the plan of periods, the
+/// controller's side of the loop and the output directory, checked before anything runs.
+pub(crate) struct Setup {
+    /// The scenario.
+    pub loaded: Loaded,
+    /// The controller run.
+    pub kind: ControllerKind,
+    /// The periods (the spin margin is set on the loop's thread).
+    pub plan: Plan,
+    /// The controller's side of the loop.
+    pub control: SampledLoop<AnyController>,
+    /// A real loop (its CSV has the sensor columns).
+    pub real_loop: bool,
+    /// The output directory, made and proved writable.
+    pub dir: Option<OutDir>,
+}
+
+impl Setup {
+    /// Loads and checks what `args` ask for; `--duration-s` defaults to `default_duration_s`
+    /// (None: the scenario's `simulation.duration_s`).
+    pub(crate) fn new(
+        args: &RealtimeArgs,
+        default_duration_s: Option<f64>,
+        err: &mut dyn Write,
+    ) -> Result<Self, Failure> {
+        if let Some(d) = args.duration_s {
+            check_duration(d)?;
+        }
+        let loaded = load(&args.scenario, &args.sets, &args.unsets)?;
+        let s = &loaded.scenario;
+        let origin = &loaded.origin;
+        let duration_s = check_duration(
+            args.duration_s
+                .or(default_duration_s)
+                .unwrap_or(s.timing().duration_s),
+        )?;
+        let kind = args.controller.kind();
+        let timing = s.timing();
+        if timing.sampling == Sampling::PerStage {
+            return Err(Failure::Input(anyhow!(
+                "{origin}: simulation.sampling = \"per_stage\" needs a controller in continuous form; \
+amfc realtime runs the discrete controller, held over its period (use \"held\")"
+            )));
+        }
+        let period_s = timing.controller_period_s();
+        let periods = (duration_s / period_s).round();
+        if periods < 1.0 {
+            return Err(Failure::Input(anyhow!(
+                "--duration-s {} is less than half the controller period of {origin} ({} s): no \
+period to run",
+                amfc_core::Num(duration_s),
+                amfc_core::Num(period_s)
+            )));
+        }
+        // Finite and >= 1; past u64::MAX (a period below ~1e-16 s) it saturates, and Ctrl-C ends it.
+        let periods = periods as u64;
+        let plan = Plan {
+            period_s,
+            substeps: timing.controller_substeps,
+            periods,
+            reference_m_per_s: s.reference().nominal_m_per_s(),
+            reference_kind: s.reference().kind(),
+            current_limit_ma: s.servo().params.current_limit_ma,
+            // Set once the loop's thread knows its policy.
+            spin_margin_ns: 0,
+        };
+        let controller = s
+            .controller(kind)
+            .map_err(|e| Failure::core(origin, &e))?
+            .ok_or_else(|| Failure::Input(anyhow!("{kind} has no discrete controller")))?;
+        let control = s
+            .sampled_loop(controller)
+            .map_err(|e| Failure::core(origin, &e))?;
+        let real_loop = !s.is_ideal_loop();
+        warn_design(&loaded, &args.sets, &args.unsets, &[kind], args.quiet, err)?;
+
+        let dir = match &args.out_dir {
+            Some(d) => Some(OutDir::prepare(d).map_err(Failure::Input)?),
+            None => None,
+        };
+        Ok(Setup {
+            loaded,
+            kind,
+            plan,
+            control,
+            real_loop,
+            dir,
+        })
+    }
+
+    /// The trajectory's CSV in the output directory, if there is one: `amfc run`'s columns (and
+    /// the lateness plot beside it), or `chosen` and a flag column (alone); the files' size
+    /// checked against the bound first.
+    pub(crate) fn open_csv(
+        &self,
+        args: &RealtimeArgs,
+        chosen: Option<(&'static [Column], &'static str)>,
+    ) -> Result<Option<CsvWriter>, Failure> {
+        let s = &self.loaded.scenario;
+        let (Some(d), Some(path)) = (&self.dir, &args.out_dir) else {
+            return Ok(None);
+        };
+        let name = csv_name(s, self.kind);
+        let plot = chosen.is_none();
+        let mut names = vec![name.clone()];
+        if plot {
+            names.push(svg_name(s));
+        }
+        d.check_targets(&names).map_err(Failure::Input)?;
+        let mut estimate = Estimate::new();
+        let rows = budget::decimated_rows(self.plan.n_steps(), s.record_every() as u64);
+        match chosen {
+            None => estimate.csv(rows, Sample::columns(self.real_loop)),
+            Some((columns, flag)) => {
+                let names: Vec<&str> = columns.iter().map(|c| c.name()).chain([flag]).collect();
+                estimate.csv(rows, &names);
+            }
+        }
+        if plot {
+            estimate.lateness_plot();
+        }
+        estimate
+            .check_run_files(path, args.budget.max_output_bytes)
+            .map_err(Failure::Input)?;
+        let csv = match chosen {
+            None => CsvWriter::create(d, &name, self.real_loop),
+            Some((columns, flag)) => CsvWriter::with_columns(d, &name, columns, flag),
+        };
+        csv.map(Some).map_err(Failure::Input)
+    }
 }
 
 /// Runs `amfc realtime`.
@@ -142,72 +278,22 @@ pub fn realtime(
 ) -> Result<(), Failure> {
     // Before any temporary file exists, so Ctrl-C always finds the handler that removes them.
     let interrupted = interrupt::flag();
-    let duration_s = check_duration(args.duration_s)?;
-    let loaded = load(&args.scenario, &args.sets, &args.unsets)?;
+    if args.link.plant.is_some() {
+        return super::realtime_udp::realtime_udp(args, interrupted, out, err);
+    }
+    let setup = Setup::new(args, Some(DEFAULT_DURATION_S), err)?;
+    let csv = setup.open_csv(args, None)?;
+    let Setup {
+        loaded,
+        kind,
+        plan,
+        control,
+        dir,
+        ..
+    } = setup;
     let s = &loaded.scenario;
     let origin = &loaded.origin;
-    let kind = args.controller.kind();
-    let timing = s.timing();
-    if timing.sampling == Sampling::PerStage {
-        return Err(Failure::Input(anyhow!(
-            "{origin}: simulation.sampling = \"per_stage\" needs a controller in continuous form; \
-amfc realtime runs the discrete controller, held over its period (use \"held\")"
-        )));
-    }
-    let period_s = timing.controller_period_s();
-    let periods = (duration_s / period_s).round();
-    if periods < 1.0 {
-        return Err(Failure::Input(anyhow!(
-            "--duration-s {} is less than half the controller period of {origin} ({} s): no \
-period to run",
-            amfc_core::Num(duration_s),
-            amfc_core::Num(period_s)
-        )));
-    }
-    // Finite and >= 1; past u64::MAX (a period below ~1e-16 s) it saturates, and Ctrl-C ends it.
-    let periods = periods as u64;
-    let plan = Plan {
-        period_s,
-        substeps: timing.controller_substeps,
-        periods,
-        reference_m_per_s: s.reference().nominal_m_per_s(),
-        reference_kind: s.reference().kind(),
-        current_limit_ma: s.servo().params.current_limit_ma,
-        // Set once the loop's thread knows its policy.
-        spin_margin_ns: 0,
-    };
-    let controller = s
-        .controller(kind)
-        .map_err(|e| Failure::core(origin, &e))?
-        .ok_or_else(|| Failure::Input(anyhow!("{kind} has no discrete controller")))?;
-    let control = s
-        .sampled_loop(controller)
-        .map_err(|e| Failure::core(origin, &e))?;
-    let real_loop = !s.is_ideal_loop();
-    warn_design(&loaded, &args.sets, &args.unsets, &[kind], args.quiet, err)?;
-
-    let dir = match &args.out_dir {
-        Some(d) => Some(OutDir::prepare(d).map_err(Failure::Input)?),
-        None => None,
-    };
-    let csv = match (&dir, &args.out_dir) {
-        (Some(d), Some(path)) => {
-            let name = csv_name(s, kind);
-            d.check_targets(&[name.clone(), svg_name(s)])
-                .map_err(Failure::Input)?;
-            let mut estimate = Estimate::new();
-            estimate.csv(
-                budget::decimated_rows(plan.n_steps(), s.record_every() as u64),
-                Sample::columns(real_loop),
-            );
-            estimate.lateness_plot();
-            estimate
-                .check_run_files(path, args.budget.max_output_bytes)
-                .map_err(Failure::Input)?;
-            Some(CsvWriter::create(d, &name, real_loop).map_err(Failure::Input)?)
-        }
-        _ => None,
-    };
+    let (periods, period_s) = (plan.periods, plan.period_s);
 
     // Everything the loop touches is allocated here, before memory is locked.
     let timings = Timings::new().map_err(Failure::Run)?;
@@ -217,46 +303,35 @@ period to run",
     let mut observer = Every::new(s.record_every(), Opt(csv));
     let rt = !args.no_rt;
 
-    let (result, settings) = std::thread::scope(|scope| {
-        let (warned, warnings) = mpsc::channel::<Vec<u8>>();
-        let observer = &mut observer;
-        let lateness = &mut lateness;
-        let handle = std::thread::Builder::new()
-            .name("amfc-realtime".into())
-            .spawn_scoped(scope, move || {
-                let mut warn = Vec::new();
-                // The thread's own: its policy and CPU end with it; memory is unlocked on drop.
-                let granted = os::request(rt, &mut warn);
-                warned.send(warn).ok();
-                let plan = Plan {
-                    spin_margin_ns: clock::spin_margin_ns(granted.settings().policy.is_some()),
-                    ..plan
-                };
-                let mut on_period = |t: cycle::PeriodTiming| {
-                    if let Some(l) = lateness.as_mut() {
-                        l.add(t.k, t.lateness_ns);
-                    }
-                };
-                // The scenario's plant with its valve, the loop's period through its sensors.
-                let result = s.on_valve_plant(Live {
-                    scenario: s,
-                    control,
-                    plan,
-                    observer,
-                    timings,
-                    on_period: &mut on_period,
-                    stop: interrupted,
-                });
-                (result, granted.settings())
+    let (result, settings) = os::on_loop_thread(
+        "amfc-realtime",
+        "the realtime loop",
+        rt,
+        args.quiet,
+        err,
+        |spin_margin_ns| {
+            let plan = Plan {
+                spin_margin_ns,
+                ..plan
+            };
+            let mut on_period = |t: cycle::PeriodTiming| {
+                if let Some(l) = lateness.as_mut() {
+                    l.add(t.k, t.lateness_ns);
+                }
+            };
+            // The scenario's plant with its valve, the loop's period through its sensors.
+            s.on_valve_plant(Live {
+                scenario: s,
+                control,
+                plan,
+                observer: &mut observer,
+                timings,
+                on_period: &mut on_period,
+                stop: interrupted,
             })
-            .map_err(|e| Failure::Run(anyhow!("cannot start the realtime loop's thread: {e}")))?;
-        if let (Ok(w), false) = (warnings.recv(), args.quiet) {
-            err.write_all(&w).ok();
-        }
-        handle
-            .join()
-            .map_err(|_| Failure::Run(anyhow!("the realtime loop panicked")))
-    })?;
+        },
+    )
+    .map_err(Failure::Run)?;
     let outcome = result.map_err(|e| match Failure::core(origin, &e) {
         Failure::Run(e) => Failure::Run(e.context(format!("realtime {kind} run failed"))),
         other => other,
@@ -277,32 +352,15 @@ period to run",
         )));
     }
 
-    let mut staged: Vec<(Staged, String)> = Vec::new();
-    let Opt(csv) = observer.into_inner();
-    if let Some(csv) = csv {
-        let (file, rows) = csv.finish().map_err(|e| Failure::core(origin, &e))?;
-        staged.push((file, format!("CSV, {rows} rows")));
-    }
-    if let (Some(d), Some(l)) = (&dir, lateness) {
-        let svg = l
-            .render(
-                &format!("{} {kind}", s.name()),
-                report.lateness_us.map(|p| p.p99),
-                periods as f64 * period_s * 1e3,
-            )
-            .map_err(Failure::Run)?;
-        let (mut file, file_staged) = d.temp_file(&svg_name(s)).map_err(Failure::Run)?;
-        let target = file_staged.target().to_path_buf();
-        file.write_all(svg.as_bytes())
-            .and_then(|()| crate::write::sync(&file, &target))
-            .map_err(|e| Failure::Run(anyhow!("writing {}: {e}", target.display())))?;
-        staged.push((file_staged, "plot of wake-up lateness per period".into()));
-    }
-    let written: Vec<Written> = persist_all(staged)
-        .map_err(Failure::Run)?
-        .into_iter()
-        .map(|(path, what)| Written { path, what })
-        .collect();
+    let written = write_files(
+        &loaded,
+        kind,
+        dir.as_ref(),
+        observer,
+        lateness,
+        &report,
+        plan,
+    )?;
     print_report(out, s, kind, &report, args.json)?;
     if args.json {
         print_written(err, &written).ok();
@@ -312,8 +370,50 @@ period to run",
     Ok(())
 }
 
+/// Finishes the run's files (the CSV in `observer`, the lateness plot) and renames them into
+/// place, all or nothing.
+pub(crate) fn write_files(
+    loaded: &Loaded,
+    kind: ControllerKind,
+    dir: Option<&OutDir>,
+    observer: Every<Opt<CsvWriter>>,
+    lateness: Option<LatenessRecorder>,
+    report: &Report,
+    plan: Plan,
+) -> Result<Vec<Written>, Failure> {
+    let s = &loaded.scenario;
+    let mut staged: Vec<(Staged, String)> = Vec::new();
+    let Opt(csv) = observer.into_inner();
+    if let Some(csv) = csv {
+        let (file, rows) = csv
+            .finish()
+            .map_err(|e| Failure::core(&loaded.origin, &e))?;
+        staged.push((file, format!("CSV, {rows} rows")));
+    }
+    if let (Some(d), Some(l)) = (dir, lateness) {
+        let svg = l
+            .render(
+                &format!("{} {kind}", s.name()),
+                report.lateness_us.map(|p| p.p99),
+                plan.periods as f64 * plan.period_s * 1e3,
+            )
+            .map_err(Failure::Run)?;
+        let (mut file, file_staged) = d.temp_file(&svg_name(s)).map_err(Failure::Run)?;
+        let target = file_staged.target().to_path_buf();
+        file.write_all(svg.as_bytes())
+            .and_then(|()| crate::write::sync(&file, &target))
+            .map_err(|e| Failure::Run(anyhow!("writing {}: {e}", target.display())))?;
+        staged.push((file_staged, "plot of wake-up lateness per period".into()));
+    }
+    Ok(persist_all(staged)
+        .map_err(Failure::Run)?
+        .into_iter()
+        .map(|(path, what)| Written { path, what })
+        .collect())
+}
+
 /// The report as a table (with a title line) or as JSON.
-fn print_report(
+pub(crate) fn print_report(
     out: &mut dyn Write,
     s: &Scenario,
     kind: ControllerKind,

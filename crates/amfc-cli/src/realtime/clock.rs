@@ -48,10 +48,17 @@ impl PacedClock {
     /// margin `margin_ns`: deadline 0 is the current instant plus one period, so the first
     /// period has a full period to settle.
     pub fn start(period_s: f64, margin_ns: u64) -> nix::Result<Self> {
+        Self::start_in(period_s, margin_ns, period_s)
+    }
+
+    /// Starts the schedule now with the period `period_s` and the spin margin `margin_ns`,
+    /// deadline 0 `first_in_s` (s, finite and >= 0) from now: the controller's end of a loop
+    /// split at UDP sets its deadlines half a period after the plant's (docs/hil.md).
+    pub fn start_in(period_s: f64, margin_ns: u64, first_in_s: f64) -> nix::Result<Self> {
         let now = read()?;
         let period_ns = period_s * 1e9;
         Ok(PacedClock {
-            start_ns: now.saturating_add(period_ns.round() as u64),
+            start_ns: now.saturating_add((first_in_s * 1e9).round() as u64),
             period_ns,
             margin_ns,
         })

@@ -117,6 +117,41 @@ the loop runs at normal priority (root, CAP_SYS_NICE or an rtprio limit allows i
     }
 }
 
+/// Runs `body` on a thread of its own named `name` (so that its policy and its CPU end with it;
+/// `what` names the loop in messages) that first asks for the settings ([`request`], with `rt`); the request's warnings are
+/// written to `err` as soon as they are known, unless `quiet`. `body` is given the spin margin
+/// of the policy granted ([`super::clock::spin_margin_ns`]). Returns what `body` returned and
+/// the settings it ran with.
+pub fn on_loop_thread<R: Send>(
+    name: &str,
+    what: &str,
+    rt: bool,
+    quiet: bool,
+    err: &mut dyn Write,
+    body: impl FnOnce(u64) -> R + Send,
+) -> anyhow::Result<(R, Settings)> {
+    std::thread::scope(|scope| {
+        let (warned, warnings) = std::sync::mpsc::channel::<Vec<u8>>();
+        let handle = std::thread::Builder::new()
+            .name(name.into())
+            .spawn_scoped(scope, move || {
+                let mut warn = Vec::new();
+                // The thread's own: its policy and CPU end with it; memory is unlocked on drop.
+                let granted = request(rt, &mut warn);
+                warned.send(warn).ok();
+                let margin_ns = super::clock::spin_margin_ns(granted.settings().policy.is_some());
+                (body(margin_ns), granted.settings())
+            })
+            .map_err(|e| anyhow::anyhow!("cannot start {what}'s thread: {e}"))?;
+        if let (Ok(w), false) = (warnings.recv(), quiet) {
+            err.write_all(&w).ok();
+        }
+        handle
+            .join()
+            .map_err(|_| anyhow::anyhow!("{what} panicked"))
+    })
+}
+
 /// Pins the calling thread to the last CPU it may run on (the one an `isolcpus` setup usually
 /// leaves free), or says why not.
 fn pin(warn: &mut dyn Write) {

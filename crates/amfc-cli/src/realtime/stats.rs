@@ -158,50 +158,62 @@ impl Report {
             self.missed_deadlines, self.periods
         )?;
         writeln!(out)?;
-        let us = |p: Option<Percentiles<f64>>| {
-            p.map(|p| [p.p50, p.p99, p.p999, p.max].map(|x| format!("{x:.3}")))
-        };
-        let ns = |p: Option<Percentiles<u64>>| {
-            p.map(|p| [p.p50, p.p99, p.p999, p.max].map(|x| x.to_string()))
-        };
-        let rows = [
-            ("wake-up lateness (us)", us(self.lateness_us)),
-            ("controller compute (ns)", ns(self.compute_ns)),
-            ("period's work (ns)", ns(self.work_ns)),
-        ];
-        let label_width = rows.iter().map(|r| r.0.len()).max().unwrap_or(0);
-        let cells: Vec<[String; 4]> = rows
-            .iter()
-            .map(|(_, c)| {
-                c.clone()
-                    .unwrap_or_else(|| ["-".into(), "-".into(), "-".into(), "-".into()])
-            })
-            .collect();
-        let header = ["p50", "p99", "p99.9", "max"];
-        let widths: Vec<usize> = (0..4)
-            .map(|i| {
-                cells
-                    .iter()
-                    .map(|c| c[i].len())
-                    .chain([header[i].len()])
-                    .max()
-                    .unwrap_or(0)
-            })
-            .collect();
-        let mut line = format!("{:<label_width$}", "");
-        for (h, w) in header.iter().zip(&widths) {
-            line.push_str(&format!("  {h:>w$}"));
+        print_rows(
+            out,
+            &[
+                ("wake-up lateness (us)", us_cells(self.lateness_us)),
+                ("controller compute (ns)", ns_cells(self.compute_ns)),
+                ("period's work (ns)", ns_cells(self.work_ns)),
+            ],
+        )
+    }
+}
+
+/// A row's cells of microseconds, to the nanosecond (None: no values).
+pub fn us_cells(p: Option<Percentiles<f64>>) -> Option<[String; 4]> {
+    p.map(|p| [p.p50, p.p99, p.p999, p.max].map(|x| format!("{x:.3}")))
+}
+
+/// A row's cells of nanoseconds (None: no values).
+pub fn ns_cells(p: Option<Percentiles<u64>>) -> Option<[String; 4]> {
+    p.map(|p| [p.p50, p.p99, p.p999, p.max].map(|x| x.to_string()))
+}
+
+/// A table of percentiles: a header (p50, p99, p99.9, max), then one row per quantity, its
+/// label left-aligned, its cells right-aligned (`-` where it has none).
+pub fn print_rows(out: &mut dyn Write, rows: &[(&str, Option<[String; 4]>)]) -> io::Result<()> {
+    let label_width = rows.iter().map(|r| r.0.len()).max().unwrap_or(0);
+    let cells: Vec<[String; 4]> = rows
+        .iter()
+        .map(|(_, c)| {
+            c.clone()
+                .unwrap_or_else(|| ["-".into(), "-".into(), "-".into(), "-".into()])
+        })
+        .collect();
+    let header = ["p50", "p99", "p99.9", "max"];
+    let widths: Vec<usize> = (0..4)
+        .map(|i| {
+            cells
+                .iter()
+                .map(|c| c[i].len())
+                .chain([header[i].len()])
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let mut line = format!("{:<label_width$}", "");
+    for (h, w) in header.iter().zip(&widths) {
+        line.push_str(&format!("  {h:>w$}"));
+    }
+    writeln!(out, "{line}")?;
+    for ((label, _), c) in rows.iter().zip(&cells) {
+        let mut line = format!("{label:<label_width$}");
+        for (cell, w) in c.iter().zip(&widths) {
+            line.push_str(&format!("  {cell:>w$}"));
         }
         writeln!(out, "{line}")?;
-        for ((label, _), c) in rows.iter().zip(&cells) {
-            let mut line = format!("{label:<label_width$}");
-            for (cell, w) in c.iter().zip(&widths) {
-                line.push_str(&format!("  {cell:>w$}"));
-            }
-            writeln!(out, "{line}")?;
-        }
-        Ok(())
     }
+    Ok(())
 }
 
 #[cfg(test)]

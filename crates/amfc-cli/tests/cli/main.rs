@@ -8,6 +8,7 @@ mod docs;
 mod faults;
 mod files;
 mod fmu;
+mod hil;
 mod messages;
 mod paper;
 mod realtime;
