@@ -353,7 +353,7 @@ mod tests {
         assert_eq!(bytes.len(), 64);
         assert_eq!(&bytes[0..8], &[b'A', b'M', b'F', b'C', 1, 0, 1, 0]);
         assert_eq!(&bytes[8..16], &[0xff; 8]);
-        for (i, x) in [0.2, 0.015, -1e-3].iter().enumerate() {
+        for (i, x) in [0.2f64, 0.015, -1e-3].iter().enumerate() {
             assert_eq!(bytes[16 + 8 * i..24 + 8 * i], x.to_le_bytes());
         }
         assert_eq!(bytes[56..64], 1.0f64.to_le_bytes());
