@@ -5,7 +5,8 @@
 //!
 //! A measurement with sequence number k is the sensing end's reading at t_k = k T; the
 //! controller reads it with t_k and its own scenario's command r(t_k), as the offline run does.
-//! The run ends after the measurement of the last period (K, answered like the others), when
+//! The run ends after the measurement of the last period (K, answered like the others; on the
+//! wall clock, at the K-th deadline after measurement 0 even if measurement K was lost), when
 //! the watchdog trips, or at a signal.
 //!
 //! - **Lockstep** (`--lockstep`): it sends a hello, then waits for measurement k, sending its
@@ -288,7 +289,8 @@ impl<C: SampledController, O: PlantRecord> Client<'_, C, O> {
     }
 
     /// Clock mode after the first measurement: one period per deadline, half a period after
-    /// the plant's (whose deadlines send the measurements), each on the newest measurement.
+    /// the plant's (whose deadlines send the measurements), each on the newest measurement;
+    /// the run ends at the last deadline (K), or earlier with measurement K answered.
     fn clock(
         &mut self,
         watchdog: &mut Watchdog,
@@ -299,9 +301,9 @@ impl<C: SampledController, O: PlantRecord> Client<'_, C, O> {
         let t = self.plan.period_s;
         let clock = PacedClock::start_in(t, self.plan.spin_margin_ns, 1.5 * t)
             .map_err(|e| amfc_core::Error::Observer(format!("reading CLOCK_MONOTONIC: {e}")))?;
-        // Each deadline answers a newer measurement (at most K + 1 of them) or counts one more
-        // missing period (at most N in a row): the loop is bounded.
-        for k in 0.. {
+        // Deadline k is measurement k + 1's (measurement 0 was answered before the clock
+        // started): K deadlines, as the plant has, whether or not the last measurement came.
+        for k in 0..self.plan.periods {
             if stop.load(Ordering::Relaxed) {
                 return Ok(Ended::Interrupted);
             }
