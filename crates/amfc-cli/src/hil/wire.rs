@@ -215,13 +215,13 @@ pub fn measurement<'b>(
 }
 
 /// The command `i_ma` for measurement `seq` (at `t_s`), into `buf`.
-pub fn command<'b>(
-    buf: &'b mut [u8; MAX_BYTES],
+pub fn command(
+    buf: &mut [u8; MAX_BYTES],
     framing: Framing,
     seq: u64,
     t_s: f64,
     i_ma: f64,
-) -> &'b [u8] {
+) -> &[u8] {
     encode(buf, framing, Kind::Command, seq, t_s, &[i_ma])
 }
 
