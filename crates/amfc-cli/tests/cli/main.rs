@@ -8,6 +8,7 @@ mod docs;
 mod faults;
 mod files;
 mod fmu;
+mod hil;
 mod loop_check;
 mod messages;
 mod observers;

@@ -9,6 +9,7 @@ mod observers;
 mod paper;
 mod properties;
 mod real_loop;
+mod split;
 mod sweeps;
 mod tables;
 mod tune;
