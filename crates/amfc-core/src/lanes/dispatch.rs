@@ -176,46 +176,63 @@ const AVX2_NEEDS: &[&str] = &[
 /// The features AVX-512 lanes would need (pulp's `V4`, in part).
 const AVX512_NEEDS: &[&str] = &["avx512f", "avx512vl"];
 
+/// Defines [`KNOWN`], the SIMD features [`CpuFeatures`] knows, and [`detect_known`], this CPU's
+/// answer for each, from one list (so the two cannot disagree).
+macro_rules! known_features {
+    ($($f:tt),* $(,)?) => {
+        /// The SIMD features [`CpuFeatures`] knows, as `is_x86_feature_detected!` spells them,
+        /// in the order its messages list them.
+        const KNOWN: [&str; [$($f),*].len()] = [$($f),*];
+
+        /// Whether this CPU has each of [`KNOWN`] (none off x86-64).
+        fn detect_known() -> [bool; KNOWN.len()] {
+            #[cfg(target_arch = "x86_64")]
+            {
+                [$(std::is_x86_feature_detected!($f)),*]
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            {
+                [false; KNOWN.len()]
+            }
+        }
+    };
+}
+
+known_features!(
+    "sse2", "sse3", "ssse3", "sse4.1", "sse4.2", "popcnt", "avx", "avx2", "bmi1", "bmi2", "fma",
+    "lzcnt", "avx512f", "avx512vl",
+);
+
 /// The SIMD features of a CPU that the lane engine's choice depends on, for `AMFC_SIMD`'s
-/// checks and messages.
+/// checks and messages: one flag per feature it knows, so detecting them allocates nothing
+/// (the lanes allocate per batch, never otherwise).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct CpuFeatures {
-    names: Vec<&'static str>,
+    has: [bool; KNOWN.len()],
 }
 
 impl CpuFeatures {
     /// This CPU's (none off x86-64).
     pub fn detect() -> Self {
-        #[cfg(target_arch = "x86_64")]
-        let names = {
-            macro_rules! detected {
-                ($($f:tt),*) => {
-                    [$(($f, std::is_x86_feature_detected!($f))),*]
-                };
-            }
-            detected!(
-                "sse2", "sse3", "ssse3", "sse4.1", "sse4.2", "popcnt", "avx", "avx2", "bmi1",
-                "bmi2", "fma", "lzcnt", "avx512f", "avx512vl"
-            )
-            .into_iter()
-            .filter_map(|(name, has)| has.then_some(name))
-            .collect()
-        };
-        #[cfg(not(target_arch = "x86_64"))]
-        let names = Vec::new();
-        CpuFeatures { names }
+        CpuFeatures {
+            has: detect_known(),
+        }
     }
 
-    /// A CPU with exactly the features `names` (for tests).
-    pub fn from_names(names: &[&'static str]) -> Self {
+    /// A CPU with exactly the features `names` (for tests; a name amfc does not check is
+    /// left out).
+    pub fn from_names(names: &[&str]) -> Self {
         CpuFeatures {
-            names: names.to_vec(),
+            has: KNOWN.map(|known| names.contains(&known)),
         }
     }
 
     /// True when it has `feature` (a name as `is_x86_feature_detected!` spells it).
     pub fn has(&self, feature: &str) -> bool {
-        self.names.contains(&feature)
+        KNOWN
+            .iter()
+            .zip(self.has)
+            .any(|(known, has)| has && *known == feature)
     }
 
     fn has_all(&self, features: &[&str]) -> bool {
@@ -224,10 +241,15 @@ impl CpuFeatures {
 
     /// Its features, comma-separated (`none` for none).
     pub fn describe(&self) -> String {
-        if self.names.is_empty() {
+        let names: Vec<&str> = KNOWN
+            .iter()
+            .zip(self.has)
+            .filter_map(|(known, has)| has.then_some(*known))
+            .collect();
+        if names.is_empty() {
             "none (not an x86-64 CPU)".into()
         } else {
-            self.names.join(", ")
+            names.join(", ")
         }
     }
 }
@@ -381,5 +403,17 @@ mod tests {
             assert_eq!(cpu.has_all(AVX2_NEEDS), avx2_available());
         }
         assert!(!cpu.describe().is_empty());
+    }
+
+    #[test]
+    fn every_feature_an_instruction_set_needs_is_one_the_check_knows() {
+        for f in AVX2_NEEDS.iter().chain(AVX512_NEEDS).chain(&["sse2"]) {
+            assert!(KNOWN.contains(f), "{f}");
+            assert!(CpuFeatures::from_names(&[f]).has(f), "{f}");
+        }
+        // A name it does not check is left out; the order is KNOWN's, not the caller's.
+        let cpu = CpuFeatures::from_names(&["avx2", "neon", "sse2"]);
+        assert!(!cpu.has("neon") && cpu.has("avx2"));
+        assert_eq!(cpu.describe(), "sse2, avx2");
     }
 }
