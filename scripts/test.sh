@@ -42,7 +42,7 @@ python3 -m venv .venv
 # again for the wheel.
 MATURIN_PEP517_ARGS="--profile $profile" .venv/bin/python -m pip install --quiet ./crates/amfc-py
 .venv/bin/python -m pip install --quiet pytest scipy pandas mcap mypy "dask[distributed]" fmpy==0.3.32 ruff control \
-    matplotlib nbclient ipykernel nbformat
+    matplotlib nbclient ipykernel nbformat "tomli; python_version < '3.11'"
 
 step "Python lint (ruff) and the stubs against the module (stubtest)"
 .venv/bin/ruff check crates/amfc-py/python crates/amfc-py/tests tests benches

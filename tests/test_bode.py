@@ -9,7 +9,7 @@ same transfer functions times e^(-j w D T). Every column of ``amfc bode --json``
 unwrapped phase in degrees) and the PID open loop's margins must agree.
 
 The binary is ``$AMFC_BIN`` (``scripts/test.sh`` builds it), else ``target/release/amfc`` or
-``target/debug/amfc``; the test is skipped when none exists.
+``target/debug/amfc``; none is a failure.
 """
 
 import json
@@ -22,8 +22,11 @@ import pytest
 
 ct = pytest.importorskip("control")
 amfc = pytest.importorskip("amfc")
-# The scenario's TOML, read back (Python 3.11 and later).
-tomllib = pytest.importorskip("tomllib")
+# The scenario's TOML, read back: the standard library's from Python 3.11, tomli before.
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python < 3.11
+    import tomli as tomllib
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -36,13 +39,18 @@ MARGIN_REL_TOL = 1e-7
 
 
 def amfc_bin():
-    candidates = [os.environ.get("AMFC_BIN")] + [
-        str(ROOT / "target" / p / "amfc") for p in ("ci", "release", "debug")
-    ]
-    for c in candidates:
-        if c and Path(c).is_file():
-            return c
-    pytest.skip("no amfc binary: run `cargo build -p amfc-cli` or set AMFC_BIN")
+    """The CLI binary: $AMFC_BIN (set by scripts/test.sh), else target/ci, target/release or
+    target/debug. None found is a failure, never a skip: a test that cannot run is not a pass."""
+    given = os.environ.get("AMFC_BIN")
+    if given:
+        if not Path(given).is_file():
+            pytest.fail(f"AMFC_BIN={given} does not exist")
+        return given
+    for p in ("ci", "release", "debug"):
+        c = ROOT / "target" / p / "amfc"
+        if c.is_file():
+            return str(c)
+    pytest.fail("no amfc binary: run `cargo build -p amfc-cli` or set AMFC_BIN")
 
 
 # (scenario file, --set overrides): the paper's ideal loop at three loads, and real loops with

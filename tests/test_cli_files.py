@@ -5,7 +5,7 @@ message equal to its CSV row, field by field); the CSV with the standard ``csv``
 float parsing is exact, so the shortest round-trip text compares bit for bit).
 
 The binary is ``$AMFC_BIN`` (``scripts/test.sh`` builds it), else ``target/release/amfc`` or
-``target/debug/amfc``; the test is skipped when none exists.
+``target/debug/amfc``; none is a failure.
 """
 
 import csv
@@ -33,13 +33,18 @@ COLUMNS = [
 
 
 def amfc_bin():
-    candidates = [os.environ.get("AMFC_BIN")] + [
-        str(ROOT / "target" / p / "amfc") for p in ("ci", "release", "debug")
-    ]
-    for c in candidates:
-        if c and Path(c).is_file():
-            return c
-    pytest.skip("no amfc binary: run `cargo build -p amfc-cli` or set AMFC_BIN")
+    """The CLI binary: $AMFC_BIN (set by scripts/test.sh), else target/ci, target/release or
+    target/debug. None found is a failure, never a skip: a test that cannot run is not a pass."""
+    given = os.environ.get("AMFC_BIN")
+    if given:
+        if not Path(given).is_file():
+            pytest.fail(f"AMFC_BIN={given} does not exist")
+        return given
+    for p in ("ci", "release", "debug"):
+        c = ROOT / "target" / p / "amfc"
+        if c.is_file():
+            return str(c)
+    pytest.fail("no amfc binary: run `cargo build -p amfc-cli` or set AMFC_BIN")
 
 
 @pytest.fixture(scope="module")

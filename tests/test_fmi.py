@@ -10,7 +10,7 @@ a bad parameter) give an error status and a logged reason, and the process goes 
 docs/fmi.md are run as written.
 
 The binary is ``$AMFC_BIN`` (``scripts/test.sh`` builds it, and the FMU library beside it), else
-``target/release/amfc`` or ``target/debug/amfc``; the tests are skipped when none exists.
+``target/release/amfc`` or ``target/debug/amfc``; none is a failure.
 """
 
 import csv
@@ -44,13 +44,18 @@ RTOL = 1e-9
 
 
 def amfc_bin():
-    candidates = [os.environ.get("AMFC_BIN")] + [
-        str(ROOT / "target" / p / "amfc") for p in ("ci", "release", "debug")
-    ]
-    for c in candidates:
-        if c and Path(c).is_file():
-            return c
-    pytest.skip("no amfc binary: run `cargo build -p amfc-cli -p amfc-fmi --release` or set AMFC_BIN")
+    """The CLI binary: $AMFC_BIN (set by scripts/test.sh), else target/ci, target/release or
+    target/debug. None found is a failure, never a skip: a test that cannot run is not a pass."""
+    given = os.environ.get("AMFC_BIN")
+    if given:
+        if not Path(given).is_file():
+            pytest.fail(f"AMFC_BIN={given} does not exist")
+        return given
+    for p in ("ci", "release", "debug"):
+        c = ROOT / "target" / p / "amfc"
+        if c.is_file():
+            return str(c)
+    pytest.fail("no amfc binary: run `cargo build -p amfc-cli -p amfc-fmi --release` or set AMFC_BIN")
 
 
 def amfc(*args):

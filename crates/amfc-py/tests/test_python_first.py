@@ -15,6 +15,11 @@ import pytest
 
 import amfc
 
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python < 3.11: the same parser, as a package (scripts/test.sh)
+    import tomli as tomllib
+
 ROOT = Path(__file__).resolve().parents[3]
 PAPER = ["fig4a", "fig4b", "fig4c", "fig5"]
 
@@ -47,7 +52,6 @@ def test_an_unknown_paper_scenario_lists_the_names():
     "path", sorted(p.name for p in (ROOT / "scenarios").glob("*.toml") if "base =" not in p.read_text())
 )
 def test_to_dict_round_trips_exactly_and_is_the_toml(path):
-    tomllib = pytest.importorskip("tomllib")  # Python >= 3.11
     s = amfc.Scenario.from_toml(ROOT / "scenarios" / path)
     d = s.to_dict()
     assert d == tomllib.loads(s.to_toml())
