@@ -210,8 +210,24 @@ def test_chunks_keep_their_dtypes_and_take_a_path_with_overrides(grid_rows):
     [(0, ValueError), (-3, ValueError), (2.0, TypeError), (True, TypeError), ("4", TypeError)],
 )
 def test_chunk_cases_must_be_a_positive_int(grid, chunk_cases, error):
+    # Refused at the call (issue 27): not only at the first next().
     with pytest.raises(error, match="chunk_cases"):
-        next(amfc.sweep_chunks(grid, chunk_cases))
+        amfc.sweep_chunks(grid, chunk_cases)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "match"),
+    [
+        ({"jobs": 2000}, ValueError, "jobs"),
+        ({"jobs": "2"}, TypeError, "jobs"),
+        ({"overrides": {"plant.mass_kg": -1.0}}, amfc.ScenarioError, "plant.mass_kg"),
+    ],
+)
+def test_sweep_chunks_checks_its_arguments_at_the_call(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        amfc.sweep_chunks(GRID, 3, **kwargs)
+    with pytest.raises(TypeError, match="overrides go with a sweep file"):
+        amfc.sweep_chunks(amfc.Sweep.from_toml(GRID), 3, overrides={"plant.mass_kg": 60.0})
 
 
 def test_run_cases_of_a_huge_sweep_makes_only_the_cases_asked_for(tmp_path):
@@ -342,11 +358,9 @@ def test_from_toml_str_reads_the_base_relative_to_base_dir():
 
 
 def read_cli_csv(cli, path: Path, tmp_path: Path, *args: str):
-    """The CLI's sweep CSV as (header, rows of str cells); skips if `amfc sweep` is a placeholder."""
+    """The CLI's sweep CSV as (header, rows of str cells)."""
     out = tmp_path / f"{path.stem}.csv"
     result = cli.run("sweep", str(path), "--jobs", "2", "--out", str(out), *args)
-    if "not available yet" in result.stderr:
-        pytest.skip("`amfc sweep` is not implemented in this amfc binary yet")
     assert result.returncode == 0, result.stderr
     with open(out, newline="") as f:
         lines = list(csv.reader(f))
@@ -424,8 +438,6 @@ def test_the_csv_read_with_pandas_equals_the_dataframe(cli, tmp_path, grid, grid
     pd = pytest.importorskip("pandas")
     out = tmp_path / "grid.csv"
     result = cli.run("sweep", str(GRID), "--out", str(out))
-    if "not available yet" in result.stderr:
-        pytest.skip("`amfc sweep` is not implemented in this amfc binary yet")
     assert result.returncode == 0, result.stderr
     from_csv = pd.read_csv(out)
     # The CSV's `error` column is all empty here, which pandas reads as float NaN.
@@ -523,8 +535,6 @@ def test_sweep_file_errors_raise_scenario_error_with_the_cli_message(cli, tmp_pa
         assert str(e2.value) == str(e.value)
         assert str(e.value).startswith(f"{path}:"), (name, str(e.value))
         result = cli.run("sweep", str(path))
-        if "not available yet" in result.stderr:
-            continue
         assert result.returncode == 2, (name, result.stderr)
         assert str(e.value) == cli.error(result), name
 
@@ -533,9 +543,8 @@ def test_bad_overrides_raise_the_documented_exceptions(cli):
     with pytest.raises(amfc.ScenarioError) as e:
         amfc.Sweep.from_toml(GRID, overrides={"plant.mass_kg": "abc"})
     result = cli.run("sweep", str(GRID), "--set", "plant.mass_kg=abc")
-    if "not available yet" not in result.stderr:
-        assert result.returncode == 2
-        assert str(e.value) == cli.error(result)
+    assert result.returncode == 2
+    assert str(e.value) == cli.error(result)
     with pytest.raises(TypeError, match=r"^plant.mass_kg: cannot use a object"):
         amfc.Sweep.from_toml(GRID, overrides={"plant.mass_kg": object()})
     with pytest.raises(TypeError, match="dotted str paths"):

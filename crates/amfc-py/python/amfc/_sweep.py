@@ -194,15 +194,20 @@ def sweep_chunks(
     >>> for i, chunk in enumerate(amfc.sweep_chunks("scenarios/sweep_load_theta.toml", 50)):
     ...     chunk.to_csv(path, mode="a", header=i == 0, index=False)
     """
+    # Every argument is checked here, at the call (a generator function would check them only
+    # at the first next()); the chunks run as they are asked for.
     if isinstance(chunk_cases, bool) or not isinstance(chunk_cases, (int, np.integer)):
         raise TypeError(f"chunk_cases must be an int, not {type(chunk_cases).__name__}")
     if chunk_cases < 1:
         raise ValueError(f"chunk_cases must be >= 1 (got {chunk_cases})")
     sw = _open(sweep_or_path, overrides)
-    jobs = _check_jobs(jobs)
+    return _chunk_rows(sw, int(chunk_cases), _check_jobs(jobs))
+
+
+def _chunk_rows(sw: Sweep, step: int, jobs: int) -> Iterator[Any]:
+    """The chunks of :func:`sweep_chunks`, run one at a time as they are asked for."""
     names = sw.columns
     n = sw.case_count
-    step = int(chunk_cases)
     for start in range(0, n, step):
         try:
             columns = sw.run_cases(range(start, min(start + step, n)), jobs)
