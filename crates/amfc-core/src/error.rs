@@ -98,10 +98,7 @@ pub enum Error {
         what: String,
     },
     /// The simulated state left any physically meaningful range (a numerical blow-up).
-    #[error(
-        "simulation diverged at t = {} s: {what} = {} exceeds {}; RK4 at this dt may be unstable for the plant (try simulation.dt_s <= {})",
-        Num(*.t_s), Num(*.value), Num(*.limit), Num(*.suggested_dt_s)
-    )]
+    #[error("{}", diverged_message(*.t_s, what, *.value, *.limit, *.suggested_dt_s, *.dt_s, culprit.as_ref()))]
     Diverged {
         /// Time of the step (s).
         t_s: f64,
@@ -113,6 +110,33 @@ pub enum Error {
         limit: f64,
         /// A time step that keeps RK4 stable on the linearised plant (s).
         suggested_dt_s: f64,
+        /// The time step of the run (s). A suggestion more than [`MAX_REFINEMENT`] times finer
+        /// cannot be met (a run takes at most 1e9 steps), and the message says what to change
+        /// instead of the step.
+        dt_s: f64,
+        /// The plant value farthest outside its typical range, if any (dotted key, value):
+        /// what the message blames when no time step can help.
+        culprit: Option<(String, f64)>,
+    },
+    /// The run diverged under a force on the piston beyond the most the actuator can produce,
+    /// A Ps: the piston is driven back whatever the current, and no time step helps.
+    #[error(
+        "simulation diverged at t = {} s ({what} = {}, beyond {}): the external force reaches {} N (load.external_force), beyond A Ps = {} N, the most the actuator can push with (plant.piston_area_m2 x plant.supply_pressure_pa); no time step helps: lower the force, or raise the piston area or the supply pressure",
+        Num(*.t_s), Num(*.value), Num(*.limit), crate::format::significant(*.force_n, 5, -4..6), crate::format::significant(*.capacity_n, 5, -4..6)
+    )]
+    Overpowered {
+        /// Time of the step (s).
+        t_s: f64,
+        /// Which state variable.
+        what: String,
+        /// Its value (NaN when it is not a number).
+        value: f64,
+        /// The limit it crossed.
+        limit: f64,
+        /// The largest magnitude of the external force (N).
+        force_n: f64,
+        /// A Ps (N).
+        capacity_n: f64,
     },
     /// An observer (a writer at the edge) failed; the run stops.
     #[error("{0}")]
@@ -174,6 +198,7 @@ impl Error {
             self,
             Error::NonFinite { .. }
                 | Error::Diverged { .. }
+                | Error::Overpowered { .. }
                 | Error::ControllerOutput { .. }
                 | Error::ControllerFailed { .. }
                 | Error::TuningFailed { .. }
@@ -222,6 +247,55 @@ fn unreachable_message(
         Num(current_limit_ma),
         g5(max_velocity_m_per_s)
     )
+}
+
+/// The finest refinement of a run's time step a suggestion may ask for: a run takes at least
+/// one step and at most 1e9 ([`crate::sim::Timing::validate`]), so a step more than 1e9 times
+/// finer than the run's own cannot be taken.
+pub const MAX_REFINEMENT: f64 = 1e9;
+
+/// The message of [`Error::Diverged`]: the state that crossed its limit, and a time step that
+/// keeps RK4 stable, or, when no step a run may take is that small, what to change instead.
+fn diverged_message(
+    t_s: f64,
+    what: &str,
+    value: f64,
+    limit: f64,
+    suggested_dt_s: f64,
+    dt_s: f64,
+    culprit: Option<&(String, f64)>,
+) -> String {
+    let head = format!(
+        "simulation diverged at t = {} s: {what} = {} exceeds {}",
+        Num(t_s),
+        Num(value),
+        Num(limit)
+    );
+    if suggested_dt_s > 0.0 && suggested_dt_s * MAX_REFINEMENT >= dt_s {
+        return format!(
+            "{head}; RK4 at this dt may be unstable for the plant (try simulation.dt_s <= {})",
+            Num(suggested_dt_s)
+        );
+    }
+    let need = if suggested_dt_s > 0.0 {
+        format!(
+            "RK4 would need simulation.dt_s <= {} s, more than 1e9 times finer than the run's {} s, and a run takes at most 1e9 steps",
+            crate::format::significant(suggested_dt_s, 3, 0..0),
+            Num(dt_s)
+        )
+    } else {
+        "no time step keeps RK4 stable on this plant (its fastest rate is beyond f64)".to_string()
+    };
+    let blame = culprit
+        .and_then(|(key, value)| {
+            let outside = crate::plausibility::typical_range(key)?.outside(*value)?;
+            Some(format!("{key} = {} {outside}", Num(*value)))
+        })
+        .unwrap_or_else(|| {
+            "check the [plant] and [load] values (docs/scenario.md lists their typical ranges)"
+                .into()
+        });
+    format!("{head}; {need}: the plant is too stiff for any step, so change it instead: {blame}")
 }
 
 fn location(line: Option<usize>, column: Option<usize>) -> String {

@@ -38,6 +38,7 @@
 //! | [`optimize`], [`tune`] | Rosenbrock and Nelder-Mead; the PID's ISE tuning |
 //! | [`files`] | reading input files, capped and regular only |
 //! | [`format`](mod@format) | numbers as text: one formatter for messages, reports and tables |
+//! | [`echo`] | a user's text as a message repeats it: at most 200 characters, with its length |
 //! | [`json`] | JSON output: infinities as `"inf"` and `"-inf"`, null only for what does not exist |
 //! | [`testing`] | reference problems with analytic solutions, for tests and benches |
 //! | `fuzzing` | the fuzz target's body (hidden), replayed by the test suite |
@@ -48,6 +49,7 @@
 
 pub mod control;
 pub mod design;
+pub mod echo;
 mod error;
 pub mod files;
 pub mod format;

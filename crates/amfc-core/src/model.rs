@@ -25,6 +25,9 @@ pub trait ModelMatrices {
     fn natural_frequency_rad_per_s(&self) -> f64;
     /// Damping ratio z_m = K_b / (2 w_m).
     fn damping_ratio(&self) -> f64;
+    /// The largest command magnitude max |r| (m/s) for which the model's states and their
+    /// derivative stay finite in f64 (the bound and its derivation on the implementation).
+    fn max_command_m_per_s(&self) -> f64;
 }
 
 impl ModelMatrices for ReferenceModel {
@@ -50,6 +53,32 @@ impl ModelMatrices for ReferenceModel {
 
     fn damping_ratio(&self) -> f64 {
         self.k_b() / (2.0 * self.natural_frequency_rad_per_s())
+    }
+
+    /// The largest command magnitude max |r| (m/s) for which the model's states and their
+    /// derivative stay finite in f64 with a margin of 16 (RK4 sums four stages): beyond it the
+    /// reference model overflows, and the run it drives has no meaning.
+    ///
+    /// ```text
+    /// h: the model's impulse response (unit DC gain), q = exp(-pi z_m / sqrt(1 - z_m^2)) for
+    /// z_m < 1 (the ratio of its successive lobes), q = 0 for z_m >= 1 (no lobe after the first)
+    /// |x_m1| <= ||h||_1 R = (1 + q) / (1 - q) R            (the lobes' areas, a geometric series)
+    /// |x_m2| <= ||h'||_1 R <= 2 w_m / (1 - q) R            (h's total variation; h(0) = 0)
+    /// |dx_m2/dt| <= w_m^2 (|x_m1| + R) + 2 z_m w_m |x_m2| <= w_m^2 (2 + 4 z_m) / (1 - q) R
+    /// max |r| <= f64::MAX / (16 max(1, w_m, w_m^2) (2 + 4 z_m) / (1 - q))
+    /// ```
+    /// For any command with |r(t)| <= R these bound the model's continuous response; its RK4
+    /// trajectory is within them while the model's step is stable.
+    fn max_command_m_per_s(&self) -> f64 {
+        let w = self.natural_frequency_rad_per_s();
+        let z = self.damping_ratio();
+        let q = if z < 1.0 {
+            (-std::f64::consts::PI * z / (1.0 - z * z).sqrt()).exp()
+        } else {
+            0.0
+        };
+        let gain = 1f64.max(w).max(w * w) * (2.0 + 4.0 * z) / (1.0 - q);
+        f64::MAX / (16.0 * gain)
     }
 }
 
@@ -92,6 +121,49 @@ mod tests {
         assert!(
             err.starts_with("model.natural_frequency_rad_per_s must be such that"),
             "{err}"
+        );
+    }
+
+    /// The bounds behind [`ReferenceModel::max_command_m_per_s`], against the closed form of
+    /// the step response (|x_m1| <= (1 + q) / (1 - q) R and |x_m2| <= 2 w_m / (1 - q) R, the
+    /// first lobe alone giving 1 + q and a peak rate below w_m), and the bound's value at the
+    /// paper's model.
+    #[test]
+    fn the_largest_command_keeps_the_models_states_finite() {
+        let (w, z) = (165.44f64, 0.72f64);
+        let m = ReferenceModel::second_order(w, z).unwrap();
+        let wd = w * (1.0 - z * z).sqrt();
+        let q = (-std::f64::consts::PI * z / (1.0 - z * z).sqrt()).exp();
+        let (mut peak_v, mut peak_a) = (0.0f64, 0.0f64);
+        for k in 0..20_000 {
+            let t = k as f64 * 1e-5;
+            let e = (-z * w * t).exp();
+            let v = 1.0 - e * ((wd * t).cos() + z * w / wd * (wd * t).sin());
+            let a = e * (w * w / wd) * (wd * t).sin();
+            peak_v = peak_v.max(v.abs());
+            peak_a = peak_a.max(a.abs());
+        }
+        assert_relative_eq!(peak_v, 1.0 + q, max_relative = 1e-6);
+        assert!(peak_v <= (1.0 + q) / (1.0 - q));
+        assert!(peak_a <= w && peak_a <= 2.0 * w / (1.0 - q));
+        let bound = m.max_command_m_per_s();
+        let expect = f64::MAX / (16.0 * w * w * (2.0 + 4.0 * z) / (1.0 - q));
+        assert_relative_eq!(bound, expect, max_relative = 1e-15);
+        assert!(bound > 1e301 && bound < 1e302, "{bound}");
+        // At the bound, the model's RK4 response to a step stays finite; the derivative at rest
+        // (w_m^2 r) and the states are far from f64's limit.
+        let mut x = [0.0, 0.0];
+        for _ in 0..4000 {
+            x = m.advance_held(&x, bound, 50e-6, 1);
+            assert!(x[0].is_finite() && x[1].is_finite());
+        }
+        assert!(w * w * bound * 16.0 < f64::MAX);
+        // Overdamped (q = 0) and a slow model (w_m < 1: the states, not w_m^2, set the bound).
+        let slow = ReferenceModel::second_order(0.5, 2.0).unwrap();
+        assert_relative_eq!(
+            slow.max_command_m_per_s(),
+            f64::MAX / (16.0 * 10.0),
+            max_relative = 1e-12
         );
     }
 }

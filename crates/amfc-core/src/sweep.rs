@@ -137,7 +137,17 @@ impl Distribution {
 
     fn sample(&self, rng: &mut SplitMix64) -> f64 {
         match *self {
-            Distribution::Uniform(lo, hi) => lo + (hi - lo) * rng.next_f64(),
+            Distribution::Uniform(lo, hi) => {
+                let u = rng.next_f64();
+                let span = hi - lo;
+                if span.is_finite() {
+                    lo + span * u
+                } else {
+                    // Ends of opposite sign near f64's limits: their difference overflows, the
+                    // weighted sum does not.
+                    lo * (1.0 - u) + hi * u
+                }
+            }
             Distribution::Normal(mean, sd) => mean + sd * rng.next_standard_normal(),
             Distribution::LogUniform(lo, hi) => {
                 let (a, b) = (lo.log10(), hi.log10());
@@ -296,9 +306,12 @@ impl Sweep {
         let table = crate::scenario::parse_table(text)?;
         let file: SweepFile =
             serde_path_to_error::deserialize(Value::Table(table)).map_err(|e| {
-                let path = e.path().to_string();
+                let path = crate::echo::clip(&e.path().to_string()).into_owned();
                 let message = crate::scenario::range_message(e.into_inner().message());
-                Error::parse(format!("{path}: {message}"))
+                Error::parse(format!(
+                    "{path}: {}",
+                    crate::echo::clip_backticked(&message)
+                ))
             })?;
         check_edits_not_swept(&file, edits)?;
         let (base_text, base_name, base_dir) = read_base(&file.base)?;
@@ -317,7 +330,8 @@ impl Sweep {
                         .map_err(|e: Error| Error::parse(format!("controllers: {e}")))?;
                     if out.contains(&k) {
                         return Err(Error::parse(format!(
-                            "controllers: {name:?} is listed twice"
+                            "controllers: {} is listed twice",
+                            crate::echo::quoted(name)
                         )));
                     }
                     out.push(k);
@@ -363,12 +377,16 @@ impl Sweep {
                 for (i, name) in list.iter().enumerate() {
                     if !Metrics::NAMES.contains(&name.as_str()) {
                         return Err(Error::parse(format!(
-                            "metrics: unknown metric {name:?}; expected one of {}",
+                            "metrics: unknown metric {}; expected one of {}",
+                            crate::echo::quoted(name),
                             Metrics::NAMES.join(", ")
                         )));
                     }
                     if list[..i].contains(name) {
-                        return Err(Error::parse(format!("metrics: {name:?} is listed twice")));
+                        return Err(Error::parse(format!(
+                            "metrics: {} is listed twice",
+                            crate::echo::quoted(name)
+                        )));
                     }
                 }
                 Metrics::NAMES
@@ -656,8 +674,10 @@ fn axis_values(field: &str, spec: &AxisFile) -> Result<Vec<Value>> {
         };
         if log {
             10f64.powf(a.log10() + f * (b.log10() - a.log10()))
-        } else {
+        } else if (b - a).is_finite() {
             a + f * (b - a)
+        } else {
+            a * (1.0 - f) + b * f
         }
     };
     // The ends exactly as written (no rounding at 10^log10).
@@ -708,6 +728,17 @@ fn distribution(field: &str, spec: &DistributionFile) -> Result<Distribution> {
             ">= 0",
             sd,
         )),
+        // A draw is mean + sd z with |z| <= MAX_STANDARD_NORMAL: it must stay finite.
+        Distribution::Normal(mean, sd) if sd > (f64::MAX - mean.abs()) / MAX_STANDARD_NORMAL => {
+            Err(Error::out_of_range(
+                format!("{field} standard deviation"),
+                format!(
+                    "<= (1.8e308 - |mean|) / {MAX_STANDARD_NORMAL} = {} (a draw is mean + sd z with |z| <= {MAX_STANDARD_NORMAL}, and must be finite)",
+                    Num((f64::MAX - mean.abs()) / MAX_STANDARD_NORMAL)
+                ),
+                sd,
+            ))
+        }
         Distribution::LogUniform(lo, hi) if !(lo > 0.0 && lo <= hi) => Err(Error::out_of_range(
             format!("{field} ends"),
             "0 < lo <= hi",
@@ -716,6 +747,10 @@ fn distribution(field: &str, spec: &DistributionFile) -> Result<Distribution> {
         d => Ok(d),
     }
 }
+
+/// The largest |z| of [`SplitMix64::next_standard_normal`]: Box-Muller's radius
+/// sqrt(-2 ln u1) with u1 >= 2^-53 is at most sqrt(106 ln 2) = 8.57.
+pub const MAX_STANDARD_NORMAL: f64 = 8.6;
 
 /// The most worker threads a sweep runs on (`--jobs`, Python's `jobs`).
 pub const MAX_JOBS: i64 = 1024;
@@ -731,6 +766,17 @@ pub fn check_jobs(jobs: i64) -> Result<usize> {
             jobs as f64,
         )),
     }
+}
+
+/// The worker threads a run of `cases` cases on `jobs` threads (0: one per core) starts: never
+/// more than the blocks of [`BLOCK_CASES`] cases it has (a block runs on one thread, so more
+/// would only wait), and at least one. What a sweep's summary reports.
+pub fn worker_threads(jobs: usize, cases: usize) -> usize {
+    let asked = match jobs {
+        0 => std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get),
+        n => n,
+    };
+    asked.min(cases.div_ceil(BLOCK_CASES)).max(1)
 }
 
 /// Refuses an edit of a key the sweep file varies (or of a table holding one, or of a key
@@ -849,6 +895,16 @@ mod tests {
         assert!((sum2 / n as f64 - 1.0).abs() < 0.01);
     }
 
+    /// Issue 27, item 6: never more threads than blocks of cases (so never more than cases).
+    #[test]
+    fn worker_threads_are_at_most_the_blocks_of_cases() {
+        assert_eq!(worker_threads(1024, 1), 1);
+        assert_eq!(worker_threads(8, 117), 2);
+        assert_eq!(worker_threads(4, 100_000), 4);
+        assert_eq!(worker_threads(3, 0), 1);
+        assert!(worker_threads(0, 1) == 1 && worker_threads(0, 1 << 20) >= 1);
+    }
+
     #[test]
     fn jobs_are_zero_for_every_core_or_1_to_1024() {
         assert_eq!(check_jobs(0).unwrap(), 0);
@@ -876,6 +932,34 @@ mod tests {
             err,
             "seed: must be an integer in 0 ..= 9223372036854775807 (TOML integers are 64-bit signed) (got -3)"
         );
+    }
+
+    /// Issue 27, item 6: a uniform (or a linspace) between ends of opposite sign near f64's
+    /// limits draws finite values (their difference overflowed: inf and NaN draws); a normal
+    /// whose draws could overflow is refused at load with its bound.
+    #[test]
+    fn draws_between_ends_near_f64s_limits_are_finite() {
+        let sw = sweep(
+            "base = \"fig4a.toml\"\n[monte_carlo]\ndraws = 200\n[monte_carlo.vary]\n\"amfc.theta\" = { uniform = [-1.7e308, 1.7e308] }\n[grid]\n\"load.coefficient\" = { linspace = [-1.7e308, 1.7e308], num = 5 }\n",
+        )
+        .unwrap();
+        let values: Vec<f64> = sw.cases().iter().flat_map(floats).collect();
+        assert_eq!(values.len(), 2000);
+        assert!(values.iter().all(|x| x.is_finite()), "{values:?}");
+        assert!(values.iter().any(|x| *x > 1e307) && values.iter().any(|x| *x < -1e307));
+        assert_eq!(sw.axes[0].values[2].as_float(), Some(0.0));
+        let err = sweep(
+            "base = \"fig4a.toml\"\n[monte_carlo]\ndraws = 2\n[monte_carlo.vary]\n\"amfc.theta\" = { normal = [1.0, 1e308] }\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert_eq!(
+            err,
+            "monte_carlo.vary.amfc.theta standard deviation must be <= (1.8e308 - |mean|) / 8.6 = 2.090340854491065e307 (a draw is mean + sd z with |z| <= 8.6, and must be finite) (got 1e308)"
+        );
+        // Box-Muller's largest |z| is within the bound used: u1 = 2^-53, cos = 1.
+        let largest = (-2.0 * (2f64.powi(-53)).ln()).sqrt();
+        assert!(largest < MAX_STANDARD_NORMAL && largest > 8.5, "{largest}");
     }
 
     #[test]

@@ -16,6 +16,7 @@ use std::sync::Arc;
 
 use amfc_control::Real64;
 
+use crate::echo::{clip, quoted};
 use crate::error::{Error, Num, Result};
 
 /// The most points one table may hold (a 10 MiB CSV holds fewer).
@@ -100,6 +101,15 @@ impl TimeTable {
         let expected = header.join(",");
         let fail = |message: String| Error::parse(format!("{file}, {message}"));
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        // A binary file (or /proc/self/environ, NUL-separated) is said to be one, and none of it
+        // is repeated: a message never pours out a file given by mistake.
+        if let Some(at) = text.find(|c: char| c.is_control() && !matches!(c, '\t' | '\r' | '\n')) {
+            let line = text[..at].matches('\n').count() + 1;
+            let byte = text[at..].chars().next().map_or(0, u32::from);
+            return Err(Error::parse(format!(
+                "{file}: not a text file: line {line} holds the control character U+{byte:04X}; a table file is text, the header {expected} then one row per point"
+            )));
+        }
         let mut lines = text
             .split('\n')
             .enumerate()
@@ -114,16 +124,18 @@ impl TimeTable {
         for (c, name) in names.iter().enumerate() {
             if c >= header.len() {
                 return Err(fail(format!(
-                    "line {header_line}, column {}: an extra column {name:?}; the header must be {expected}",
-                    c + 1
+                    "line {header_line}, column {}: an extra column {}; the header must be {expected}",
+                    c + 1,
+                    quoted(name)
                 )));
             }
             if *name != header[c] {
                 return Err(fail(format!(
-                    "line {header_line}, column {}: the header's column {} must be {} (got {name:?}); the header must be {expected}",
+                    "line {header_line}, column {}: the header's column {} must be {} (got {}); the header must be {expected}",
                     c + 1,
                     c + 1,
-                    header[c]
+                    header[c],
+                    quoted(name)
                 )));
             }
         }
@@ -165,7 +177,16 @@ impl TimeTable {
                 let at = format!("line {line}, column {} ({})", c + 1, header[c]);
                 let x: f64 = field
                     .parse()
-                    .map_err(|_| fail(format!("{at}: {field:?} is not a number")))?;
+                    .map_err(|_| fail(format!("{at}: {} is not a number", quoted(field))))?;
+                if x.is_infinite() && field.bytes().any(|b| b.is_ascii_digit()) {
+                    // A number written out that f64 cannot hold, said as TOML's are.
+                    let side = if x < 0.0 {
+                        "most negative finite number (-1.8e308)"
+                    } else {
+                        "largest finite number (1.8e308)"
+                    };
+                    return Err(fail(format!("{at}: {} is beyond the {side}", clip(field))));
+                }
                 if !x.is_finite() {
                     return Err(fail(format!("{at} must be finite (got {})", Num(x))));
                 }
@@ -213,9 +234,16 @@ impl TimeTable {
         }
         let (t0, t1) = (times[i - 1], times[i]);
         let (x0, x1) = (values[i - 1], values[i]);
-        // t0 <= t < t1, so t1 > t0: the division is by a positive span (or overflows to inf for
-        // a span beyond f64's range, which the clamp turns into the segment's end).
-        let f = ((t_s - t0) / (t1 - t0)).clamp(0.0, 1.0);
+        // t0 <= t < t1, so t1 > t0: the division is by a positive span. A span beyond f64's
+        // range (times of opposite sign near its limits) overflows; halved, both differences
+        // stay finite (each half is at most f64::MAX / 2), and halving is exact for them.
+        let span = t1 - t0;
+        let f = if span.is_finite() {
+            (t_s - t0) / span
+        } else {
+            (0.5 * t_s - 0.5 * t0) / (0.5 * t1 - 0.5 * t0)
+        }
+        .clamp(0.0, 1.0);
         let dx = x1 - x0;
         if dx.is_finite() {
             // A constant segment gives x0 exactly (dx = 0), so a table equal to a step is it.
@@ -347,6 +375,15 @@ mod tests {
         assert_eq!(big.at(0.5), 0.0);
         let wide = table(&[-1e308, 1e308], &[0.0, 1.0]).unwrap();
         assert!(wide.at(0.0).is_finite());
+        // Times and values both near the limits: the line through the points, r(0) = 0 (the
+        // span's difference overflowed and gave f = 0, r(0) = -1e308), r(t) = t on it.
+        let both = table(&[-1e308, 1e308], &[-1e308, 1e308]).unwrap();
+        assert_eq!(both.at(0.0), 0.0);
+        assert!((both.at(5e307) / 5e307 - 1.0).abs() < 1e-15);
+        assert_eq!(both.at(-1e308), -1e308);
+        assert_eq!(both.at(f64::MAX), 1e308);
+        let lopsided = table(&[-f64::MAX, f64::MAX], &[0.0, 2.0]).unwrap();
+        assert_eq!(lopsided.at(0.0), 1.0);
         // A constant segment gives the constant exactly.
         let c = table(&[0.0, 0.2], &[0.015, 0.015]).unwrap();
         for k in 0..=4000 {
@@ -403,11 +440,30 @@ mod tests {
             ("t_s,r_m_per_s\n0,1\n1,2,3\n", "p.csv, line 3, column 3: an extra column; each row has the 2 columns t_s,r_m_per_s"),
             ("t_s,r_m_per_s\n0,1\n\n1,abc\n", "p.csv, line 4, column 2 (r_m_per_s): \"abc\" is not a number"),
             ("t_s,r_m_per_s\n0,1\nnan,2\n", "p.csv, line 3, column 1 (t_s) must be finite (got NaN)"),
+            ("t_s,r_m_per_s\n0,1\n1,1e999\n", "p.csv, line 3, column 2 (r_m_per_s): 1e999 is beyond the largest finite number (1.8e308)"),
+            ("t_s,r_m_per_s\n0,-2e308\n1,1\n", "p.csv, line 2, column 2 (r_m_per_s): -2e308 is beyond the most negative finite number (-1.8e308)"),
+            ("t_s,r_m_per_s\n0,1\n1,-inf\n", "p.csv, line 3, column 2 (r_m_per_s) must be finite (got -inf)"),
+            ("t_s,r_m_per_s\n0,1\n1,\u{0}2\n", "p.csv: not a text file: line 3 holds the control character U+0000; a table file is text, the header t_s,r_m_per_s then one row per point"),
             ("t_s,r_m_per_s\n0,1\n1,2\n0.5,2\n", "p.csv, line 4, column 1 (t_s) must be >= 1, the time on line 3 (times must not decrease; a repeated time is a jump) (got 0.5)"),
             ("t_s,r_m_per_s\n0,1\n", "p.csv: a table needs at least two rows after the header t_s,r_m_per_s (got 1)"),
         ] {
             assert_eq!(msg(text), expect, "{text:?}");
         }
+        // What a message repeats of the file is cut to 200 characters, with the length said.
+        let long = "x".repeat(1000);
+        let cut = format!("\"{}\"... (1000 characters)", "x".repeat(200));
+        for (text, expect) in [
+            (format!("t_s,{long}\n0,1\n1,1\n"), format!("p.csv, line 1, column 2: the header's column 2 must be r_m_per_s (got {cut}); the header must be t_s,r_m_per_s")),
+            (format!("t_s,r_m_per_s,{long}\n"), format!("p.csv, line 1, column 3: an extra column {cut}; the header must be t_s,r_m_per_s")),
+            (format!("t_s,r_m_per_s\n0,{long}\n1,1\n"), format!("p.csv, line 2, column 2 (r_m_per_s): {cut} is not a number")),
+        ] {
+            assert_eq!(msg(&text), expect);
+        }
+        let huge = format!("1{}", "0".repeat(400));
+        assert_eq!(
+            msg(&format!("t_s,r_m_per_s\n0,1\n1,{huge}\n")),
+            format!("p.csv, line 3, column 2 (r_m_per_s): {}... (401 characters) is beyond the largest finite number (1.8e308)", &huge[..200])
+        );
     }
 
     #[test]

@@ -54,7 +54,8 @@ impl TuneMethod {
             "rosenbrock" => Ok(TuneMethod::Rosenbrock),
             "nelder-mead" | "nelder_mead" => Ok(TuneMethod::NelderMead),
             other => Err(Error::parse(format!(
-                "unknown tuning method {other:?}; expected \"rosenbrock\" or \"nelder-mead\""
+                "unknown tuning method {}; expected \"rosenbrock\" or \"nelder-mead\"",
+                crate::echo::quoted(other)
             ))),
         }
     }
@@ -96,8 +97,12 @@ impl Gain {
     /// The gain named `name`, or an input error that names the three (the message of
     /// `amfc tune --bounds` and of Python's `amfc.tune(bounds=...)`).
     pub fn from_name(name: &str) -> Result<Gain> {
-        Gain::parse(name)
-            .ok_or_else(|| Error::parse(format!("unknown gain {name:?} (expected kp, ki or kd)")))
+        Gain::parse(name).ok_or_else(|| {
+            Error::parse(format!(
+                "unknown gain {} (expected kp, ki or kd)",
+                crate::echo::quoted(name)
+            ))
+        })
     }
 
     /// The gain named `name` (`kp`, `ki` or `kd`), or None.
@@ -306,6 +311,23 @@ impl TuneSettings {
     pub fn with_bound(mut self, gain: Gain, bound: GainBound) -> Self {
         self.bounds[gain.index()] = Some(bound);
         self
+    }
+
+    /// [`TuneSettings::with_bound`] of each `(gain, bound)`, in order; a gain named twice is an
+    /// error (one bound would silently win), as a controller or a metric listed twice is
+    /// (`amfc tune --bounds kp=0:1e3,kp=0:2e3`).
+    pub fn with_bounds(self, bounds: &[(Gain, GainBound)]) -> Result<Self> {
+        for (i, (gain, bound)) in bounds.iter().enumerate() {
+            if let Some((_, first)) = bounds[..i].iter().find(|(g, _)| g == gain) {
+                return Err(Error::parse(format!(
+                    "tune.bounds.{}: given twice ({first} and {bound}); give each gain one bound",
+                    gain.name()
+                )));
+            }
+        }
+        Ok(bounds
+            .iter()
+            .fold(self, |s, (gain, bound)| s.with_bound(*gain, *bound)))
     }
 
     /// Every gain free in 0 to +inf, as the paper's search was: for studies of the paper's
@@ -1037,6 +1059,23 @@ mod tests {
             tune_pid(&short_fig4a(), &settings).unwrap_err().to_string(),
             "tune.bounds.kd: 2:10 does not contain the search's start kd = 1 mA s^2/m"
         );
+        // Issue 27, item 6: a gain bounded twice is refused, naming both bounds.
+        let kp = |hi| (Gain::Kp, GainBound::new(Gain::Kp, 0.0, hi).unwrap());
+        assert_eq!(
+            TuneSettings::paper()
+                .with_bounds(&[kp(1e3), kp(2e3)])
+                .unwrap_err()
+                .to_string(),
+            "tune.bounds.kp: given twice (0:1000 and 0:2000); give each gain one bound"
+        );
+        let two = TuneSettings::paper()
+            .with_bounds(&[
+                kp(1e3),
+                (Gain::Ki, GainBound::new(Gain::Ki, 1.0, 2e5).unwrap()),
+            ])
+            .unwrap();
+        assert_eq!(two.bound(Gain::Kp).to_string(), "0:1000");
+        assert_eq!(two.bound(Gain::Ki).to_string(), "1:200000");
         // The default bound follows the start.
         let moved = TuneSettings::paper()
             .with_start(PidGains {

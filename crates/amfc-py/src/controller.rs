@@ -176,7 +176,8 @@ discrete_controller! { PyAmfcController, "AmfcController", {
             "relay" => AmfcLaw::Relay,
             other => {
                 return Err(PyValueError::new_err(format!(
-                    "law must be \"linear\" (the AMFC, eqn 28) or \"relay\" (the HGMFC, eqn 27) (got {other:?})"
+                    "law must be \"linear\" (the AMFC, eqn 28) or \"relay\" (the HGMFC, eqn 27) (got {})",
+                    amfc_core::echo::quoted(other)
                 )))
             }
         };

@@ -113,7 +113,7 @@ pub fn tune<'py>(
 
 /// `TuneSettings::paper()` with the bounds of `bounds` (gain name -> (low, high)).
 fn settings(bounds: Option<&Bound<'_, PyDict>>) -> PyResult<TuneSettings> {
-    let mut settings = TuneSettings::paper();
+    let mut given = Vec::new();
     for (name, range) in bounds.iter().flat_map(|d| d.iter()) {
         let name: String = name
             .extract()
@@ -121,11 +121,15 @@ fn settings(bounds: Option<&Bound<'_, PyDict>>) -> PyResult<TuneSettings> {
         let gain = Gain::from_name(&name).py()?;
         let (lo, hi): (f64, f64) = range.extract().map_err(|_| {
             PyTypeError::new_err(format!(
-                "bounds[{name:?}] must be a (low, high) pair of numbers (got {})",
-                range.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+                "bounds[{}] must be a (low, high) pair of numbers (got {})",
+                amfc_core::echo::quoted(&name),
+                range.repr().map_or_else(
+                    |_| "?".into(),
+                    |r| amfc_core::echo::clip(&r.to_string()).into_owned()
+                )
             ))
         })?;
-        settings = settings.with_bound(gain, GainBound::new(gain, lo, hi).py()?);
+        given.push((gain, GainBound::new(gain, lo, hi).py()?));
     }
-    Ok(settings)
+    TuneSettings::paper().with_bounds(&given).py()
 }

@@ -202,7 +202,7 @@ period to run",
             );
             estimate.lateness_plot();
             estimate
-                .check_run_files(path, args.budget.max_output_bytes)
+                .check_files_in(path, budget::REALTIME_HINT, args.budget.max_output_bytes)
                 .map_err(Failure::Input)?;
             Some(CsvWriter::create(d, &name, real_loop).map_err(Failure::Input)?)
         }

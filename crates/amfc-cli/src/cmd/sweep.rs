@@ -273,11 +273,8 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
     let written = persist_all(staged).map_err(Failure::Run)?;
 
     let controllers = sweep.controllers.len();
-    let rate = if wall_s > 0.0 {
-        finished as f64 / wall_s
-    } else {
-        0.0
-    };
+    // The threads that ran, not the ones asked for (never more than the cases need).
+    let jobs = amfc_core::sweep::worker_threads(jobs, total);
     let done = if interrupted {
         format!("{finished} of {total} cases")
     } else {
@@ -285,10 +282,11 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
     };
     writeln!(
         err,
-        "{origin}: {done} x {controllers} controller{} = {} rows, {failed} failed; {wall_s:.2} s on {jobs} job{} ({rate:.0} cases/s)",
+        "{origin}: {done} x {controllers} controller{} = {} rows, {failed} failed; {wall_s:.2} s on {jobs} job{}{}",
         plural(controllers),
         tally.rows,
         plural(jobs),
+        rate_text(finished, wall_s),
     )
     .ok();
     for (path, what) in &written {
@@ -304,6 +302,24 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
         )));
     }
     Ok(())
+}
+
+/// ` (N cases/s)` for the summary: whole numbers from 10 cases/s, two significant digits
+/// below (`0.25 cases/s`, never `0 cases/s`); nothing when no case finished or the clock saw no
+/// time pass.
+fn rate_text(finished: usize, wall_s: f64) -> String {
+    if finished == 0 || !(wall_s > 0.0) {
+        return String::new();
+    }
+    let rate = finished as f64 / wall_s;
+    if rate >= 10.0 {
+        format!(" ({rate:.0} cases/s)")
+    } else {
+        format!(
+            " ({} cases/s)",
+            amfc_core::format::significant(rate, 2, -9..2)
+        )
+    }
 }
 
 fn plural(n: usize) -> &'static str {
@@ -664,5 +680,20 @@ impl Serialize for Field<'_> {
             Cell::Value(v) => s.serialize_str(&v.to_string()),
             Cell::Empty => s.serialize_none(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::rate_text;
+
+    /// Issue 27, item 6: a slow sweep's summary gives its rate, not "0 cases/s".
+    #[test]
+    fn the_rate_is_never_zero_cases_per_second() {
+        assert_eq!(rate_text(1447, 1.0), " (1447 cases/s)");
+        assert_eq!(rate_text(1, 4.0), " (0.25 cases/s)");
+        assert_eq!(rate_text(3, 1000.0), " (0.003 cases/s)");
+        assert_eq!(rate_text(0, 2.0), "");
+        assert_eq!(rate_text(5, 0.0), "");
     }
 }

@@ -8,6 +8,7 @@
 use std::io::Write;
 use std::path::PathBuf;
 
+use amfc_core::echo::quoted;
 use amfc_core::tune::{
     tune_pid, tune_pid_nelder_mead, ActiveBound, Gain, GainBound, PidTuning, TuneSettings,
 };
@@ -61,8 +62,9 @@ pub struct TuneArgs {
 
 /// `TuneSettings::paper()` with the `--bounds` entries, each `GAIN=LO:HI`.
 fn settings(bounds: &[String]) -> Result<TuneSettings, Failure> {
-    let mut settings = TuneSettings::paper();
-    let bad = |entry: &str, why: String| Failure::Input(anyhow!("--bounds {entry:?}: {why}"));
+    let mut given = Vec::new();
+    let bad =
+        |entry: &str, why: String| Failure::Input(anyhow!("--bounds {}: {why}", quoted(entry)));
     for entry in bounds.iter().flat_map(|b| b.split(',')) {
         let entry = entry.trim();
         if entry.is_empty() {
@@ -84,15 +86,17 @@ fn settings(bounds: &[String]) -> Result<TuneSettings, Failure> {
             text.trim().parse::<f64>().map_err(|_| {
                 bad(
                     entry,
-                    format!("the {side} bound {:?} is not a number", text.trim()),
+                    format!("the {side} bound {} is not a number", quoted(text.trim())),
                 )
             })
         };
         let bound = GainBound::new(gain, number("lower", lo)?, number("upper", hi)?)
-            .map_err(|e| Failure::Input(anyhow!("--bounds {entry:?}: {e}")))?;
-        settings = settings.with_bound(gain, bound);
+            .map_err(|e| Failure::Input(anyhow!("--bounds {}: {e}", quoted(entry))))?;
+        given.push((gain, bound));
     }
-    Ok(settings)
+    TuneSettings::paper()
+        .with_bounds(&given)
+        .map_err(|e| Failure::Input(anyhow!("--bounds: {e}")))
 }
 
 /// Runs `amfc tune`.

@@ -122,14 +122,25 @@ impl Estimate {
         self.add(LATENESS_PLOT_BYTES);
     }
 
-    /// [`Estimate::check`] of a run's files in `dir` (`amfc run`, `amfc realtime`): `the
-    /// output file in DIR` or `the N output files in DIR`, with [`RUN_HINT`].
+    /// [`Estimate::check`] of `amfc run`'s files in `dir`: `the output file in DIR` or `the
+    /// N output files in DIR`, with [`RUN_HINT`].
     pub fn check_run_files(&self, dir: &std::path::Path, max_bytes: u64) -> anyhow::Result<()> {
+        self.check_files_in(dir, RUN_HINT, max_bytes)
+    }
+
+    /// [`Estimate::check`] of the files in `dir`, with `hint` (`amfc realtime`'s
+    /// [`REALTIME_HINT`]: its run lasts `--duration-s`, not `simulation.duration_s`).
+    pub fn check_files_in(
+        &self,
+        dir: &std::path::Path,
+        hint: &str,
+        max_bytes: u64,
+    ) -> anyhow::Result<()> {
         let what = match self.files {
             1 => format!("the output file in {}", dir.display()),
             n => format!("the {n} output files in {}", dir.display()),
         };
-        self.check(&what, RUN_HINT, max_bytes)
+        self.check(&what, hint, max_bytes)
     }
 
     /// Refuses outputs estimated past `max_bytes`, naming them (`what`), the estimate, the
@@ -151,6 +162,11 @@ impl Estimate {
 /// What makes a run's files smaller, for [`Estimate::check`].
 pub const RUN_HINT: &str = "record fewer samples (simulation.record_every = N keeps every N-th) \
 or shorten the run (simulation.duration_s)";
+
+/// What makes `amfc realtime`'s files smaller, for [`Estimate::check`]: its run lasts
+/// `--duration-s`.
+pub const REALTIME_HINT: &str = "record fewer samples (simulation.record_every = N keeps every \
+N-th) or shorten the run (--duration-s)";
 
 /// What makes a sweep's files smaller, for [`Estimate::check`].
 pub const SWEEP_HINT: &str =

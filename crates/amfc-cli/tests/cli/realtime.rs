@@ -395,6 +395,23 @@ fn realtime_refuses_a_csv_past_max_output_bytes() {
     assert_eq!(files_in(&out).len(), 2);
 }
 
+/// Issue 27, item 4: realtime's run lasts `--duration-s`, so the size bound names that flag, not
+/// `simulation.duration_s` (which realtime does not read).
+#[test]
+fn realtime_past_max_output_bytes_names_duration_s_not_the_scenario_key() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("d");
+    let o = realtime("pid", &["--duration-s", "3600", "--out-dir", arg(&out)]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("shorten the run (--duration-s)")
+            && !o.stderr.contains("simulation.duration_s"),
+        "{}",
+        o.stderr
+    );
+    assert_eq!(files_in(&out), Vec::<String>::new());
+}
+
 #[cfg(target_os = "linux")]
 #[test]
 fn realtime_ctrl_c_prints_what_was_measured_exits_130_and_leaves_no_file() {

@@ -47,6 +47,25 @@ fn core_metrics(sets: &[String], kind: ControllerKind) -> Metrics {
     s.simulate(kind, &mut NoObserver).unwrap().metrics
 }
 
+/// Issue 27, item 6: the summary gives the threads that ran, never more than the cases need
+/// (`--jobs 64` on one case ran on 64 threads and said so).
+#[test]
+fn the_summary_counts_the_threads_that_ran() {
+    let (_tmp, sweep) = sweep_dir(&format!(
+        "base = \"fig4a.toml\"\ncontrollers = [\"pid\"]\n[grid]\n{SHORT}\n"
+    ));
+    let o = run(&["sweep", arg(&sweep), "--jobs", "64"]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(
+        o.stderr
+            .contains("1 cases x 1 controller = 1 rows, 0 failed; ")
+            && o.stderr.contains(" s on 1 job ("),
+        "{}",
+        o.stderr
+    );
+    assert!(!o.stderr.contains(" 0 cases/s"), "{}", o.stderr);
+}
+
 #[test]
 fn csv_has_a_row_per_case_and_controller_equal_to_the_core_runs() {
     let (tmp, sweep) = sweep_dir(&format!(

@@ -231,6 +231,69 @@ fn broken_tables_exit_2_naming_the_file_the_line_and_the_column() {
     assert!(failures.is_empty(), "\n{}", failures.join("\n\n"));
 }
 
+/// Issue 27, items 4 and 5: a number beyond f64 in a table CSV is said as TOML says it; what a
+/// message repeats of a file is at most 200 characters with the length said (in text and in
+/// `check --json`), and a file that is not text is said to be one, none of it repeated
+/// (`/proc/self/environ` printed the environment).
+#[test]
+fn table_files_are_echoed_within_200_characters_and_binaries_not_at_all() {
+    let tmp = tempfile::tempdir().unwrap();
+    let long = "x".repeat(1000);
+    let cut = format!("\"{}\"... (1000 characters)", "x".repeat(200));
+    std::fs::write(tmp.path().join("big.csv"), "t_s,r_m_per_s\n0,1\n1,1e999\n").unwrap();
+    std::fs::write(
+        tmp.path().join("head.csv"),
+        format!("t_s,{long}\n0,1\n1,1\n"),
+    )
+    .unwrap();
+    std::fs::write(
+        tmp.path().join("cell.csv"),
+        format!("t_s,r_m_per_s\n0,{long}\n1,1\n"),
+    )
+    .unwrap();
+    std::fs::write(tmp.path().join("bin.csv"), b"t_s\0SECRET=1\0r_m_per_s\n").unwrap();
+    let cases = [
+        ("big.csv", "big.csv, line 3, column 2 (r_m_per_s): 1e999 is beyond the largest finite number (1.8e308)".to_string()),
+        ("head.csv", format!("head.csv, line 1, column 2: the header's column 2 must be r_m_per_s (got {cut})")),
+        ("cell.csv", format!("cell.csv, line 2, column 2 (r_m_per_s): {cut} is not a number")),
+        ("bin.csv", "bin.csv: not a text file: line 1 holds the control character U+0000".to_string()),
+        ("/proc/self/environ", "/proc/self/environ: not a text file: line 1 holds the control character U+0000".to_string()),
+    ];
+    for (file, expect) in cases {
+        let path = if file.starts_with('/') {
+            file.to_string()
+        } else {
+            tmp.path().join(file).display().to_string()
+        };
+        if !Path::new(&path).exists() {
+            continue; // no /proc on this system
+        }
+        let set = format!("reference={{kind=\"table\", file=\"{path}\"}}");
+        let o = run(&["check", "scenarios/fig4a.toml", "--set", &set]);
+        assert_eq!(o.code, 2, "{file}: {}", o.stderr);
+        assert!(o.stderr.contains(&expect), "{file}: {}", o.stderr);
+        assert!(
+            o.stderr.len() < 700,
+            "{file}: {} bytes: {}",
+            o.stderr.len(),
+            o.stderr
+        );
+        assert!(
+            !o.stderr.contains("SECRET") && !o.stderr.contains("PATH="),
+            "{file}"
+        );
+        let o = run(&["check", "scenarios/fig4a.toml", "--set", &set, "--json"]);
+        assert_eq!(o.code, 2);
+        let v: serde_json::Value = serde_json::from_str(&o.stdout).unwrap();
+        let error = v["error"].as_str().unwrap();
+        assert!(error.contains(&expect), "{file}: {error}");
+        assert!(
+            !error.contains("SECRET") && !error.contains("PATH="),
+            "{file}"
+        );
+    }
+}
+
 #[test]
 fn check_json_reports_ok_warnings_and_errors() {
     let o = run(&["check", "scenarios/fig4a.toml", "--json"]);

@@ -181,6 +181,26 @@ fn tune_error_bad_bounds() {
     }
 }
 
+/// Issue 27, item 6: a gain bounded twice (in one list or in two `--bounds`) is an error, as a
+/// controller or a metric listed twice is; before, the last bound silently won.
+#[test]
+fn a_gain_bounded_twice_is_an_error() {
+    for bounds in [
+        vec!["--bounds", "kp=0:1e3,kp=0:2e3"],
+        vec!["--bounds", "kp=0:1e3", "--bounds", "ki=0:1e6,kp=0:2e3"],
+    ] {
+        let mut args = vec!["tune", "scenarios/fig4a.toml"];
+        args.extend(bounds);
+        let o = run(&args);
+        assert_eq!(o.code, 2, "{}", o.stderr);
+        assert_eq!(
+            o.stderr.trim(),
+            "error: --bounds: tune.bounds.kp: given twice (0:1000 and 0:2000); give each gain one bound"
+        );
+        assert!(o.stdout.is_empty());
+    }
+}
+
 #[test]
 fn tune_help() {
     snapshot!("tune_help", amfc().args(["tune", "--help"]));

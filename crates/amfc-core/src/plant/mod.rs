@@ -150,6 +150,66 @@ pub struct ServoPlant<T = f64> {
     /// An external force held from outside (N), added to the load's F_ext(t) (an FMU's input
     /// `f_ext_n`); None when nothing is held.
     held_force_n: Option<T>,
+    /// What a failure's message blames, per lane (read only when a run fails).
+    blame: Blame<T>,
+}
+
+/// The plant's parameters as a scenario names them, in the order [`Blame::culprit_key`] counts.
+const SERVO_PARAM_KEYS: [&str; 9] = [
+    "plant.piston_area_m2",
+    "plant.viscous_damping_n_s_per_m",
+    "plant.leakage_m5_per_n_s",
+    "plant.flow_gain",
+    "plant.current_limit_ma",
+    "plant.mass_kg",
+    "plant.supply_pressure_pa",
+    "plant.total_volume_m3",
+    "plant.bulk_modulus_pa",
+];
+
+/// The facts behind a failure's message, one per lane (lane types hold numbers, so the culprit's
+/// key is its index in [`SERVO_PARAM_KEYS`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Blame<T> {
+    /// A Ps, the most force the actuator can push with (N).
+    capacity_n: T,
+    /// The largest |F_ext| of the load's external force table (N), 0 without one.
+    table_force_n: T,
+    /// The index in [`SERVO_PARAM_KEYS`] of the value farthest outside its typical range; NaN
+    /// when every value is typical.
+    culprit_key: T,
+    /// That value.
+    culprit_value: T,
+}
+
+impl Blame<f64> {
+    fn of(servo: &Servo) -> Self {
+        let p = &servo.params;
+        let values = [
+            p.piston_area_m2,
+            p.viscous_damping_n_s_per_m,
+            p.leakage_m5_per_n_s,
+            p.flow_gain,
+            p.current_limit_ma,
+            p.mass_kg,
+            p.supply_pressure_pa,
+            p.total_volume_m3,
+            p.bulk_modulus_pa,
+        ];
+        let named: Vec<(&str, f64)> = SERVO_PARAM_KEYS.iter().copied().zip(values).collect();
+        let culprit = crate::plausibility::farthest_outside(&named).and_then(|(key, value, _)| {
+            Some((SERVO_PARAM_KEYS.iter().position(|k| *k == key)?, value))
+        });
+        Blame {
+            capacity_n: p.piston_area_m2 * p.supply_pressure_pa,
+            table_force_n: servo
+                .load
+                .external_force_table()
+                .map_or(0.0, |t| t.max_abs_value()),
+            culprit_key: culprit.map_or(f64::NAN, |(i, _)| i as f64),
+            culprit_value: culprit.map_or(f64::NAN, |(_, v)| v),
+        }
+    }
 }
 
 impl ServoPlant<f64> {
@@ -164,6 +224,7 @@ impl ServoPlant<f64> {
             p_limit_pa: 100.0 * p.supply_pressure_pa,
             stable_dt_s: stable_dt_s(servo),
             held_force_n: None,
+            blame: Blame::of(servo),
         }
     }
 
@@ -186,6 +247,12 @@ impl<T: Real64> ServoPlant<T> {
             p_limit_pa: field(&|p| p.p_limit_pa),
             stable_dt_s: field(&|p| p.stable_dt_s),
             held_force_n: None,
+            blame: Blame {
+                capacity_n: field(&|p| p.blame.capacity_n),
+                table_force_n: field(&|p| p.blame.table_force_n),
+                culprit_key: field(&|p| p.blame.culprit_key),
+                culprit_value: field(&|p| p.blame.culprit_value),
+            },
         }
     }
 
@@ -217,6 +284,18 @@ impl<T: Real64> ServoPlant<T> {
     /// The runaway limits [`Plant::is_valid`] holds the state to: |v| (m/s) and |P_l| (Pa).
     pub fn runaway_limits(&self) -> (T, T) {
         (self.v_limit_m_per_s, self.p_limit_pa)
+    }
+
+    /// The plant value farthest outside its typical range in `lane` (the likely cause of a plant
+    /// no time step can integrate), if any.
+    pub(crate) fn culprit(&self, lane: usize) -> Option<(String, f64)> {
+        let key = self.blame.culprit_key.lane(lane);
+        key.is_finite().then(|| {
+            (
+                SERVO_PARAM_KEYS[key as usize].to_string(),
+                self.blame.culprit_value.lane(lane),
+            )
+        })
     }
 }
 
@@ -280,23 +359,40 @@ impl<T: Real64> Plant<T> for ServoPlant<T> {
     fn failure(&self, t_s: f64, x: &[T; 2], lane: usize, dt_s: f64) -> Error {
         let x = [x[0].lane(lane), x[1].lane(lane)];
         let (v_max, p_max) = (self.v_limit_m_per_s.lane(lane), self.p_limit_pa.lane(lane));
-        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-            return Error::NonFinite {
+        let (what, value, limit) = match x.iter().position(|v| !v.is_finite()) {
+            Some(i) => (SERVO_STATE_NAMES[i], x[i], [v_max, p_max][i]),
+            None if x[0].abs() > v_max => (SERVO_STATE_NAMES[0], x[0], v_max),
+            None => (SERVO_STATE_NAMES[1], x[1], p_max),
+        };
+        // A force beyond what the actuator can push with drives the piston back whatever the
+        // current: that is the cause, not the step.
+        let capacity_n = self.blame.capacity_n.lane(lane);
+        let force_n = self.blame.table_force_n.lane(lane)
+            + self.held_force_n.map_or(0.0, |f| f.lane(lane).abs());
+        if force_n > capacity_n {
+            return Error::Overpowered {
                 t_s,
-                what: SERVO_STATE_NAMES[i].into(),
+                what: what.into(),
+                value,
+                limit,
+                force_n,
+                capacity_n,
             };
         }
-        let (what, value, limit) = if x[0].abs() > v_max {
-            (SERVO_STATE_NAMES[0], x[0], v_max)
-        } else {
-            (SERVO_STATE_NAMES[1], x[1], p_max)
-        };
+        if !value.is_finite() {
+            return Error::NonFinite {
+                t_s,
+                what: what.into(),
+            };
+        }
         Error::Diverged {
             t_s,
             what: what.into(),
             value,
             limit,
             suggested_dt_s: self.stable_dt_s.lane(lane).min(dt_s / 2.0),
+            dt_s,
+            culprit: self.culprit(lane),
         }
     }
 }
@@ -324,4 +420,80 @@ pub fn stable_dt_s(servo: &Servo) -> f64 {
         a0.sqrt()
     };
     1.0 / fastest
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::observe::MemoryRecorder;
+    use crate::scenario::{ControllerKind, Override, Scenario};
+
+    const FIG4A: &str = include_str!("../../../../scenarios/fig4a.toml");
+
+    /// The PID run of fig4a with `sets`: its error.
+    fn pid_failure(sets: &[&str]) -> Error {
+        let mut o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
+        o.push(Override::parse(r#"controllers=["pid"]"#).unwrap());
+        Scenario::parse(FIG4A, "fig4a", &o)
+            .unwrap()
+            .simulate(ControllerKind::Pid, &mut MemoryRecorder::new())
+            .unwrap_err()
+    }
+
+    /// Issue 27, item 4: an external force beyond A Ps drives the piston back whatever the
+    /// current; the message names it (and the actuator's A Ps), not an ever smaller dt (it
+    /// said "try simulation.dt_s <= dt / 2" at every dt).
+    #[test]
+    fn a_force_beyond_what_the_actuator_can_push_is_named_not_the_step() {
+        let force = "load.external_force={times_s=[0, 1], values_n=[1e9, 1e9]}";
+        for dt in ["5e-5", "5e-7"] {
+            let e = pid_failure(&[
+                force,
+                &format!("simulation.dt_s={dt}"),
+                "simulation.duration_s=0.01",
+            ]);
+            assert!(matches!(e, Error::Overpowered { .. }), "{e}");
+            let m = e.to_string();
+            assert!(
+                m.contains(
+                    "the external force reaches 1e9 N (load.external_force), beyond A Ps = 10427 N"
+                ) && m.contains("no time step helps")
+                    && !m.contains("try simulation.dt_s"),
+                "{m}"
+            );
+            assert!(!e.is_input_error());
+        }
+    }
+
+    /// Issue 27, item 4: a step no run can take (beyond 1e9 steps, or 0) is not suggested; the
+    /// message blames the plant value farthest outside its typical range instead.
+    #[test]
+    fn a_step_that_cannot_be_met_is_not_suggested_and_the_plant_value_is_blamed() {
+        let e = pid_failure(&["plant.viscous_damping_n_s_per_m=1e80"]);
+        let m = e.to_string();
+        assert!(matches!(e, Error::Diverged { .. }), "{m}");
+        assert!(
+            m.contains("RK4 would need simulation.dt_s <= 5.34e-79 s, more than 1e9 times finer than the run's 5e-5 s, and a run takes at most 1e9 steps: the plant is too stiff for any step, so change it instead: plant.viscous_damping_n_s_per_m = 1e80 is 1e74 times the largest typical value, 1e6 N s/m (a unit typo?)"),
+            "{m}"
+        );
+        assert!(!m.contains("try simulation.dt_s"), "{m}");
+        // A suggestion of 0 (the plant's fastest rate overflowed) says so, with the fallback
+        // advice when every plant value is typical.
+        let zero = Error::Diverged {
+            t_s: 5e-5,
+            what: "piston velocity v".into(),
+            value: 1e30,
+            limit: 5.9,
+            suggested_dt_s: 0.0,
+            dt_s: 5e-5,
+            culprit: None,
+        };
+        assert_eq!(
+            zero.to_string(),
+            "simulation diverged at t = 5e-5 s: piston velocity v = 1e30 exceeds 5.9; no time step keeps RK4 stable on this plant (its fastest rate is beyond f64): the plant is too stiff for any step, so change it instead: check the [plant] and [load] values (docs/scenario.md lists their typical ranges)"
+        );
+        // A step that can be met is still suggested.
+        let e = pid_failure(&["plant.total_volume_m3=1e-9", "simulation.dt_s=1e-3"]);
+        assert!(e.to_string().contains("(try simulation.dt_s <= "), "{e}");
+    }
 }

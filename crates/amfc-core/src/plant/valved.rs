@@ -122,6 +122,8 @@ impl<S: Spool> Plant for ValvedServoPlant<S> {
             value: i_s,
             limit: self.spool_limit_ma,
             suggested_dt_s: self.servo_stable_dt_s.min(rk4).min(dt_s / 2.0),
+            dt_s,
+            culprit: self.servo.culprit(0),
         }
     }
 }

@@ -116,7 +116,8 @@ impl FromStr for ControllerKind {
             .find(|k| k.name() == s)
             .ok_or_else(|| {
                 Error::parse(format!(
-                    "unknown controller {s:?}; expected one of {}",
+                    "unknown controller {}; expected one of {}",
+                    crate::echo::quoted(s),
                     ControllerKind::ALL.map(|k| k.name()).join(", ")
                 ))
             })
@@ -239,7 +240,8 @@ impl Scenario {
             .find(|(n, _)| *n == name)
             .ok_or_else(|| {
                 Error::parse(format!(
-                    "unknown paper scenario {name:?}; expected one of {}",
+                    "unknown paper scenario {}; expected one of {}",
+                    crate::echo::quoted(name),
                     PAPER_SCENARIOS.map(|(n, _)| n).join(", ")
                 ))
             })?;
@@ -293,8 +295,11 @@ impl Scenario {
         }
         let file: ScenarioFile = serde_path_to_error::deserialize(Value::Table(table.clone()))
             .map_err(|e| {
-                let path = e.path().to_string();
+                // The path and a key serde names (`unknown field `...``) are the user's text:
+                // at most 200 characters of each.
+                let path = crate::echo::clip(&e.path().to_string()).into_owned();
                 let inner = overrides::range_message(e.into_inner().message());
+                let inner = crate::echo::clip_backticked(&inner);
                 if path.is_empty() || path == "." {
                     Error::parse(inner)
                 } else {
@@ -714,6 +719,7 @@ pub struct RunResult {
 #[allow(clippy::float_cmp)] // exact results (0, limits, copies) are compared exactly
 mod tests {
     use super::*;
+    use crate::model::ModelMatrices;
     use crate::plant::ServoParams;
 
     pub(crate) const FIG4A: &str = r#"
@@ -1275,6 +1281,99 @@ z1 = 1.1
             &[Override::parse("reference.start_s=0.1").unwrap()],
         )
         .unwrap();
+    }
+
+    /// Issue 27, item 2: a command whose reference model would overflow f64 is refused with its
+    /// bound (the run exited 0 with an all-NaN model and an AMFC at 0 mA), in every form.
+    #[test]
+    fn a_command_whose_model_would_overflow_is_refused_with_its_bound() {
+        let bound = "at most 8.08e301 m/s in magnitude";
+        let model = "beyond it the reference model (model.natural_frequency_rad_per_s = 165.44, model.damping_ratio = 0.72) overflows f64 (docs/scenario.md, \"Reference\")";
+        assert_eq!(
+            err(FIG4A, &["reference.velocity_m_per_s=1e306"]),
+            format!("s.toml: reference.velocity_m_per_s must be {bound}: {model} (got 1e306)")
+        );
+        assert!(err(FIG4A, &["reference.velocity_m_per_s=-1e303"]).contains("(got -1e303)"));
+        let ramp = "reference={kind=\"ramp\", rate_m_per_s2=1, velocity_m_per_s=1e303}";
+        assert!(
+            err(FIG4A, &[ramp]).starts_with("s.toml: reference.velocity_m_per_s must be at most")
+        );
+        let sine =
+            "reference={kind=\"sine\", offset_m_per_s=1, amplitude_m_per_s=1e303, frequency_hz=5}";
+        let e = err(FIG4A, &[sine]);
+        assert!(e.starts_with(
+            "s.toml: reference.amplitude_m_per_s must be at most 8.08e301 m/s in magnitude (|offset| + amplitude)"
+        ), "{e}");
+        let table = "reference={kind=\"table\", times_s=[0, 0.1], values_m_per_s=[1, -1e305]}";
+        assert!(err(FIG4A, &[table])
+            .starts_with("s.toml: reference.values_m_per_s[1] must be at most 8.08e301 m/s"));
+        // A faster model lowers the bound; a command at the bound itself runs.
+        assert!(err(
+            FIG4A,
+            &[
+                "model.natural_frequency_rad_per_s=1e5",
+                "reference.velocity_m_per_s=1e300"
+            ]
+        )
+        .contains("must be at most 2.21e296 m/s"));
+        let s = Scenario::parse(FIG4A, "s", &[]).unwrap();
+        let at = s.model().max_command_m_per_s();
+        Scenario::parse(
+            FIG4A,
+            "s",
+            &[Override {
+                path: "reference.velocity_m_per_s".into(),
+                value: Value::Float(at),
+            }],
+        )
+        .unwrap();
+    }
+
+    /// Issue 27, item 5: a user's text a message repeats (an unknown key, a kind, a path, an
+    /// override) is cut to 200 characters, with its length said.
+    #[test]
+    fn echoed_text_is_cut_to_200_characters_with_its_length() {
+        let long = "x".repeat(1000);
+        let cut = format!("{}... (1000 characters)", "x".repeat(200));
+        let key = err(FIG4A, &[&format!("plant.{long}=1")]);
+        assert!(
+            key.starts_with(&format!("s.toml: plant.{}", "x".repeat(194)))
+                && key.contains("... (1006 characters): unknown field `")
+                && key.contains(&format!("`{cut}`, expected one of `piston_area_m2`")),
+            "{key}"
+        );
+        assert!(key.len() < 900, "{} bytes: {key}", key.len());
+        assert_eq!(
+            err(FIG4A, &[&format!("reference.kind={long}")]),
+            format!("s.toml: reference.kind: unknown value \"{}\"... (1000 characters); expected \"step\", \"ramp\", \"sine\" or \"table\"", "x".repeat(200))
+        );
+        let e = Scenario::parse(FIG4A, "s", &[Override::parse("plant.mass_kg=-1").unwrap()])
+            .unwrap_err();
+        assert_eq!(
+            describe_error(&format!("/tmp/{long}.toml"), &e),
+            format!(
+                "{}... (1010 characters): plant.mass_kg must be finite and > 0 (got -1)",
+                &format!("/tmp/{long}")[..200]
+            )
+        );
+        let e = Override::parse(&format!("{long}")).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            format!(
+                "override \"{}\"... (1000 characters) must be key.path=value",
+                "x".repeat(200)
+            )
+        );
+        let e = Scenario::parse(FIG4A, "s", &[])
+            .unwrap()
+            .with_edits(&[Edit::unset(&format!("plant.{long}")).unwrap()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("unset plant.")
+                && e.contains("(1006 characters): the scenario does not set this key"),
+            "{e}"
+        );
     }
 
     #[test]

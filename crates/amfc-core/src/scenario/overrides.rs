@@ -22,12 +22,16 @@ impl Override {
     /// scenario's own type check reports it.
     pub fn parse(assignment: &str) -> Result<Self> {
         let (path, raw) = assignment.split_once('=').ok_or_else(|| {
-            Error::parse(format!("override {assignment:?} must be key.path=value"))
+            Error::parse(format!(
+                "override {} must be key.path=value",
+                crate::echo::quoted(assignment)
+            ))
         })?;
         let path = path.trim();
         if path.is_empty() || path.split('.').any(|p| p.trim().is_empty()) {
             return Err(Error::parse(format!(
-                "override {assignment:?}: the key must be a dotted path like plant.mass_kg"
+                "override {}: the key must be a dotted path like plant.mass_kg",
+                crate::echo::quoted(assignment)
             )));
         }
         let raw = raw.trim();
@@ -85,7 +89,8 @@ impl Edit {
         let path = path.trim();
         if path.is_empty() || path.split('.').any(|p| p.trim().is_empty()) {
             return Err(Error::parse(format!(
-                "unset {path:?}: the key must be a dotted path like reference.start_s"
+                "unset {}: the key must be a dotted path like reference.start_s",
+                crate::echo::quoted(path)
             )));
         }
         Ok(Edit::Unset(path.to_string()))
@@ -111,7 +116,8 @@ fn remove_key(table: &mut toml::Table, path: &str) -> Result<()> {
     let (last, parents) = parts.split_last().expect("Edit::unset checks the path");
     let not_set = || {
         Error::parse(format!(
-            "unset {path}: the scenario does not set this key (a key that is not set takes its default)"
+            "unset {}: the scenario does not set this key (a key that is not set takes its default)",
+            crate::echo::clip(path)
         ))
     };
     let mut current = table;
@@ -120,8 +126,9 @@ fn remove_key(table: &mut toml::Table, path: &str) -> Result<()> {
             Some(Value::Table(t)) => t,
             Some(_) => {
                 return Err(Error::parse(format!(
-                    "unset {path}: {} is a value, not a table",
-                    parts[..=i].join(".")
+                    "unset {}: {} is a value, not a table",
+                    crate::echo::clip(path),
+                    crate::echo::clip(&parts[..=i].join("."))
                 )))
             }
             None => return Err(not_set()),
@@ -152,7 +159,7 @@ pub(crate) fn parse_table(text: &str) -> Result<toml::Table> {
                 let whole = value_at(text, span.start).is_some_and(|v| v == literal);
                 message = match dotted_key_at(text, span.start) {
                     Some(key) => overflow_message(&key, &literal, whole),
-                    None => format!("{literal} {}", beyond(&literal)),
+                    None => format!("{} {}", crate::echo::clip(&literal), beyond(&literal)),
                 };
             }
         }
@@ -236,10 +243,12 @@ pub(crate) fn range_message(message: &str) -> String {
 /// `plant.mass_kg = 1e400 is beyond ...` when the literal is the key's whole value,
 /// `amfc.p: 1e400 is beyond ...` when it is inside it (an array).
 fn overflow_message(key: &str, literal: &str, whole: bool) -> String {
+    let why = beyond(literal);
+    let (key, literal) = (crate::echo::clip(key), crate::echo::clip(literal));
     if whole {
-        format!("{key} = {literal} {}", beyond(literal))
+        format!("{key} = {literal} {why}")
     } else {
-        format!("{key}: {literal} {}", beyond(literal))
+        format!("{key}: {literal} {why}")
     }
 }
 
@@ -364,6 +373,7 @@ fn duplicate_key_message(text: &str, offset: usize) -> String {
         }
     }
     let is_table = line_at(text, offset).1.trim_start().starts_with('[');
+    let key = crate::echo::clip(&key);
     let what = if is_table {
         format!("duplicate table [{key}]")
     } else {
@@ -399,8 +409,8 @@ pub(super) fn apply_override(table: &mut toml::Table, o: &Override) -> Result<()
             _ => {
                 return Err(Error::parse(format!(
                     "override {}: {} is a value, not a table",
-                    o.path,
-                    parts[..=i].join(".")
+                    crate::echo::clip(&o.path),
+                    crate::echo::clip(&parts[..=i].join("."))
                 )))
             }
         };
@@ -412,6 +422,8 @@ pub(super) fn apply_override(table: &mut toml::Table, o: &Override) -> Result<()
 /// Formats an error for a user, naming the file: `path:line:column: message` for a syntax error,
 /// `path: message` otherwise. The CLI and Python both print this.
 pub fn describe_error(origin: &str, err: &Error) -> String {
+    // A path is the user's text too: at most 200 characters of it.
+    let origin = crate::echo::clip(origin);
     match err {
         Error::Parse {
             line: Some(l),

@@ -10,7 +10,7 @@ use super::{ControllerKind, Scenario, ScenarioFile};
 use crate::control::{ConstantCurrent, Pid, PidGains};
 use crate::design::{AmfcSettings, LyapunovWeight, PAPER_Q22};
 use crate::error::{check_finite, check_non_negative, Error, Num, Result};
-use crate::model::ReferenceModel;
+use crate::model::{ModelMatrices, ReferenceModel};
 use crate::plant::{FirstOrderSpool, LoadLaw, SecondOrderSpool, Servo, ServoParams, ValveModel};
 use crate::reference::Reference;
 use crate::sensor::{AccelerationSensor, SensorSpec};
@@ -110,7 +110,10 @@ impl Scenario {
                         .parse()
                         .map_err(|e: Error| Error::parse(format!("controllers: {e}")))?;
                     if out.contains(&k) {
-                        return Err(Error::parse(format!("controllers: {s:?} is listed twice")));
+                        return Err(Error::parse(format!(
+                            "controllers: {} is listed twice",
+                            crate::echo::quoted(s)
+                        )));
                     }
                     out.push(k);
                 }
@@ -141,6 +144,7 @@ impl Scenario {
             file.model.natural_frequency_rad_per_s,
             file.model.damping_ratio,
         )?;
+        check_command_fits_the_model(&reference, &model)?;
         let a = &file.amfc;
         let weight = match a.p {
             Some(p) => {
@@ -182,8 +186,9 @@ impl Scenario {
             "per_stage" => Sampling::PerStage,
             other => {
                 return Err(Error::parse(format!(
-                "simulation.sampling: unknown value {other:?}; expected \"held\" or \"per_stage\""
-            )))
+                    "simulation.sampling: unknown value {}; expected \"held\" or \"per_stage\"",
+                    crate::echo::quoted(other)
+                )))
             }
         };
         let mut timing = Timing {
@@ -286,6 +291,84 @@ impl Scenario {
     }
 }
 
+/// Refuses a command so large that the reference model's states overflow f64
+/// ([`ReferenceModel::max_command_m_per_s`]): the model would be NaN, and the controllers that
+/// follow it would follow nothing. Names the key that sets the command's peak.
+fn check_command_fits_the_model(reference: &Reference, model: &ReferenceModel) -> Result<()> {
+    let bound = model.max_command_m_per_s();
+    let (key, value, peak) = match reference {
+        Reference::Step {
+            velocity_m_per_s, ..
+        }
+        | Reference::Ramp {
+            velocity_m_per_s, ..
+        } => (
+            "reference.velocity_m_per_s".to_string(),
+            *velocity_m_per_s,
+            velocity_m_per_s.abs(),
+        ),
+        Reference::Sine {
+            offset_m_per_s,
+            amplitude_m_per_s,
+            ..
+        } => {
+            let peak = offset_m_per_s.abs() + amplitude_m_per_s;
+            if offset_m_per_s.abs() > amplitude_m_per_s.abs() {
+                (
+                    "reference.offset_m_per_s".to_string(),
+                    *offset_m_per_s,
+                    peak,
+                )
+            } else {
+                (
+                    "reference.amplitude_m_per_s".to_string(),
+                    *amplitude_m_per_s,
+                    peak,
+                )
+            }
+        }
+        Reference::Table(t) => {
+            let i = t.values().iter().enumerate().fold(0, |m, (i, x)| {
+                if x.abs() > t.values()[m].abs() {
+                    i
+                } else {
+                    m
+                }
+            });
+            (
+                format!("reference.values_m_per_s[{i}]"),
+                t.values()[i],
+                t.values()[i].abs(),
+            )
+        }
+    };
+    if peak <= bound {
+        return Ok(());
+    }
+    Err(Error::out_of_range(
+        key,
+        format!(
+            "at most {} m/s in magnitude{}: beyond it the reference model (model.natural_frequency_rad_per_s = {}, model.damping_ratio = {}) overflows f64 (docs/scenario.md, \"Reference\")",
+            crate::format::significant(down_to_3_digits(bound), 3, 0..0),
+            if matches!(reference, Reference::Sine { .. }) {
+                " (|offset| + amplitude)"
+            } else {
+                ""
+            },
+            Num(model.natural_frequency_rad_per_s()),
+            Num(model.damping_ratio())
+        ),
+        value,
+    ))
+}
+
+/// `x` (> 0) rounded down to 3 significant digits, so that a bound said "at most x" holds for
+/// the number printed.
+fn down_to_3_digits(x: f64) -> f64 {
+    let unit = 10f64.powi(x.log10().floor() as i32 - 2);
+    (x / unit).floor() * unit
+}
+
 /// The longest scenario name (characters, all ASCII). Output files add at most 23 bytes to it
 /// (`<name>-realtime-open_loop.csv`; `<name>-<controller>.csv`, `<name>.mcap`, `<name>.svg`,
 /// `<name>-realtime-lateness.svg`, the FMU's `amfc_<name>_controller_hgmfc`), and the hidden
@@ -383,7 +466,7 @@ impl TableFiles {
         let table = match known {
             Some(t) => t,
             None => {
-                let shown = path.display().to_string();
+                let shown = crate::echo::clip(&path.display().to_string()).into_owned();
                 let text = crate::files::read_text(&path, "table file").map_err(|e| match e {
                     Error::Parse { message, .. } => {
                         let why = message
@@ -533,7 +616,8 @@ fn load_from_file(l: &LoadFile, tables: &mut TableFiles) -> Result<LoadLaw> {
         }
         other => {
             return Err(Error::parse(format!(
-                "load.kind: unknown value {other:?}; expected \"power_law\" or \"table\""
+                "load.kind: unknown value {}; expected \"power_law\" or \"table\"",
+                crate::echo::quoted(other)
             )))
         }
     };
@@ -618,8 +702,9 @@ fn reference_from_file(r: &ReferenceFile, tables: &mut TableFiles) -> Result<Ref
         }
         other => {
             return Err(Error::parse(format!(
-                "reference.kind: unknown value {other:?}; expected \"step\", \"ramp\", \"sine\" or \"table\""
-            )))
+            "reference.kind: unknown value {}; expected \"step\", \"ramp\", \"sine\" or \"table\"",
+            crate::echo::quoted(other)
+        )))
         }
     };
     reference.validate()?;
@@ -665,7 +750,8 @@ fn valve_from_file(v: Option<&ValveFile>, timing: &Timing) -> Result<ValveModel>
         "second_order" => &["natural_frequency_rad_per_s", "damping_ratio"],
         other => {
             return Err(Error::parse(format!(
-                "valve.model: unknown value {other:?}; expected \"ideal\", \"first_order\" or \"second_order\""
+                "valve.model: unknown value {}; expected \"ideal\", \"first_order\" or \"second_order\"",
+                crate::echo::quoted(other)
             )))
         }
     };
@@ -742,8 +828,9 @@ fn sensor_from_file(f: Option<&SensorFile>, timing: &Timing) -> Result<SensorSpe
         },
         other => {
             return Err(Error::parse(format!(
-            "sensor.acceleration: unknown value {other:?}; expected \"plant\" or \"differentiate\""
-        )))
+                "sensor.acceleration: unknown value {}; expected \"plant\" or \"differentiate\"",
+                crate::echo::quoted(other)
+            )))
         }
     };
     let spec = SensorSpec {

@@ -131,7 +131,8 @@ impl Marginal {
         }
         if !sweep.metrics.contains(&metric) {
             return Err(Error::parse(format!(
-                "metric {metric:?} is not kept by the sweep (its metrics are {})",
+                "metric {} is not kept by the sweep (its metrics are {})",
+                crate::echo::quoted(metric),
                 sweep.metrics.join(", ")
             )));
         }

@@ -53,7 +53,8 @@ impl std::str::FromStr for Engine {
             "lanes" => Ok(Engine::Lanes),
             "scalar" => Ok(Engine::Scalar),
             other => Err(Error::parse(format!(
-                "unknown engine {other:?}; expected \"lanes\" or \"scalar\""
+                "unknown engine {}; expected \"lanes\" or \"scalar\"",
+                crate::echo::quoted(other)
             ))),
         }
     }
@@ -276,10 +277,11 @@ impl Sweep {
         progress: &(dyn Fn(usize, usize) + Sync),
         on_window: &mut dyn FnMut(Window) -> ControlFlow<()>,
     ) -> Result<()> {
+        let threads = super::worker_threads(jobs, n);
         let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(jobs)
+            .num_threads(threads)
             .build()
-            .map_err(|e| Error::Observer(format!("cannot start {jobs} worker threads: {e}")))?;
+            .map_err(|e| Error::Observer(format!("cannot start {threads} worker threads: {e}")))?;
         let window = pool.current_num_threads().max(1) * BLOCKS_PER_THREAD * BLOCK_CASES;
         let done = AtomicUsize::new(0);
         let k = self.controllers.len();

@@ -105,3 +105,27 @@ fn the_whole_bundled_sweeps_give_the_scalar_engines_rows_on_the_lanes() {
     }
     assert!(count >= 4, "found {count} sweep files");
 }
+
+/// Issue 27, item 6: `--jobs 1024` on a sweep of one case starts one worker thread, not 1024
+/// (counted in the process while the case runs).
+#[cfg(target_os = "linux")]
+#[test]
+fn a_sweep_never_starts_more_threads_than_its_cases_need() {
+    let base = std::fs::read_to_string(repo().join("scenarios/fig4a.toml")).unwrap();
+    let sweep = Sweep::parse(
+        "base = \"fig4a.toml\"\ncontrollers = [\"pid\"]\n[grid]\n\"simulation.duration_s\" = { values = [0.01] }\n",
+        |_| Ok((base.clone(), "fig4a".into())),
+        &[],
+    )
+    .unwrap();
+    let most = std::sync::atomic::AtomicUsize::new(0);
+    let threads = || std::fs::read_dir("/proc/self/task").map_or(0, |d| d.count());
+    let rows = sweep
+        .run(&sweep.cases(), 1024, &AtomicBool::new(false), &|_, _| {
+            most.fetch_max(threads(), std::sync::atomic::Ordering::Relaxed);
+        })
+        .unwrap();
+    assert_eq!(rows.len(), 1);
+    let most = most.into_inner();
+    assert!(most > 0 && most < 200, "{most} threads while one case ran");
+}
