@@ -86,6 +86,22 @@ impl Metrics {
     /// [`Metrics::NAMES`], so a sweep's CSV keeps its columns; the others are kept when named.
     pub const SWEEP_DEFAULT: &'static [&'static str] = Metrics::NAMES.split_at(10).0;
 
+    /// True when the metric `name` can exist for a command of `kind` (docs/scenario.md, "Which
+    /// metric applies to which command"): the step-response metrics (steady-state error, rise,
+    /// overshoot, settling) for a step or a ramp, gain and phase for a sine of nonzero
+    /// amplitude and frequency, the others for every command. What `amfc run`'s table shows.
+    pub fn applies(name: &str, kind: ReferenceKind) -> bool {
+        match name {
+            "ss_error_pct" | "rise_time_ms" | "overshoot_pct" | "settling_time_ms" => {
+                kind.has_step_response()
+            }
+            "gain_db" | "phase_deg" => {
+                matches!(kind, ReferenceKind::Sine { frequency_hz } if frequency_hz > 0.0)
+            }
+            _ => Self::NAMES.contains(&name),
+        }
+    }
+
     /// The values in [`Metrics::NAMES`] order.
     pub fn values(&self) -> [Option<f64>; 14] {
         [
@@ -606,6 +622,39 @@ mod tests {
         .unwrap();
         assert_eq!(m.rise_time_ms, None);
         assert_relative_eq!(m.ss_error_pct.unwrap(), 50.0, max_relative = 1e-12);
+    }
+
+    /// Issue 27, item 7: the metrics `amfc run`'s table shows for a command are those that can
+    /// exist for it: a metric that does not apply is None in every run of that command.
+    #[test]
+    fn a_metric_that_does_not_apply_never_exists() {
+        use crate::observe::NoObserver;
+        use crate::scenario::{ControllerKind, Override, Scenario};
+        let fig4a = include_str!("../../../scenarios/fig4a.toml");
+        for (reference, shown) in [
+            ("reference={kind=\"step\", velocity_m_per_s=0.015}", 12),
+            ("reference={kind=\"ramp\", rate_m_per_s2=1, velocity_m_per_s=0.015}", 12),
+            ("reference={kind=\"sine\", offset_m_per_s=0.01, amplitude_m_per_s=0.002, frequency_hz=50}", 10),
+            ("reference={kind=\"table\", times_s=[0, 0.05], values_m_per_s=[0, 0.015]}", 8),
+        ] {
+            let s = Scenario::parse(fig4a, "fig4a", &[Override::parse(reference).unwrap()]).unwrap();
+            let kind = s.reference().kind();
+            let names: Vec<&str> = Metrics::NAMES
+                .iter()
+                .copied()
+                .filter(|n| Metrics::applies(n, kind))
+                .collect();
+            assert_eq!(names.len(), shown, "{reference}: {names:?}");
+            for controller in [ControllerKind::Model, ControllerKind::Amfc, ControllerKind::Pid] {
+                let m = s.simulate(controller, &mut NoObserver).unwrap().metrics;
+                for name in Metrics::NAMES {
+                    if !Metrics::applies(name, kind) {
+                        assert_eq!(m.get(name), Some(None), "{reference} {controller} {name}");
+                    }
+                }
+            }
+        }
+        assert!(!Metrics::applies("no_such_metric", ReferenceKind::Ramp));
     }
 
     #[test]

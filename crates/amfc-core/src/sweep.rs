@@ -821,6 +821,12 @@ fn check_key(base: &Scenario, path: &str, value: &Value, field: &str) -> Result<
     }
 }
 
+/// True when `text` is a sweep file rather than a scenario: TOML with a top-level `base` key,
+/// which no scenario has (`amfc check` of a sweep file checks it as a sweep).
+pub fn is_sweep_file(text: &str) -> bool {
+    crate::scenario::parse_table(text).is_ok_and(|t| t.contains_key("base"))
+}
+
 /// Reads the base scenario a sweep file names, relative to the sweep file's directory `dir`:
 /// its text, its file stem (the scenario's name when it has no `name`) and its directory (which
 /// its table files are relative to). The one reader of bases, for the command line and Python

@@ -4,7 +4,7 @@
 //! The dict keys are core's field names ([`AmfcDesign`], [`Linearization`]), so one name serves
 //! Rust, the command line's reports and Python.
 
-use amfc_core::design::AmfcDesign;
+use amfc_core::design::{AmfcDesign, NamedDesign};
 use amfc_core::frequency::{frequency_response, BodeSettings, FrequencyResponse};
 use amfc_core::linearize::Linearization;
 use amfc_core::model::ModelMatrices;
@@ -315,7 +315,7 @@ fn numpyify<'py>(py: Python<'py>, obj: Bound<'py, PyAny>) -> PyResult<Bound<'py,
 /// Returns
 /// -------
 /// dict
-///     Floats: ``w_p_rad_per_s``, ``w_m_rad_per_s``, ``z_m``, ``z1_computed`` (w_p / w_m),
+///     The keys of ``amfc design --json``: ``scenario`` (its name); floats: ``w_p_rad_per_s``, ``w_m_rad_per_s``, ``z_m``, ``z1_computed`` (w_p / w_m),
 ///     ``z1`` (used), ``z1_limit``, ``k_q_min``, ``k_q_max`` (m^3/(s mA)), ``xi_b_eqn26``,
 ///     ``xi_b`` (1/s^2), ``z_p_min``, ``z2_min``, ``z2_max``, ``q22_bound`` (eqn 41), ``theta``,
 ///     ``effective_gain`` (theta (w_m^2 - xi_b), mA), ``b_nominal``, ``controller_period_s``,
@@ -324,7 +324,8 @@ fn numpyify<'py>(py: Python<'py>, obj: Bound<'py, PyAny>) -> PyResult<Bound<'py,
 ///     ``qtilde`` (2, 2), ``eigenvalues`` (2,, ascending) and ``positive_definite``;
 ///     ``qtilde_positive_definite`` (bool, over the whole Z2 range); ``ultimate_bound``, a dict
 ///     with ``exists`` and either ``reason`` or ``xi_r``, ``xi_x``, ``xi_a``, ``c``, ``b_min``,
-///     ``lambda_min_qtilde``, ``rho``, ``v_level``, ``vacuous``; ``warnings`` (list of str).
+///     ``lambda_min_qtilde``, ``rho``, ``v_level``, ``vacuous``; ``warnings`` (a list of dicts
+///     with ``id``, the stable id ``amfc.expect_warnings`` names, and ``message``).
 ///
 /// Raises
 /// ------
@@ -346,7 +347,12 @@ pub fn design<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let s = scenario.get();
     let report: AmfcDesign = py.detach(|| no_panic(|| s.inner.design().py_at(&s.origin)))?;
-    Ok(serialized_to_py(py, &report)?.cast_into::<PyDict>()?)
+    // The schema of `amfc design --json`: the scenario's name, then the design.
+    let named = NamedDesign {
+        scenario: s.inner.name(),
+        design: &report,
+    };
+    Ok(serialized_to_py(py, &named)?.cast_into::<PyDict>()?)
 }
 
 /// The frequency responses of `amfc bode` as a dict (the keys of ``amfc bode --json``, the

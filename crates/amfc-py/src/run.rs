@@ -462,7 +462,8 @@ impl Observer for SignalCheck {
 
 /// Issues the AMFC design's warnings as one `amfc.DesignWarning`, the first time a run of this
 /// scenario uses the design: the facts of
-/// [`amfc_core::design::AmfcDesign::warning_summary`], as `amfc run` prints them once per run.
+/// [`amfc_core::design::AmfcDesign::warning_summary`], as `amfc run` prints them once per run,
+/// without those the scenario expects (`amfc.expect_warnings`, a note in the CLI: none here).
 /// A design that fails is left to the run, which raises its error.
 fn warn_design(py: Python<'_>, s: &PyScenario) -> PyResult<()> {
     if s.design_warned.load(Ordering::Relaxed) {
@@ -471,7 +472,7 @@ fn warn_design(py: Python<'_>, s: &PyScenario) -> PyResult<()> {
     let Ok(design) = no_panic(|| Ok(s.inner.design()))? else {
         return Ok(());
     };
-    if let Some(summary) = design.warning_summary() {
+    if let Some(summary) = design.warning_summary(s.inner.expected_warnings()) {
         let message = format!(
             "{}: AMFC design: {summary}; details: amfc.design(scenario)[\"warnings\"]",
             s.origin
@@ -514,7 +515,9 @@ fn warn_design(py: Python<'_>, s: &PyScenario) -> PyResult<()> {
 /// DesignWarning
 ///     For ``"amfc"`` and ``"hgmfc"``, the first time a scenario is run with them: one warning
 ///     that states what the AMFC design's ``warnings`` (see :func:`design`) are about, as
-///     ``amfc run`` prints one ``warning: ...: AMFC design: ...`` line. Silence it with
+///     ``amfc run`` prints one ``warning: ...: AMFC design: ...`` line; a warning whose id the
+///     scenario's ``amfc.expect_warnings`` names (the paper's scenarios name
+///     ``qtilde_not_positive_definite``) is left out. Silence it with
 ///     ``warnings.simplefilter("ignore", amfc.DesignWarning)``.
 ///
 /// Raises

@@ -135,7 +135,10 @@ def test_design_gives_the_papers_numbers(fig4a):
     assert d["qtilde_positive_definite"] is False
     assert d["ultimate_bound"]["exists"] is False
     assert d["ultimate_bound"]["reason"].startswith("Qtilde is not positive definite over Z2")
-    assert len(d["warnings"]) == 2 and all("not positive definite" in w for w in d["warnings"])
+    assert len(d["warnings"]) == 2 and all("not positive definite" in w["message"] for w in d["warnings"])
+    assert all(w["id"] == "qtilde_not_positive_definite" for w in d["warnings"])
+    # One schema with `amfc design --json` (issue 27): the scenario's name first.
+    assert list(d)[0] == "scenario" and d["scenario"] == "fig4a"
     assert d["u_max_ma"] == 15.0 and d["controller_period_s"] == 5e-5
 
 
@@ -207,13 +210,14 @@ def test_linearize_errors():
 
 
 def test_design_equals_the_cli_design_json(fig4a, cli):
-    """One schema: the dict has the keys and values of `amfc design --json` (matrices as arrays)."""
+    """One schema: the dict has the keys and values of `amfc design --json` (matrices as arrays),
+    the scenario's name included (issue 27: Python's lacked it)."""
     import json
 
     result = cli.run("design", str(FIG4A), "--json")
     assert result.returncode == 0, result.stderr
     expected = json.loads(result.stdout)
-    assert expected.pop("scenario") == "fig4a"
+    assert expected["scenario"] == "fig4a"
     d = amfc.design(fig4a)
 
     def plain(x):

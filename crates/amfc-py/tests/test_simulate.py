@@ -46,6 +46,12 @@ QTILDE_WARNING = (
 )
 
 
+def as_users(scenario):
+    """The scenario as a user's own copy of the paper's design would be: without the paper's
+    `amfc.expect_warnings`, so its design warns (issue 27)."""
+    return scenario.with_overrides({"amfc.expect_warnings": None})
+
+
 @pytest.fixture(scope="module")
 def runs(fig4a):
     # The session's fig4a may have issued its one design warning already.
@@ -95,7 +101,9 @@ def test_run_has_one_float64_array_per_csv_column(runs):
 
 
 def test_the_default_controller_is_amfc(runs):
-    with pytest.warns(amfc.DesignWarning, match=QTILDE_WARNING):
+    # The paper's scenario expects its design's warning: none is issued (issue 27).
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", amfc.DesignWarning)
         run = amfc.simulate(amfc.Scenario.from_toml(FIG4A))
     assert run.controller == "amfc"
     assert np.array_equal(run.v_m_per_s, runs["amfc"].v_m_per_s)
@@ -198,7 +206,7 @@ def test_unknown_controller_is_a_scenario_error(fig4a):
 
 
 def test_any_controller_runs_even_if_not_listed(fig4a):
-    s = fig4a.with_overrides({"controllers": ["model"], "open_loop.current_ma": 3.0})
+    s = as_users(fig4a).with_overrides({"controllers": ["model"], "open_loop.current_ma": 3.0})
     assert amfc.simulate(s, "open_loop").controller == "open_loop"
     with pytest.warns(amfc.DesignWarning, match="AMFC design: Qtilde is not positive definite"):
         assert amfc.simulate(s, "hgmfc").controller == "hgmfc"
@@ -272,7 +280,8 @@ def _design_warnings(scenario, controller):
 
 def test_fig4a_amfc_warns_of_the_design_once_like_the_cli(cli):
     assert issubclass(amfc.DesignWarning, UserWarning) and amfc.DesignWarning.__module__ == "amfc"
-    fig4a = amfc.Scenario.from_toml(FIG4A)
+    # The paper's design in a user's scenario (no amfc.expect_warnings).
+    fig4a = as_users(amfc.Scenario.from_toml(FIG4A))
     # One warning for the scenario: the facts of the design's two warnings, in one line.
     messages = _design_warnings(fig4a, "amfc")
     assert messages == [f'{FIG4A}: AMFC design: {QTILDE_SUMMARY}; details: amfc.design(scenario)["warnings"]']
@@ -283,12 +292,32 @@ def test_fig4a_amfc_warns_of_the_design_once_like_the_cli(cli):
     # A scenario changed by overrides is a new scenario, and warns again.
     assert len(_design_warnings(fig4a.with_overrides({"amfc.theta": 100.0}), "hgmfc")) == 1
     # The CLI prints the same facts as one line per run, and nothing with --quiet.
-    result = cli.run("run", str(FIG4A))
+    result = cli.run("run", str(FIG4A), "--unset", "amfc.expect_warnings")
     assert result.returncode == 0, result.stderr
     printed = [line for line in result.stderr.splitlines() if line.startswith("warning:")]
-    assert printed == [f"warning: {FIG4A}: AMFC design: {QTILDE_SUMMARY}; details: amfc design {FIG4A}"]
-    quiet = cli.run("run", str(FIG4A), "--quiet")
+    assert printed == [
+        f"warning: {FIG4A}: AMFC design: {QTILDE_SUMMARY}; details: amfc design {FIG4A} --unset amfc.expect_warnings"
+    ]
+    quiet = cli.run("run", str(FIG4A), "--quiet", "--unset", "amfc.expect_warnings")
     assert quiet.returncode == 0 and quiet.stderr == "", quiet.stderr
+
+
+def test_an_expected_design_warning_is_a_note_not_a_warning(cli):
+    """Issue 27, item 7: the paper's scenario states its design's warning (amfc.expect_warnings):
+    Python issues no DesignWarning and the CLI prints one note, not a warning."""
+    fig4a = amfc.Scenario.from_toml(FIG4A)
+    assert _design_warnings(fig4a, "amfc") == []
+    assert [w["id"] for w in amfc.design(fig4a)["warnings"]] == ["qtilde_not_positive_definite"] * 2
+    result = cli.run("run", str(FIG4A))
+    assert result.returncode == 0, result.stderr
+    assert result.stderr.splitlines() == [
+        f"note: {FIG4A}: AMFC design: {QTILDE_SUMMARY}, as the scenario expects (amfc.expect_warnings)"
+    ]
+    # A warning the scenario does not expect still warns.
+    other = fig4a.with_overrides({"amfc.expect_warnings": ["z1_beyond_eqn_31"]})
+    assert len(_design_warnings(other, "amfc")) == 1
+    with pytest.raises(amfc.ScenarioError, match='amfc.expect_warnings: unknown warning "qtilde"; the design warnings are'):
+        fig4a.with_overrides({"amfc.expect_warnings": ["qtilde"]})
 
 
 def test_pid_model_and_open_loop_do_not_warn():
@@ -298,11 +327,11 @@ def test_pid_model_and_open_loop_do_not_warn():
     s = fig4a.with_overrides({"open_loop.current_ma": 3.0, "simulation.duration_s": 0.01})
     assert _design_warnings(s, "open_loop") == []
     # None of them used up the scenario's one design warning.
-    assert len(_design_warnings(fig4a, "amfc")) == 1
+    assert len(_design_warnings(as_users(fig4a), "amfc")) == 1
 
 
 def test_design_warnings_follow_pythons_filters():
-    fig4a = amfc.Scenario.from_toml(FIG4A)
+    fig4a = as_users(amfc.Scenario.from_toml(FIG4A))
     with warnings.catch_warnings():
         warnings.simplefilter("error", amfc.DesignWarning)
         with pytest.raises(amfc.DesignWarning, match=QTILDE_WARNING):

@@ -3,7 +3,8 @@
 //! <name> (<controllers>)` and the scenario's plausibility warnings on stderr, or with `--json`
 //! one object with every warning (the plausibility warnings, then the design's):
 //! `{"scenario": NAME or null, "ok": bool, "warnings": [...], "error": MESSAGE or null}`.
-//! `-` reads the scenario from standard input.
+//! `-` reads the scenario from standard input. A sweep file (`base = ...`) is checked as
+//! `amfc sweep` would check it.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -58,11 +59,17 @@ fn all_warnings(loaded: &Loaded) -> Vec<String> {
         .any(|k| matches!(k, ControllerKind::Amfc | ControllerKind::Hgmfc))
     {
         if let Ok(d) = s.design() {
-            out.extend(
-                d.warnings()
-                    .into_iter()
-                    .map(|w| format!("amfc design: {w}")),
-            );
+            let expected = s.expected_warnings();
+            out.extend(d.warnings().into_iter().map(|w| {
+                if expected.contains(&w.id) {
+                    format!(
+                        "amfc design: {} (expected: amfc.expect_warnings)",
+                        w.message
+                    )
+                } else {
+                    format!("amfc design: {}", w.message)
+                }
+            }));
         }
     }
     out
@@ -71,6 +78,10 @@ fn all_warnings(loaded: &Loaded) -> Vec<String> {
 /// Runs `amfc check`.
 pub fn check(args: &CheckArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), Failure> {
     let loaded = load(&args.scenario, &args.sets, &args.unsets);
+    // A sweep file does not load as a scenario ("unknown field `base`"): check it as a sweep.
+    if loaded.is_err() && is_sweep(&args.scenario) {
+        return check_sweep(args, out, err);
+    }
     if !args.json {
         let loaded = loaded?;
         print_warnings(err, &loaded);
@@ -103,4 +114,59 @@ pub fn check(args: &CheckArgs, out: &mut dyn Write, err: &mut dyn Write) -> Resu
         (Some(()), Err(f)) => Err(f),
         _ => Ok(()),
     }
+}
+
+/// True when `path` is a sweep file (`base = ...` at the top), not a scenario.
+fn is_sweep(path: &std::path::Path) -> bool {
+    path.as_os_str() != super::STDIN_PATH
+        && amfc_core::files::read_text(path, "sweep file")
+            .is_ok_and(|text| amfc_core::sweep::is_sweep_file(&text))
+}
+
+/// `amfc check` of a sweep file: validated as `amfc sweep` validates it (the sweep, its base
+/// scenario with the `--set`/`--unset` edits, every axis's key and type), without running a
+/// case. Prints `ok: sweep <file> over <base>: N cases x M controllers (...)` and the base's
+/// plausibility warnings; with `--json` the same document as for a scenario, `scenario` the
+/// base's name.
+fn check_sweep(args: &CheckArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), Failure> {
+    let origin = args.scenario.display().to_string();
+    let sweep = super::sweep::load_sweep(&args.scenario, &args.sets, &args.unsets);
+    if !args.json {
+        let sweep = sweep?;
+        super::sweep::print_base_warnings(err, &origin, &sweep);
+        let names: Vec<&str> = sweep.controllers.iter().map(|k| k.name()).collect();
+        return writeln!(
+            out,
+            "ok: sweep {origin} over {}: {} cases x {} controllers ({}); run it with amfc sweep {origin}",
+            sweep.base.name(),
+            sweep.case_count(),
+            names.len(),
+            names.join(", ")
+        )
+        .map_err(Failure::stdout);
+    }
+    let report = match &sweep {
+        Ok(sw) => CheckReport {
+            scenario: Some(sw.base.name()),
+            ok: true,
+            warnings: sw
+                .base
+                .warnings()
+                .iter()
+                .map(|w| {
+                    amfc_core::plausibility::describe_base_warning(&origin, sw.base.name(), w)
+                })
+                .collect(),
+            error: None,
+        },
+        Err(f) => CheckReport {
+            scenario: None,
+            ok: false,
+            warnings: Vec::new(),
+            error: Some(format!("{:#}", f.error())),
+        },
+    };
+    let json = amfc_core::json::to_string_pretty(&report).map_err(|e| Failure::Run(e.into()))?;
+    writeln!(out, "{json}").map_err(Failure::stdout)?;
+    sweep.map(|_| ())
 }

@@ -30,13 +30,8 @@ pub fn design(args: &DesignArgs, out: &mut dyn Write) -> Result<(), Failure> {
     let s = &loaded.scenario;
     let d = s.design().map_err(|e| Failure::core(&loaded.origin, &e))?;
     let text = if args.json {
-        #[derive(serde::Serialize)]
-        struct Named<'a> {
-            scenario: &'a str,
-            #[serde(flatten)]
-            design: &'a amfc_core::design::AmfcDesign,
-        }
-        let named = Named {
+        // Core's one schema, which Python's amfc.design() returns too.
+        let named = amfc_core::design::NamedDesign {
             scenario: s.name(),
             design: &d,
         };

@@ -112,6 +112,17 @@ pub const STDIN_ORIGIN: &str = "<stdin>";
 /// name defaults to the file's stem (`stdin` for standard input); its table files are relative
 /// to the file's directory (the current one for standard input).
 pub fn load(path: &Path, sets: &[String], unsets: &[String]) -> Result<Loaded, Failure> {
+    load_with(path, sets, unsets, &[])
+}
+
+/// [`load`] with `extra` edits applied after the user's (`amfc fmu`'s `controllers`: what the
+/// part holds).
+pub fn load_with(
+    path: &Path,
+    sets: &[String],
+    unsets: &[String],
+    extra: &[Edit],
+) -> Result<Loaded, Failure> {
     let from_stdin = path.as_os_str() == STDIN_PATH;
     let origin = if from_stdin {
         STDIN_ORIGIN.to_string()
@@ -128,7 +139,8 @@ pub fn load(path: &Path, sets: &[String], unsets: &[String]) -> Result<Loaded, F
     } else {
         amfc_core::files::read_text(path, "scenario").map_err(|e| Failure::core(&origin, &e))?
     };
-    let edits = edits(sets, unsets)?;
+    let mut edits = edits(sets, unsets)?;
+    edits.extend_from_slice(extra);
     let (stem, base_dir) = if from_stdin {
         ("stdin".into(), None)
     } else {
@@ -146,7 +158,7 @@ pub fn load(path: &Path, sets: &[String], unsets: &[String]) -> Result<Loaded, F
 /// When one of `kinds` runs the AMFC design (`amfc`, `hgmfc`), computes it (its failure is the
 /// command's) and, unless `quiet`, prints its warnings as one line on `err`: the facts
 /// ([`amfc_core::design::AmfcDesign::warning_summary`]) and the `amfc design` command that gives
-/// the detail.
+/// the detail; those the scenario expects (`amfc.expect_warnings`) as one `note:` line instead.
 pub fn warn_design(
     loaded: &Loaded,
     sets: &[String],
@@ -165,7 +177,20 @@ pub fn warn_design(
         .scenario
         .design()
         .map_err(|e| Failure::core(&loaded.origin, &e))?;
-    if let (Some(summary), false) = (design.warning_summary(), quiet) {
+    if quiet {
+        return Ok(());
+    }
+    let expected = loaded.scenario.expected_warnings();
+    // What the scenario states it expects (amfc.expect_warnings) is a note, not a warning.
+    if let Some(summary) = design.expected_summary(expected) {
+        writeln!(
+            err,
+            "note: {}: AMFC design: {summary}, as the scenario expects (amfc.expect_warnings)",
+            loaded.origin
+        )
+        .ok();
+    }
+    if let Some(summary) = design.warning_summary(expected) {
         let edits: String = unsets
             .iter()
             .map(|k| format!(" --unset {k}"))

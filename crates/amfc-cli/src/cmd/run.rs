@@ -389,8 +389,9 @@ fn metric_row(name: &str) -> (&str, fn(f64) -> String) {
     }
 }
 
-/// The metrics table: one row per metric, one column per controller, `-` where a metric does
-/// not exist.
+/// The metrics table: one row per metric that applies to the command (no gain at a sine's
+/// frequency for a step, no rise time for a sine: [`Metrics::applies`]), one column per
+/// controller, `-` where a metric does not exist.
 fn print_table(out: &mut dyn Write, s: &Scenario, results: &[RunResult]) -> std::io::Result<()> {
     match &s.description() {
         Some(d) => writeln!(out, "{}: {d}", s.name())?,
@@ -408,7 +409,11 @@ fn print_table(out: &mut dyn Write, s: &Scenario, results: &[RunResult]) -> std:
     let mut header = vec!["metric".to_string()];
     header.extend(results.iter().map(|r| r.controller.name().to_string()));
     rows.push(header);
+    let kind = s.reference().kind();
     for (i, name) in Metrics::NAMES.iter().enumerate() {
+        if !Metrics::applies(name, kind) {
+            continue;
+        }
         let (label, fmt) = metric_row(name);
         let mut row = vec![label.to_string()];
         row.extend(results.iter().map(|r| {

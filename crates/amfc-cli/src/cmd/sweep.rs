@@ -126,18 +126,9 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
     // Set by the first Ctrl-C; the core's runner then starts no new case.
     let cancel = interrupt::flag();
     let origin = args.sweep.display().to_string();
-    let edits = edits(&args.sets, &args.unsets)?;
-    let text = amfc_core::files::read_text(&args.sweep, "sweep file")
-        .map_err(|e| Failure::Input(anyhow!(describe_error(&origin, &e))))?;
-    let dir = match args.sweep.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let sweep = Sweep::parse_edited(&text, |base| read_base(&dir, base), &edits)
-        .map_err(|e| Failure::Input(anyhow!(describe_error(&origin, &e))))?;
-    for w in sweep.base.warnings().iter().filter(|_| !args.quiet) {
-        let line = amfc_core::plausibility::describe_base_warning(&origin, sweep.base.name(), w);
-        writeln!(err, "warning: {line}").ok();
+    let sweep = load_sweep(&args.sweep, &args.sets, &args.unsets)?;
+    if !args.quiet {
+        print_base_warnings(err, &origin, &sweep);
     }
     let plot = match &args.plot {
         None => None,
@@ -302,6 +293,29 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
         )));
     }
     Ok(())
+}
+
+/// Reads the sweep file at `path` (its base relative to it) with the `--set`/`--unset` edits of
+/// the base, validated: what `amfc sweep` runs and `amfc check` of a sweep file checks.
+pub fn load_sweep(path: &Path, sets: &[String], unsets: &[String]) -> Result<Sweep, Failure> {
+    let origin = path.display().to_string();
+    let edits = edits(sets, unsets)?;
+    let text = amfc_core::files::read_text(path, "sweep file")
+        .map_err(|e| Failure::Input(anyhow!(describe_error(&origin, &e))))?;
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    Sweep::parse_edited(&text, |base| read_base(&dir, base), &edits)
+        .map_err(|e| Failure::Input(anyhow!(describe_error(&origin, &e))))
+}
+
+/// The base scenario's plausibility warnings, one `warning:` line each.
+pub fn print_base_warnings(err: &mut dyn Write, origin: &str, sweep: &Sweep) {
+    for w in sweep.base.warnings() {
+        let line = amfc_core::plausibility::describe_base_warning(origin, sweep.base.name(), &w);
+        writeln!(err, "warning: {line}").ok();
+    }
 }
 
 /// ` (N cases/s)` for the summary: whole numbers from 10 cases/s, two significant digits

@@ -196,11 +196,14 @@ fn plausibility_warnings_go_to_stderr_once_and_the_run_goes_on() {
         "check_warning_low_supply",
         check_with("plant.supply_pressure_pa=68.6")
     );
-    // `amfc run` prints each once, before the design's warnings, and runs.
+    // `amfc run` prints each once, before the design's warnings, and runs (the paper's design
+    // in a user's scenario: without amfc.expect_warnings, it warns).
     let out = run(&[
         "run",
         "scenarios/fig4a.toml",
         "--json",
+        "--unset",
+        "amfc.expect_warnings",
         "--set",
         "reference.velocity_m_per_s=0.04",
         "--set",
@@ -386,4 +389,80 @@ fn a_device_or_a_file_over_10_mib_is_refused_before_it_is_read() {
     let out = run(&["check", arg(&big)]);
     assert_eq!(out.code, 2, "{}", out.stderr);
     assert!(!out.stderr.contains("larger than"), "{}", out.stderr);
+}
+
+/// Issue 27, item 7: the README's first command prints no warning a new user cannot act on: the
+/// paper's scenario states its design's warning (`amfc.expect_warnings`), so `run` prints one
+/// note; the table shows only the metrics that apply to a step; a scenario that does not expect
+/// the warning still warns, and an unknown id is refused with the ids listed.
+#[test]
+fn the_first_run_prints_a_note_and_only_the_metrics_that_apply() {
+    let o = run(&["run", "scenarios/fig4a.toml"]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert_eq!(
+        o.stderr,
+        "note: scenarios/fig4a.toml: AMFC design: Qtilde is not positive definite at Z2 = 0.006953 and 5 (the Lyapunov sufficient condition is not met), as the scenario expects (amfc.expect_warnings)\n"
+    );
+    assert!(!o.stdout.contains("gain at sine f") && !o.stdout.contains("phase at sine f"));
+    assert!(o.stdout.contains("rise time 10-90 % (ms)"), "{}", o.stdout);
+    let o = run(&["run", "scenarios/fig4a.toml", "--unset", "amfc.expect_warnings"]);
+    assert!(
+        o.stderr.starts_with("warning: scenarios/fig4a.toml: AMFC design: Qtilde is not positive definite"),
+        "{}",
+        o.stderr
+    );
+    // A sine shows gain and phase, and no step-response rows.
+    let o = run(&[
+        "run",
+        "scenarios/fig4a.toml",
+        "--set",
+        "reference={kind=\"sine\", offset_m_per_s=0.01, amplitude_m_per_s=0.002, frequency_hz=50}",
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(o.stdout.contains("gain at sine f (dB)") && o.stdout.contains("phase at sine f (deg)"));
+    assert!(!o.stdout.contains("rise time") && !o.stdout.contains("steady-state error"));
+    let o = run(&[
+        "check",
+        "scenarios/fig4a.toml",
+        "--set",
+        "amfc.expect_warnings=[\"qtilde\"]",
+    ]);
+    assert_eq!(o.code, 2);
+    assert_eq!(
+        o.stderr.trim(),
+        "error: scenarios/fig4a.toml: amfc.expect_warnings: unknown warning \"qtilde\"; the design warnings are qtilde_not_positive_definite, fast_loop_gain_at_least_2, xi_b_at_least_w_m_squared, z1_beyond_eqn_31, ultimate_bound_vacuous"
+    );
+    // `amfc design` names each warning's id.
+    let o = run(&["design", "scenarios/fig4a.toml"]);
+    assert!(o
+        .stdout
+        .contains("warning (qtilde_not_positive_definite): Qtilde is not positive definite at Z2 = 0.006953"));
+}
+
+/// Issue 27, item 7: `amfc check` of a sweep file checks it as a sweep (it said "unknown field
+/// `base`"), in text and in `--json`, and a broken sweep names its error.
+#[test]
+fn check_of_a_sweep_file_checks_it_as_a_sweep() {
+    let o = run(&["check", "scenarios/sweep_load_theta.toml"]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert_eq!(
+        o.stdout,
+        "ok: sweep scenarios/sweep_load_theta.toml over fig4a: 117 cases x 2 controllers (amfc, pid); run it with amfc sweep scenarios/sweep_load_theta.toml\n"
+    );
+    assert!(!o.stderr.contains("unknown field"), "{}", o.stderr);
+    let o = run(&["check", "scenarios/sweep_load_theta.toml", "--json"]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let v: serde_json::Value = serde_json::from_str(&o.stdout).unwrap();
+    assert_eq!((v["scenario"].as_str(), v["ok"].as_bool()), (Some("fig4a"), Some(true)));
+    let o = run(&[
+        "check",
+        "scenarios/sweep_load_theta.toml",
+        "--set",
+        "plant.mass_kg=-1",
+    ]);
+    assert_eq!(o.code, 2);
+    assert_eq!(
+        o.stderr.trim(),
+        "error: scenarios/sweep_load_theta.toml: base scenario fig4a.toml: plant.mass_kg must be finite and > 0 (got -1)"
+    );
 }

@@ -16,6 +16,10 @@
 
 mod diagnose;
 mod report;
+pub mod warning;
+
+pub use report::NamedDesign;
+pub use warning::{DesignWarning, DESIGN_WARNING_IDS};
 
 use nalgebra::{DMatrix, Matrix2, Vector2};
 
@@ -606,34 +610,38 @@ impl AmfcDesign {
 
     /// Everything a user must not miss: a Qtilde that is not positive definite, G >= 2 (the
     /// sampled fast loop chatters), xi_b >= w_m^2 (no control), Z1 beyond eqn 31's limit. One
-    /// message each, with its numbers, as `amfc design` prints them.
-    pub fn warnings(&self) -> Vec<String> {
+    /// message each, with its numbers, as `amfc design` prints them, and its stable id
+    /// ([`DESIGN_WARNING_IDS`]; one id may have several messages, Qtilde at each end of the Z2
+    /// range).
+    pub fn warnings(&self) -> Vec<DesignWarning> {
         let mut w = Vec::new();
         for issue in self.issues() {
+            let id = issue.id();
+            let mut push = |message: String| w.push(DesignWarning { id, message });
             match issue {
                 Issue::QtildeIndefinite(at) => {
                     for at in at {
-                        w.push(format!(
+                        push(format!(
                             "Qtilde is not positive definite at Z2 = {:.6} (eigenvalues {:.6e}, {:.6e}): the Lyapunov sufficient condition is not met",
                             at.z2, at.eigenvalues[0], at.eigenvalues[1]
                         ));
                     }
                 }
-                Issue::FastLoopChatters => w.push(format!(
+                Issue::FastLoopChatters => push(format!(
                     "fast-loop gain G = b k p22 dt = {:.4} >= 2: the sampled acceleration loop is unstable and the current will chatter; lower theta or p22, or shorten the controller period",
                     self.fast_loop_gain
                 )),
-                Issue::NoControl => w.push(format!(
+                Issue::NoControl => push(format!(
                     "xi_b = {} >= w_m^2 = {}: the min-max law gives u = 0 (eqn 27)",
                     Num(self.xi_b),
                     Num(self.w_m_rad_per_s.powi(2))
                 )),
-                Issue::Z1BeyondEqn31 => w.push(format!(
+                Issue::Z1BeyondEqn31 => push(format!(
                     "Z1 = {} violates eqn 31: Z1 < sqrt(A / K_q,max) = {}",
                     Num(self.z1),
                     Num(self.z1_limit)
                 )),
-                Issue::VacuousBound => w.push(
+                Issue::VacuousBound => push(
                     "the ultimate bound is vacuous: its ball reaches outside the law's unsaturated region".into(),
                 ),
             }
@@ -641,16 +649,34 @@ impl AmfcDesign {
         w
     }
 
-    /// The [`AmfcDesign::warnings`] in one line, the facts without the detail, for a run to
-    /// print once (`amfc run` adds where to find the detail: `amfc design`); `None` when there
-    /// is nothing to warn about.
+    /// The ids of the design's warnings, each once, in the report's order.
+    pub fn warning_ids(&self) -> Vec<&'static str> {
+        self.issues().iter().map(Issue::id).collect()
+    }
+
+    /// The [`AmfcDesign::warnings`] whose ids are not in `expected` (a scenario's
+    /// `amfc.expect_warnings`) in one line, the facts without the detail, for a run to print
+    /// once (`amfc run` adds where to find the detail: `amfc design`); `None` when there is
+    /// nothing to warn about.
     ///
-    /// For Fig. 4(a): `Qtilde is not positive definite at Z2 = 0.006953 and 5 (the Lyapunov
-    /// sufficient condition is not met)`.
-    pub fn warning_summary(&self) -> Option<String> {
+    /// For Fig. 4(a) without expectations: `Qtilde is not positive definite at Z2 = 0.006953
+    /// and 5 (the Lyapunov sufficient condition is not met)`.
+    pub fn warning_summary(&self, expected: &[&str]) -> Option<String> {
+        self.summary(|id| !expected.contains(&id))
+    }
+
+    /// The [`AmfcDesign::warnings`] whose ids are in `expected` in one line, as
+    /// [`AmfcDesign::warning_summary`] gives the others: what `amfc run` says as a note.
+    pub fn expected_summary(&self, expected: &[&str]) -> Option<String> {
+        self.summary(|id| expected.contains(&id))
+    }
+
+    /// The warnings whose ids `keep` takes, in one line.
+    fn summary(&self, keep: impl Fn(&'static str) -> bool) -> Option<String> {
         let facts: Vec<String> = self
             .issues()
             .into_iter()
+            .filter(|issue| keep(issue.id()))
             .map(|issue| match issue {
                 Issue::QtildeIndefinite(at) => {
                     let z2: Vec<String> = at
@@ -698,6 +724,19 @@ impl AmfcDesign {
             issues.push(Issue::VacuousBound);
         }
         issues
+    }
+}
+
+impl Issue<'_> {
+    /// Its warning's id.
+    fn id(&self) -> &'static str {
+        match self {
+            Issue::QtildeIndefinite(_) => warning::QTILDE_NOT_POSITIVE_DEFINITE,
+            Issue::FastLoopChatters => warning::FAST_LOOP_GAIN_AT_LEAST_2,
+            Issue::NoControl => warning::XI_B_AT_LEAST_W_M_SQUARED,
+            Issue::Z1BeyondEqn31 => warning::Z1_BEYOND_EQN_31,
+            Issue::VacuousBound => warning::ULTIMATE_BOUND_VACUOUS,
+        }
     }
 }
 
@@ -789,7 +828,11 @@ mod tests {
         assert!(matches!(d.ultimate_bound, UltimateBound::None { .. }));
         let warnings = d.warnings();
         assert_eq!(warnings.len(), 2, "{warnings:?}");
-        assert!(warnings.iter().all(|w| w.contains("not positive definite")));
+        assert!(warnings
+            .iter()
+            .all(|w| w.message.contains("not positive definite")));
+        assert!(warnings.iter().all(|w| w.id == "qtilde_not_positive_definite"));
+        assert_eq!(d.warning_ids(), ["qtilde_not_positive_definite"]);
     }
 
     #[test]
@@ -819,9 +862,12 @@ mod tests {
         assert_relative_eq!(d.p[(1, 1)], 0.00275, max_relative = 2e-3);
         assert_relative_eq!(d.qtilde[0].eigenvalues[0], -0.64, max_relative = 0.02);
         assert!(d.fast_loop_gain > 2.0);
-        assert!(d.warnings().iter().any(|w| w.contains("G = b k p22 dt")));
+        assert!(d
+            .warnings()
+            .iter()
+            .any(|w| w.message.contains("G = b k p22 dt") && w.id == "fast_loop_gain_at_least_2"));
         // One line for a run to print: both facts, without the eigenvalues.
-        let summary = d.warning_summary().unwrap();
+        let summary = d.warning_summary(&[]).unwrap();
         assert!(
             summary.starts_with("Qtilde is not positive definite at Z2 = ")
                 && summary.contains(
@@ -842,9 +888,17 @@ mod tests {
         let d = paper_design(&AmfcSettings::paper());
         assert_eq!(d.warnings().len(), 2);
         assert_eq!(
-            d.warning_summary().unwrap(),
+            d.warning_summary(&[]).unwrap(),
             "Qtilde is not positive definite at Z2 = 0.006953 and 5 (the Lyapunov sufficient condition is not met)"
         );
+        // Issue 27, item 7: what a scenario expects is left out of the summary, the rest kept.
+        assert_eq!(d.warning_summary(&["qtilde_not_positive_definite"]), None);
+        assert_eq!(
+            d.expected_summary(&["qtilde_not_positive_definite"]),
+            d.warning_summary(&[])
+        );
+        assert!(d.warning_summary(&["z1_beyond_eqn_31"]).is_some());
+        assert_eq!(d.expected_summary(&["z1_beyond_eqn_31"]), None);
     }
 
     #[test]
@@ -942,7 +996,7 @@ mod tests {
         // Qtilde is positive definite: the one warning left is the bound's size.
         assert_eq!(d.warnings().len(), 1);
         assert_eq!(
-            d.warning_summary().as_deref(),
+            d.warning_summary(&[]).as_deref(),
             Some("the ultimate bound is vacuous")
         );
     }

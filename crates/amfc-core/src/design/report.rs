@@ -79,6 +79,18 @@ impl Serialize for UltimateBound {
     }
 }
 
+/// The design of a named scenario: `scenario` (its name), then every field of
+/// [`AmfcDesign`]'s serialisation. The one schema of `amfc design --json` and Python's
+/// `amfc.design()`.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct NamedDesign<'a> {
+    /// The scenario's name.
+    pub scenario: &'a str,
+    /// Its design.
+    #[serde(flatten)]
+    pub design: &'a AmfcDesign,
+}
+
 /// Every number of the design, its checks and its warnings, with the field names of
 /// [`AmfcDesign`] (matrices as rows, `[[a11, a12], [a21, a22]]`).
 impl Serialize for AmfcDesign {
@@ -117,7 +129,8 @@ impl Serialize for AmfcDesign {
 
 impl AmfcDesign {
     /// The readable report, as `amfc design` prints it (also shown in the reproduction report):
-    /// one line per quantity with its unit, then each warning as `warning: ...`.
+    /// one line per quantity with its unit, then each warning as `warning (ID): ...`, ID the
+    /// one a scenario's `amfc.expect_warnings` names.
     pub fn report_text(&self, name: &str) -> String {
         let d = self;
         let mut lines: Vec<(String, String)> = Vec::new();
@@ -237,7 +250,7 @@ impl AmfcDesign {
         if !warnings.is_empty() {
             text.push('\n');
             for w in warnings {
-                text.push_str(&format!("warning: {w}\n"));
+                text.push_str(&format!("warning ({}): {}\n", w.id, w.message));
             }
         }
         text

@@ -210,6 +210,13 @@ pub struct AmfcFile {
     /// C_p of eqn 32, in (0, 1). Default 0.66666.
     #[serde(default = "paper_c_p")]
     pub pressure_ratio_bound: f64,
+    /// The ids of the design warnings this scenario expects (docs/scenario.md lists them):
+    /// `amfc run` says each as a one-line note instead of a warning, and Python issues no
+    /// `DesignWarning` for it. Default none. The paper's scenarios:
+    /// `["qtilde_not_positive_definite"]` (their design is the paper's, which does not meet the
+    /// sufficient Lyapunov condition).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub expect_warnings: Option<Vec<String>>,
 }
 
 /// A missing `[amfc]` table means the same as an empty one: xi_b from eqn 26 and Z1 = w_p / w_m
@@ -226,6 +233,7 @@ impl Default for AmfcFile {
             z1: None,
             z2_max: five(),
             pressure_ratio_bound: paper_c_p(),
+            expect_warnings: None,
         }
     }
 }

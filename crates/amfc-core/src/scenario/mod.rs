@@ -146,6 +146,8 @@ pub struct Scenario {
     /// The sensors (`[sensor]`), ideal by default.
     sensor: SensorSpec,
     record_every: usize,
+    /// The design warnings the scenario expects (`amfc.expect_warnings`).
+    expected_warnings: Vec<&'static str>,
     /// The scenario's file mirror with every default written out ([`Scenario::to_file`]).
     file: ScenarioFile,
     /// The TOML table the scenario came from, with overrides applied: further overrides apply
@@ -474,6 +476,12 @@ impl Scenario {
     /// prints them on stderr and Python issues them as `amfc.ScenarioWarning`.
     pub fn warnings(&self) -> Vec<crate::plausibility::Warning> {
         crate::plausibility::scenario_warnings(self)
+    }
+
+    /// The ids of the design warnings the scenario expects (`amfc.expect_warnings`,
+    /// [`crate::design::DESIGN_WARNING_IDS`]): said as a note, not warned about.
+    pub fn expected_warnings(&self) -> &[&'static str] {
+        &self.expected_warnings
     }
 
     /// The AMFC design report for this scenario (docs/model.md §3, §8).
@@ -1288,7 +1296,7 @@ z1 = 1.1
     #[test]
     fn a_command_whose_model_would_overflow_is_refused_with_its_bound() {
         let bound = "at most 8.08e301 m/s in magnitude";
-        let model = "beyond it the reference model (model.natural_frequency_rad_per_s = 165.44, model.damping_ratio = 0.72) overflows f64 (docs/scenario.md, \"Reference\")";
+        let model = "beyond it the reference model (model.natural_frequency_rad_per_s = 165.44, model.damping_ratio = 0.72) overflows f64 (docs/scenario.md, [reference])";
         assert_eq!(
             err(FIG4A, &["reference.velocity_m_per_s=1e306"]),
             format!("s.toml: reference.velocity_m_per_s must be {bound}: {model} (got 1e306)")

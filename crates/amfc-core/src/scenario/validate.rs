@@ -173,6 +173,9 @@ impl Scenario {
             pressure_ratio_bound: a.pressure_ratio_bound,
         };
         amfc.validate()?;
+        let expected_warnings = crate::design::warning::expected_warning_ids(
+            a.expect_warnings.as_deref().unwrap_or_default(),
+        )?;
         let pid = PidGains {
             kp: file.pid.kp,
             ki: file.pid.ki,
@@ -267,6 +270,7 @@ impl Scenario {
             valve,
             sensor,
             record_every: usize::try_from(s.record_every).unwrap_or(usize::MAX), // >= 1 here
+            expected_warnings,
             file: file.clone(),
             table: toml::Table::new(),
             tables: tables.finish(),
@@ -348,7 +352,7 @@ fn check_command_fits_the_model(reference: &Reference, model: &ReferenceModel) -
     Err(Error::out_of_range(
         key,
         format!(
-            "at most {} m/s in magnitude{}: beyond it the reference model (model.natural_frequency_rad_per_s = {}, model.damping_ratio = {}) overflows f64 (docs/scenario.md, \"Reference\")",
+            "at most {} m/s in magnitude{}: beyond it the reference model (model.natural_frequency_rad_per_s = {}, model.damping_ratio = {}) overflows f64 (docs/scenario.md, [reference])",
             crate::format::significant(down_to_3_digits(bound), 3, 0..0),
             if matches!(reference, Reference::Sine { .. }) {
                 " (|offset| + amplitude)"

@@ -172,7 +172,9 @@ class DesignReport(Dict[str, Any]):
         if bound:
             shown = ", ".join(f"{html.escape(k)} = {_cell(v)}" for k, v in bound.items())
             rows.append(f"<tr><td>ultimate_bound</td><td>{shown}</td></tr>")
-        warnings = "".join(f"<li>{html.escape(w)}</li>" for w in self.get("warnings", []))
+        warnings = "".join(
+            f"<li>{html.escape(w['message'])} ({html.escape(w['id'])})</li>" for w in self.get("warnings", [])
+        )
         text = (
             "<table><caption>AMFC design</caption><thead><tr><th>key</th><th>value</th></tr></thead>"
             f"<tbody>{''.join(rows)}</tbody></table>"
