@@ -303,21 +303,38 @@ impl Sweep {
         read_base: impl FnOnce(&str) -> Result<(String, String, Option<std::path::PathBuf>)>,
         edits: &[Edit],
     ) -> Result<Self> {
-        let table = crate::scenario::parse_table(text)?;
-        let file: SweepFile =
-            serde_path_to_error::deserialize(Value::Table(table)).map_err(|e| {
-                let path = crate::echo::clip(&e.path().to_string()).into_owned();
-                let message = crate::scenario::range_message(e.into_inner().message());
-                Error::parse(format!(
-                    "{path}: {}",
-                    crate::echo::clip_backticked(&message)
-                ))
-            })?;
+        let file = Self::parse_file(text)?;
         check_edits_not_swept(&file, edits)?;
         let (base_text, base_name, base_dir) = read_base(&file.base)?;
         let base = Scenario::parse_edited_in(&base_text, &base_name, edits, base_dir.as_deref())
             .map_err(|e| Error::parse(format!("base scenario {}: {e}", file.base)))?;
         Self::validate(file, base)
+    }
+
+    /// A sweep file's text with its base scenario built by `base` (given the `base` path as
+    /// written): a sweep rebuilt elsewhere from its texts and its base's table files
+    /// ([`Scenario::parse_with_tables`]), which needs none of its files.
+    pub fn parse_with_base(
+        text: &str,
+        base: impl FnOnce(&str) -> Result<Scenario>,
+    ) -> Result<Self> {
+        let file = Self::parse_file(text)?;
+        let base = base(&file.base)
+            .map_err(|e| Error::parse(format!("base scenario {}: {e}", file.base)))?;
+        Self::validate(file, base)
+    }
+
+    /// The serde mirror of a sweep file's text.
+    fn parse_file(text: &str) -> Result<SweepFile> {
+        let table = crate::scenario::parse_table(text)?;
+        serde_path_to_error::deserialize(Value::Table(table)).map_err(|e| {
+            let path = crate::echo::clip(&e.path().to_string()).into_owned();
+            let message = crate::scenario::range_message(e.into_inner().message());
+            Error::parse(format!(
+                "{path}: {}",
+                crate::echo::clip_backticked(&message)
+            ))
+        })
     }
 
     fn validate(file: SweepFile, base: Scenario) -> Result<Self> {

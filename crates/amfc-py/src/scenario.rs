@@ -6,7 +6,8 @@
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
-use amfc_core::scenario::{Edit, Override, Scenario, Value};
+use amfc_core::scenario::{Edit, Override, Scenario, TableFile, Value};
+use amfc_core::table::{TableKeys, TimeTable};
 use amfc_core::Error;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
@@ -278,16 +279,21 @@ impl PyScenario {
         Ok(toml_to_py(py, &Value::Table(self.inner.to_table()))?.cast_into::<PyDict>()?)
     }
 
-    /// Rebuilds a pickled scenario: :meth:`Scenario.from_toml_str` that keeps the origin.
+    /// Rebuilds a pickled scenario: :meth:`Scenario.from_toml_str` that keeps the origin, with
+    /// the points of the table files it had read (``tables``), so none is read again.
     #[staticmethod]
+    #[pyo3(signature = (text, base_dir, origin, tables = None))]
     fn _restore(
         py: Python<'_>,
         text: &str,
         base_dir: Option<PathBuf>,
         origin: String,
+        tables: Option<Vec<PickledTable>>,
     ) -> PyResult<Self> {
+        let tables = unpickled_tables(&origin, tables.unwrap_or_default())?;
         let inner = no_panic(|| {
-            Scenario::parse_in(text, "scenario", &[], base_dir.as_deref()).py_at(&origin)
+            Scenario::parse_with_tables(text, "scenario", base_dir.as_deref(), &tables)
+                .py_at(&origin)
         })?;
         PyScenario::new(inner, origin).warned(py)
     }
@@ -442,25 +448,27 @@ impl PyScenario {
         ))
     }
 
-    /// Pickles as its text as written (with its overrides), the directory of its table files
-    /// and its origin, so a scenario can be sent to worker processes, further overrides mean
-    /// the same there, and its messages still name where it came from.
+    /// Pickles as its text as written (with its overrides), the directory of its table files,
+    /// its origin and the points of the table files it read, so a scenario can be sent to
+    /// worker processes that cannot read its files (or after they changed), further overrides
+    /// mean the same there, and its messages still name where it came from.
     #[allow(clippy::type_complexity)]
     fn __reduce__<'py>(
         slf: &Bound<'py, Self>,
-    ) -> PyResult<(Bound<'py, PyAny>, (String, Option<String>, String))> {
+    ) -> PyResult<(
+        Bound<'py, PyAny>,
+        (String, Option<String>, String, Vec<PickledTable>),
+    )> {
         let restore = slf.get_type().getattr("_restore")?;
         let inner = &slf.get().inner;
-        let base_dir = inner.base_dir().map(|d| {
-            // Absolute, so a worker in another directory reads the same files.
-            std::path::absolute(d)
-                .unwrap_or_else(|_| d.to_path_buf())
-                .to_string_lossy()
-                .into_owned()
-        });
         Ok((
             restore,
-            (inner.source_toml(), base_dir, slf.get().origin.clone()),
+            (
+                inner.source_toml(),
+                absolute_base_dir(inner),
+                slf.get().origin.clone(),
+                pickled_tables(inner),
+            ),
         ))
     }
 }
@@ -478,6 +486,72 @@ impl PyScenario {
         warn_scenario(py, messages)?;
         Ok(self)
     }
+}
+
+/// A table file in a pickle: (key, path, times (s), values), as [`TableFile`].
+pub(crate) type PickledTable = (String, String, Vec<f64>, Vec<f64>);
+
+/// The scenario's base directory, absolute, so a worker in another directory reads the same
+/// files (and finds the pickled tables under the same paths).
+pub(crate) fn absolute_base_dir(s: &Scenario) -> Option<String> {
+    s.base_dir().map(|d| {
+        // An empty directory (a file named without one, `table.toml`) is the current one.
+        let d = if d.as_os_str().is_empty() {
+            std::path::Path::new(".")
+        } else {
+            d
+        };
+        std::path::absolute(d)
+            .unwrap_or_else(|_| d.to_path_buf())
+            .to_string_lossy()
+            .into_owned()
+    })
+}
+
+/// The table files `s` read, with their points, for a pickle: their paths absolute when the
+/// base directory is given (as [`absolute_base_dir`] makes it), else as read.
+pub(crate) fn pickled_tables(s: &Scenario) -> Vec<PickledTable> {
+    s.table_files()
+        .into_iter()
+        .map(|t| {
+            let path = match s.base_dir() {
+                Some(_) => std::path::absolute(&t.path).unwrap_or(t.path),
+                None => t.path,
+            };
+            (
+                t.key,
+                path.to_string_lossy().into_owned(),
+                t.table.times_s().to_vec(),
+                t.table.values().to_vec(),
+            )
+        })
+        .collect()
+}
+
+/// The pickled tables as core's [`TableFile`]s (validated again: a pickle is input too).
+pub(crate) fn unpickled_tables(
+    origin: &str,
+    tables: Vec<PickledTable>,
+) -> PyResult<Vec<TableFile>> {
+    tables
+        .into_iter()
+        .map(|(key, path, times, values)| {
+            let table = TimeTable::new(
+                times,
+                values,
+                TableKeys {
+                    times: "t_s",
+                    values: &key,
+                },
+            )
+            .py_at(origin)?;
+            Ok(TableFile {
+                key,
+                path: PathBuf::from(path),
+                table,
+            })
+        })
+        .collect()
 }
 
 /// Python's `repr` of a string (`'fig4a'`).

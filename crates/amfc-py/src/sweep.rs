@@ -12,7 +12,7 @@ use std::sync::OnceLock;
 use std::time::Duration;
 
 use amfc_core::plausibility::describe_base_warning;
-use amfc_core::scenario::{Edit, Value};
+use amfc_core::scenario::{Edit, Scenario, Value};
 use amfc_core::sweep::{
     check_jobs, finished_cases, read_base, Case, Cell, ColumnKind, Marginal, Row, Sweep,
 };
@@ -21,13 +21,23 @@ use pyo3::exceptions::{PyIndexError, PyKeyboardInterrupt, PyTypeError, PyValueEr
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyList, PyTuple};
 
-use crate::scenario::{edits_arg, py_repr, PyScenario, STRING_ORIGIN};
+use crate::scenario::{
+    absolute_base_dir, edits_arg, pickled_tables, py_repr, unpickled_tables, PickledTable,
+    PyScenario, STRING_ORIGIN,
+};
 use crate::{no_panic, warn_scenario, IntoPyResult, SimulationError, SweepInterrupted};
 
 /// What `Sweep.__reduce__` returns: `Sweep._from_texts` and its arguments.
 type Reduced<'py> = (
     Bound<'py, PyAny>,
-    (String, String, String, String, Option<String>),
+    (
+        String,
+        String,
+        String,
+        String,
+        Option<String>,
+        Vec<PickledTable>,
+    ),
 );
 
 /// How often the thread waiting for a sweep checks for Ctrl-C.
@@ -328,18 +338,24 @@ impl PySweep {
 
     /// Rebuilds a pickled sweep from its text and its base scenario's text (with any
     /// overrides already applied), without reading the sweep or base file; `base_dir` is where
-    /// the base's table files are, if it names any.
+    /// the base's table files are, if it names any, and `tables` the points it read from them
+    /// (so they are not read again).
     #[staticmethod]
-    #[pyo3(signature = (text, base_text, base_name, origin, base_dir = None))]
+    #[pyo3(signature = (text, base_text, base_name, origin, base_dir = None, tables = None))]
     fn _from_texts(
         text: String,
         base_text: String,
         base_name: String,
         origin: String,
         base_dir: Option<std::path::PathBuf>,
+        tables: Option<Vec<PickledTable>>,
     ) -> PyResult<Self> {
+        let tables = unpickled_tables(&origin, tables.unwrap_or_default())?;
         let inner = no_panic(|| {
-            Sweep::parse_in(&text, |_| Ok((base_text, base_name, base_dir)), &[]).py_at(&origin)
+            Sweep::parse_with_base(&text, |_| {
+                Scenario::parse_with_tables(&base_text, &base_name, base_dir.as_deref(), &tables)
+            })
+            .py_at(&origin)
         })?;
         Ok(PySweep::new(inner, origin, text))
     }
@@ -593,8 +609,9 @@ impl PySweep {
         ))
     }
 
-    /// Pickles as the sweep file's text and its base scenario's text (overrides applied), so a
-    /// sweep can be sent to worker processes that cannot read its files.
+    /// Pickles as the sweep file's text, its base scenario's text (overrides applied) and the
+    /// points of the base's table files, so a sweep can be sent to worker processes that cannot
+    /// read its files.
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Reduced<'py>> {
         let rebuild = slf.get_type().getattr("_from_texts")?;
         let s = slf.get();
@@ -605,12 +622,8 @@ impl PySweep {
                 s.inner.base.source_toml(),
                 s.inner.base.name().to_string(),
                 s.origin.clone(),
-                s.inner.base.base_dir().map(|d| {
-                    std::path::absolute(d)
-                        .unwrap_or_else(|_| d.to_path_buf())
-                        .to_string_lossy()
-                        .into_owned()
-                }),
+                absolute_base_dir(&s.inner.base),
+                pickled_tables(&s.inner.base),
             ),
         ))
     }
@@ -876,6 +889,7 @@ metrics = ["final_velocity_m_per_s", "rise_time_ms"]
             s.inner.base.source_toml(),
             s.inner.base.name().to_string(),
             s.origin.clone(),
+            None,
             None,
         )
         .unwrap();

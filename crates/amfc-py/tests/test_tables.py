@@ -67,6 +67,48 @@ def test_table_files_are_relative_to_the_scenario_and_survive_a_pickle(tmp_path,
         amfc.Scenario.from_toml_str(src)
 
 
+def test_a_pickle_keeps_the_points_of_its_table_files(tmp_path, monkeypatch):
+    """Issue 27, item 1: unpickling after os.chdir, without the file (a Dask worker), or after
+    the file changed reads none of it: the pickle holds the points, and equals the original."""
+    (tmp_path / "profiles").mkdir()
+    csv = tmp_path / "profiles" / "p.csv"
+    csv.write_text("t_s,r_m_per_s\n0,0\n0.1,0.015\n")
+    path = tmp_path / "table.toml"
+    path.write_text(fig4a_text('kind = "table"\nfile = "profiles/p.csv"'))
+    # Relative to a base directory given relatively, and from a string in the current directory.
+    monkeypatch.chdir(tmp_path)
+    scenarios = [
+        amfc.Scenario.from_toml("table.toml"),
+        amfc.Scenario.from_toml_str(fig4a_text('kind = "table"\nfile = "profiles/p.csv"')),
+    ]
+    sweep = amfc.Sweep.from_toml_str(
+        'base = "table.toml"\ncontrollers = ["pid"]\n[grid]\n"plant.mass_kg" = { values = [50.0, 60.0] }\n'
+        '"simulation.duration_s" = { values = [0.02] }\n',
+        base_dir=".",
+    )
+    blobs = [pickle.dumps(s) for s in scenarios]
+    sweep_blob = pickle.dumps(sweep)
+    rows = sweep.run_cases([0, 1], 1)
+    # The file changes, the process moves, then the file goes.
+    csv.write_text("t_s,r_m_per_s\n0,0\n0.1,0.03\n")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    for step in ("changed", "removed"):
+        for s, blob in zip(scenarios, blobs):
+            again = pickle.loads(blob)
+            assert again == s, step
+            assert again.to_toml() == s.to_toml()
+            assert again.with_overrides({"plant.mass_kg": 60.0}) == s.with_overrides({"plant.mass_kg": 60.0})
+            assert "values_m_per_s = [0.0, 0.015]" in again.to_toml()
+        again = pickle.loads(sweep_blob)
+        assert np.array_equal(again.run_cases([0, 1], 1)["ise"], rows["ise"]), step
+        csv.unlink(missing_ok=True)
+    # The same scenario read afresh sees the file's state: the pickle did not.
+    with pytest.raises(amfc.ScenarioError, match="reference.file: cannot read"):
+        amfc.Scenario.from_toml(path)
+
+
 @pytest.mark.parametrize(
     "reference, message",
     [

@@ -52,7 +52,7 @@ pub use overrides::{describe_error, order_edits, Edit, Override};
 pub(crate) use overrides::{parse_table, range_message};
 pub use toml::Value;
 use validate::TableFiles;
-pub use validate::MAX_NAME_CHARS;
+pub use validate::{TableFile, MAX_NAME_CHARS};
 
 /// A controller a scenario can compare.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -284,6 +284,33 @@ impl Scenario {
     /// The directory the scenario's table files are read from (None: the current directory).
     pub fn base_dir(&self) -> Option<&Path> {
         self.tables.base_dir.as_deref()
+    }
+
+    /// The table files the scenario read, with their points: what a copy sent elsewhere (a
+    /// pickle, a Dask worker) carries with its [`Scenario::source_toml`] and
+    /// [`Scenario::base_dir`], so that [`Scenario::parse_with_tables`] rebuilds it without the
+    /// files (gone, elsewhere, or changed since).
+    pub fn table_files(&self) -> Vec<TableFile> {
+        self.tables.tables()
+    }
+
+    /// [`Scenario::parse_in`] of `text` (no overrides) with `tables` read before
+    /// ([`Scenario::table_files`]): a table `file` key naming one of them (the same key, and the
+    /// same path relative to `base_dir`) takes its points, and the file is not read; any other
+    /// table file is read as usual. Later overrides reuse them the same way.
+    pub fn parse_with_tables(
+        text: &str,
+        default_name: &str,
+        base_dir: Option<&Path>,
+        tables: &[TableFile],
+    ) -> Result<Self> {
+        let table = parse_table(text)?;
+        Self::from_table(
+            table,
+            default_name,
+            &[],
+            &mut TableFiles::with_tables(base_dir, tables)?,
+        )
     }
 
     fn from_table(
@@ -1382,6 +1409,58 @@ z1 = 1.1
                 && e.contains("(1006 characters): the scenario does not set this key"),
             "{e}"
         );
+    }
+
+    /// Issue 27, item 1: a scenario rebuilt from its text and its table files' points
+    /// ([`Scenario::parse_with_tables`]) needs none of the files: it equals the original after
+    /// the file is gone or changed, and an override naming the same file reuses the points.
+    #[test]
+    fn a_scenario_rebuilt_with_its_tables_reads_none_of_its_files() {
+        let dir = std::env::temp_dir().join(format!("amfc-tables-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let csv = dir.join("profile.csv");
+        std::fs::write(&csv, "t_s,r_m_per_s\n0,0\n0.1,0.015\n").unwrap();
+        let text = FIG4A.replace(
+            "[reference]\nvelocity_m_per_s = 0.015\n",
+            "[reference]\nkind = \"table\"\nfile = \"profile.csv\"\n",
+        );
+        assert!(text.contains("file = \"profile.csv\""));
+        let s = Scenario::parse_in(&text, "s", &[], Some(&dir)).unwrap();
+        let tables = s.table_files();
+        assert_eq!(tables.len(), 1);
+        assert_eq!(tables[0].key, "reference.file");
+        assert_eq!(tables[0].path, dir.join("profile.csv"));
+        assert_eq!(tables[0].table.values(), &[0.0, 0.015]);
+        // The file changes, then goes: the rebuilt scenario keeps the points it was sent.
+        std::fs::write(&csv, "t_s,r_m_per_s\n0,0\n0.1,0.03\n").unwrap();
+        let again =
+            Scenario::parse_with_tables(&s.source_toml(), "s", Some(&dir), &tables).unwrap();
+        assert_eq!(again, s);
+        std::fs::remove_file(&csv).unwrap();
+        let again =
+            Scenario::parse_with_tables(&s.source_toml(), "s", Some(&dir), &tables).unwrap();
+        assert_eq!(again, s);
+        assert_eq!(again.table_files(), tables);
+        let later = again
+            .with_overrides(&[Override::parse("plant.mass_kg=60").unwrap()])
+            .unwrap();
+        assert_eq!(later.reference(), s.reference());
+        // Without the tables, the missing file is an error, as before.
+        assert!(Scenario::parse_in(&s.source_toml(), "s", &[], Some(&dir))
+            .unwrap_err()
+            .to_string()
+            .contains("reference.file: cannot read "));
+        let bad = TableFile {
+            key: "plant.file".into(),
+            ..tables[0].clone()
+        };
+        assert_eq!(
+            Scenario::parse_with_tables(&s.source_toml(), "s", Some(&dir), &[bad])
+                .unwrap_err()
+                .to_string(),
+            "a table file's key must be one of reference.file, load.file, load.external_force.file (got \"plant.file\")"
+        );
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

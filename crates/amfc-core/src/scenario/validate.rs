@@ -435,6 +435,24 @@ pub(crate) struct TableFiles {
     used: Vec<(&'static str, PathBuf, TimeTable)>,
 }
 
+/// A table file a scenario read ([`Scenario::table_files`]): the key that named it, the path it
+/// was read from (relative to the scenario's directory as when read) and its points. What a copy
+/// of the scenario sent elsewhere (a pickle, a Dask worker) carries with its text, so it needs
+/// none of the files there ([`Scenario::parse_with_tables`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableFile {
+    /// The key that named the file: `reference.file`, `load.file` or
+    /// `load.external_force.file`.
+    pub key: String,
+    /// The path read.
+    pub path: PathBuf,
+    /// Its points.
+    pub table: TimeTable,
+}
+
+/// The keys that name a table file, as [`TableFiles`] keeps them.
+const TABLE_FILE_KEYS: [&str; 3] = ["reference.file", "load.file", "load.external_force.file"];
+
 impl TableFiles {
     /// Table files relative to `base_dir`.
     pub fn in_dir(base_dir: Option<&Path>) -> Self {
@@ -442,6 +460,38 @@ impl TableFiles {
             base_dir: base_dir.map(Path::to_path_buf),
             ..TableFiles::default()
         }
+    }
+
+    /// Table files relative to `base_dir`, with `tables` read before: a `file` key naming one
+    /// of them (the same key and path) takes its points, and the file is not read.
+    pub fn with_tables(base_dir: Option<&Path>, tables: &[TableFile]) -> Result<Self> {
+        let mut files = Self::in_dir(base_dir);
+        for t in tables {
+            let key = TABLE_FILE_KEYS
+                .into_iter()
+                .find(|k| *k == t.key)
+                .ok_or_else(|| {
+                    Error::parse(format!(
+                        "a table file's key must be one of {} (got {})",
+                        TABLE_FILE_KEYS.join(", "),
+                        crate::echo::quoted(&t.key)
+                    ))
+                })?;
+            files.previous.push((key, t.path.clone(), t.table.clone()));
+        }
+        Ok(files)
+    }
+
+    /// The tables read, as [`TableFile`]s.
+    pub fn tables(&self) -> Vec<TableFile> {
+        self.previous
+            .iter()
+            .map(|(key, path, table)| TableFile {
+                key: (*key).to_string(),
+                path: path.clone(),
+                table: table.clone(),
+            })
+            .collect()
     }
 
     /// The tables used, kept for the next validation (`previous`), and the base directory.

@@ -84,7 +84,10 @@ class Scenario:
     ) -> Scenario: ...
     @staticmethod
     def _restore(
-        text: str, base_dir: Optional[Union[str, os.PathLike[str]]], origin: str
+        text: str,
+        base_dir: Optional[Union[str, os.PathLike[str]]],
+        origin: str,
+        tables: Optional[Sequence[Tuple[str, str, Sequence[float], Sequence[float]]]] = None,
     ) -> Scenario: ...
     def with_overrides(self, overrides: Mapping[str, _OverrideValue]) -> Scenario: ...
     def to_toml(self) -> str: ...
@@ -182,6 +185,7 @@ class Sweep:
         base_name: str,
         origin: str,
         base_dir: Optional[Union[str, os.PathLike[str]]] = None,
+        tables: Optional[Sequence[Tuple[str, str, Sequence[float], Sequence[float]]]] = None,
     ) -> Sweep: ...
     @property
     def swept_keys(self) -> List[str]: ...
