@@ -258,12 +258,19 @@ pub(crate) fn scenario_warnings(s: &Scenario) -> Vec<Warning> {
         } else {
             String::new()
         };
+        // The load's law is C |v|^n: its exponent matters as much as C when it is not the
+        // paper's 2.
+        let exponent = if (servo.load.exponent - 2.0).abs() > 0.0 {
+            format!(", load.exponent = {}", Num(servo.load.exponent))
+        } else {
+            String::new()
+        };
         out.push(Warning {
             key: key.into(),
             value,
             bound: format!("<= {} m/s", g5(v_max)),
             message: format!(
-                "{key} = {}{what} is above {} m/s, the largest steady speed the servo can drive: the valve at plant.current_limit_ma = {} mA from plant.supply_pressure_pa = {} Pa against the load (load.coefficient = {}; no-load speed K_i i_max sqrt(Ps) / A = {} m/s); the command cannot be followed",
+                "{key} = {}{what} is above {} m/s, the largest steady speed the servo can drive: the valve at plant.current_limit_ma = {} mA from plant.supply_pressure_pa = {} Pa against the load (load.coefficient = {}{exponent}; no-load speed K_i i_max sqrt(Ps) / A = {} m/s); the command cannot be followed",
                 Num(value),
                 g5(v_max),
                 Num(p.current_limit_ma),
@@ -411,6 +418,23 @@ mod tests {
             w[0].message
         );
         assert_eq!(sine(0.04, 0.0, 5.0, &[])[0].key, "reference.offset_m_per_s");
+    }
+
+    /// Issue 27, item 4: with a load exponent other than the paper's 2, the warning names it
+    /// beside the coefficient (the bound depends on both).
+    #[test]
+    fn a_command_beyond_the_servos_speed_names_a_load_exponent_other_than_2() {
+        let w = warnings(&["load.exponent=1.5", "reference.velocity_m_per_s=15"]);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(
+            w[0].message.contains(
+                "against the load (load.coefficient = 4900000, load.exponent = 1.5; no-load speed"
+            ),
+            "{}",
+            w[0].message
+        );
+        let w = warnings(&["reference.velocity_m_per_s=15"]);
+        assert!(!w[0].message.contains("load.exponent"), "{}", w[0].message);
     }
 
     #[test]

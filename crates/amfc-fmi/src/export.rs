@@ -11,6 +11,7 @@
 use std::path::{Path, PathBuf};
 
 use amfc_core::scenario::{ControllerKind, Scenario};
+use amfc_core::sim::Sampling;
 use serde::{Deserialize, Serialize};
 
 use crate::description::{model_description, model_variables};
@@ -80,6 +81,17 @@ pub const CONTROLLERS: [ControllerKind; 3] = [
     ControllerKind::Pid,
 ];
 
+/// The `controllers` an FMU's scenario compares: what the part holds, its controller (the
+/// model alone for the plant). `amfc fmu` loads the scenario with them, so a part is validated
+/// for what it contains only, as a sweep's cases are: the plant and a PID need no valid AMFC
+/// design. The FMU's `resources/scenario.toml` lists them.
+pub fn part_controllers(part: Part, controller: Option<ControllerKind>) -> Vec<ControllerKind> {
+    match (part, controller) {
+        (Part::Plant, _) | (_, None) => vec![ControllerKind::Model],
+        (_, Some(kind)) => vec![kind],
+    }
+}
+
 /// `resources/part.toml`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -134,6 +146,13 @@ impl Export {
                 )))
             }
             _ => {}
+        }
+        if part == Part::Loop && scenario.timing().sampling == Sampling::PerStage {
+            // The loop FMU samples the discrete controller, held over its period: it cannot be
+            // the run that recomputes u in every RK4 stage (`amfc run` of this scenario).
+            return Err(Error::Part(
+                "simulation.sampling = \"per_stage\" needs a controller in continuous form; the loop FMU runs the discrete controller, held over its period, as amfc realtime does (use \"held\")".into(),
+            ));
         }
         PartModel::build(&scenario, part, controller, !scenario.is_ideal_loop())?;
         let file = PartFile {
@@ -457,6 +476,33 @@ mod tests {
             err.to_string()
                 .starts_with("amfc.z2_max = 0.001 must be >= Z2min"),
             "{err}"
+        );
+    }
+
+    /// Issue 27, item 3: the loop FMU of a per_stage scenario would not be its `amfc run` (the
+    /// FMU holds u over the period), so it is refused; the plant and the controller parts
+    /// compare only what they hold.
+    #[test]
+    fn a_per_stage_loop_is_refused_and_parts_compare_what_they_hold() {
+        let per_stage = fig4a(&["simulation.sampling=per_stage"]);
+        for kind in CONTROLLERS {
+            assert_eq!(
+                Export::new(per_stage.clone(), Part::Loop, Some(kind))
+                    .unwrap_err()
+                    .to_string(),
+                "simulation.sampling = \"per_stage\" needs a controller in continuous form; the loop FMU runs the discrete controller, held over its period, as amfc realtime does (use \"held\")"
+            );
+        }
+        Export::new(per_stage.clone(), Part::Plant, None).unwrap();
+        Export::new(per_stage, Part::Controller, Some(ControllerKind::Pid)).unwrap();
+        assert_eq!(part_controllers(Part::Plant, None), [ControllerKind::Model]);
+        assert_eq!(
+            part_controllers(Part::Controller, Some(ControllerKind::Pid)),
+            [ControllerKind::Pid]
+        );
+        assert_eq!(
+            part_controllers(Part::Loop, Some(ControllerKind::Hgmfc)),
+            [ControllerKind::Hgmfc]
         );
     }
 

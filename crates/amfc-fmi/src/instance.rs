@@ -24,6 +24,7 @@ use std::collections::BTreeMap;
 use std::ffi::c_void;
 
 use amfc_core::scenario::{describe_error, Override, Scenario, Value};
+use amfc_core::Num;
 
 use crate::export::Export;
 use crate::ffi::Fmi2Status;
@@ -210,12 +211,15 @@ impl Instance {
         if start_s != 0.0 {
             return self.refuse(
                 F,
-                &format!("startTime must be 0 (the scenario's run starts at t = 0), got {start_s}"),
+                &format!(
+                    "startTime must be 0 (the scenario's run starts at t = 0), got {}",
+                    Num(start_s)
+                ),
             );
         }
         if let Some(stop) = stop_s {
             if !(stop > 0.0) {
-                return self.refuse(F, &format!("stopTime must be > 0, got {stop}"));
+                return self.refuse(F, &format!("stopTime must be > 0, got {}", Num(stop)));
             }
         }
         self.values.stop_time_s = stop_s;
@@ -429,7 +433,10 @@ impl Instance {
         if !(h_s > 0.0 && h_s.is_finite()) {
             return self.refuse(
                 F,
-                &format!("communicationStepSize must be finite and > 0, got {h_s}"),
+                &format!(
+                    "communicationStepSize must be finite and > 0, got {}",
+                    Num(h_s)
+                ),
             );
         }
         let Some(model) = self.values.model.as_ref() else {
@@ -440,7 +447,11 @@ impl Instance {
         if !((t_s - now).abs() <= tolerance) {
             return self.refuse(
                 F,
-                &format!("currentCommunicationPoint = {t_s} s is not the instance's time {now} s"),
+                &format!(
+                    "currentCommunicationPoint = {} s is not the instance's time {} s",
+                    Num(t_s),
+                    Num(now)
+                ),
             );
         }
         if let Some(stop) = self.values.stop_time_s {
@@ -448,8 +459,9 @@ impl Instance {
                 return self.refuse(
                     F,
                     &format!(
-                        "the step to {} s goes past the stop time {stop} s",
-                        now + h_s
+                        "the step to {} s goes past the stop time {} s",
+                        Num(now + h_s),
+                        Num(stop)
                     ),
                 );
             }
@@ -460,7 +472,7 @@ impl Instance {
             Some(Ok(())) | None => Fmi2Status::Ok,
             Some(Err(StepError::Grid(msg))) => self.refuse(F, &msg),
             Some(Err(StepError::Model(e))) => {
-                self.fail(F, &format!("step from t = {now} s failed: {e}"))
+                self.fail(F, &format!("step from t = {} s failed: {e}", Num(now)))
             }
         }
     }

@@ -39,7 +39,9 @@ pub mod parts;
 pub mod variables;
 
 pub use error::{Error, Result};
-pub use export::{resource_dir, Export, Part, CONTROLLERS, PART_FILE, SCENARIO_FILE};
+pub use export::{
+    part_controllers, resource_dir, Export, Part, CONTROLLERS, PART_FILE, SCENARIO_FILE,
+};
 pub use variables::{Causality, Signal, Variable, VariableTable};
 
 /// The FMI platform folder the library is built for (`binaries/<platform>/`), and the file

@@ -11,13 +11,14 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use amfc_core::scenario::ControllerKind;
-use amfc_fmi::{Export, Part, PLATFORM};
+use amfc_core::echo::clip;
+use amfc_core::scenario::{ControllerKind, Edit, Override, Value};
+use amfc_fmi::{part_controllers, Export, Part, PLATFORM};
 use anyhow::{anyhow, Context};
 use zip::write::SimpleFileOptions;
 use zip::CompressionMethod;
 
-use super::{load, Failure};
+use super::{load_with, Failure};
 use crate::write::OutDir;
 
 /// A part of `--part`.
@@ -78,7 +79,6 @@ pub struct FmuArgs {
 
 /// Runs `amfc fmu`.
 pub fn fmu(args: &FmuArgs, out: &mut dyn Write) -> Result<(), Failure> {
-    let loaded = load(&args.scenario, &args.sets, &args.unsets)?;
     let part = match args.part {
         PartArg::Loop => Part::Loop,
         PartArg::Plant => Part::Plant,
@@ -97,6 +97,17 @@ pub fn fmu(args: &FmuArgs, out: &mut dyn Write) -> Result<(), Failure> {
             )))
         }
     };
+    // The scenario compares what the part holds, so it is validated for that only: the plant
+    // and a PID need no valid AMFC design (the FMU's resources list these controllers).
+    let names = part_controllers(part, controller)
+        .iter()
+        .map(|k| Value::String(k.name().into()))
+        .collect();
+    let only = Edit::Set(Override {
+        path: "controllers".into(),
+        value: Value::Array(names),
+    });
+    let loaded = load_with(&args.scenario, &args.sets, &args.unsets, &[only])?;
     let origin = loaded.origin;
     let export = Export::new(loaded.scenario, part, controller).map_err(|e| match e {
         amfc_fmi::Error::Core(core) => Failure::core(&origin, &core),
@@ -142,13 +153,17 @@ pub fn fmu(args: &FmuArgs, out: &mut dyn Write) -> Result<(), Failure> {
 /// the running `amfc` binary. Missing: bad input (exit 2), with how to build it.
 fn find_library(given: Option<&Path>) -> Result<PathBuf, Failure> {
     if let Some(path) = given {
-        if path.is_file() {
-            return Ok(path.to_path_buf());
-        }
-        return Err(Failure::Input(anyhow!(
-            "--library {}: no such file",
-            path.display()
-        )));
+        return match std::fs::metadata(path) {
+            Ok(_) => check_library(path, "--library ").map(|()| path.to_path_buf()),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Err(Failure::Input(anyhow!(
+                "--library {}: no such file",
+                clip(&path.display().to_string())
+            ))),
+            Err(e) => Err(Failure::Input(anyhow!(
+                "--library {}: {e}",
+                clip(&path.display().to_string())
+            ))),
+        };
     }
     let name = format!(
         "{}amfc_fmi{}",
@@ -159,7 +174,7 @@ fn find_library(given: Option<&Path>) -> Result<PathBuf, Failure> {
         .ok()
         .and_then(|exe| exe.parent().map(|d| d.join(&name)));
     match beside {
-        Some(path) if path.is_file() => Ok(path),
+        Some(path) if path.exists() => check_library(&path, "").map(|()| path),
         Some(path) => Err(Failure::Input(anyhow!(
             "no FMU library at {}: build it with `cargo build --release -p amfc-fmi` (it goes beside the amfc binary in target/release), or give one with --library PATH",
             path.display()
@@ -168,6 +183,85 @@ fn find_library(given: Option<&Path>) -> Result<PathBuf, Failure> {
             "cannot find the amfc binary's directory to look for {name}: give the library with --library PATH (build it with `cargo build --release -p amfc-fmi`)"
         ))),
     }
+}
+
+/// The first bytes of a shared library of [`PLATFORM`]: ELF on Linux, Mach-O on macOS (either
+/// byte order, 32 or 64 bits, or universal), PE ("MZ") on Windows.
+fn library_magics() -> (&'static str, &'static [&'static [u8]]) {
+    if cfg!(target_os = "windows") {
+        ("PE", &[b"MZ"])
+    } else if cfg!(target_os = "macos") {
+        ("Mach-O", &[
+            b"\xfe\xed\xfa\xce",
+            b"\xfe\xed\xfa\xcf",
+            b"\xce\xfa\xed\xfe",
+            b"\xcf\xfa\xed\xfe",
+            b"\xca\xfe\xba\xbe",
+        ])
+    } else {
+        ("ELF", &[b"\x7fELF"])
+    }
+}
+
+/// Refuses what cannot be the FMU's library before a byte of it is copied: a directory, a
+/// device, a fifo or a socket (said as such), or a file that does not start as a shared library
+/// of the platform does (the ELF header's magic on Linux). `flag` starts the message
+/// (`--library `, or nothing for the library beside the binary).
+fn check_library(path: &Path, flag: &str) -> Result<(), Failure> {
+    let shown = clip(&path.display().to_string()).into_owned();
+    let refuse = |what: String| {
+        Failure::Input(anyhow!(
+            "{flag}{shown}: {what}, not a shared library (give the amfc-fmi library, built with `cargo build --release -p amfc-fmi`)"
+        ))
+    };
+    let meta = std::fs::metadata(path).map_err(|e| refuse(format!("cannot be read ({e})")))?;
+    let kind = meta.file_type();
+    if kind.is_dir() {
+        return Err(refuse("a directory".into()));
+    }
+    if !kind.is_file() {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::FileTypeExt;
+            let what = if kind.is_char_device() {
+                "a character device"
+            } else if kind.is_block_device() {
+                "a block device"
+            } else if kind.is_fifo() {
+                "a fifo"
+            } else if kind.is_socket() {
+                "a socket"
+            } else {
+                "not a regular file"
+            };
+            return Err(refuse(what.into()));
+        }
+        #[cfg(not(unix))]
+        return Err(refuse("not a regular file".into()));
+    }
+    let mut head = [0u8; 4];
+    let n = std::fs::File::open(path)
+        .and_then(|mut f| {
+            use std::io::Read;
+            f.read(&mut head)
+        })
+        .map_err(|e| refuse(format!("cannot be read ({e})")))?;
+    let head = &head[..n];
+    let (format, magics) = library_magics();
+    if magics.iter().any(|m| head.starts_with(m)) {
+        return Ok(());
+    }
+    let bytes: Vec<String> = head.iter().map(|b| format!("{b:02x}")).collect();
+    let expected: Vec<String> = magics[0].iter().map(|b| format!("{b:02x}")).collect();
+    Err(refuse(format!(
+        "a file that does not start with the {format} header ({}; got {})",
+        expected.join(" "),
+        if bytes.is_empty() {
+            "an empty file".to_string()
+        } else {
+            bytes.join(" ")
+        }
+    )))
 }
 
 /// Writes the FMU archive into `file`: the model description, the library under

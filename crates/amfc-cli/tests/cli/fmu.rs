@@ -176,3 +176,115 @@ fn bad_requests_are_bad_input_and_leave_nothing() {
         );
     }
 }
+
+/// Issue 27, item 3: the loop FMU of a per_stage scenario is refused (it would hold u over the
+/// period, so it could not be the scenario's `amfc run`), as `amfc realtime` refuses it; the
+/// plant and a PID controller need no valid AMFC design (validated for what the part holds),
+/// while the AMFC's loop is still refused for its design.
+#[test]
+fn fmus_equal_the_cli_or_refuse_and_parts_validate_what_they_hold() {
+    let dir = tempfile::tempdir().unwrap();
+    let library = dir.path().join("libfake.so");
+    std::fs::write(&library, b"\x7fELF stand-in").unwrap();
+    let out = dir.path().join("x.fmu");
+    let fmu = |args: &[&str]| {
+        let mut all = vec![
+            "fmu",
+            "scenarios/fig4a.toml",
+            "--library",
+            arg(&library),
+            "--out",
+            arg(&out),
+        ];
+        all.extend_from_slice(args);
+        run(&all)
+    };
+    let o = fmu(&["--part", "loop", "--set", "simulation.sampling=per_stage"]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert_eq!(
+        o.stderr.trim(),
+        "error: scenarios/fig4a.toml: simulation.sampling = \"per_stage\" needs a controller in continuous form; the loop FMU runs the discrete controller, held over its period, as amfc realtime does (use \"held\")"
+    );
+    assert_eq!(files_in(dir.path()), ["libfake.so"]);
+    let broken = "amfc.z2_max=0.001"; // below Z2min: no AMFC design
+    for (args, controllers) in [
+        (vec!["--part", "plant"], "controllers = [\"model\"]"),
+        (
+            vec!["--part", "controller", "--controller", "pid"],
+            "controllers = [\"pid\"]",
+        ),
+        (
+            vec!["--part", "loop", "--controller", "pid"],
+            "controllers = [\"pid\"]",
+        ),
+    ] {
+        let mut all = args.clone();
+        all.extend(["--set", broken]);
+        let o = fmu(&all);
+        assert_eq!(o.code, 0, "{args:?}: {}", o.stderr);
+        let e = entries(&out);
+        let scenario = std::str::from_utf8(&e[5].1).unwrap();
+        assert!(scenario.contains(controllers), "{args:?}: {scenario}");
+        Scenario::from_toml_str(scenario).unwrap();
+        std::fs::remove_file(&out).unwrap();
+    }
+    for args in [
+        vec!["--part", "loop"],
+        vec!["--part", "controller", "--controller", "hgmfc"],
+    ] {
+        let mut all = args.clone();
+        all.extend(["--set", broken]);
+        let o = fmu(&all);
+        assert_eq!(o.code, 2, "{args:?}: {}", o.stderr);
+        assert!(
+            o.stderr
+                .starts_with("error: scenarios/fig4a.toml: amfc.z2_max = 0.001"),
+            "{}",
+            o.stderr
+        );
+    }
+    assert_eq!(files_in(dir.path()), ["libfake.so"]);
+}
+
+/// Issue 27, item 4: `--library` that is a directory, a device or a file without the ELF
+/// header is refused with what it is, before a byte is copied (a device would be read forever).
+#[test]
+fn a_library_that_is_not_a_shared_library_is_refused_with_what_it_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = dir.path().join("notes.txt");
+    std::fs::write(&text, "hello").unwrap();
+    let empty = dir.path().join("empty.so");
+    std::fs::write(&empty, "").unwrap();
+    let out = dir.path().join("x.fmu");
+    let tail = "not a shared library (give the amfc-fmi library, built with `cargo build --release -p amfc-fmi`)";
+    let cases = [
+        (arg(dir.path()).to_string(), format!("a directory, {tail}")),
+        ("/dev/null".to_string(), format!("a character device, {tail}")),
+        (
+            arg(&text).to_string(),
+            format!("a file that does not start with the ELF header (7f 45 4c 46; got 68 65 6c 6c), {tail}"),
+        ),
+        (
+            arg(&empty).to_string(),
+            format!("a file that does not start with the ELF header (7f 45 4c 46; got an empty file), {tail}"),
+        ),
+    ];
+    for (library, expect) in cases {
+        if cfg!(not(target_os = "linux")) {
+            break;
+        }
+        let o = run(&[
+            "fmu",
+            "scenarios/fig4a.toml",
+            "--part",
+            "plant",
+            "--library",
+            &library,
+            "--out",
+            arg(&out),
+        ]);
+        assert_eq!(o.code, 2, "{library}: {}", o.stderr);
+        assert_eq!(o.stderr.trim(), format!("error: --library {library}: {expect}"));
+    }
+    assert_eq!(files_in(dir.path()), ["empty.so", "notes.txt"]);
+}

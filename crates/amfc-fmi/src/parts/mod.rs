@@ -21,6 +21,7 @@ use amfc_control::Measurement;
 use amfc_core::sampled::Instants;
 use amfc_core::scenario::{ControllerKind, Scenario};
 use amfc_core::sensor::Sensors;
+use amfc_core::Num;
 
 use crate::export::Part;
 use crate::variables::Signal;
@@ -247,7 +248,12 @@ pub fn whole_steps(h_s: f64, unit_s: f64, what: &str) -> Result<u64, StepError> 
     let n = ratio.round();
     if !(n >= 1.0) || (ratio - n).abs() > 1e-9 * n || n > 1e12 {
         return Err(StepError::Grid(format!(
-            "the communication step {h_s} s is not a whole number of {what} ({unit_s} s): {h_s} / {unit_s} = {ratio}"
+            "the communication step {} s is not a whole number of {what} ({} s): {} / {} = {}",
+            Num(h_s),
+            Num(unit_s),
+            Num(h_s),
+            Num(unit_s),
+            Num(ratio)
         )));
     }
     Ok(n as u64)
@@ -270,7 +276,7 @@ mod tests {
             panic!()
         };
         assert!(
-            msg.contains("is not a whole number of RK4 steps (0.00005 s)"),
+            msg.contains("is not a whole number of RK4 steps (5e-5 s)"),
             "{msg}"
         );
     }

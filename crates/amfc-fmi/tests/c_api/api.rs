@@ -452,3 +452,71 @@ fn the_controller_output_is_a_function_of_the_inputs_set() {
     assert_logged(&fmu, "is not a whole number of controller periods");
     free(c);
 }
+
+/// Issue 27, item 6: the logged reasons write numbers as the CLI does (`1e300`), never as 300
+/// digits: a communication point, a step past the stop time, a bad step size, a start time.
+#[test]
+fn logged_numbers_are_written_as_the_cli_writes_them() {
+    if !logs() {
+        return;
+    }
+    let fmu = loop_fmu();
+    let c = start(&fmu, "c");
+    for (t, h, expect) in [
+        (
+            1e300,
+            DT,
+            "fmi2DoStep: currentCommunicationPoint = 1e300 s is not the instance's time 0 s",
+        ),
+        (
+            0.0,
+            -1e300,
+            "fmi2DoStep: communicationStepSize must be finite and > 0, got -1e300",
+        ),
+    ] {
+        assert_eq!(step(c, t, h), Fmi2Status::Error);
+        assert_eq!(last_error(&fmu), expect);
+    }
+    free(c);
+    let c = fmu.instantiate("stop");
+    // SAFETY: a live instance.
+    unsafe {
+        assert_eq!(
+            fmi2SetupExperiment(c, FMI2_FALSE, 0.0, 0.0, FMI2_TRUE, 1e-3),
+            Fmi2Status::Ok
+        );
+        assert_eq!(fmi2EnterInitializationMode(c), Fmi2Status::Ok);
+        assert_eq!(fmi2ExitInitializationMode(c), Fmi2Status::Ok);
+    }
+    assert_eq!(step(c, 0.0, 1e300), Fmi2Status::Error);
+    assert_eq!(
+        last_error(&fmu),
+        "fmi2DoStep: the step to 1e300 s goes past the stop time 0.001 s"
+    );
+    free(c);
+    let c = fmu.instantiate("start");
+    // SAFETY: a live instance.
+    unsafe {
+        assert_eq!(
+            fmi2SetupExperiment(c, FMI2_FALSE, 0.0, 1e300, FMI2_FALSE, 0.0),
+            Fmi2Status::Error
+        );
+    }
+    assert!(last_error(&fmu).ends_with("got 1e300"));
+    free(c);
+}
+
+/// Issue 27, item 6 (`parts::whole_steps`): a communication step that is not a whole number of
+/// RK4 steps says its numbers as the CLI does (before, 1e300 was written with 301 digits).
+#[test]
+fn a_step_of_no_whole_number_of_dt_is_said_with_short_numbers() {
+    if !logs() {
+        return;
+    }
+    let fmu = loop_fmu();
+    let c = start(&fmu, "c");
+    assert_eq!(step(c, 0.0, 1e300), Fmi2Status::Error);
+    let m = last_error(&fmu);
+    assert!(m.contains("1e300") && m.len() < 300, "{m}");
+    free(c);
+}
