@@ -97,6 +97,22 @@ pub enum Error {
         /// Which state variable.
         what: String,
     },
+    /// The reference model the controller follows (its own, or the scenario's beside it)
+    /// became NaN or infinite: its RK4 step at dt is unstable, and the run follows nothing.
+    #[error(
+        "the reference model became non-finite at t = {} s ({what}): RK4 keeps it stable only while its fastest rate x simulation.dt_s stays below about 2.7, here {} 1/s x {} s = {}; lower simulation.dt_s or model.natural_frequency_rad_per_s",
+        Num(*.t_s), crate::format::significant(*.fastest_rate_per_s, 5, -4..6), Num(*.dt_s), crate::format::significant(*.fastest_rate_per_s * *.dt_s, 3, -4..6)
+    )]
+    ModelNonFinite {
+        /// Time of the step whose result is non-finite (s).
+        t_s: f64,
+        /// Which of the model's states.
+        what: String,
+        /// The magnitude of the model's fastest eigenvalue (1/s).
+        fastest_rate_per_s: f64,
+        /// The run's time step (s).
+        dt_s: f64,
+    },
     /// The simulated state left any physically meaningful range (a numerical blow-up).
     #[error("{}", diverged_message(*.t_s, what, *.value, *.limit, *.suggested_dt_s, *.dt_s, culprit.as_ref()))]
     Diverged {
@@ -197,6 +213,7 @@ impl Error {
         !matches!(
             self,
             Error::NonFinite { .. }
+                | Error::ModelNonFinite { .. }
                 | Error::Diverged { .. }
                 | Error::Overpowered { .. }
                 | Error::ControllerOutput { .. }

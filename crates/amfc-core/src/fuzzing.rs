@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use crate::observe::NoObserver;
+use crate::observe::{Observer, Sample};
 use crate::scenario::{describe_error, Override, Scenario};
 use crate::sweep::Sweep;
 use crate::table::{TableKeys, TimeTable};
@@ -42,6 +42,26 @@ pub fn check_scenario_bytes(data: &[u8]) {
                 for &x in t.times_s().iter().take(64) {
                     assert!(t.at(x).is_finite() && t.at(x + 1e-3).is_finite());
                 }
+                // Halfway along a segment is halfway between its values (the line through its
+                // points, even where the differences of times or values overflow).
+                let (times, values) = (t.times_s(), t.values());
+                for i in 1..times.len().min(64) {
+                    let (t0, t1, x0, x1) = (times[i - 1], times[i], values[i - 1], values[i]);
+                    let mid = 0.5 * t0 + 0.5 * t1;
+                    // A jump, or a segment too short against its times for its middle to be
+                    // one (the rounding of `mid` would move the fraction off 1/2).
+                    let span = t1 - t0;
+                    if !(t0 < mid && mid < t1) || span < 1e-6 * t0.abs().max(t1.abs()).max(1e-290) {
+                        continue;
+                    }
+                    let want = 0.5 * x0 + 0.5 * x1;
+                    let scale = x0.abs().max(x1.abs());
+                    assert!(
+                        (t.at(mid) - want).abs() <= 1e-9 * scale + 1e-300,
+                        "segment {i}: x({mid}) = {} on the line from ({t0}, {x0}) to ({t1}, {x1})",
+                        t.at(mid)
+                    );
+                }
             }
             Err(e) => assert!(e.to_string().starts_with("fuzz.csv"), "{e}"),
         }
@@ -70,11 +90,29 @@ pub fn check_scenario_bytes(data: &[u8]) {
             let _ = s.warnings();
             let _ = s.design().map(|d| d.warnings());
             for &kind in s.controllers() {
-                if let Err(e) = s.simulate(kind, &mut NoObserver) {
+                if let Err(e) = s.simulate(kind, &mut FiniteModel) {
                     assert!(!describe_error("fuzz.toml", &e).is_empty());
                 }
             }
         }
+    }
+}
+
+/// An observer that holds every recorded command and model state finite: a model that
+/// overflows ends the run as a divergence does, it is never recorded (issue 27, item 2).
+struct FiniteModel;
+
+impl Observer for FiniteModel {
+    fn on_sample(&mut self, k: usize, s: &Sample) -> crate::Result<()> {
+        assert!(
+            s.r_m_per_s.is_finite() && s.v_model_m_per_s.is_finite() && s.a_model_m_per_s2.is_finite(),
+            "sample {k} at t = {} s: r = {}, v_m = {}, dv_m/dt = {}",
+            s.t_s,
+            s.r_m_per_s,
+            s.v_model_m_per_s,
+            s.a_model_m_per_s2
+        );
+        Ok(())
     }
 }
 

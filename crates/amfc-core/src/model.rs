@@ -28,6 +28,11 @@ pub trait ModelMatrices {
     /// The largest command magnitude max |r| (m/s) for which the model's states and their
     /// derivative stay finite in f64 (the bound and its derivation on the implementation).
     fn max_command_m_per_s(&self) -> f64;
+    /// The magnitude of A_m's fastest eigenvalue (1/s): w_m when z_m <= 1, w_m (z_m +
+    /// sqrt(z_m^2 - 1)) beyond. RK4 at a step dt keeps the model stable while this times dt
+    /// stays within its stability region (about 2.7 at the paper's z_m = 0.72, 2.79 on the
+    /// real axis).
+    fn fastest_rate_per_s(&self) -> f64;
 }
 
 impl ModelMatrices for ReferenceModel {
@@ -79,6 +84,16 @@ impl ModelMatrices for ReferenceModel {
         };
         let gain = 1f64.max(w).max(w * w) * (2.0 + 4.0 * z) / (1.0 - q);
         f64::MAX / (16.0 * gain)
+    }
+
+    fn fastest_rate_per_s(&self) -> f64 {
+        // The roots of s^2 + K_b s + K_a.
+        let disc = self.k_b() * self.k_b() - 4.0 * self.k_a();
+        if disc <= 0.0 {
+            self.k_a().sqrt()
+        } else {
+            0.5 * (self.k_b() + disc.sqrt())
+        }
     }
 }
 

@@ -25,7 +25,7 @@ use crate::observe::{Observer, RunMeta, Sample};
 use crate::plant::{check, Plant, PlantOutputs};
 use crate::reference::Reference;
 use crate::sensor::Sensors;
-use crate::sim::{FinalState, ModelRhs, PlantRhs, SampledController, Timing};
+use crate::sim::{model_failure, FinalState, ModelRhs, PlantRhs, SampledController, Timing};
 use amfc_control::rk4::rk4_step;
 
 /// A plant on the simulation's time grid, stepped one RK4 step of dt at a time with the command
@@ -135,8 +135,9 @@ impl<P: Plant> PlantStepper<P> {
         Sample::of(&shown, &self.outputs(), u_ma, self.monitor)
     }
 
-    /// One RK4 step of dt with the current `u_ma` held; the model steps beside it. A state that
-    /// fails the plant's check is an error with the time.
+    /// One RK4 step of dt with the current `u_ma` held; the model steps beside it. A model that
+    /// became non-finite ([`Error::ModelNonFinite`]), or a state that fails the plant's check,
+    /// is an error with the time.
     #[inline(always)]
     pub fn step(&mut self, u_ma: f64) -> Result<()> {
         let t = self.t_s();
@@ -151,6 +152,16 @@ impl<P: Plant> PlantStepper<P> {
         };
         self.monitor = rk4_step(&mut model, t, &self.monitor, self.dt_s);
         self.step += 1;
+        // The model first, as in the continuous loop: its overflow is the cause.
+        if !(self.monitor[0].is_finite() && self.monitor[1].is_finite()) {
+            return Err(model_failure(
+                &self.model,
+                self.t_s(),
+                &self.monitor,
+                0,
+                self.dt_s,
+            ));
+        }
         check(&self.plant, self.t_s(), &x, self.dt_s)?;
         self.x = x;
         Ok(())

@@ -23,6 +23,7 @@ use amfc_control::rk4::{rk4_step, Rhs};
 use amfc_control::{ContinuousController, Controller, Mask, Measurement, Real64, ReferenceModel};
 
 use crate::error::{check_positive, Error, Result};
+use crate::model::ModelMatrices;
 use crate::observe::{Observer, RunMeta, Sample};
 use crate::plant::{Plant, PlantOutputs};
 use crate::reference::Reference;
@@ -198,22 +199,15 @@ impl Command<f64> for Reference {
 /// What the continuous loop gives its samples to, and what a failed check does: an
 /// [`Observer`] of one run ([`ObserverSink`]: the run ends with the plant's error), or the lane
 /// engine's scoring of N runs (a lane that fails is recorded and left, the others go on).
-pub trait LoopSink<T: Real64, P: Plant<T>> {
+pub trait LoopSink<T: Real64> {
     /// Before the first sample: the run has `n_steps` steps of `dt_s` (samples k = 0..=N).
     fn start(&mut self, n_steps: usize, dt_s: f64) -> Result<()>;
     /// Sample `k`.
     fn sample(&mut self, k: usize, sample: &Sample<T>) -> Result<()>;
-    /// The plant's state `x` after the step to `t_s` (of `dt_s`) is valid only where `valid`
-    /// holds: an error ends the run, `Ok(false)` ends it without one (no lane left), `Ok(true)`
-    /// goes on.
-    fn failed(
-        &mut self,
-        plant: &P,
-        t_s: f64,
-        x: &P::State,
-        valid: T::Mask,
-        dt_s: f64,
-    ) -> Result<bool>;
+    /// A check after a step holds only where `valid` holds (the plant's state, or the model the
+    /// controller follows), `failure(lane)` the error of a lane where it does not: an error
+    /// ends the run, `Ok(false)` ends it without one (no lane left), `Ok(true)` goes on.
+    fn failed(&mut self, valid: T::Mask, failure: &dyn Fn(usize) -> Error) -> Result<bool>;
     /// After the last sample of a run that finished.
     fn finish(&mut self) -> Result<()>;
 }
@@ -244,7 +238,7 @@ impl<'o, O: Observer> ObserverSink<'o, O> {
     }
 }
 
-impl<O: Observer, P: Plant> LoopSink<f64, P> for ObserverSink<'_, O> {
+impl<O: Observer> LoopSink<f64> for ObserverSink<'_, O> {
     fn start(&mut self, n_steps: usize, dt_s: f64) -> Result<()> {
         self.meta.n_steps = n_steps;
         self.meta.dt_s = dt_s;
@@ -258,15 +252,8 @@ impl<O: Observer, P: Plant> LoopSink<f64, P> for ObserverSink<'_, O> {
     }
 
     #[cold]
-    fn failed(
-        &mut self,
-        plant: &P,
-        t_s: f64,
-        x: &P::State,
-        _valid: bool,
-        dt_s: f64,
-    ) -> Result<bool> {
-        Err(plant.failure(t_s, x, 0, dt_s))
+    fn failed(&mut self, _valid: bool, failure: &dyn Fn(usize) -> Error) -> Result<bool> {
+        Err(failure(0))
     }
 
     fn finish(&mut self) -> Result<()> {
@@ -388,7 +375,7 @@ impl<T: Real64, P: Plant<T>, C: ContinuousController<T>, R: Command<T>> Simulati
     /// and the controller are copied into the loop first (the sink's calls are opaque, and the
     /// optimiser must otherwise assume they change what the references point to, and reload
     /// the constants every step).
-    pub fn run_into<S: LoopSink<T, P>>(&self, sink: &mut S) -> Result<FinalState<P::State>>
+    pub fn run_into<S: LoopSink<T>>(&self, sink: &mut S) -> Result<FinalState<P::State>>
     where
         P: Clone,
         C: Clone,
@@ -409,7 +396,7 @@ impl<T: Real64, P: Plant<T>, C: ContinuousController<T>, R: Command<T>> Simulati
     /// The loop itself (inlined where it is instantiated: the lane engine compiles it for each
     /// instruction set).
     #[cfg_attr(not(debug_assertions), inline(always))]
-    pub(crate) fn run_loop<S: LoopSink<T, P>>(&self, sink: &mut S) -> Result<FinalState<P::State>> {
+    pub(crate) fn run_loop<S: LoopSink<T>>(&self, sink: &mut S) -> Result<FinalState<P::State>> {
         self.timing.validate()?;
         let dt = self.timing.dt_s;
         let n = self.timing.n_steps();
@@ -446,9 +433,27 @@ impl<T: Real64, P: Plant<T>, C: ContinuousController<T>, R: Command<T>> Simulati
             if !own_model {
                 monitor = self.step_monitor(t, &monitor);
             }
+            // The model the controller follows (its own, or the one beside it) first: a
+            // non-finite one (its RK4 step unstable at dt) is the cause of what the plant does
+            // next, and a controller following it may well hold the plant finite.
+            let x_model = self
+                .controller
+                .reference_model_state(&x.1)
+                .unwrap_or(monitor);
+            let model_ok = x_model[0].is_finite() & x_model[1].is_finite();
+            if !model_ok.all()
+                && !sink.failed(model_ok, &|lane| {
+                    model_failure(&self.model, t + dt, &x_model, lane, dt)
+                })?
+            {
+                t_end = t + dt;
+                break;
+            }
             // A non-finite controller state shows in the current, and so in the plant's state.
             let valid = self.plant.is_valid(&x.0);
-            if !valid.all() && !sink.failed(self.plant, t + dt, &x.0, valid, dt)? {
+            if !valid.all()
+                && !sink.failed(valid, &|lane| self.plant.failure(t + dt, &x.0, lane, dt))?
+            {
                 t_end = t + dt;
                 break;
             }
@@ -487,6 +492,34 @@ impl<T: Real64> Sample<T> {
             a_meas_m_per_s2: m.a_m_per_s2,
             i_spool_ma: out.i_spool_ma.unwrap_or(u_ma),
         }
+    }
+}
+
+/// The error of a run whose reference model (the one the controller follows) reached the
+/// non-finite state `x_model` in `lane` after the step to `t_s` (of `dt_s`).
+#[cold]
+pub fn model_failure<T: Real64>(
+    model: &ReferenceModel<T>,
+    t_s: f64,
+    x_model: &[T; 2],
+    lane: usize,
+    dt_s: f64,
+) -> Error {
+    let what = if x_model[0].lane(lane).is_finite() {
+        "model acceleration dv_m/dt"
+    } else {
+        "model velocity v_m"
+    };
+    let scalar = ReferenceModel {
+        a21: model.a21.lane(lane),
+        a22: model.a22.lane(lane),
+        b2: model.b2.lane(lane),
+    };
+    Error::ModelNonFinite {
+        t_s,
+        what: what.into(),
+        fastest_rate_per_s: scalar.fastest_rate_per_s(),
+        dt_s,
     }
 }
 
@@ -590,6 +623,9 @@ pub fn simulate_model<O: Observer>(
         observer.on_sample(k, &sample)?;
         if k < n {
             x = rk4_step(&mut f, t, &x, dt);
+            if !(x[0].is_finite() && x[1].is_finite()) {
+                return Err(model_failure(model, t + dt, &x, 0, dt));
+            }
         }
     }
     observer.on_finish()?;

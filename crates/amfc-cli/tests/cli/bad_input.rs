@@ -366,3 +366,31 @@ fn check_validates_without_running() {
     ]));
     assert_eq!(out.code, 0, "{}", out.stderr);
 }
+
+/// Issue 27, item 2, the run-time part: a reference model whose state overflows (here its RK4
+/// step is unstable: w_m dt = 5) ends the run with exit 1 naming the model, and writes nothing
+/// (before, it exited 0 with an all-NaN model).
+#[test]
+fn a_run_whose_model_overflows_exits_1_naming_the_model() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out_dir = tmp.path().join("out");
+    let out = run_cmd(amfc().args([
+        "run",
+        "scenarios/fig4a.toml",
+        "--set",
+        "model.natural_frequency_rad_per_s=1e5",
+        "--set",
+        "simulation.duration_s=0.02",
+        "--out-dir",
+        arg(&out_dir),
+    ]));
+    assert_eq!(out.code, 1, "{}", out.stderr);
+    let errors: Vec<&str> = out
+        .stderr
+        .lines()
+        .filter(|l| l.starts_with("error:"))
+        .collect();
+    assert_eq!(errors.len(), 1, "{}", out.stderr);
+    assert!(errors[0].contains("model"), "{}", errors[0]);
+    assert_eq!(files_in(&out_dir), Vec::<String>::new(), "no partial file");
+}

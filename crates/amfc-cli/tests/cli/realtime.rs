@@ -412,6 +412,23 @@ fn realtime_past_max_output_bytes_names_duration_s_not_the_scenario_key() {
     assert_eq!(files_in(&out), Vec::<String>::new());
 }
 
+/// Issue 27, item 2, the run-time part on the wall clock: a reference model whose state
+/// overflows ends the run with exit 1 naming the model.
+#[test]
+fn realtime_with_a_model_that_overflows_fails_naming_the_model() {
+    let o = realtime(
+        "pid",
+        &[
+            "--duration-s",
+            "0.02",
+            "--set",
+            "model.natural_frequency_rad_per_s=1e5",
+        ],
+    );
+    assert_eq!(o.code, 1, "{}", o.stderr);
+    assert!(o.stderr.contains("error: ") && o.stderr.contains("model"), "{}", o.stderr);
+}
+
 #[cfg(target_os = "linux")]
 #[test]
 fn realtime_ctrl_c_prints_what_was_measured_exits_130_and_leaves_no_file() {

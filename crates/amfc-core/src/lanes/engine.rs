@@ -10,7 +10,6 @@ use amfc_control::{Mask, Real64};
 use crate::error::{Error, Result};
 use crate::metrics::MetricsAccumulator;
 use crate::observe::Sample;
-use crate::plant::Plant;
 use crate::reference::step_at;
 use crate::sim::{Command, LoopSink};
 
@@ -42,7 +41,7 @@ pub(super) struct LaneScoring<'a, T: Real64> {
     pub failed: T::Mask,
 }
 
-impl<T: Real64, P: Plant<T>> LoopSink<T, P> for LaneScoring<'_, T> {
+impl<T: Real64> LoopSink<T> for LaneScoring<'_, T> {
     fn start(&mut self, _n_steps: usize, _dt_s: f64) -> Result<()> {
         Ok(())
     }
@@ -62,20 +61,13 @@ impl<T: Real64, P: Plant<T>> LoopSink<T, P> for LaneScoring<'_, T> {
 
     #[cold]
     #[inline(never)]
-    fn failed(
-        &mut self,
-        plant: &P,
-        t_s: f64,
-        x: &P::State,
-        valid: T::Mask,
-        dt_s: f64,
-    ) -> Result<bool> {
+    fn failed(&mut self, valid: T::Mask, failure: &dyn Fn(usize) -> Error) -> Result<bool> {
         let fresh = !valid & !self.failed;
         if fresh.any() {
             self.failed = self.failed | fresh;
             for (i, slot) in self.failures.iter_mut().enumerate() {
                 if fresh.lane(i) {
-                    *slot = Some(plant.failure(t_s, x, i, dt_s));
+                    *slot = Some(failure(i));
                 }
             }
         }

@@ -265,3 +265,49 @@ fn pressure_beyond_supply_reverses_the_flow() {
         );
     }
 }
+
+/// fig4a with a reference model whose RK4 step is unstable at dt (w_m dt = 5): the model's
+/// state grows to inf and then NaN within about 220 steps, while the command stays finite.
+fn fig4a_with_a_runaway_model() -> Scenario {
+    let sets = [
+        "model.natural_frequency_rad_per_s=1e5",
+        "simulation.duration_s=0.02",
+    ];
+    let o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
+    Scenario::parse(&fig4a_text(), "fig4a", &o).unwrap()
+}
+
+/// Issue 27, item 2, the run-time part: a non-finite model state ends the run as a divergence
+/// does, naming the model, for every controller of the scalar engine and the sampled loop
+/// (before, the run finished with an all-NaN model: exit 0, NaN metrics, and an AMFC
+/// following nothing).
+#[test]
+fn a_non_finite_model_state_ends_the_run_naming_the_model() {
+    let s = fig4a_with_a_runaway_model();
+    for kind in [
+        ControllerKind::Model,
+        ControllerKind::Amfc,
+        ControllerKind::Hgmfc,
+        ControllerKind::Pid,
+    ] {
+        let e = match s.simulate(kind, &mut MemoryRecorder::new()) {
+            Ok(r) => panic!("{kind} finished: {:?}", r.metrics),
+            Err(e) => e,
+        };
+        assert!(!e.is_input_error(), "{kind}: {e}");
+        assert!(matches!(e, Error::ModelNonFinite { .. }), "{kind}: {e}");
+        // RK4 on the model at w_m dt = 1e5 x 5e-5 = 5, beyond its stability region.
+        let m = e.to_string();
+        assert!(
+            m.starts_with("the reference model became non-finite at t = ")
+                && m.ends_with("here 100000 1/s x 5e-5 s = 5; lower simulation.dt_s or model.natural_frequency_rad_per_s"),
+            "{kind}: {m}"
+        );
+    }
+    // The sampled loop (an FMU's, the wall clock's) too.
+    let mut pid = s.controller(ControllerKind::Pid).unwrap().unwrap();
+    let e = s
+        .simulate_with(&mut pid, &mut MemoryRecorder::new())
+        .unwrap_err();
+    assert!(matches!(e, Error::ModelNonFinite { .. }), "{e}");
+}

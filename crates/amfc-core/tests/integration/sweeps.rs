@@ -129,3 +129,28 @@ fn a_sweep_never_starts_more_threads_than_its_cases_need() {
     let most = most.into_inner();
     assert!(most > 0 && most < 200, "{most} threads while one case ran");
 }
+
+/// Issue 27, item 2, the run-time part, on the lane engine: a case whose reference model
+/// overflows is a failed row naming the model, as on the scalar engine (before, its metrics
+/// were NaN and no row failed).
+#[test]
+fn a_case_whose_model_overflows_fails_on_the_lanes_too() {
+    let base = std::fs::read_to_string(repo().join("scenarios/fig4a.toml")).unwrap();
+    let sweep = Sweep::parse(
+        "base = \"fig4a.toml\"\ncontrollers = [\"amfc\", \"pid\"]\n[grid]\n\"model.natural_frequency_rad_per_s\" = { values = [165.44, 1e5] }\n\"simulation.duration_s\" = { values = [0.02] }\n",
+        |_| Ok((base.clone(), "fig4a".into())),
+        &[],
+    )
+    .unwrap();
+    let rows = sweep
+        .run(&sweep.cases(), 1, &AtomicBool::new(false), &|_, _| {})
+        .unwrap();
+    assert_eq!(rows.len(), 4);
+    for row in &rows[..2] {
+        assert!(row.outcome.is_ok(), "{row:?}");
+    }
+    for row in &rows[2..] {
+        let e = row.outcome.as_ref().unwrap_err();
+        assert!(e.contains("model"), "{e}");
+    }
+}

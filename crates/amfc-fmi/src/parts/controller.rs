@@ -4,23 +4,91 @@
 //! `advance` with that current, once per controller period of the step (a whole number of
 //! periods), the inputs held.
 //!
-//! The model outputs are those of the reference model the controller follows: the AMFC's own
-//! (`AmfcController::model_state`); for the PID, which has none, the scenario's reference model
-//! advanced beside it the way the AMFC advances its own (RK4 over the period, r held).
+//! The model outputs are those of the reference model the controller follows ([`FollowedModel`],
+//! which the loop part reports too): the AMFC's own (`AmfcController::model_state`); for the
+//! PID, which has none, the scenario's reference model advanced beside it the way the AMFC
+//! advances its own (RK4 over the period, r held).
 
-use amfc_control::{AnyController, Controller, Measurement, Period};
+use amfc_control::{AnyController, Controller, Measurement, Period, ReferenceModel};
 use amfc_core::scenario::{ControllerKind, Scenario};
 
 use super::{whole_steps, Inputs, StepError};
 use crate::variables::Signal;
 use amfc_core::observe::Column;
 
+/// The reference model a discrete controller follows, as the controller and the loop FMUs
+/// report it (`v_model_m_per_s`, `a_model_m_per_s2`, docs/fmi.md): the AMFC's own
+/// (`AmfcController::model_state`), or for a controller with none (the PID) the scenario's
+/// model advanced beside it as the AMFC advances its own, over each controller period by RK4
+/// steps of dt with r held at the period's start. Read at t_k before the controller's update
+/// there. A model that becomes non-finite is the run's error, as in every engine.
+#[derive(Debug, Clone)]
+pub struct FollowedModel {
+    model: ReferenceModel,
+    /// The state of the model beside a controller that has none of its own.
+    beside: Option<[f64; 2]>,
+    period: Period,
+}
+
+impl FollowedModel {
+    /// The model `controller` (the scenario's) follows, at rest.
+    pub fn new(scenario: &Scenario, controller: &AnyController) -> amfc_core::Result<Self> {
+        Ok(FollowedModel {
+            model: *scenario.model(),
+            beside: match controller {
+                AnyController::Amfc(_) => None,
+                _ => Some([0.0; 2]),
+            },
+            period: scenario.timing().period()?,
+        })
+    }
+
+    /// Its state [v_m (m/s), dv_m/dt (m/s^2)] beside `controller` (the one it was built for).
+    pub fn state(&self, controller: &AnyController) -> [f64; 2] {
+        match (controller, &self.beside) {
+            (AnyController::Amfc(c), _) => c.model_state(),
+            (_, Some(x)) => *x,
+            _ => [0.0; 2],
+        }
+    }
+
+    /// After `controller`'s update at an instant where the command was `r_m_per_s` (m/s): the
+    /// model beside it one period on, and the check that the model the controller follows is
+    /// finite at `t_next_s` (s), the next instant.
+    pub fn advance(
+        &mut self,
+        controller: &AnyController,
+        r_m_per_s: f64,
+        t_next_s: f64,
+    ) -> amfc_core::Result<()> {
+        if let Some(x) = &mut self.beside {
+            *x = self.model.advance_held(
+                x,
+                r_m_per_s,
+                self.period.step_s(),
+                self.period.substeps(),
+            );
+        }
+        let x = self.state(controller);
+        if x[0].is_finite() && x[1].is_finite() {
+            return Ok(());
+        }
+        Err(amfc_core::sim::model_failure(
+            &self.model,
+            t_next_s,
+            &x,
+            0,
+            self.period.step_s(),
+        ))
+    }
+}
+
 /// A discrete controller alone.
 #[derive(Debug, Clone)]
 pub struct ControllerPart {
     controller: AnyController,
-    /// The reference model beside a controller that has none of its own, and its state.
-    model: Option<(amfc_control::ReferenceModel, [f64; 2])>,
+    /// The model it follows.
+    model: FollowedModel,
     period: Period,
     dt_s: f64,
     /// RK4 steps of dt per controller period.
@@ -36,10 +104,7 @@ impl ControllerPart {
         let controller = scenario.controller(kind)?.ok_or_else(|| {
             amfc_core::Error::parse(format!("{kind} is not a controller an FMU can hold"))
         })?;
-        let model = match controller {
-            AnyController::Amfc(_) => None,
-            _ => Some((*scenario.model(), [0.0; 2])),
-        };
+        let model = FollowedModel::new(scenario, &controller)?;
         Ok(ControllerPart {
             controller,
             model,
@@ -71,11 +136,7 @@ impl ControllerPart {
 
     /// The reference model's state [v_m, dv_m/dt].
     fn model_state(&self) -> [f64; 2] {
-        match (&self.controller, &self.model) {
-            (AnyController::Amfc(c), _) => c.model_state(),
-            (_, Some((_, x))) => *x,
-            _ => [0.0; 2],
-        }
+        self.model.state(&self.controller)
     }
 
     /// Output `signal` now for `inputs` (None for a signal that is no output of the controller).
@@ -97,15 +158,9 @@ impl ControllerPart {
             let m = self.measurement(self.step, inputs);
             let u = self.controller.output(&m);
             self.controller.advance(&m, u);
-            if let Some((model, x)) = &mut self.model {
-                *x = model.advance_held(
-                    x,
-                    m.r_m_per_s,
-                    self.period.step_s(),
-                    self.period.substeps(),
-                );
-            }
             self.step += self.substeps;
+            self.model
+                .advance(&self.controller, m.r_m_per_s, self.t_s())?;
         }
         Ok(())
     }

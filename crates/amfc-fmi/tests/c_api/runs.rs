@@ -186,3 +186,117 @@ fn the_plant_takes_the_external_force_as_its_input() {
         free(p);
     }
 }
+
+/// Issue 27, item 3: the loop FMU's `v_model_m_per_s` and the controller FMU's (under the
+/// master algorithm) are the same thing, the model the controller follows, at the same instant:
+/// the model the controller itself follows, advanced with r held at each period's start
+/// (`AmfcController::model_state`; for the PID a model advanced the same way beside it), at
+/// t_k before the update there. Before, the loop FMU reported the scenario's reference model
+/// integrated beside the plant with r(t) at the RK4 stage times (`PlantStepper`'s monitor):
+/// the same while r is constant over each period (fig4a's step), apart for any command that
+/// varies within one, a ramp here.
+#[test]
+fn the_loop_and_the_controller_report_the_same_model_velocity() {
+    let ramp = with(
+        &fig4a(),
+        &["reference={kind=\"ramp\", rate_m_per_s2=0.5, velocity_m_per_s=0.015}"],
+    );
+    for kind in [ControllerKind::Amfc, ControllerKind::Pid] {
+        let timing = ramp.timing();
+        let whole = Fmu::new(ramp.clone(), Part::Loop, Some(kind));
+        let plant = Fmu::new(ramp.clone(), Part::Plant, None);
+        let controller = Fmu::new(ramp.clone(), Part::Controller, Some(kind));
+        let (l, p, c) = (
+            start(&whole, "loop"),
+            start(&plant, "plant"),
+            start(&controller, "controller"),
+        );
+        let loop_model = whole.vr("v_model_m_per_s");
+        let model = controller.vr("v_model_m_per_s");
+        let (v_meas, a_meas) = (plant.vr("v_meas_m_per_s"), plant.vr("a_meas_m_per_s2"));
+        let (r_in, v_in, a_in, i_out) = (
+            controller.vr("r_m_per_s"),
+            controller.vr("v_m_per_s"),
+            controller.vr("a_m_per_s2"),
+            controller.vr("i_ma"),
+        );
+        let i_in = plant.vr("i_ma");
+        let mut differ = Vec::new();
+        for k in 0..400 {
+            let t = k as f64 * timing.dt_s;
+            let ok = amfc_fmi::ffi::Fmi2Status::Ok;
+            assert_eq!(set(c, r_in, ramp.reference().at(t)), ok);
+            assert_eq!(set(c, v_in, get(p, v_meas)), ok);
+            assert_eq!(set(c, a_in, get(p, a_meas)), ok);
+            assert_eq!(set(p, i_in, get(c, i_out)), ok);
+            let (a, b) = (get(l, loop_model), get(c, model));
+            if a.to_bits() != b.to_bits() {
+                differ.push((k, a, b));
+            }
+            for x in [l, c, p] {
+                assert_eq!(step(x, t, timing.dt_s), ok);
+            }
+        }
+        free(l);
+        free(p);
+        free(c);
+        assert!(
+            differ.is_empty(),
+            "{kind}: {} of 400 points differ; first (k, loop, controller): {:?}",
+            differ.len(),
+            &differ[..differ.len().min(3)]
+        );
+    }
+}
+
+/// Issue 27, item 2, the run-time part in the loop FMU: a reference model whose state overflows
+/// makes `fmi2DoStep` fail with a logged reason naming the model, as a divergence does (before,
+/// every step was fmi2OK and `v_model_m_per_s` NaN).
+#[test]
+fn a_loop_fmu_whose_model_overflows_fails_its_step() {
+    let runaway = with(&fig4a(), &["model.natural_frequency_rad_per_s=1e5"]);
+    for kind in [ControllerKind::Pid, ControllerKind::Amfc] {
+        let fmu = Fmu::new(runaway.clone(), Part::Loop, Some(kind));
+        model_overflow_fails_a_step(&fmu, runaway.timing().dt_s);
+    }
+}
+
+/// The same in the controller FMU: the model the controller follows (the AMFC's own, the one
+/// beside the PID) overflows and `fmi2DoStep` fails naming it.
+#[test]
+fn a_controller_fmu_whose_model_overflows_fails_its_step() {
+    let runaway = with(&fig4a(), &["model.natural_frequency_rad_per_s=1e5"]);
+    for kind in [ControllerKind::Pid, ControllerKind::Amfc] {
+        let fmu = Fmu::new(runaway.clone(), Part::Controller, Some(kind));
+        model_overflow_fails_a_step(&fmu, runaway.timing().dt_s);
+    }
+}
+
+/// Steps `fmu` (r = 0.015 m/s where it is an input) by `dt_s` until a step fails: it must fail
+/// with fmi2Error within 1000 steps, every model output before it finite, and the reason logged
+/// (where the test's logger receives it) names the model.
+fn model_overflow_fails_a_step(fmu: &Fmu, dt_s: f64) {
+    let c = start(fmu, "runaway");
+    let model = fmu.vr("v_model_m_per_s");
+    if fmu.has("r_m_per_s") {
+        assert_eq!(set(c, fmu.vr("r_m_per_s"), 0.015), amfc_fmi::ffi::Fmi2Status::Ok);
+    }
+    let mut failed = None;
+    for k in 0..1000 {
+        let status = step(c, k as f64 * dt_s, dt_s);
+        if status != amfc_fmi::ffi::Fmi2Status::Ok {
+            failed = Some((k, status));
+            break;
+        }
+        assert!(get(c, model).is_finite(), "v_model is not finite at step {k}");
+    }
+    let (k, status) = failed.expect("every step succeeded");
+    assert_eq!(status, amfc_fmi::ffi::Fmi2Status::Error, "step {k}");
+    if let Some((_, _, message)) = fmu.take_messages().last() {
+        assert!(
+            message.contains("the reference model became non-finite at t = "),
+            "{message}"
+        );
+    }
+    free(c);
+}
