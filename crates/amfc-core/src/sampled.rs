@@ -40,6 +40,8 @@ pub struct PlantStepper<P: Plant> {
     step: u64,
     x: P::State,
     monitor: [f64; 2],
+    /// Whether the model steps beside the plant (not for a plant alone: the plant FMU).
+    with_model: bool,
 }
 
 impl<P: Plant> PlantStepper<P> {
@@ -60,7 +62,15 @@ impl<P: Plant> PlantStepper<P> {
             step: 0,
             x: x0,
             monitor: [0.0; 2],
+            with_model: true,
         }
+    }
+
+    /// The same plant without the model beside it (the plant FMU, which reports no model): the
+    /// model's state stays at rest, and a model that would overflow is no failure of the plant.
+    pub fn without_model(mut self) -> Self {
+        self.with_model = false;
+        self
     }
 
     /// The time t_k = k dt (s).
@@ -146,11 +156,13 @@ impl<P: Plant> PlantStepper<P> {
             u_ma,
         };
         let x = rk4_step(&mut rhs, t, &self.x, self.dt_s);
-        let mut model = ModelRhs {
-            model: self.model,
-            reference: &self.reference,
-        };
-        self.monitor = rk4_step(&mut model, t, &self.monitor, self.dt_s);
+        if self.with_model {
+            let mut model = ModelRhs {
+                model: self.model,
+                reference: &self.reference,
+            };
+            self.monitor = rk4_step(&mut model, t, &self.monitor, self.dt_s);
+        }
         self.step += 1;
         // The model first, as in the continuous loop: its overflow is the cause.
         if !(self.monitor[0].is_finite() && self.monitor[1].is_finite()) {

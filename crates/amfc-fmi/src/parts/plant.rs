@@ -36,7 +36,8 @@ impl<P: PartPlant> PlantPart<P> {
     /// `plant` (the servo of `scenario` with its valve) at rest at t = 0; with the scenario's
     /// sensors, already read at t = 0, when `real_loop`.
     pub fn new(scenario: &Scenario, plant: P, real_loop: bool) -> amfc_core::Result<Self> {
-        let stepper = scenario.stepper(plant);
+        // The plant alone: the model beside it is the loop's and the controller's.
+        let stepper = scenario.stepper(plant).without_model();
         let mut sensors = if real_loop {
             Some(SensorClock::new(scenario)?)
         } else {

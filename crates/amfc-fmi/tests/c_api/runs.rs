@@ -272,6 +272,19 @@ fn a_controller_fmu_whose_model_overflows_fails_its_step() {
     }
 }
 
+/// The plant FMU holds no model: the same scenario's plant steps on (at rest, no current).
+#[test]
+fn a_plant_fmu_is_no_failure_of_a_model_it_does_not_hold() {
+    let runaway = with(&fig4a(), &["model.natural_frequency_rad_per_s=1e5"]);
+    let dt = runaway.timing().dt_s;
+    let fmu = Fmu::new(runaway, Part::Plant, None);
+    let c = start(&fmu, "plant");
+    for k in 0..1000 {
+        assert_eq!(step(c, k as f64 * dt, dt), amfc_fmi::ffi::Fmi2Status::Ok, "step {k}");
+    }
+    free(c);
+}
+
 /// Steps `fmu` (r = 0.015 m/s where it is an input) by `dt_s` until a step fails: it must fail
 /// with fmi2Error within 1000 steps, every model output before it finite, and the reason logged
 /// (where the test's logger receives it) names the model.
