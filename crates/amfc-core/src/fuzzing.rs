@@ -105,7 +105,9 @@ struct FiniteModel;
 impl Observer for FiniteModel {
     fn on_sample(&mut self, k: usize, s: &Sample) -> crate::Result<()> {
         assert!(
-            s.r_m_per_s.is_finite() && s.v_model_m_per_s.is_finite() && s.a_model_m_per_s2.is_finite(),
+            s.r_m_per_s.is_finite()
+                && s.v_model_m_per_s.is_finite()
+                && s.a_model_m_per_s2.is_finite(),
             "sample {k} at t = {} s: r = {}, v_m = {}, dv_m/dt = {}",
             s.t_s,
             s.r_m_per_s,

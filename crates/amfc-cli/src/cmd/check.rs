@@ -153,9 +153,7 @@ fn check_sweep(args: &CheckArgs, out: &mut dyn Write, err: &mut dyn Write) -> Re
                 .base
                 .warnings()
                 .iter()
-                .map(|w| {
-                    amfc_core::plausibility::describe_base_warning(&origin, sw.base.name(), w)
-                })
+                .map(|w| amfc_core::plausibility::describe_base_warning(&origin, sw.base.name(), w))
                 .collect(),
             error: None,
         },

@@ -191,13 +191,16 @@ fn library_magics() -> (&'static str, &'static [&'static [u8]]) {
     if cfg!(target_os = "windows") {
         ("PE", &[b"MZ"])
     } else if cfg!(target_os = "macos") {
-        ("Mach-O", &[
-            b"\xfe\xed\xfa\xce",
-            b"\xfe\xed\xfa\xcf",
-            b"\xce\xfa\xed\xfe",
-            b"\xcf\xfa\xed\xfe",
-            b"\xca\xfe\xba\xbe",
-        ])
+        (
+            "Mach-O",
+            &[
+                b"\xfe\xed\xfa\xce",
+                b"\xfe\xed\xfa\xcf",
+                b"\xce\xfa\xed\xfe",
+                b"\xcf\xfa\xed\xfe",
+                b"\xca\xfe\xba\xbe",
+            ],
+        )
     } else {
         ("ELF", &[b"\x7fELF"])
     }

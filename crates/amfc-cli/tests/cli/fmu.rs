@@ -284,7 +284,10 @@ fn a_library_that_is_not_a_shared_library_is_refused_with_what_it_is() {
             arg(&out),
         ]);
         assert_eq!(o.code, 2, "{library}: {}", o.stderr);
-        assert_eq!(o.stderr.trim(), format!("error: --library {library}: {expect}"));
+        assert_eq!(
+            o.stderr.trim(),
+            format!("error: --library {library}: {expect}")
+        );
     }
     assert_eq!(files_in(dir.path()), ["empty.so", "notes.txt"]);
 }

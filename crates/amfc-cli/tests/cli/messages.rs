@@ -405,9 +405,16 @@ fn the_first_run_prints_a_note_and_only_the_metrics_that_apply() {
     );
     assert!(!o.stdout.contains("gain at sine f") && !o.stdout.contains("phase at sine f"));
     assert!(o.stdout.contains("rise time 10-90 % (ms)"), "{}", o.stdout);
-    let o = run(&["run", "scenarios/fig4a.toml", "--unset", "amfc.expect_warnings"]);
+    let o = run(&[
+        "run",
+        "scenarios/fig4a.toml",
+        "--unset",
+        "amfc.expect_warnings",
+    ]);
     assert!(
-        o.stderr.starts_with("warning: scenarios/fig4a.toml: AMFC design: Qtilde is not positive definite"),
+        o.stderr.starts_with(
+            "warning: scenarios/fig4a.toml: AMFC design: Qtilde is not positive definite"
+        ),
         "{}",
         o.stderr
     );
@@ -434,9 +441,9 @@ fn the_first_run_prints_a_note_and_only_the_metrics_that_apply() {
     );
     // `amfc design` names each warning's id.
     let o = run(&["design", "scenarios/fig4a.toml"]);
-    assert!(o
-        .stdout
-        .contains("warning (qtilde_not_positive_definite): Qtilde is not positive definite at Z2 = 0.006953"));
+    assert!(o.stdout.contains(
+        "warning (qtilde_not_positive_definite): Qtilde is not positive definite at Z2 = 0.006953"
+    ));
 }
 
 /// Issue 27, item 7: `amfc check` of a sweep file checks it as a sweep (it said "unknown field
@@ -453,7 +460,10 @@ fn check_of_a_sweep_file_checks_it_as_a_sweep() {
     let o = run(&["check", "scenarios/sweep_load_theta.toml", "--json"]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     let v: serde_json::Value = serde_json::from_str(&o.stdout).unwrap();
-    assert_eq!((v["scenario"].as_str(), v["ok"].as_bool()), (Some("fig4a"), Some(true)));
+    assert_eq!(
+        (v["scenario"].as_str(), v["ok"].as_bool()),
+        (Some("fig4a"), Some(true))
+    );
     let o = run(&[
         "check",
         "scenarios/sweep_load_theta.toml",

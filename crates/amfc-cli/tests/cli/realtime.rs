@@ -426,7 +426,11 @@ fn realtime_with_a_model_that_overflows_fails_naming_the_model() {
         ],
     );
     assert_eq!(o.code, 1, "{}", o.stderr);
-    assert!(o.stderr.contains("error: ") && o.stderr.contains("model"), "{}", o.stderr);
+    assert!(
+        o.stderr.contains("error: ") && o.stderr.contains("model"),
+        "{}",
+        o.stderr
+    );
 }
 
 #[cfg(target_os = "linux")]

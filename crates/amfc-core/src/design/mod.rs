@@ -831,7 +831,9 @@ mod tests {
         assert!(warnings
             .iter()
             .all(|w| w.message.contains("not positive definite")));
-        assert!(warnings.iter().all(|w| w.id == "qtilde_not_positive_definite"));
+        assert!(warnings
+            .iter()
+            .all(|w| w.id == "qtilde_not_positive_definite"));
         assert_eq!(d.warning_ids(), ["qtilde_not_positive_definite"]);
     }
 

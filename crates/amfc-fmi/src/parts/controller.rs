@@ -62,12 +62,9 @@ impl FollowedModel {
         t_next_s: f64,
     ) -> amfc_core::Result<()> {
         if let Some(x) = &mut self.beside {
-            *x = self.model.advance_held(
-                x,
-                r_m_per_s,
-                self.period.step_s(),
-                self.period.substeps(),
-            );
+            *x =
+                self.model
+                    .advance_held(x, r_m_per_s, self.period.step_s(), self.period.substeps());
         }
         let x = self.state(controller);
         if x[0].is_finite() && x[1].is_finite() {

@@ -280,7 +280,11 @@ fn a_plant_fmu_is_no_failure_of_a_model_it_does_not_hold() {
     let fmu = Fmu::new(runaway, Part::Plant, None);
     let c = start(&fmu, "plant");
     for k in 0..1000 {
-        assert_eq!(step(c, k as f64 * dt, dt), amfc_fmi::ffi::Fmi2Status::Ok, "step {k}");
+        assert_eq!(
+            step(c, k as f64 * dt, dt),
+            amfc_fmi::ffi::Fmi2Status::Ok,
+            "step {k}"
+        );
     }
     free(c);
 }
@@ -292,7 +296,10 @@ fn model_overflow_fails_a_step(fmu: &Fmu, dt_s: f64) {
     let c = start(fmu, "runaway");
     let model = fmu.vr("v_model_m_per_s");
     if fmu.has("r_m_per_s") {
-        assert_eq!(set(c, fmu.vr("r_m_per_s"), 0.015), amfc_fmi::ffi::Fmi2Status::Ok);
+        assert_eq!(
+            set(c, fmu.vr("r_m_per_s"), 0.015),
+            amfc_fmi::ffi::Fmi2Status::Ok
+        );
     }
     let mut failed = None;
     for k in 0..1000 {
@@ -301,7 +308,10 @@ fn model_overflow_fails_a_step(fmu: &Fmu, dt_s: f64) {
             failed = Some((k, status));
             break;
         }
-        assert!(get(c, model).is_finite(), "v_model is not finite at step {k}");
+        assert!(
+            get(c, model).is_finite(),
+            "v_model is not finite at step {k}"
+        );
     }
     let (k, status) = failed.expect("every step succeeded");
     assert_eq!(status, amfc_fmi::ffi::Fmi2Status::Error, "step {k}");
