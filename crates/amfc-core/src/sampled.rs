@@ -30,7 +30,7 @@ use crate::observe::{Observer, RunMeta, Sample};
 use crate::plant::{check, Plant, PlantOutputs};
 use crate::reference::Reference;
 use crate::sensor::Sensors;
-use crate::sim::{FinalState, ModelRhs, PlantRhs, SampledController, Timing};
+use crate::sim::{model_failure, FinalState, ModelRhs, PlantRhs, SampledController, Timing};
 use amfc_control::rk4::rk4_step;
 
 /// A plant on the simulation's time grid, stepped one RK4 step of dt at a time with the command
@@ -45,6 +45,8 @@ pub struct PlantStepper<P: Plant> {
     step: u64,
     x: P::State,
     monitor: [f64; 2],
+    /// Whether the model steps beside the plant (not for a plant alone: the plant FMU).
+    with_model: bool,
 }
 
 impl<P: Plant> PlantStepper<P> {
@@ -65,7 +67,15 @@ impl<P: Plant> PlantStepper<P> {
             step: 0,
             x: x0,
             monitor: [0.0; 2],
+            with_model: true,
         }
+    }
+
+    /// The same plant without the model beside it (the plant FMU, which reports no model): the
+    /// model's state stays at rest, and a model that would overflow is no failure of the plant.
+    pub fn without_model(mut self) -> Self {
+        self.with_model = false;
+        self
     }
 
     /// The time t_k = k dt (s).
@@ -140,8 +150,9 @@ impl<P: Plant> PlantStepper<P> {
         Sample::of(&shown, &self.outputs(), u_ma, self.monitor)
     }
 
-    /// One RK4 step of dt with the current `u_ma` held; the model steps beside it. A state that
-    /// fails the plant's check is an error with the time.
+    /// One RK4 step of dt with the current `u_ma` held; the model steps beside it. A model that
+    /// became non-finite ([`Error::ModelNonFinite`]), or a state that fails the plant's check,
+    /// is an error with the time.
     #[inline(always)]
     pub fn step(&mut self, u_ma: f64) -> Result<()> {
         let t = self.t_s();
@@ -150,12 +161,24 @@ impl<P: Plant> PlantStepper<P> {
             u_ma,
         };
         let x = rk4_step(&mut rhs, t, &self.x, self.dt_s);
-        let mut model = ModelRhs {
-            model: self.model,
-            reference: &self.reference,
-        };
-        self.monitor = rk4_step(&mut model, t, &self.monitor, self.dt_s);
+        if self.with_model {
+            let mut model = ModelRhs {
+                model: self.model,
+                reference: &self.reference,
+            };
+            self.monitor = rk4_step(&mut model, t, &self.monitor, self.dt_s);
+        }
         self.step += 1;
+        // The model first, as in the continuous loop: its overflow is the cause.
+        if !(self.monitor[0].is_finite() && self.monitor[1].is_finite()) {
+            return Err(model_failure(
+                &self.model,
+                self.t_s(),
+                &self.monitor,
+                0,
+                self.dt_s,
+            ));
+        }
         check(&self.plant, self.t_s(), &x, self.dt_s)?;
         self.x = x;
         Ok(())

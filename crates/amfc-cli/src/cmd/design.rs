@@ -34,13 +34,8 @@ pub fn design(args: &DesignArgs, out: &mut dyn Write) -> Result<(), Failure> {
         .design_report()
         .map_err(|e| Failure::core(&loaded.origin, &e))?;
     let text = if args.json {
-        #[derive(serde::Serialize)]
-        struct Named<'a> {
-            scenario: &'a str,
-            #[serde(flatten)]
-            report: &'a amfc_core::design::DesignReport,
-        }
-        let named = Named {
+        // Core's one schema, which Python's amfc.design() returns too.
+        let named = amfc_core::design::NamedDesign {
             scenario: s.name(),
             report: &report,
         };

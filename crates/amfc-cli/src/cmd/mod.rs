@@ -114,6 +114,17 @@ pub const STDIN_ORIGIN: &str = "<stdin>";
 /// name defaults to the file's stem (`stdin` for standard input); its table files are relative
 /// to the file's directory (the current one for standard input).
 pub fn load(path: &Path, sets: &[String], unsets: &[String]) -> Result<Loaded, Failure> {
+    load_with(path, sets, unsets, &[])
+}
+
+/// [`load`] with `extra` edits applied after the user's (`amfc fmu`'s `controllers`: what the
+/// part holds).
+pub fn load_with(
+    path: &Path,
+    sets: &[String],
+    unsets: &[String],
+    extra: &[Edit],
+) -> Result<Loaded, Failure> {
     let from_stdin = path.as_os_str() == STDIN_PATH;
     let origin = if from_stdin {
         STDIN_ORIGIN.to_string()
@@ -130,7 +141,8 @@ pub fn load(path: &Path, sets: &[String], unsets: &[String]) -> Result<Loaded, F
     } else {
         amfc_core::files::read_text(path, "scenario").map_err(|e| Failure::core(&origin, &e))?
     };
-    let edits = edits(sets, unsets)?;
+    let mut edits = edits(sets, unsets)?;
+    edits.extend_from_slice(extra);
     let (stem, base_dir) = if from_stdin {
         ("stdin".into(), None)
     } else {
@@ -148,9 +160,10 @@ pub fn load(path: &Path, sets: &[String], unsets: &[String]) -> Result<Loaded, F
 /// When one of `kinds` runs the AMFC design (`amfc`, `hgmfc`), computes it (its failure is the
 /// command's) and, unless `quiet`, prints its warnings as one line on `err`: the facts
 /// ([`amfc_core::design::AmfcDesign::warning_summary`]) and the `amfc design` command that gives
-/// the detail. Then, unless `quiet`, one line for each loop of `kinds` that the loop check finds
-/// unstable ([`amfc_core::scenario::Scenario::loop_warnings`]: the AMFC's fast loop for `amfc`,
-/// the PID's loop for `pid`), with the same pointer to `amfc design`.
+/// the detail; those the scenario expects (`amfc.expect_warnings`) as one `note:` line instead.
+/// Then, unless `quiet`, one line for each loop of `kinds` that the loop check finds unstable
+/// ([`amfc_core::scenario::Scenario::loop_warnings`]: the AMFC's fast loop for `amfc`, the PID's
+/// loop for `pid`), with the same pointer to `amfc design`, or a note when it is expected.
 pub fn warn_design(
     loaded: &Loaded,
     sets: &[String],
@@ -165,15 +178,28 @@ pub fn warn_design(
         .chain(sets.iter().map(|s| format!(" --set {s}")))
         .collect();
     let origin = &loaded.origin;
+    let expected = loaded.scenario.expected_warnings();
     if kinds
         .iter()
         .any(|k| matches!(k, ControllerKind::Amfc | ControllerKind::Hgmfc))
     {
+        // Computed even when quiet: its failure is the command's.
         let design = loaded
             .scenario
             .design()
             .map_err(|e| Failure::core(origin, &e))?;
-        if let (Some(summary), false) = (design.warning_summary(), quiet) {
+        if quiet {
+            return Ok(());
+        }
+        // What the scenario states it expects (amfc.expect_warnings) is a note, not a warning.
+        if let Some(summary) = design.expected_summary(expected) {
+            writeln!(
+                err,
+                "note: {origin}: AMFC design: {summary}, as the scenario expects (amfc.expect_warnings)"
+            )
+            .ok();
+        }
+        if let Some(summary) = design.warning_summary(expected) {
             writeln!(
                 err,
                 "warning: {origin}: AMFC design: {summary}; details: amfc design {origin}{edits}"
@@ -181,8 +207,18 @@ pub fn warn_design(
             .ok();
         }
     }
-    if !quiet {
-        for w in loaded.scenario.loop_warnings(kinds) {
+    if quiet {
+        return Ok(());
+    }
+    for w in loaded.scenario.loop_warnings(kinds) {
+        if expected.contains(&w.id) {
+            writeln!(
+                err,
+                "note: {origin}: {}, as the scenario expects (amfc.expect_warnings)",
+                w.message
+            )
+            .ok();
+        } else {
             writeln!(
                 err,
                 "warning: {origin}: {}; details: amfc design {origin}{edits}",

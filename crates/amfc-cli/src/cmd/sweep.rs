@@ -126,18 +126,9 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
     // Set by the first Ctrl-C; the core's runner then starts no new case.
     let cancel = interrupt::flag();
     let origin = args.sweep.display().to_string();
-    let edits = edits(&args.sets, &args.unsets)?;
-    let text = amfc_core::files::read_text(&args.sweep, "sweep file")
-        .map_err(|e| Failure::Input(anyhow!(describe_error(&origin, &e))))?;
-    let dir = match args.sweep.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let sweep = Sweep::parse_edited(&text, |base| read_base(&dir, base), &edits)
-        .map_err(|e| Failure::Input(anyhow!(describe_error(&origin, &e))))?;
-    for w in sweep.base.warnings().iter().filter(|_| !args.quiet) {
-        let line = amfc_core::plausibility::describe_base_warning(&origin, sweep.base.name(), w);
-        writeln!(err, "warning: {line}").ok();
+    let sweep = load_sweep(&args.sweep, &args.sets, &args.unsets)?;
+    if !args.quiet {
+        print_base_warnings(err, &origin, &sweep);
     }
     let plot = match &args.plot {
         None => None,
@@ -279,11 +270,8 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
     let written = persist_all(staged).map_err(Failure::Run)?;
 
     let controllers = sweep.controllers.len();
-    let rate = if wall_s > 0.0 {
-        finished as f64 / wall_s
-    } else {
-        0.0
-    };
+    // The threads that ran, not the ones asked for (never more than the cases need).
+    let jobs = amfc_core::sweep::worker_threads(jobs, total);
     let done = if interrupted {
         format!("{finished} of {total} cases")
     } else {
@@ -291,10 +279,11 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
     };
     writeln!(
         err,
-        "{origin}: {done} x {controllers} controller{} = {} rows, {failed} failed; {wall_s:.2} s on {jobs} job{} ({rate:.0} cases/s)",
+        "{origin}: {done} x {controllers} controller{} = {} rows, {failed} failed; {wall_s:.2} s on {jobs} job{}{}",
         plural(controllers),
         tally.rows,
         plural(jobs),
+        rate_text(finished, wall_s),
     )
     .ok();
     for (path, what) in &written {
@@ -310,6 +299,47 @@ pub fn sweep(args: &SweepArgs, out: &mut impl Write, err: &mut impl Write) -> Re
         )));
     }
     Ok(())
+}
+
+/// Reads the sweep file at `path` (its base relative to it) with the `--set`/`--unset` edits of
+/// the base, validated: what `amfc sweep` runs and `amfc check` of a sweep file checks.
+pub fn load_sweep(path: &Path, sets: &[String], unsets: &[String]) -> Result<Sweep, Failure> {
+    let origin = path.display().to_string();
+    let edits = edits(sets, unsets)?;
+    let text = amfc_core::files::read_text(path, "sweep file")
+        .map_err(|e| Failure::Input(anyhow!(describe_error(&origin, &e))))?;
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    Sweep::parse_edited(&text, |base| read_base(&dir, base), &edits)
+        .map_err(|e| Failure::Input(anyhow!(describe_error(&origin, &e))))
+}
+
+/// The base scenario's plausibility warnings, one `warning:` line each.
+pub fn print_base_warnings(err: &mut dyn Write, origin: &str, sweep: &Sweep) {
+    for w in sweep.base.warnings() {
+        let line = amfc_core::plausibility::describe_base_warning(origin, sweep.base.name(), &w);
+        writeln!(err, "warning: {line}").ok();
+    }
+}
+
+/// ` (N cases/s)` for the summary: whole numbers from 10 cases/s, two significant digits
+/// below (`0.25 cases/s`, never `0 cases/s`); nothing when no case finished or the clock saw no
+/// time pass.
+fn rate_text(finished: usize, wall_s: f64) -> String {
+    if finished == 0 || !(wall_s > 0.0) {
+        return String::new();
+    }
+    let rate = finished as f64 / wall_s;
+    if rate >= 10.0 {
+        format!(" ({rate:.0} cases/s)")
+    } else {
+        format!(
+            " ({} cases/s)",
+            amfc_core::format::significant(rate, 2, -9..2)
+        )
+    }
 }
 
 fn plural(n: usize) -> &'static str {
@@ -670,5 +700,20 @@ impl Serialize for Field<'_> {
             Cell::Value(v) => s.serialize_str(&v.to_string()),
             Cell::Empty => s.serialize_none(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::rate_text;
+
+    /// Issue 27, item 6: a slow sweep's summary gives its rate, not "0 cases/s".
+    #[test]
+    fn the_rate_is_never_zero_cases_per_second() {
+        assert_eq!(rate_text(1447, 1.0), " (1447 cases/s)");
+        assert_eq!(rate_text(1, 4.0), " (0.25 cases/s)");
+        assert_eq!(rate_text(3, 1000.0), " (0.003 cases/s)");
+        assert_eq!(rate_text(0, 2.0), "");
+        assert_eq!(rate_text(5, 0.0), "");
     }
 }

@@ -53,7 +53,7 @@ pub use overrides::{describe_error, order_edits, Edit, Override};
 pub(crate) use overrides::{parse_table, range_message};
 pub use toml::Value;
 use validate::TableFiles;
-pub use validate::MAX_NAME_CHARS;
+pub use validate::{TableFile, MAX_NAME_CHARS};
 
 /// A controller a scenario can compare.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -117,7 +117,8 @@ impl FromStr for ControllerKind {
             .find(|k| k.name() == s)
             .ok_or_else(|| {
                 Error::parse(format!(
-                    "unknown controller {s:?}; expected one of {}",
+                    "unknown controller {}; expected one of {}",
+                    crate::echo::quoted(s),
                     ControllerKind::ALL.map(|k| k.name()).join(", ")
                 ))
             })
@@ -148,6 +149,8 @@ pub struct Scenario {
     /// The sensors (`[sensor]`), ideal by default.
     sensor: SensorSpec,
     record_every: usize,
+    /// The design warnings the scenario expects (`amfc.expect_warnings`).
+    expected_warnings: Vec<&'static str>,
     /// The scenario's file mirror with every default written out ([`Scenario::to_file`]).
     file: ScenarioFile,
     /// The TOML table the scenario came from, with overrides applied: further overrides apply
@@ -242,7 +245,8 @@ impl Scenario {
             .find(|(n, _)| *n == name)
             .ok_or_else(|| {
                 Error::parse(format!(
-                    "unknown paper scenario {name:?}; expected one of {}",
+                    "unknown paper scenario {}; expected one of {}",
+                    crate::echo::quoted(name),
                     PAPER_SCENARIOS.map(|(n, _)| n).join(", ")
                 ))
             })?;
@@ -285,6 +289,33 @@ impl Scenario {
         self.tables.base_dir.as_deref()
     }
 
+    /// The table files the scenario read, with their points: what a copy sent elsewhere (a
+    /// pickle, a Dask worker) carries with its [`Scenario::source_toml`] and
+    /// [`Scenario::base_dir`], so that [`Scenario::parse_with_tables`] rebuilds it without the
+    /// files (gone, elsewhere, or changed since).
+    pub fn table_files(&self) -> Vec<TableFile> {
+        self.tables.tables()
+    }
+
+    /// [`Scenario::parse_in`] of `text` (no overrides) with `tables` read before
+    /// ([`Scenario::table_files`]): a table `file` key naming one of them (the same key, and the
+    /// same path relative to `base_dir`) takes its points, and the file is not read; any other
+    /// table file is read as usual. Later overrides reuse them the same way.
+    pub fn parse_with_tables(
+        text: &str,
+        default_name: &str,
+        base_dir: Option<&Path>,
+        tables: &[TableFile],
+    ) -> Result<Self> {
+        let table = parse_table(text)?;
+        Self::from_table(
+            table,
+            default_name,
+            &[],
+            &mut TableFiles::with_tables(base_dir, tables)?,
+        )
+    }
+
     fn from_table(
         mut table: toml::Table,
         default_name: &str,
@@ -296,8 +327,11 @@ impl Scenario {
         }
         let file: ScenarioFile = serde_path_to_error::deserialize(Value::Table(table.clone()))
             .map_err(|e| {
-                let path = e.path().to_string();
+                // The path and a key serde names (`unknown field `...``) are the user's text:
+                // at most 200 characters of each.
+                let path = crate::echo::clip(&e.path().to_string()).into_owned();
                 let inner = overrides::range_message(e.into_inner().message());
+                let inner = crate::echo::clip_backticked(&inner);
                 if path.is_empty() || path == "." {
                     Error::parse(inner)
                 } else {
@@ -516,6 +550,12 @@ impl Scenario {
     /// prints them on stderr and Python issues them as `amfc.ScenarioWarning`.
     pub fn warnings(&self) -> Vec<crate::plausibility::Warning> {
         crate::plausibility::scenario_warnings(self)
+    }
+
+    /// The ids of the design warnings the scenario expects (`amfc.expect_warnings`,
+    /// [`crate::design::DESIGN_WARNING_IDS`]): said as a note, not warned about.
+    pub fn expected_warnings(&self) -> &[&'static str] {
+        &self.expected_warnings
     }
 
     /// The AMFC design report for this scenario (docs/model.md §3, §8).
@@ -814,6 +854,7 @@ pub struct RunResult {
 #[allow(clippy::float_cmp)] // exact results (0, limits, copies) are compared exactly
 mod tests {
     use super::*;
+    use crate::model::ModelMatrices;
     use crate::plant::ServoParams;
 
     pub(crate) const FIG4A: &str = r#"
@@ -1375,6 +1416,151 @@ z1 = 1.1
             &[Override::parse("reference.start_s=0.1").unwrap()],
         )
         .unwrap();
+    }
+
+    /// Issue 27, item 2: a command whose reference model would overflow f64 is refused with its
+    /// bound (the run exited 0 with an all-NaN model and an AMFC at 0 mA), in every form.
+    #[test]
+    fn a_command_whose_model_would_overflow_is_refused_with_its_bound() {
+        let bound = "at most 8.08e301 m/s in magnitude";
+        let model = "beyond it the reference model (model.natural_frequency_rad_per_s = 165.44, model.damping_ratio = 0.72) overflows f64 (docs/scenario.md, [reference])";
+        assert_eq!(
+            err(FIG4A, &["reference.velocity_m_per_s=1e306"]),
+            format!("s.toml: reference.velocity_m_per_s must be {bound}: {model} (got 1e306)")
+        );
+        assert!(err(FIG4A, &["reference.velocity_m_per_s=-1e303"]).contains("(got -1e303)"));
+        let ramp = "reference={kind=\"ramp\", rate_m_per_s2=1, velocity_m_per_s=1e303}";
+        assert!(
+            err(FIG4A, &[ramp]).starts_with("s.toml: reference.velocity_m_per_s must be at most")
+        );
+        let sine =
+            "reference={kind=\"sine\", offset_m_per_s=1, amplitude_m_per_s=1e303, frequency_hz=5}";
+        let e = err(FIG4A, &[sine]);
+        assert!(e.starts_with(
+            "s.toml: reference.amplitude_m_per_s must be at most 8.08e301 m/s in magnitude (|offset| + amplitude)"
+        ), "{e}");
+        let table = "reference={kind=\"table\", times_s=[0, 0.1], values_m_per_s=[1, -1e305]}";
+        assert!(err(FIG4A, &[table])
+            .starts_with("s.toml: reference.values_m_per_s[1] must be at most 8.08e301 m/s"));
+        // A faster model lowers the bound; a command at the bound itself runs.
+        assert!(err(
+            FIG4A,
+            &[
+                "model.natural_frequency_rad_per_s=1e5",
+                "reference.velocity_m_per_s=1e300"
+            ]
+        )
+        .contains("must be at most 2.21e296 m/s"));
+        let s = Scenario::parse(FIG4A, "s", &[]).unwrap();
+        let at = s.model().max_command_m_per_s();
+        Scenario::parse(
+            FIG4A,
+            "s",
+            &[Override {
+                path: "reference.velocity_m_per_s".into(),
+                value: Value::Float(at),
+            }],
+        )
+        .unwrap();
+    }
+
+    /// Issue 27, item 5: a user's text a message repeats (an unknown key, a kind, a path, an
+    /// override) is cut to 200 characters, with its length said.
+    #[test]
+    fn echoed_text_is_cut_to_200_characters_with_its_length() {
+        let long = "x".repeat(1000);
+        let cut = format!("{}... (1000 characters)", "x".repeat(200));
+        let key = err(FIG4A, &[&format!("plant.{long}=1")]);
+        assert!(
+            key.starts_with(&format!("s.toml: plant.{}", "x".repeat(194)))
+                && key.contains("... (1006 characters): unknown field `")
+                && key.contains(&format!("`{cut}`, expected one of `piston_area_m2`")),
+            "{key}"
+        );
+        assert!(key.len() < 900, "{} bytes: {key}", key.len());
+        assert_eq!(
+            err(FIG4A, &[&format!("reference.kind={long}")]),
+            format!("s.toml: reference.kind: unknown value \"{}\"... (1000 characters); expected \"step\", \"ramp\", \"sine\" or \"table\"", "x".repeat(200))
+        );
+        let e = Scenario::parse(FIG4A, "s", &[Override::parse("plant.mass_kg=-1").unwrap()])
+            .unwrap_err();
+        assert_eq!(
+            describe_error(&format!("/tmp/{long}.toml"), &e),
+            format!(
+                "{}... (1010 characters): plant.mass_kg must be finite and > 0 (got -1)",
+                &format!("/tmp/{long}")[..200]
+            )
+        );
+        let e = Override::parse(&format!("{long}")).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            format!(
+                "override \"{}\"... (1000 characters) must be key.path=value",
+                "x".repeat(200)
+            )
+        );
+        let e = Scenario::parse(FIG4A, "s", &[])
+            .unwrap()
+            .with_edits(&[Edit::unset(&format!("plant.{long}")).unwrap()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("unset plant.")
+                && e.contains("(1006 characters): the scenario does not set this key"),
+            "{e}"
+        );
+    }
+
+    /// Issue 27, item 1: a scenario rebuilt from its text and its table files' points
+    /// ([`Scenario::parse_with_tables`]) needs none of the files: it equals the original after
+    /// the file is gone or changed, and an override naming the same file reuses the points.
+    #[test]
+    fn a_scenario_rebuilt_with_its_tables_reads_none_of_its_files() {
+        let dir = std::env::temp_dir().join(format!("amfc-tables-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let csv = dir.join("profile.csv");
+        std::fs::write(&csv, "t_s,r_m_per_s\n0,0\n0.1,0.015\n").unwrap();
+        let text = FIG4A.replace(
+            "[reference]\nvelocity_m_per_s = 0.015\n",
+            "[reference]\nkind = \"table\"\nfile = \"profile.csv\"\n",
+        );
+        assert!(text.contains("file = \"profile.csv\""));
+        let s = Scenario::parse_in(&text, "s", &[], Some(&dir)).unwrap();
+        let tables = s.table_files();
+        assert_eq!(tables.len(), 1);
+        assert_eq!(tables[0].key, "reference.file");
+        assert_eq!(tables[0].path, dir.join("profile.csv"));
+        assert_eq!(tables[0].table.values(), &[0.0, 0.015]);
+        // The file changes, then goes: the rebuilt scenario keeps the points it was sent.
+        std::fs::write(&csv, "t_s,r_m_per_s\n0,0\n0.1,0.03\n").unwrap();
+        let again =
+            Scenario::parse_with_tables(&s.source_toml(), "s", Some(&dir), &tables).unwrap();
+        assert_eq!(again, s);
+        std::fs::remove_file(&csv).unwrap();
+        let again =
+            Scenario::parse_with_tables(&s.source_toml(), "s", Some(&dir), &tables).unwrap();
+        assert_eq!(again, s);
+        assert_eq!(again.table_files(), tables);
+        let later = again
+            .with_overrides(&[Override::parse("plant.mass_kg=60").unwrap()])
+            .unwrap();
+        assert_eq!(later.reference(), s.reference());
+        // Without the tables, the missing file is an error, as before.
+        assert!(Scenario::parse_in(&s.source_toml(), "s", &[], Some(&dir))
+            .unwrap_err()
+            .to_string()
+            .contains("reference.file: cannot read "));
+        let bad = TableFile {
+            key: "plant.file".into(),
+            ..tables[0].clone()
+        };
+        assert_eq!(
+            Scenario::parse_with_tables(&s.source_toml(), "s", Some(&dir), &[bad])
+                .unwrap_err()
+                .to_string(),
+            "a table file's key must be one of reference.file, load.file, load.external_force.file (got \"plant.file\")"
+        );
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

@@ -129,7 +129,10 @@ impl Scenario {
                         .parse()
                         .map_err(|e: Error| Error::parse(format!("controllers: {e}")))?;
                     if out.contains(&k) {
-                        return Err(Error::parse(format!("controllers: {s:?} is listed twice")));
+                        return Err(Error::parse(format!(
+                            "controllers: {} is listed twice",
+                            crate::echo::quoted(s)
+                        )));
                     }
                     out.push(k);
                 }
@@ -160,6 +163,7 @@ impl Scenario {
             file.model.natural_frequency_rad_per_s,
             file.model.damping_ratio,
         )?;
+        check_command_fits_the_model(&reference, &model)?;
         let a = &file.amfc;
         let weight = match a.p {
             Some(p) => {
@@ -188,6 +192,9 @@ impl Scenario {
             pressure_ratio_bound: a.pressure_ratio_bound,
         };
         amfc.validate()?;
+        let expected_warnings = crate::design::warning::expected_warning_ids(
+            a.expect_warnings.as_deref().unwrap_or_default(),
+        )?;
         let pid = PidGains {
             kp: file.pid.kp,
             ki: file.pid.ki,
@@ -205,8 +212,9 @@ impl Scenario {
             "per_stage" => Sampling::PerStage,
             other => {
                 return Err(Error::parse(format!(
-                "simulation.sampling: unknown value {other:?}; expected \"held\" or \"per_stage\""
-            )))
+                    "simulation.sampling: unknown value {}; expected \"held\" or \"per_stage\"",
+                    crate::echo::quoted(other)
+                )))
             }
         };
         let mut timing = Timing {
@@ -301,6 +309,7 @@ impl Scenario {
             valve,
             sensor,
             record_every: usize::try_from(s.record_every).unwrap_or(usize::MAX), // >= 1 here
+            expected_warnings,
             file: file.clone(),
             table: toml::Table::new(),
             tables: tables.finish(),
@@ -323,6 +332,84 @@ impl Scenario {
         }
         Ok(scenario)
     }
+}
+
+/// Refuses a command so large that the reference model's states overflow f64
+/// ([`ReferenceModel::max_command_m_per_s`]): the model would be NaN, and the controllers that
+/// follow it would follow nothing. Names the key that sets the command's peak.
+fn check_command_fits_the_model(reference: &Reference, model: &ReferenceModel) -> Result<()> {
+    let bound = model.max_command_m_per_s();
+    let (key, value, peak) = match reference {
+        Reference::Step {
+            velocity_m_per_s, ..
+        }
+        | Reference::Ramp {
+            velocity_m_per_s, ..
+        } => (
+            "reference.velocity_m_per_s".to_string(),
+            *velocity_m_per_s,
+            velocity_m_per_s.abs(),
+        ),
+        Reference::Sine {
+            offset_m_per_s,
+            amplitude_m_per_s,
+            ..
+        } => {
+            let peak = offset_m_per_s.abs() + amplitude_m_per_s;
+            if offset_m_per_s.abs() > amplitude_m_per_s.abs() {
+                (
+                    "reference.offset_m_per_s".to_string(),
+                    *offset_m_per_s,
+                    peak,
+                )
+            } else {
+                (
+                    "reference.amplitude_m_per_s".to_string(),
+                    *amplitude_m_per_s,
+                    peak,
+                )
+            }
+        }
+        Reference::Table(t) => {
+            let i = t.values().iter().enumerate().fold(0, |m, (i, x)| {
+                if x.abs() > t.values()[m].abs() {
+                    i
+                } else {
+                    m
+                }
+            });
+            (
+                format!("reference.values_m_per_s[{i}]"),
+                t.values()[i],
+                t.values()[i].abs(),
+            )
+        }
+    };
+    if peak <= bound {
+        return Ok(());
+    }
+    Err(Error::out_of_range(
+        key,
+        format!(
+            "at most {} m/s in magnitude{}: beyond it the reference model (model.natural_frequency_rad_per_s = {}, model.damping_ratio = {}) overflows f64 (docs/scenario.md, [reference])",
+            crate::format::significant(down_to_3_digits(bound), 3, 0..0),
+            if matches!(reference, Reference::Sine { .. }) {
+                " (|offset| + amplitude)"
+            } else {
+                ""
+            },
+            Num(model.natural_frequency_rad_per_s()),
+            Num(model.damping_ratio())
+        ),
+        value,
+    ))
+}
+
+/// `x` (> 0) rounded down to 3 significant digits, so that a bound said "at most x" holds for
+/// the number printed.
+fn down_to_3_digits(x: f64) -> f64 {
+    let unit = 10f64.powi(x.log10().floor() as i32 - 2);
+    (x / unit).floor() * unit
 }
 
 /// The longest scenario name (characters, all ASCII). Output files add at most 23 bytes to it
@@ -387,6 +474,24 @@ pub(crate) struct TableFiles {
     used: Vec<(&'static str, PathBuf, TimeTable)>,
 }
 
+/// A table file a scenario read ([`Scenario::table_files`]): the key that named it, the path it
+/// was read from (relative to the scenario's directory as when read) and its points. What a copy
+/// of the scenario sent elsewhere (a pickle, a Dask worker) carries with its text, so it needs
+/// none of the files there ([`Scenario::parse_with_tables`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableFile {
+    /// The key that named the file: `reference.file`, `load.file` or
+    /// `load.external_force.file`.
+    pub key: String,
+    /// The path read.
+    pub path: PathBuf,
+    /// Its points.
+    pub table: TimeTable,
+}
+
+/// The keys that name a table file, as [`TableFiles`] keeps them.
+const TABLE_FILE_KEYS: [&str; 3] = ["reference.file", "load.file", "load.external_force.file"];
+
 impl TableFiles {
     /// Table files relative to `base_dir`.
     pub fn in_dir(base_dir: Option<&Path>) -> Self {
@@ -394,6 +499,38 @@ impl TableFiles {
             base_dir: base_dir.map(Path::to_path_buf),
             ..TableFiles::default()
         }
+    }
+
+    /// Table files relative to `base_dir`, with `tables` read before: a `file` key naming one
+    /// of them (the same key and path) takes its points, and the file is not read.
+    pub fn with_tables(base_dir: Option<&Path>, tables: &[TableFile]) -> Result<Self> {
+        let mut files = Self::in_dir(base_dir);
+        for t in tables {
+            let key = TABLE_FILE_KEYS
+                .into_iter()
+                .find(|k| *k == t.key)
+                .ok_or_else(|| {
+                    Error::parse(format!(
+                        "a table file's key must be one of {} (got {})",
+                        TABLE_FILE_KEYS.join(", "),
+                        crate::echo::quoted(&t.key)
+                    ))
+                })?;
+            files.previous.push((key, t.path.clone(), t.table.clone()));
+        }
+        Ok(files)
+    }
+
+    /// The tables read, as [`TableFile`]s.
+    pub fn tables(&self) -> Vec<TableFile> {
+        self.previous
+            .iter()
+            .map(|(key, path, table)| TableFile {
+                key: (*key).to_string(),
+                path: path.clone(),
+                table: table.clone(),
+            })
+            .collect()
     }
 
     /// The tables used, kept for the next validation (`previous`), and the base directory.
@@ -422,7 +559,7 @@ impl TableFiles {
         let table = match known {
             Some(t) => t,
             None => {
-                let shown = path.display().to_string();
+                let shown = crate::echo::clip(&path.display().to_string()).into_owned();
                 let text = crate::files::read_text(&path, "table file").map_err(|e| match e {
                     Error::Parse { message, .. } => {
                         let why = message
@@ -572,7 +709,8 @@ fn load_from_file(l: &LoadFile, tables: &mut TableFiles) -> Result<LoadLaw> {
         }
         other => {
             return Err(Error::parse(format!(
-                "load.kind: unknown value {other:?}; expected \"power_law\" or \"table\""
+                "load.kind: unknown value {}; expected \"power_law\" or \"table\"",
+                crate::echo::quoted(other)
             )))
         }
     };
@@ -657,8 +795,9 @@ fn reference_from_file(r: &ReferenceFile, tables: &mut TableFiles) -> Result<Ref
         }
         other => {
             return Err(Error::parse(format!(
-                "reference.kind: unknown value {other:?}; expected \"step\", \"ramp\", \"sine\" or \"table\""
-            )))
+            "reference.kind: unknown value {}; expected \"step\", \"ramp\", \"sine\" or \"table\"",
+            crate::echo::quoted(other)
+        )))
         }
     };
     reference.validate()?;
@@ -704,7 +843,8 @@ fn valve_from_file(v: Option<&ValveFile>, timing: &Timing) -> Result<ValveModel>
         "second_order" => &["natural_frequency_rad_per_s", "damping_ratio"],
         other => {
             return Err(Error::parse(format!(
-                "valve.model: unknown value {other:?}; expected \"ideal\", \"first_order\" or \"second_order\""
+                "valve.model: unknown value {}; expected \"ideal\", \"first_order\" or \"second_order\"",
+                crate::echo::quoted(other)
             )))
         }
     };
@@ -804,7 +944,8 @@ fn sensor_from_file(
     ];
     if !known.contains(&source) {
         return Err(Error::parse(format!(
-            "sensor.acceleration: unknown value {source:?}; expected \"plant\", \"differentiate\", \"differentiate2\", \"observer\" or \"accelerometer\""
+            "sensor.acceleration: unknown value {}; expected \"plant\", \"differentiate\", \"differentiate2\", \"observer\" or \"accelerometer\"",
+            crate::echo::quoted(source)
         )));
     }
     for (key, given, uses) in [

@@ -76,7 +76,8 @@ impl ObserverKind {
             .find(|k| k.name() == name)
             .ok_or_else(|| {
                 Error::parse(format!(
-                    "observer.kind: unknown value {name:?}; expected \"eso\", \"model_eso\" or \"kalman\""
+                    "observer.kind: unknown value {}; expected \"eso\", \"model_eso\" or \"kalman\"",
+                    crate::echo::quoted(name)
                 ))
             })
     }

@@ -68,7 +68,8 @@ impl std::str::FromStr for Engine {
             "lanes" => Ok(Engine::Lanes),
             "scalar" => Ok(Engine::Scalar),
             other => Err(Error::parse(format!(
-                "unknown engine {other:?}; expected \"lanes\" or \"scalar\""
+                "unknown engine {}; expected \"lanes\" or \"scalar\"",
+                crate::echo::quoted(other)
             ))),
         }
     }
@@ -314,10 +315,11 @@ impl Sweep {
     ) -> Result<()> {
         // `AMFC_SIMD` checked once, before any case runs: a bad value is the sweep's error.
         let lanes = self.engine.lanes()?;
+        let threads = super::worker_threads(jobs, n);
         let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(jobs)
+            .num_threads(threads)
             .build()
-            .map_err(|e| Error::Observer(format!("cannot start {jobs} worker threads: {e}")))?;
+            .map_err(|e| Error::Observer(format!("cannot start {threads} worker threads: {e}")))?;
         let window = pool.current_num_threads().max(1) * BLOCKS_PER_THREAD * BLOCK_CASES;
         let done = AtomicUsize::new(0);
         let k = self.controllers.len();

@@ -129,3 +129,52 @@ fn the_whole_bundled_sweeps_give_the_scalar_engines_rows_on_the_lanes() {
     }
     assert!(count >= 4, "found {count} sweep files");
 }
+
+/// Issue 27, item 6: `--jobs 1024` on a sweep of one case starts one worker thread, not 1024
+/// (counted in the process while the case runs).
+#[cfg(target_os = "linux")]
+#[test]
+fn a_sweep_never_starts_more_threads_than_its_cases_need() {
+    let base = std::fs::read_to_string(repo().join("scenarios/fig4a.toml")).unwrap();
+    let sweep = Sweep::parse(
+        "base = \"fig4a.toml\"\ncontrollers = [\"pid\"]\n[grid]\n\"simulation.duration_s\" = { values = [0.01] }\n",
+        |_| Ok((base.clone(), "fig4a".into())),
+        &[],
+    )
+    .unwrap();
+    let most = std::sync::atomic::AtomicUsize::new(0);
+    let threads = || std::fs::read_dir("/proc/self/task").map_or(0, |d| d.count());
+    let rows = sweep
+        .run(&sweep.cases(), 1024, &AtomicBool::new(false), &|_, _| {
+            most.fetch_max(threads(), std::sync::atomic::Ordering::Relaxed);
+        })
+        .unwrap();
+    assert_eq!(rows.len(), 1);
+    let most = most.into_inner();
+    assert!(most > 0 && most < 200, "{most} threads while one case ran");
+}
+
+/// Issue 27, item 2, the run-time part, on the lane engine: a case whose reference model
+/// overflows is a failed row naming the model, as on the scalar engine (before, its metrics
+/// were NaN and no row failed).
+#[test]
+fn a_case_whose_model_overflows_fails_on_the_lanes_too() {
+    let base = std::fs::read_to_string(repo().join("scenarios/fig4a.toml")).unwrap();
+    let sweep = Sweep::parse(
+        "base = \"fig4a.toml\"\ncontrollers = [\"amfc\", \"pid\"]\n[grid]\n\"model.natural_frequency_rad_per_s\" = { values = [165.44, 1e5] }\n\"simulation.duration_s\" = { values = [0.02] }\n",
+        |_| Ok((base.clone(), "fig4a".into())),
+        &[],
+    )
+    .unwrap();
+    let rows = sweep
+        .run(&sweep.cases(), 1, &AtomicBool::new(false), &|_, _| {})
+        .unwrap();
+    assert_eq!(rows.len(), 4);
+    for row in &rows[..2] {
+        assert!(row.outcome.is_ok(), "{row:?}");
+    }
+    for row in &rows[2..] {
+        let e = row.outcome.as_ref().unwrap_err();
+        assert!(e.contains("model"), "{e}");
+    }
+}
