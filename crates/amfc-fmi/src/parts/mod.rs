@@ -164,6 +164,8 @@ impl SensorClock {
 }
 
 /// A built part.
+// One per FMU instance, matched once per call: boxing the controller buys nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum PartModel {
     /// The servo (on the plant of its valve, with its sensors in a real loop).
