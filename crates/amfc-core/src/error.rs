@@ -138,7 +138,7 @@ pub enum Error {
         limit: f64,
         /// A time step that keeps RK4 stable on the linearised plant (s).
         suggested_dt_s: f64,
-        /// The time step of the run (s). A suggestion more than [`MAX_REFINEMENT`] times finer
+        /// The time step of the run (s). A suggestion more than 1e9 times finer
         /// cannot be met (a run takes at most 1e9 steps), and the message says what to change
         /// instead of the step.
         dt_s: f64,
