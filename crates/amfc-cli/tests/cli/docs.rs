@@ -52,6 +52,7 @@ fn the_scenario_reference_lists_every_key() {
         "simulation",
         "valve",
         "sensor",
+        "observer",
     ];
     let top = keys_of("");
     let mut missing = Vec::new();

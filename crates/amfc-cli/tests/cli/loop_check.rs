@@ -47,7 +47,7 @@ fn run_warns_once_per_unstable_loop_and_quiet_silences_it() {
         ) && lines[0].contains("expect a limit cycle between the current limits")
             && lines[0].contains("needs w_v >= ")
             && lines[0].ends_with(
-                "; details: amfc design scenarios/fig4b.toml --set valve.model=\"second_order\" --set valve.natural_frequency_rad_per_s=628 --set valve.damping_ratio=0.7"
+                "; details: amfc design scenarios/fig4b.toml --set valve.model=\"second_order\" --set valve.natural_frequency_rad_per_s=628 --set valve.damping_ratio=0.7 --set simulation.duration_s=0.01"
             ),
         "{}",
         lines[0]

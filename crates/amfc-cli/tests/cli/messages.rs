@@ -437,7 +437,7 @@ fn the_first_run_prints_a_note_and_only_the_metrics_that_apply() {
     assert_eq!(o.code, 2);
     assert_eq!(
         o.stderr.trim(),
-        "error: scenarios/fig4a.toml: amfc.expect_warnings: unknown warning \"qtilde\"; the design warnings are qtilde_not_positive_definite, fast_loop_gain_at_least_2, xi_b_at_least_w_m_squared, z1_beyond_eqn_31, ultimate_bound_vacuous"
+        "error: scenarios/fig4a.toml: amfc.expect_warnings: unknown warning \"qtilde\"; the design warnings are qtilde_not_positive_definite, fast_loop_gain_at_least_2, xi_b_at_least_w_m_squared, z1_beyond_eqn_31, ultimate_bound_vacuous, amfc_fast_loop_unstable, pid_loop_unstable"
     );
     // `amfc design` names each warning's id.
     let o = run(&["design", "scenarios/fig4a.toml"]);

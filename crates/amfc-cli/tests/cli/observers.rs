@@ -61,21 +61,12 @@ fn design_prints_the_window_and_the_choice() {
 
 #[test]
 fn a_run_of_an_observer_closes_the_loop_through_it() {
-    let out = run(&with(
-        &[
-            "run",
-            "scenarios/fig4a.toml",
-            "--controller",
-            "amfc",
-            "--format",
-            "none",
-            "--json",
-        ],
-        &[],
-    ));
+    let out = run(&with(&["run", "scenarios/fig4a.toml", "--json"], &[]));
     assert_eq!(out.code, 0, "{}", out.stderr);
     let r: Value = serde_json::from_str(&out.stdout).unwrap();
-    let m = &r["runs"][0]["metrics"];
+    let runs = r["runs"].as_array().unwrap();
+    let amfc = runs.iter().find(|x| x["controller"] == "amfc").unwrap();
+    let m = &amfc["metrics"];
     // The design rule's ESO at 0.5 % of noise: at the ideal loop's steady-state error (2.9 %),
     // off the limit cycle of the differentiated acceleration (26 %).
     let ss = m["ss_error_pct"].as_f64().unwrap();

@@ -193,8 +193,10 @@ fn a_symlink_to_what_cannot_become_a_file_is_refused_before_anything_runs() {
         "scenarios/fig4a.toml",
         "--part",
         "loop",
+        // A file with the ELF header (this test's own executable): the library passes its
+        // check, so the output path's is the one that refuses.
         "--library",
-        "scenarios/fig4a.toml",
+        arg(&std::env::current_exe().unwrap()),
         "--out",
         arg(&fmu_link),
     ]);
