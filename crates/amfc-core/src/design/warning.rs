@@ -114,7 +114,15 @@ mod tests {
         assert_eq!(ids(&[]).unwrap(), Vec::<&str>::new());
         assert_eq!(
             ids(&["qtilde"]).unwrap_err().to_string(),
-            "amfc.expect_warnings: unknown warning \"qtilde\"; the design warnings are qtilde_not_positive_definite, fast_loop_gain_at_least_2, xi_b_at_least_w_m_squared, z1_beyond_eqn_31, ultimate_bound_vacuous"
+            "amfc.expect_warnings: unknown warning \"qtilde\"; the design warnings are qtilde_not_positive_definite, fast_loop_gain_at_least_2, xi_b_at_least_w_m_squared, z1_beyond_eqn_31, ultimate_bound_vacuous, amfc_fast_loop_unstable, pid_loop_unstable"
+        );
+        // The loop check's warnings can be expected too.
+        assert_eq!(
+            ids(&["amfc_fast_loop_unstable", "pid_loop_unstable"]).unwrap(),
+            [
+                crate::loop_check::AMFC_FAST_LOOP_UNSTABLE,
+                crate::loop_check::PID_LOOP_UNSTABLE
+            ]
         );
         assert_eq!(
             ids(&["z1_beyond_eqn_31", "z1_beyond_eqn_31"])
