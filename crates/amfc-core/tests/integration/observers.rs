@@ -372,8 +372,8 @@ impl amfc_core::plant::WithPlant for ObservedRun<'_> {
     }
 }
 
-/// With 0.5 % of r of velocity noise, the AMFC reading the differentiated velocity
-/// limit-cycles (docs/reproduction §10.3); with the design rule's ESO it stays at the ideal
+/// With 0.5 % of r of velocity noise, the AMFC reading the velocity's difference quotient
+/// limit-cycles between its current limits; with the design rule's ESO it stays at the ideal
 /// loop's steady-state error and off its current limits.
 #[test]
 fn the_amfc_with_the_design_rules_eso_does_not_limit_cycle_at_half_a_percent_of_noise() {
@@ -391,9 +391,11 @@ fn the_amfc_with_the_design_rules_eso_does_not_limit_cycle_at_half_a_percent_of_
         .simulate(ControllerKind::Amfc, &mut MemoryRecorder::new())
         .unwrap()
         .metrics;
+    // The plain difference quotient (tau_d = 0): 25 % and the current at its limits 92 % of
+    // the time; the ESO: 2.90 % (the ideal loop's 2.90 %), at the limits 6 % of the time.
     let differentiated = metrics(&[
         "sensor.acceleration=\"differentiate\"",
-        "sensor.differentiator_time_constant_s=5e-4",
+        "sensor.differentiator_time_constant_s=0.0",
     ]);
     let eso = metrics(&["sensor.acceleration=\"observer\""]);
     let ss = |m: &amfc_core::metrics::Metrics| m.ss_error_pct.unwrap().abs();
@@ -404,8 +406,14 @@ fn the_amfc_with_the_design_rules_eso_does_not_limit_cycle_at_half_a_percent_of_
         ss(&differentiated),
         ss(&ideal)
     );
+    let saturated = |m: &amfc_core::metrics::Metrics| m.saturated_fraction.unwrap();
     assert!(
-        ss(&eso) <= 2.0 * ss(&ideal) && ripple(&eso) < 5.0,
+        saturated(&differentiated) > 0.5,
+        "{}",
+        saturated(&differentiated)
+    );
+    assert!(
+        ss(&eso) <= 2.0 * ss(&ideal) && ripple(&eso) < 5.0 && saturated(&eso) < 0.2,
         "eso {} % (ripple {} %), ideal {} %",
         ss(&eso),
         ripple(&eso),
