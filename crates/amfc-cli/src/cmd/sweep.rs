@@ -322,7 +322,7 @@ pub fn print_base_warnings(err: &mut dyn Write, origin: &str, sweep: &Sweep) {
 /// below (`0.25 cases/s`, never `0 cases/s`); nothing when no case finished or the clock saw no
 /// time pass.
 fn rate_text(finished: usize, wall_s: f64) -> String {
-    if finished == 0 || !(wall_s > 0.0) {
+    if finished == 0 || wall_s.is_nan() || wall_s <= 0.0 {
         return String::new();
     }
     let rate = finished as f64 / wall_s;

@@ -1391,7 +1391,7 @@ z1 = 1.1
                 &format!("/tmp/{long}")[..200]
             )
         );
-        let e = Override::parse(&format!("{long}")).unwrap_err().to_string();
+        let e = Override::parse(&long.to_string()).unwrap_err().to_string();
         assert_eq!(
             e,
             format!(

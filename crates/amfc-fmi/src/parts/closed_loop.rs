@@ -62,7 +62,7 @@ impl<P: PartPlant> LoopPart<P> {
     /// one period on.
     fn arrived(&mut self) -> amfc_core::Result<()> {
         let k = self.run.stepper().steps();
-        if k % self.substeps != 0 {
+        if !k.is_multiple_of(self.substeps) {
             return Ok(());
         }
         let t_next_s = (k + self.substeps) as f64 * self.dt_s();
