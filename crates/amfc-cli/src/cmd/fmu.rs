@@ -113,11 +113,6 @@ pub fn fmu(args: &FmuArgs, out: &mut dyn Write) -> Result<(), Failure> {
         amfc_fmi::Error::Core(core) => Failure::core(&origin, &core),
         other => Failure::Input(anyhow!("{origin}: {other}")),
     })?;
-    let library = find_library(args.library.as_deref())?;
-    let binary = std::fs::read(&library)
-        .with_context(|| format!("cannot read the FMU library {}", library.display()))
-        .map_err(Failure::Input)?;
-
     let Some(file_name) = args.out.file_name().and_then(|n| n.to_str()) else {
         return Err(Failure::Input(anyhow!(
             "--out {}: must name a file",
@@ -130,6 +125,12 @@ pub fn fmu(args: &FmuArgs, out: &mut dyn Write) -> Result<(), Failure> {
     };
     let dir = OutDir::prepare(parent).map_err(Failure::Input)?;
     dir.check_target(file_name).map_err(Failure::Input)?;
+    // The library after the output path: a path that cannot become the file is named first,
+    // whatever the library is.
+    let library = find_library(args.library.as_deref())?;
+    let binary = std::fs::read(&library)
+        .with_context(|| format!("cannot read the FMU library {}", library.display()))
+        .map_err(Failure::Input)?;
     let (file, staged) = dir.temp_file(file_name).map_err(Failure::Input)?;
     write_archive(file, &export, &binary)
         .with_context(|| format!("writing {}", staged.target().display()))

@@ -6,19 +6,13 @@
 //! A `SampledRun` arrives at t_k (the sensors read and the controller updates at a controller
 //! instant), gives sample k, then steps the plant. Here it has arrived at t = 0 when the part is
 //! built, and at the end of each step of `fmi2DoStep`, so the outputs at t_k are the sample k of
-//! that run, bit for bit, except the model outputs: `v_model_m_per_s` and `a_model_m_per_s2`
-//! are the model the controller follows, as the controller part reports it
-//! ([`FollowedModel`]: the AMFC's own; for the PID the scenario's model advanced over each
-//! period with r held at its start), at t_k before the controller's update there. The run's
-//! samples carry the scenario's model integrated beside the plant (r at the RK4 stage times),
-//! which is the same while r is constant over each controller period (a step at an instant).
+//! that run, bit for bit.
 
 use amfc_control::AnyController;
-use amfc_core::observe::{Column, Sample};
+use amfc_core::observe::Sample;
 use amfc_core::sampled::SampledRun;
 use amfc_core::scenario::{ControllerKind, Scenario};
 
-use super::controller::FollowedModel;
 use super::{whole_steps, Inputs, PartPlant, ServoPart, StepError, WithPlant};
 use crate::variables::Signal;
 
@@ -28,12 +22,6 @@ pub struct LoopPart<P: PartPlant> {
     run: SampledRun<P, AnyController>,
     /// The sample at t_k.
     sample: Sample,
-    /// The model the controller follows.
-    followed: FollowedModel,
-    /// Its state at t_k, before the controller's update there.
-    model: [f64; 2],
-    /// RK4 steps per controller period.
-    substeps: u64,
 }
 
 impl<P: PartPlant> LoopPart<P> {
@@ -43,34 +31,9 @@ impl<P: PartPlant> LoopPart<P> {
         let controller = scenario.controller(kind)?.ok_or_else(|| {
             amfc_core::Error::parse(format!("{kind} is not a controller an FMU can hold"))
         })?;
-        let followed = FollowedModel::new(scenario, &controller)?;
         let mut run = SampledRun::new(scenario.stepper(plant), scenario.sampled_loop(controller)?);
-        let model = followed.state(run.control().controller());
         let sample = run.sample()?;
-        let mut part = LoopPart {
-            run,
-            sample,
-            followed,
-            model,
-            substeps: scenario.timing().controller_substeps as u64,
-        };
-        part.arrived()?;
-        Ok(part)
-    }
-
-    /// After the run arrived at t_k: at a controller instant, the model the controller follows
-    /// one period on.
-    fn arrived(&mut self) -> amfc_core::Result<()> {
-        let k = self.run.stepper().steps();
-        if !k.is_multiple_of(self.substeps) {
-            return Ok(());
-        }
-        let t_next_s = (k + self.substeps) as f64 * self.dt_s();
-        self.followed.advance(
-            self.run.control().controller(),
-            self.sample.r_m_per_s,
-            t_next_s,
-        )
+        Ok(LoopPart { run, sample })
     }
 
     /// t_k = k dt (s).
@@ -88,12 +51,9 @@ impl<P: PartPlant> LoopPart<P> {
         &self.sample
     }
 
-    /// Output `signal` now: the sample's column of that name, the model the controller follows
-    /// for the model's.
+    /// Output `signal` now: the sample's column of that name.
     pub fn output(&self, signal: Signal) -> Option<f64> {
         match signal {
-            Signal::Column(Column::VModelMPerS) => Some(self.model[0]),
-            Signal::Column(Column::AModelMPerS2) => Some(self.model[1]),
             Signal::Column(c) => Some(c.of(&self.sample)),
             // An input of the plant part only.
             Signal::FExtN => None,
@@ -105,9 +65,7 @@ impl<P: PartPlant> LoopPart<P> {
         let n = whole_steps(h_s, self.dt_s(), "RK4 steps")?;
         for _ in 0..n {
             self.run.advance()?;
-            self.model = self.followed.state(self.run.control().controller());
             self.sample = self.run.sample()?;
-            self.arrived()?;
         }
         Ok(())
     }

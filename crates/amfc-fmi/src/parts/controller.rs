@@ -5,7 +5,7 @@
 //! periods), the inputs held.
 //!
 //! The model outputs are those of the reference model the controller follows ([`FollowedModel`],
-//! which the loop part reports too): the AMFC's own (`AmfcController::model_state`); for the
+//! the loop part's model at the same instants, integrated with r held): the AMFC's own (`AmfcController::model_state`); for the
 //! PID, which has none, the scenario's reference model advanced beside it the way the AMFC
 //! advances its own (RK4 over the period, r held).
 
@@ -16,8 +16,9 @@ use super::{whole_steps, Inputs, StepError};
 use crate::variables::Signal;
 use amfc_core::observe::Column;
 
-/// The reference model a discrete controller follows, as the controller and the loop FMUs
-/// report it (`v_model_m_per_s`, `a_model_m_per_s2`, docs/fmi.md): the AMFC's own
+/// The reference model a discrete controller follows, as the controller FMU reports it
+/// (`v_model_m_per_s`, `a_model_m_per_s2`, docs/fmi.md: the loop FMU's model, integrated with
+/// the r it is given held over each period): the AMFC's own
 /// (`AmfcController::model_state`), or for a controller with none (the PID) the scenario's
 /// model advanced beside it as the AMFC advances its own, over each controller period by RK4
 /// steps of dt with r held at the period's start. Read at t_k before the controller's update

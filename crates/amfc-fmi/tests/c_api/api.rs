@@ -230,7 +230,7 @@ fn the_call_sequence_is_checked() {
         assert_eq!(fmi2DoStep(c, DT, DT, 0), Fmi2Status::Error);
         assert_logged(
             &fmu,
-            "currentCommunicationPoint = 0.00005 s is not the instance's time 0 s",
+            "currentCommunicationPoint = 5e-5 s is not the instance's time 0 s",
         );
         assert_eq!(fmi2DoStep(c, 0.0, 11.0 * DT, 0), Fmi2Status::Error);
         assert_logged(&fmu, "past the stop time");

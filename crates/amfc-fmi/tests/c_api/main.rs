@@ -166,11 +166,6 @@ impl Fmu {
             .value_reference
     }
 
-    /// True when the FMU has a variable `name`.
-    pub fn has(&self, name: &str) -> bool {
-        self.export.variables().by_name(name).is_some()
-    }
-
     /// The messages logged so far, cleared.
     pub fn take_messages(&self) -> Vec<(Fmi2Status, String, String)> {
         std::mem::take(&mut *self.messages.lock().unwrap())

@@ -188,64 +188,66 @@ fn the_plant_takes_the_external_force_as_its_input() {
 }
 
 /// Issue 27, item 3: the loop FMU's `v_model_m_per_s` and the controller FMU's (under the
-/// master algorithm) are the same thing, the model the controller follows, at the same instant:
-/// the model the controller itself follows, advanced with r held at each period's start
-/// (`AmfcController::model_state`; for the PID a model advanced the same way beside it), at
-/// t_k before the update there. Before, the loop FMU reported the scenario's reference model
-/// integrated beside the plant with r(t) at the RK4 stage times (`PlantStepper`'s monitor):
-/// the same while r is constant over each period (fig4a's step), apart for any command that
-/// varies within one, a ramp here.
+/// master algorithm, r(t_k) set at each point) are one quantity, the scenario's reference model
+/// at t_k: the loop integrates it beside the plant with r(t) at the RK4 stage times (the sampled
+/// run's, `amfc run`'s column), the controller over each period with the r it is given held
+/// (the AMFC's own model; the one beside the PID). For a step they are the same bit for bit;
+/// for a ramp they differ by the hold alone, within ||h||_1 T max|dr/dt| (docs/model.md) at
+/// every point.
 #[test]
 fn the_loop_and_the_controller_report_the_same_model_velocity() {
-    let ramp = with(
-        &fig4a(),
-        &["reference={kind=\"ramp\", rate_m_per_s2=0.5, velocity_m_per_s=0.015}"],
-    );
-    for kind in [ControllerKind::Amfc, ControllerKind::Pid] {
-        let timing = ramp.timing();
-        let whole = Fmu::new(ramp.clone(), Part::Loop, Some(kind));
-        let plant = Fmu::new(ramp.clone(), Part::Plant, None);
-        let controller = Fmu::new(ramp.clone(), Part::Controller, Some(kind));
-        let (l, p, c) = (
-            start(&whole, "loop"),
-            start(&plant, "plant"),
-            start(&controller, "controller"),
-        );
-        let loop_model = whole.vr("v_model_m_per_s");
-        let model = controller.vr("v_model_m_per_s");
-        let (v_meas, a_meas) = (plant.vr("v_meas_m_per_s"), plant.vr("a_meas_m_per_s2"));
-        let (r_in, v_in, a_in, i_out) = (
-            controller.vr("r_m_per_s"),
-            controller.vr("v_m_per_s"),
-            controller.vr("a_m_per_s2"),
-            controller.vr("i_ma"),
-        );
-        let i_in = plant.vr("i_ma");
-        let mut differ = Vec::new();
-        for k in 0..400 {
-            let t = k as f64 * timing.dt_s;
-            let ok = amfc_fmi::ffi::Fmi2Status::Ok;
-            assert_eq!(set(c, r_in, ramp.reference().at(t)), ok);
-            assert_eq!(set(c, v_in, get(p, v_meas)), ok);
-            assert_eq!(set(c, a_in, get(p, a_meas)), ok);
-            assert_eq!(set(p, i_in, get(c, i_out)), ok);
-            let (a, b) = (get(l, loop_model), get(c, model));
-            if a.to_bits() != b.to_bits() {
-                differ.push((k, a, b));
+    let ramp = "reference={kind=\"ramp\", rate_m_per_s2=0.5, velocity_m_per_s=0.015}";
+    for (sets, bound) in [(vec![], 0.0), (vec![ramp], 1.1 * 5e-5 * 0.5)] {
+        let scenario = with(&fig4a(), &sets);
+        for kind in [ControllerKind::Amfc, ControllerKind::Pid] {
+            let timing = scenario.timing();
+            let whole = Fmu::new(scenario.clone(), Part::Loop, Some(kind));
+            let plant = Fmu::new(scenario.clone(), Part::Plant, None);
+            let controller = Fmu::new(scenario.clone(), Part::Controller, Some(kind));
+            let (l, p, c) = (
+                start(&whole, "loop"),
+                start(&plant, "plant"),
+                start(&controller, "controller"),
+            );
+            let loop_model = whole.vr("v_model_m_per_s");
+            let model = controller.vr("v_model_m_per_s");
+            let (v_meas, a_meas) = (plant.vr("v_meas_m_per_s"), plant.vr("a_meas_m_per_s2"));
+            let (r_in, v_in, a_in, i_out) = (
+                controller.vr("r_m_per_s"),
+                controller.vr("v_m_per_s"),
+                controller.vr("a_m_per_s2"),
+                controller.vr("i_ma"),
+            );
+            let i_in = plant.vr("i_ma");
+            let mut worst = 0.0f64;
+            for k in 0..400 {
+                let t = k as f64 * timing.dt_s;
+                let ok = amfc_fmi::ffi::Fmi2Status::Ok;
+                assert_eq!(set(c, r_in, scenario.reference().at(t)), ok);
+                assert_eq!(set(c, v_in, get(p, v_meas)), ok);
+                assert_eq!(set(c, a_in, get(p, a_meas)), ok);
+                assert_eq!(set(p, i_in, get(c, i_out)), ok);
+                let (a, b) = (get(l, loop_model), get(c, model));
+                if bound == 0.0 {
+                    assert_eq!(
+                        a.to_bits(),
+                        b.to_bits(),
+                        "{kind} {sets:?} at k = {k}: {a} vs {b}"
+                    );
+                }
+                worst = worst.max((a - b).abs());
+                for x in [l, c, p] {
+                    assert_eq!(step(x, t, timing.dt_s), ok);
+                }
             }
-            for x in [l, c, p] {
-                assert_eq!(step(x, t, timing.dt_s), ok);
+            free(l);
+            free(p);
+            free(c);
+            assert!(worst <= bound, "{kind} {sets:?}: {worst} > {bound}");
+            if bound > 0.0 {
+                assert!(worst > 0.0, "{kind}: the hold shows for a ramp");
             }
         }
-        free(l);
-        free(p);
-        free(c);
-        assert!(
-            differ.is_empty(),
-            "{kind}: {} of 400 points differ; first (k, loop, controller): {:?}",
-            differ.len(),
-            &differ[..differ.len().min(3)]
-        );
     }
 }
 
@@ -295,7 +297,7 @@ fn a_plant_fmu_is_no_failure_of_a_model_it_does_not_hold() {
 fn model_overflow_fails_a_step(fmu: &Fmu, dt_s: f64) {
     let c = start(fmu, "runaway");
     let model = fmu.vr("v_model_m_per_s");
-    if fmu.has("r_m_per_s") {
+    if fmu.export.part() == Part::Controller {
         assert_eq!(
             set(c, fmu.vr("r_m_per_s"), 0.015),
             amfc_fmi::ffi::Fmi2Status::Ok
