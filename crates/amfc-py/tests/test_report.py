@@ -222,7 +222,11 @@ def test_design_equals_the_cli_design_json(fig4a, cli):
 
     def plain(x):
         if isinstance(x, np.ndarray):
-            return x.tolist()
+            return plain(x.tolist())
+        # amfc's JSON writes an infinite number as "inf" (amfc_core::json); Python keeps the
+        # float.
+        if isinstance(x, float) and np.isinf(x):
+            return "inf" if x > 0 else "-inf"
         if isinstance(x, dict):
             return {k: plain(v) for k, v in x.items()}
         if isinstance(x, list):
