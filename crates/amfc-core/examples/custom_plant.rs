@@ -125,11 +125,12 @@ fn main() -> amfc_core::Result<()> {
     let model = ReferenceModel::second_order(120.0, 0.8)?;
     let reference = Reference::step(0.5);
     let timing = Timing::new(20e-6, 0.15)?;
-    // The design: Q as a user would start (q22 from eqn 41 for a positive definite Qtilde),
-    // theta for a fast loop well inside its sampled stability (G < 2), Z2 up to 8.
+    // The design: Q as a user would start (q11 = 1, a small q22: Qtilde is then indefinite, as
+    // the paper's own), theta for a fast-loop gain G = 0.33, well inside its sampled stability
+    // (G < 2), Z2 up to 8. It prints: the AMFC at 3.7 % steady-state error, the PID at 0.15 %.
     let lin = coil.linearisation();
     let settings = AmfcSettings {
-        theta: 2.0,
+        theta: 1000.0,
         xi_b: None,
         weight: LyapunovWeight::Q(Matrix2::new(1.0, 0.0, 0.0, 1e-5)),
         z1: None,
