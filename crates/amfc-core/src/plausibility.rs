@@ -163,6 +163,21 @@ impl TypicalRange {
     }
 }
 
+/// The plant's values in [`PLANT_RANGES`] order.
+pub(crate) fn plant_values(p: &crate::plant::ServoParams) -> [f64; 9] {
+    [
+        p.piston_area_m2,
+        p.viscous_damping_n_s_per_m,
+        p.leakage_m5_per_n_s,
+        p.flow_gain,
+        p.current_limit_ma,
+        p.mass_kg,
+        p.supply_pressure_pa,
+        p.total_volume_m3,
+        p.bulk_modulus_pa,
+    ]
+}
+
 /// Of the plant keys given with their values, the one farthest outside its typical range:
 /// (key, value, how it is outside), or None when every one is typical.
 pub(crate) fn farthest_outside(values: &[(&str, f64)]) -> Option<(&'static str, f64, String)> {
@@ -182,17 +197,7 @@ pub(crate) fn scenario_warnings(s: &Scenario) -> Vec<Warning> {
     let mut out = Vec::new();
     let servo = s.servo();
     let p = &servo.params;
-    let values = [
-        p.piston_area_m2,
-        p.viscous_damping_n_s_per_m,
-        p.leakage_m5_per_n_s,
-        p.flow_gain,
-        p.current_limit_ma,
-        p.mass_kg,
-        p.supply_pressure_pa,
-        p.total_volume_m3,
-        p.bulk_modulus_pa,
-    ];
+    let values = plant_values(p);
     let free = p.flow_gain * p.current_limit_ma * p.supply_pressure_pa.sqrt() / p.piston_area_m2;
     for (r, &value) in PLANT_RANGES.iter().zip(&values) {
         if let Some(outside) = r.outside(value) {

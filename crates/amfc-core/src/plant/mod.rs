@@ -24,6 +24,7 @@ use amfc_control::rk4::OdeState;
 use amfc_control::Real64;
 
 use crate::error::{Error, Result};
+use crate::plausibility::{farthest_outside, plant_values, PLANT_RANGES};
 
 /// What the sensors and the recorder read from a plant at an instant. The acceleration is the
 /// state's own (eqn 3 for the servo), never a function of the input, so reading it needs no
@@ -157,28 +158,15 @@ pub struct ServoPlant<T = f64> {
     blame: Blame<T>,
 }
 
-/// The plant's parameters as a scenario names them, in the order [`Blame::culprit_key`] counts.
-const SERVO_PARAM_KEYS: [&str; 9] = [
-    "plant.piston_area_m2",
-    "plant.viscous_damping_n_s_per_m",
-    "plant.leakage_m5_per_n_s",
-    "plant.flow_gain",
-    "plant.current_limit_ma",
-    "plant.mass_kg",
-    "plant.supply_pressure_pa",
-    "plant.total_volume_m3",
-    "plant.bulk_modulus_pa",
-];
-
 /// The facts behind a failure's message, one per lane (lane types hold numbers, so the culprit's
-/// key is its index in [`SERVO_PARAM_KEYS`]).
+/// key is its index in [`PLANT_RANGES`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Blame<T> {
     /// A Ps, the most force the actuator can push with (N).
     capacity_n: T,
     /// The largest |F_ext| of the load's external force table (N), 0 without one.
     table_force_n: T,
-    /// The index in [`SERVO_PARAM_KEYS`] of the value farthest outside its typical range; NaN
+    /// The index in [`PLANT_RANGES`] of the value farthest outside its typical range; NaN
     /// when every value is typical.
     culprit_key: T,
     /// That value.
@@ -188,20 +176,13 @@ struct Blame<T> {
 impl Blame<f64> {
     fn of(servo: &Servo) -> Self {
         let p = &servo.params;
-        let values = [
-            p.piston_area_m2,
-            p.viscous_damping_n_s_per_m,
-            p.leakage_m5_per_n_s,
-            p.flow_gain,
-            p.current_limit_ma,
-            p.mass_kg,
-            p.supply_pressure_pa,
-            p.total_volume_m3,
-            p.bulk_modulus_pa,
-        ];
-        let named: Vec<(&str, f64)> = SERVO_PARAM_KEYS.iter().copied().zip(values).collect();
-        let culprit = crate::plausibility::farthest_outside(&named).and_then(|(key, value, _)| {
-            Some((SERVO_PARAM_KEYS.iter().position(|k| *k == key)?, value))
+        let named: Vec<(&str, f64)> = PLANT_RANGES
+            .iter()
+            .map(|r| r.key)
+            .zip(plant_values(p))
+            .collect();
+        let culprit = farthest_outside(&named).and_then(|(key, value, _)| {
+            Some((PLANT_RANGES.iter().position(|r| r.key == key)?, value))
         });
         Blame {
             capacity_n: p.piston_area_m2 * p.supply_pressure_pa,
@@ -295,7 +276,7 @@ impl<T: Real64> ServoPlant<T> {
         let key = self.blame.culprit_key.lane(lane);
         key.is_finite().then(|| {
             (
-                SERVO_PARAM_KEYS[key as usize].to_string(),
+                PLANT_RANGES[key as usize].key.to_string(),
                 self.blame.culprit_value.lane(lane),
             )
         })
